@@ -1,0 +1,47 @@
+//! The one error type of the crate. Every fallible public function returns [`Result`]; the Python bindings
+//! map each variant to a `ValueError` subclass (see `python/errors.rs`), so no panic or blanket
+//! `RuntimeError` ever reaches Python.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in stylewarp, each variant naming the problem and, where there is one, the fix.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum StylewarpError {
+    /// An input holds no frames (or no features).
+    #[error("{what} is empty: it needs at least one frame and one feature")]
+    EmptyInput {
+        /// Which input (e.g. "x", "quaternions").
+        what: &'static str,
+    },
+    /// An input holds NaN or infinity.
+    #[error("{what} contains a non-finite value (NaN or inf) at row {row}, column {col}; clean or interpolate the data first")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Row (frame) of the first bad value.
+        row: usize,
+        /// Column of the first bad value.
+        col: usize,
+    },
+    /// Array shapes do not fit together.
+    #[error("shape mismatch: {0}")]
+    ShapeMismatch(String),
+    /// A parameter is out of its allowed range.
+    #[error("invalid parameter `{name}`: {reason}")]
+    InvalidParameter {
+        /// Parameter name as the user spells it.
+        name: &'static str,
+        /// What is wrong and what is allowed.
+        reason: String,
+    },
+    /// A window is malformed (not monotone, not connected, does not cover both corners, out of range).
+    #[error("invalid window: {0}")]
+    InvalidWindow(String),
+    /// The window and step rule admit no warping path at all.
+    #[error("no warping path fits: {0}")]
+    Infeasible(String),
+}
+
+/// Shorthand for results whose error is [`StylewarpError`].
+pub type Result<T> = std::result::Result<T, StylewarpError>;

@@ -1,0 +1,17 @@
+//! # stylewarp
+//!
+//! Time alignment of motion-capture takes of one gesture sequence performed in different styles, after
+//! Heloir, Courty, Gibet & Multon: quaternion log-map linearization, a weighted-PCA "eigenposture" space and an
+//! Adaptive DTW (FastDTW whose slope constraint adapts at each resolution level).
+//!
+//! This crate is the numeric core and is usable from Rust with no Python at all; the `python` feature adds the
+//! PyO3 bindings that the `stylewarp` Python package is built on.
+
+#![warn(missing_docs)]
+
+pub mod error;
+
+pub use error::{Result, StylewarpError};
+
+#[cfg(feature = "python")]
+mod python;

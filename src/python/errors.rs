@@ -1,0 +1,53 @@
+//! Maps [`crate::StylewarpError`] variant by variant to Python exceptions, all subclasses of `ValueError`.
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::StylewarpError as CoreError;
+
+create_exception!(
+    _core,
+    StylewarpError,
+    PyValueError,
+    "Base class of stylewarp's errors (a ValueError)."
+);
+create_exception!(
+    _core,
+    InvalidInputError,
+    StylewarpError,
+    "The input arrays are empty, non-finite, of the wrong shape or out of range."
+);
+create_exception!(
+    _core,
+    InfeasibleAlignmentError,
+    StylewarpError,
+    "The window or step rule admits no warping path."
+);
+
+/// Converts a core error into the matching Python exception.
+#[allow(dead_code)] // called by the kernel wrappers as they land
+pub(crate) fn to_py(err: CoreError) -> PyErr {
+    let message = err.to_string();
+    match err {
+        CoreError::Infeasible(_) => InfeasibleAlignmentError::new_err(message),
+        CoreError::EmptyInput { .. }
+        | CoreError::NonFinite { .. }
+        | CoreError::ShapeMismatch(_)
+        | CoreError::InvalidParameter { .. }
+        | CoreError::InvalidWindow(_) => InvalidInputError::new_err(message),
+        // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is complete.
+    }
+}
+
+/// Adds the exception classes to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("StylewarpError", py.get_type::<StylewarpError>())?;
+    m.add("InvalidInputError", py.get_type::<InvalidInputError>())?;
+    m.add(
+        "InfeasibleAlignmentError",
+        py.get_type::<InfeasibleAlignmentError>(),
+    )?;
+    Ok(())
+}

@@ -1,0 +1,14 @@
+//! PyO3 bindings: the `stylewarp._core` extension module. The only place in the crate that knows Python.
+//! Each submodule wraps one part of the core with thin view-based functions that release the GIL.
+
+use pyo3::prelude::*;
+
+mod errors;
+
+/// The `stylewarp._core` module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
