@@ -10,8 +10,10 @@ from stylewarp._core import (
     StylewarpError,
 )
 from stylewarp._core import __version__ as __version__
+from stylewarp.basis import EigenpostureBasis
 
 __all__ = [
+    "EigenpostureBasis",
     "InfeasibleAlignmentError",
     "InvalidInputError",
     "StylewarpError",
