@@ -38,6 +38,28 @@ pub enum StylewarpError {
     /// A window is malformed (not monotone, not connected, does not cover both corners, out of range).
     #[error("invalid window: {0}")]
     InvalidWindow(String),
+    /// A quaternion is NaN/inf or not of unit norm (beyond the tolerance, 1e-3).
+    #[error("{what}: the quaternion at frame {frame}, joint {joint} {problem}; rotations must be unit quaternions (x, y, z, w), scalar last")]
+    InvalidQuaternion {
+        /// Which input.
+        what: &'static str,
+        /// Frame of the first bad quaternion.
+        frame: usize,
+        /// Joint of the first bad quaternion.
+        joint: usize,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// An iterative estimate (e.g. a Karcher mean) did not converge.
+    #[error("{what} did not converge after {iterations} iterations (last step {last_step:e}); the data are too spread out for a mean, pass one explicitly")]
+    NotConverged {
+        /// What was being estimated.
+        what: String,
+        /// Iterations done.
+        iterations: usize,
+        /// Size of the last step.
+        last_step: f64,
+    },
     /// The window and step rule admit no warping path at all.
     #[error("no warping path fits: {0}")]
     Infeasible(String),

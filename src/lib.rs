@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod linearize;
 
 pub use error::{Result, StylewarpError};
 

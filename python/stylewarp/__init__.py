@@ -7,12 +7,18 @@ Adaptive DTW (FastDTW whose slope constraint adapts per resolution level), after
 from stylewarp._core import (
     InfeasibleAlignmentError,
     InvalidInputError,
+    NotConvergedError,
     StylewarpError,
+    delinearize,
+    linearize,
 )
 from stylewarp._core import __version__ as __version__
 
 __all__ = [
     "InfeasibleAlignmentError",
     "InvalidInputError",
+    "NotConvergedError",
     "StylewarpError",
+    "delinearize",
+    "linearize",
 ]

@@ -1,5 +1,8 @@
 """Type stubs of the Rust extension module `stylewarp._core`."""
 
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 __version__: str
 
 class StylewarpError(ValueError):
@@ -10,3 +13,28 @@ class InvalidInputError(StylewarpError):
 
 class InfeasibleAlignmentError(StylewarpError):
     """The window or step rule admits no warping path."""
+
+class NotConvergedError(StylewarpError):
+    """An iterative estimate (e.g. a joint's Karcher mean rotation) did not converge."""
+
+def linearize(
+    q: ArrayLike, means: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Rotation-vector features of joint rotations about each joint's mean rotation.
+
+    ``q``: (n_frames, n_joints, 4) unit quaternions, scalar last (x, y, z, w); signs do not matter, near-unit
+    quaternions (norm within 1e-3) are normalised. ``means``: optional (n_joints, 4) mean rotations (e.g. a
+    reference take's) so that several takes share one space; fitted on ``q`` when omitted (Markley's mean
+    refined by Karcher iterations to 1e-12 rad). Returns ``(features, means)``: features (n_frames,
+    3*n_joints), columns 3j..3j+2 = rotation vector of ``means[j]^-1 * q[:, j]`` (as scipy's
+    ``Rotation.as_rotvec``); means (n_joints, 4) with w >= 0. Raises ``InvalidInputError`` (a ValueError) on
+    NaN, non-unit quaternions (naming frame and joint) or wrong shapes; ``NotConvergedError`` if a mean
+    does not converge. The GIL is released.
+    """
+
+def delinearize(features: ArrayLike, means: ArrayLike) -> NDArray[np.float64]:
+    """Quaternions (n_frames, n_joints, 4), scalar last, from ``linearize``'s features and means.
+
+    ``q[:, j] = means[j] * exp(features[:, 3j:3j+3])``: the exact inverse of ``linearize`` up to the sign of
+    each quaternion. Raises ``InvalidInputError`` on NaN or mismatched shapes. The GIL is released.
+    """

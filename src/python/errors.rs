@@ -25,8 +25,14 @@ create_exception!(
     "The window or step rule admits no warping path."
 );
 
+create_exception!(
+    _core,
+    NotConvergedError,
+    StylewarpError,
+    "An iterative estimate (e.g. a joint's Karcher mean rotation) did not converge."
+);
+
 /// Converts a core error into the matching Python exception.
-#[allow(dead_code)] // called by the kernel wrappers as they land
 pub(crate) fn to_py(err: CoreError) -> PyErr {
     let message = err.to_string();
     match err {
@@ -35,7 +41,9 @@ pub(crate) fn to_py(err: CoreError) -> PyErr {
         | CoreError::NonFinite { .. }
         | CoreError::ShapeMismatch(_)
         | CoreError::InvalidParameter { .. }
-        | CoreError::InvalidWindow(_) => InvalidInputError::new_err(message),
+        | CoreError::InvalidWindow(_)
+        | CoreError::InvalidQuaternion { .. } => InvalidInputError::new_err(message),
+        CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
         // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is complete.
     }
 }
@@ -45,6 +53,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("StylewarpError", py.get_type::<StylewarpError>())?;
     m.add("InvalidInputError", py.get_type::<InvalidInputError>())?;
+    m.add("NotConvergedError", py.get_type::<NotConvergedError>())?;
     m.add(
         "InfeasibleAlignmentError",
         py.get_type::<InfeasibleAlignmentError>(),
