@@ -7,7 +7,10 @@ Adaptive DTW (FastDTW whose slope constraint adapts per resolution level), after
 from stylewarp._core import (
     InfeasibleAlignmentError,
     InvalidInputError,
+    NotConvergedError,
     StylewarpError,
+    delinearize,
+    linearize,
 )
 from stylewarp._core import __version__ as __version__
 from stylewarp.basis import EigenpostureBasis
@@ -16,5 +19,8 @@ __all__ = [
     "EigenpostureBasis",
     "InfeasibleAlignmentError",
     "InvalidInputError",
+    "NotConvergedError",
     "StylewarpError",
+    "delinearize",
+    "linearize",
 ]
