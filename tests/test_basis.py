@@ -16,6 +16,7 @@ from _basis_reference import (
     reference_features,
     rotation_angle_deg,
 )
+from scipy.spatial.transform import Rotation
 from stylewarp import EigenpostureBasis
 
 
@@ -126,6 +127,29 @@ def test_full_rank_reconstruction_is_exact_and_matches_scipy_angles(reference, s
     )
 
 
+def test_out_of_sample_reconstruction_matches_numpy_scipy(reference, scipy_features):
+    """Another style's take, rebuilt from 4 eigenpostures, against the same pipeline in numpy + scipy."""
+    features, means = scipy_features
+    basis = EigenpostureBasis.fit(reference, n_components=4)
+    column_weights = np.repeat(basis.joint_weights_, 3)
+    _, _, vt = np.linalg.svd(features * column_weights, full_matrices=False)
+    other = take(OTHER_STYLE)
+    rotations = [Rotation.from_quat(m) for m in means]
+    weighted = reference_features(other.quaternions, rotations) * column_weights
+    projected = (weighted @ vt[:4].T @ vt[:4]) / column_weights
+    expected = np.stack(
+        [(rotations[j] * Rotation.from_rotvec(projected[:, 3 * j : 3 * j + 3])).as_quat() for j in range(22)],
+        axis=1,
+    )
+    rebuilt = basis.inverse_transform(basis.transform(other))
+    assert rotation_angle_deg(expected, rebuilt).max() < 1e-6
+    np.testing.assert_allclose(
+        basis.reconstruction_error(other),
+        rotation_angle_deg(other.quaternions, expected).mean(axis=0),
+        atol=1e-6,
+    )
+
+
 def test_zero_weight_joints_reconstruct_to_their_mean(reference):
     weights = np.ones(22)
     legs = [reference.joint_names.index(n) for n in ("UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L")]
@@ -227,6 +251,8 @@ def test_bad_inputs_raise_clear_errors(reference):
     broken[10, 3, 1] = np.nan
     with pytest.raises(ValueError, match="non-finite.*frame 10, joint 3"):
         EigenpostureBasis.fit(broken, joint_names=reference.joint_names, parents=reference.parents)
+    with pytest.raises(ValueError, match="unit quaternions"):
+        EigenpostureBasis.fit(2 * reference.quaternions, joint_names=reference.joint_names)
     with pytest.raises(ValueError, match="joint_names"):
         EigenpostureBasis.fit(reference.quaternions)
     with pytest.raises(ValueError, match="shape"):
