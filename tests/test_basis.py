@@ -252,7 +252,7 @@ def test_bad_inputs_raise_clear_errors(reference):
     with pytest.raises(ValueError, match="non-finite.*frame 10, joint 3"):
         EigenpostureBasis.fit(broken, joint_names=reference.joint_names, parents=reference.parents)
     with pytest.raises(ValueError, match="unit quaternions"):
-        EigenpostureBasis.fit(2 * reference.quaternions, joint_names=reference.joint_names)
+        EigenpostureBasis.fit(2 * reference.quaternions, joint_names=reference.joint_names, weights="uniform")
     with pytest.raises(ValueError, match="joint_names"):
         EigenpostureBasis.fit(reference.quaternions)
     with pytest.raises(ValueError, match="shape"):
