@@ -5,13 +5,13 @@ skips the Karcher refinement, so it does less work than stylewarp), then ``mean.
 ``as_rotvec()`` over all frames and joints in one vectorised call. Run: ``python benches/bench_linearize.py``.
 """
 
-import time
 
 import numpy as np
 import stylewarp
+from _timing import best_time
 from scipy.spatial.transform import Rotation
 
-N_FRAMES, N_JOINTS, REPEATS = 7000, 63, 5
+N_FRAMES, N_JOINTS = 7000, 63
 
 
 def scipy_linearize(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -21,16 +21,6 @@ def scipy_linearize(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mu = Rotation.from_quat(np.broadcast_to(means, (n, j, 4)).reshape(-1, 4))
     features = (mu.inv() * Rotation.from_quat(q.reshape(-1, 4))).as_rotvec().reshape(n, 3 * j)
     return features, means
-
-
-def best_time(fn, *args) -> float:
-    """Best wall time of REPEATS calls."""
-    times = []
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        fn(*args)
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> None:

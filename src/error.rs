@@ -60,6 +60,14 @@ pub enum StylewarpError {
         /// Size of the last step.
         last_step: f64,
     },
+    /// A text file (e.g. the MOTION block of a BVH file) does not follow its format.
+    #[error("line {line}: {problem}")]
+    MalformedFile {
+        /// 1-based line number in the file.
+        line: usize,
+        /// What is wrong there.
+        problem: String,
+    },
     /// The window and step rule admit no warping path at all.
     #[error("no warping path fits: {0}")]
     Infeasible(String),

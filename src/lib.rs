@@ -10,7 +10,9 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod euler;
 pub mod linearize;
+pub mod table;
 
 pub use error::{Result, StylewarpError};
 

@@ -7,18 +7,27 @@ Adaptive DTW (FastDTW whose slope constraint adapts per resolution level), after
 from stylewarp._core import (
     InfeasibleAlignmentError,
     InvalidInputError,
+    MalformedFileError,
     NotConvergedError,
     StylewarpError,
     delinearize,
     linearize,
 )
 from stylewarp._core import __version__ as __version__
+from stylewarp.amass import read_amass
+from stylewarp.bvh import read_bvh, write_bvh
+from stylewarp.motion import Motion
 
 __all__ = [
     "InfeasibleAlignmentError",
     "InvalidInputError",
+    "MalformedFileError",
+    "Motion",
     "NotConvergedError",
     "StylewarpError",
     "delinearize",
     "linearize",
+    "read_amass",
+    "read_bvh",
+    "write_bvh",
 ]

@@ -38,3 +38,20 @@ def delinearize(features: ArrayLike, means: ArrayLike) -> NDArray[np.float64]:
     ``q[:, j] = means[j] * exp(features[:, 3j:3j+3])``: the exact inverse of ``linearize`` up to the sign of
     each quaternion. Raises ``InvalidInputError`` on NaN or mismatched shapes. The GIL is released.
     """
+
+class MalformedFileError(StylewarpError):
+    """A motion file (BVH, npz) does not follow its format; the message names the line and the problem."""
+
+def parse_number_table(text: str, first_line: int, n_rows: int, n_cols: int) -> NDArray[np.float64]:
+    """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts.
+
+    ``first_line`` is the 1-based file line of the text's first line, used in ``MalformedFileError``
+    messages (truncated data, wrong frame count, non-numeric or non-finite values). The GIL is released.
+    """
+
+def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> NDArray[np.float64]:
+    """Quaternions (m, 4), scalar last, of intrinsic Euler angles (m, len(order)) in degrees.
+
+    ``order`` is 1 to 3 upper-case axes, e.g. ``"ZXY"``, as scipy's ``Rotation.from_euler(order, angles,
+    degrees=True)``. The GIL is released.
+    """

@@ -32,6 +32,13 @@ create_exception!(
     "An iterative estimate (e.g. a joint's Karcher mean rotation) did not converge."
 );
 
+create_exception!(
+    _core,
+    MalformedFileError,
+    StylewarpError,
+    "A motion file (BVH, npz) does not follow its format; the message names the line and the problem."
+);
+
 /// Converts a core error into the matching Python exception.
 pub(crate) fn to_py(err: CoreError) -> PyErr {
     let message = err.to_string();
@@ -44,6 +51,7 @@ pub(crate) fn to_py(err: CoreError) -> PyErr {
         | CoreError::InvalidWindow(_)
         | CoreError::InvalidQuaternion { .. } => InvalidInputError::new_err(message),
         CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
+        CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
         // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is complete.
     }
 }
@@ -54,6 +62,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("StylewarpError", py.get_type::<StylewarpError>())?;
     m.add("InvalidInputError", py.get_type::<InvalidInputError>())?;
     m.add("NotConvergedError", py.get_type::<NotConvergedError>())?;
+    m.add("MalformedFileError", py.get_type::<MalformedFileError>())?;
     m.add(
         "InfeasibleAlignmentError",
         py.get_type::<InfeasibleAlignmentError>(),

@@ -5,12 +5,14 @@ use pyo3::prelude::*;
 
 mod errors;
 mod linearize;
+mod table;
 
 /// The `stylewarp._core` module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     linearize::register(m)?;
+    table::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
