@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 from _basis_reference import (
@@ -12,17 +10,15 @@ from _basis_reference import (
     REFERENCE,
     SAME_STYLE,
     karcher_means,
-    read_bvh_rotations,
     reference_features,
     rotation_angle_deg,
 )
 from scipy.spatial.transform import Rotation
-from stylewarp import EigenpostureBasis
+from stylewarp import EigenpostureBasis, Motion, read_bvh
 
 
 def take(path):
-    names, parents, quats = read_bvh_rotations(path)
-    return SimpleNamespace(joint_names=names, parents=parents, quaternions=quats, fps=30.0)
+    return read_bvh(path)
 
 
 @pytest.fixture(scope="module")
@@ -211,14 +207,12 @@ def test_skeleton_mismatch_names_the_joints(reference):
     basis = EigenpostureBasis.fit(reference)
     renamed = list(reference.joint_names)
     renamed[renamed.index("Hand_R")] = "RightHand"
-    other = SimpleNamespace(joint_names=renamed, parents=reference.parents, quaternions=reference.quaternions)
+    other = Motion.from_arrays(reference.quaternions, renamed, reference.parents)
     with pytest.raises(ValueError, match=r"another skeleton.*Hand_R.*RightHand"):
         basis.transform(other)
     order = list(reversed(range(22)))
-    swapped = SimpleNamespace(
-        joint_names=[reference.joint_names[k] for k in order],
-        parents=reference.parents,
-        quaternions=reference.quaternions[:, order],
+    swapped = Motion.from_arrays(
+        reference.quaternions[:, order], [reference.joint_names[k] for k in order], [-1] + [0] * 21
     )
     with pytest.raises(ValueError, match="another order"):
         basis.transform(swapped)
@@ -229,9 +223,7 @@ def test_skeleton_mismatch_names_the_joints(reference):
 
 
 def test_bad_inputs_raise_clear_errors(reference):
-    short = SimpleNamespace(
-        joint_names=reference.joint_names, parents=reference.parents, quaternions=reference.quaternions[:3]
-    )
+    short = reference[:3]
     with pytest.raises(ValueError, match="at most 3"):
         EigenpostureBasis.fit(short, n_components=4)
     one_joint = np.zeros(22)

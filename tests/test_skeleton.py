@@ -6,7 +6,8 @@ import warnings
 
 import numpy as np
 import pytest
-from _basis_reference import REFERENCE, read_bvh_rotations
+from _basis_reference import REFERENCE
+from stylewarp import read_bvh
 from stylewarp.skeleton import SUBSTRUCTURES, analyse_skeleton, classify_joints, joint_weights, moved_mass
 
 L, R, U, W = "left_hand", "right_hand", "upper_body", "lower_body"
@@ -74,8 +75,14 @@ def no_warnings(func, *args, **kwargs):
         return func(*args, **kwargs)
 
 
+def real_skeleton() -> tuple[list[str], list[int]]:
+    """Joint names and parents of the reference take, read with stylewarp.read_bvh."""
+    motion = read_bvh(REFERENCE)
+    return motion.joint_names, motion.parents.tolist()
+
+
 def test_this_data_skeleton_from_a_real_take():
-    names, parents, _ = read_bvh_rotations(REFERENCE)
+    names, parents = real_skeleton()
     assert sorted(names) == sorted(BANDAI)
     assert no_warnings(classify_joints, names, parents) == [BANDAI[n] for n in names]
     assert no_warnings(classify_joints, names) == [BANDAI[n] for n in names]
@@ -111,7 +118,7 @@ ARM, LEG = UPPER_ARM + FOREARM + HAND, THIGH + SHANK + FOOT
 
 
 def test_moved_mass_of_this_data_is_de_levas_subtree_mass():
-    names, parents, _ = read_bvh_rotations(REFERENCE)
+    names, parents = real_skeleton()
     mass = dict(zip(names, moved_mass(analyse_skeleton(names, parents))))
     trunk_share = TRUNK / 4  # joint_Root, Hips, Spine, Chest share the trunk
     expected = {
@@ -125,7 +132,7 @@ def test_moved_mass_of_this_data_is_de_levas_subtree_mass():
 
 
 def test_body_mass_weights_of_this_data():
-    names, parents, _ = read_bvh_rotations(REFERENCE)
+    names, parents = real_skeleton()
     weights = dict(zip(names, joint_weights(names, parents)))
     top = max(weights.values())
     assert top == pytest.approx(1.0)
@@ -170,7 +177,7 @@ def test_missing_distal_segment_hands_its_mass_up():
 
 
 def test_override_moves_a_joint_and_reweights():
-    names, parents, _ = read_bvh_rotations(REFERENCE)
+    names, parents = real_skeleton()
     groups = classify_joints(names, parents, groups={"Shoulder_L": U})
     assert groups[names.index("Shoulder_L")] == U
     weights = dict(zip(names, joint_weights(names, parents, groups={"Shoulder_L": U})))
@@ -179,7 +186,7 @@ def test_override_moves_a_joint_and_reweights():
 
 
 def test_unknown_joints_fall_back_to_the_parent_and_warn_once():
-    names, parents, _ = read_bvh_rotations(REFERENCE)
+    names, parents = real_skeleton()
     names = names + ["Prop_R", "Gizmo"]
     parents = parents + [names.index("Hand_R"), names.index("Head")]
     with pytest.warns(UserWarning) as caught:
@@ -203,7 +210,7 @@ def test_unsided_arm_joint_warns():
 
 
 def test_weight_schemes_and_validation():
-    names, parents, _ = read_bvh_rotations(REFERENCE)
+    names, parents = real_skeleton()
     assert np.array_equal(joint_weights(names, parents, weights="uniform"), np.ones(22))
     custom = np.linspace(0.0, 1.0, 22)
     assert np.array_equal(joint_weights(names, parents, weights=custom), custom)
