@@ -176,10 +176,9 @@ class EigenpostureBasis:
             parents: parent index per joint of a plain array (-1 for a root).
 
         Raises:
-            InvalidInputError (a ValueError): bad shapes, NaN, unknown weights, ``n_components`` above the
-            rank
-                of the reference, both or neither of ``n_components`` and ``variance``, ``variance`` outside
-                ``(0, 1]``.
+            InvalidInputError (a ValueError): bad shapes, NaN, non-unit quaternions, unknown weights,
+                ``n_components`` above the rank of the reference, both or neither of ``n_components`` and
+                ``variance``, ``variance`` outside ``(0, 1]``.
         """
         quats, names, tree = _pose_input(reference, joint_names, parents, "reference")
         if names is None:
@@ -204,8 +203,7 @@ class EigenpostureBasis:
         weight = joint_weights(names, tree, groups=groups, weights=weights, analysis=analysis)
         features, means = _core.linearize(quats)
         weighted = features * np.repeat(weight, 3)
-        # M_ref is 3J x n with frames as columns; its SVD is taken on the transpose (n x 3J) for the same U,
-        # Σ.
+        # M_ref is 3J x n (frames as columns); the SVD of its transpose (n x 3J) gives the same U and Σ.
         _, singular, vt = np.linalg.svd(weighted, full_matrices=False)
         n_frames, n_features = weighted.shape
         tolerance = (
@@ -217,6 +215,7 @@ class EigenpostureBasis:
                 "the reference does not move (every weighted feature is zero): nothing to fit"
             )
         if n_components is None:
+            assert variance is not None  # checked above: exactly one of the two is given
             share = np.cumsum(singular**2) / np.sum(singular**2)
             r = int(np.searchsorted(share, float(variance) - 1e-12) + 1)
             r = min(r, rank)
@@ -324,8 +323,7 @@ class EigenpostureBasis:
         sign = np.where(np.sum(unit * rebuilt, axis=-1, keepdims=True) < 0, -1.0, 1.0)
         diff = np.linalg.norm(unit - sign * rebuilt, axis=-1)
         summ = np.linalg.norm(unit + sign * rebuilt, axis=-1)
-        # For unit quaternions |q - p| = 2 sin(θ/4) and |q + p| = 2 cos(θ/4): stable at small and large
-        # angles.
+        # Unit quaternions: |q - p| = 2 sin(θ/4), |q + p| = 2 cos(θ/4); atan2 of both is stable at any angle.
         return np.degrees(4.0 * np.arctan2(diff, summ)).mean(axis=0)
 
     # ------------------------------------------------------------------ energies per substructure

@@ -86,7 +86,6 @@ SEGMENT_MASS_PERCENT: dict[str, float] = {
 # proximal segment of the same side.
 _LIMB_CHAINS: tuple[tuple[str, ...], ...] = (("upper_arm", "forearm", "hand"), ("thigh", "shank", "foot"))
 _ARM_SEGMENTS = frozenset({"clavicle", "upper_arm", "forearm", "hand"})
-_LEG_SEGMENTS = frozenset({"thigh", "shank", "foot"})
 
 # Ordered keyword rules on the normalised (lower-case, prefix-free) name: the first rule with a matching
 # keyword decides. "pelvis" is the trunk segment in the lower body, "spine" the trunk segment in the upper
