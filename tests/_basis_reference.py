@@ -12,7 +12,7 @@ DATA = Path(__file__).parent / "data" / "bandai"
 REFERENCE = DATA / "dataset-2_wave-right-hand_normal_001.bvh"
 SAME_STYLE = DATA / "dataset-2_wave-right-hand_normal_002.bvh"
 OTHER_STYLE = DATA / "dataset-2_wave-right-hand_exhausted_001.bvh"
-OTHER_GESTURE = DATA / "dataset-1_bye_normal_001.bvh"
+OTHER_GESTURE = DATA.parent / "dataset-1_bye_normal_001.bvh"  # shared with test_motion_io.py
 
 
 def karcher_means(quats: np.ndarray, tol: float = 1e-12, max_iter: int = 100) -> list[Rotation]:
