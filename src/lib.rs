@@ -9,9 +9,13 @@
 
 #![warn(missing_docs)]
 
+pub mod dtw;
 pub mod error;
+pub mod window;
 
+pub use dtw::{dtw, dtw_band, dtw_full, Alignment, RunLimits, SlopeMode, StepRule};
 pub use error::{Result, StylewarpError};
+pub use window::Window;
 
 #[cfg(feature = "python")]
 mod python;

@@ -4,15 +4,19 @@ Quaternion log-map linearization, a weighted-PCA eigenposture space fitted on a 
 Adaptive DTW (FastDTW whose slope constraint adapts per resolution level), after Heloir et al.
 """
 
+from stylewarp._alignment import Alignment
 from stylewarp._core import (
     InfeasibleAlignmentError,
     InvalidInputError,
     StylewarpError,
 )
 from stylewarp._core import __version__ as __version__
+from stylewarp._dtw import dtw
 
 __all__ = [
+    "Alignment",
     "InfeasibleAlignmentError",
     "InvalidInputError",
     "StylewarpError",
+    "dtw",
 ]

@@ -26,7 +26,6 @@ create_exception!(
 );
 
 /// Converts a core error into the matching Python exception.
-#[allow(dead_code)] // called by the kernel wrappers as they land
 pub(crate) fn to_py(err: CoreError) -> PyErr {
     let message = err.to_string();
     match err {

@@ -1,0 +1,54 @@
+//! Criterion benches of the DTW engine: full and banded classic DTW with path on 4-D series of 1k–7k frames,
+//! plus the exact `max_run = 2` rule on the full matrix.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use ndarray::Array2;
+use stylewarp::{dtw, RunLimits, StepRule, Window};
+
+/// A 4-D random walk of `n` frames (deterministic).
+fn random_walk(n: usize, seed: u64) -> Array2<f64> {
+    let mut state = seed;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut a = Array2::zeros((n, 4));
+    for i in 1..n {
+        for k in 0..4 {
+            a[[i, k]] = a[[i - 1, k]] + next();
+        }
+    }
+    a
+}
+
+fn bench_dtw(c: &mut Criterion) {
+    let mut group = c.benchmark_group("dtw");
+    group.sample_size(10);
+    for n in [1000usize, 3000, 7000] {
+        let m = n * 85 / 100;
+        let (x, y) = (random_walk(n, 1), random_walk(m, 2));
+        let full = Window::full(n, m);
+        group.throughput(Throughput::Elements((n * m) as u64));
+        group.bench_with_input(BenchmarkId::new("full", n), &full, |b, w| {
+            b.iter(|| dtw(x.view(), y.view(), w, &StepRule::Symmetric).unwrap())
+        });
+        let band = Window::band(n, m, n / 10).unwrap();
+        group.throughput(Throughput::Elements(band.n_cells() as u64));
+        group.bench_with_input(BenchmarkId::new("band_10pct", n), &band, |b, w| {
+            b.iter(|| dtw(x.view(), y.view(), w, &StepRule::Symmetric).unwrap())
+        });
+        if n <= 3000 {
+            let rule = StepRule::MaxRun(RunLimits::uniform(2, n, m));
+            group.throughput(Throughput::Elements((n * m) as u64));
+            group.bench_with_input(BenchmarkId::new("max_run_2_full", n), &full, |b, w| {
+                b.iter(|| dtw(x.view(), y.view(), w, &rule).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_dtw);
+criterion_main!(benches);

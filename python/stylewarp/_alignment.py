@@ -1,0 +1,100 @@
+"""The result of a DTW alignment and the path metrics computed from it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Alignment:
+    """A warping path between two series ``x`` (n frames) and ``y`` (m frames) and its costs.
+
+    Attributes
+    ----------
+    path : numpy.ndarray
+        ``(K, 2)`` int64 array of matched frame pairs; column 0 indexes ``x``, column 1 indexes ``y``. It
+        starts at ``(0, 0)``, ends at ``(n-1, m-1)`` and moves by ``(1, 0)``, ``(0, 1)`` or ``(1, 1)``.
+    cost : float
+        The dynamic programme's objective at the end cell (includes slope weights when they are used).
+    distance : float
+        The plain sum of Euclidean frame distances along the path (equals ``cost`` for unweighted rules).
+    """
+
+    __slots__ = ("_path", "_cost", "_distance")
+
+    def __init__(self, path: np.ndarray, cost: float, distance: float) -> None:
+        path = np.asarray(path, dtype=np.int64)
+        if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0:
+            raise ValueError(f"path must be a non-empty (K, 2) array of frame pairs, got shape {path.shape}")
+        path.setflags(write=False)
+        self._path = path
+        self._cost = float(cost)
+        self._distance = float(distance)
+
+    @property
+    def path(self) -> np.ndarray:
+        """The ``(K, 2)`` int64 warping path (read-only)."""
+        return self._path
+
+    @property
+    def cost(self) -> float:
+        """The DP objective at the end cell."""
+        return self._cost
+
+    @property
+    def distance(self) -> float:
+        """The plain sum of Euclidean frame distances along the path."""
+        return self._distance
+
+    @property
+    def n_frames(self) -> tuple[int, int]:
+        """``(n, m)``: the frame counts of the two aligned series."""
+        last = self._path[-1]
+        return int(last[0]) + 1, int(last[1]) + 1
+
+    def _steps(self) -> np.ndarray:
+        return np.diff(self._path, axis=0)
+
+    @property
+    def longest_run(self) -> int:
+        """Longest run of consecutive identical non-diagonal steps (a hold or a skip); 0 for a pure diagonal.
+
+        A run of vertical steps ``(1, 0)`` holds a frame of ``y`` while ``x`` advances, a run of horizontal
+        steps ``(0, 1)`` holds a frame of ``x``; a diagonal step or a change of direction ends the run.
+        """
+        steps = self._steps()
+        if len(steps) == 0:
+            return 0
+        kind = np.where((steps[:, 0] == 1) & (steps[:, 1] == 1), 0, np.where(steps[:, 0] == 1, 1, 2))
+        # Split into maximal blocks of equal kind and take the longest non-diagonal block.
+        boundaries = np.flatnonzero(np.diff(kind)) + 1
+        starts = np.concatenate(([0], boundaries))
+        lengths = np.diff(np.concatenate((starts, [len(kind)])))
+        non_diagonal = kind[starts] != 0
+        return int(lengths[non_diagonal].max()) if non_diagonal.any() else 0
+
+    @property
+    def non_diagonal_share(self) -> float:
+        """Share of the path's steps that are not ``(1, 1)`` (0.0 for a single-cell path)."""
+        steps = self._steps()
+        if len(steps) == 0:
+            return 0.0
+        return float(np.mean(~((steps[:, 0] == 1) & (steps[:, 1] == 1))))
+
+    def time_map(self) -> np.ndarray:
+        """For each frame ``i`` of ``x``, the matched fractional frame of ``y``: the mean of the ``y`` indices
+        matched to ``i`` (float64 array of length n)."""
+        n = self.n_frames[0]
+        sums = np.bincount(self._path[:, 0], weights=self._path[:, 1].astype(np.float64), minlength=n)
+        counts = np.bincount(self._path[:, 0], minlength=n)
+        return sums / counts
+
+    def __len__(self) -> int:
+        return len(self._path)
+
+    def __repr__(self) -> str:
+        n, m = self.n_frames
+        return (
+            f"Alignment({n}×{m} frames, {len(self._path)} steps, cost={self._cost:.6g}, "
+            f"distance={self._distance:.6g}, longest_run={self.longest_run}, "
+            f"non_diagonal_share={self.non_diagonal_share:.3f})"
+        )

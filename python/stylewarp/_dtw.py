@@ -1,0 +1,131 @@
+"""``stylewarp.dtw``: exact windowed DTW (classic, slope-weighted or with a maximum run length)."""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+
+from stylewarp import _core
+from stylewarp._alignment import Alignment
+from stylewarp._core import InvalidInputError
+
+
+def _as_series(a: Any, name: str) -> np.ndarray:
+    """Converts once to a C-contiguous float64 (n, d) array; a 1-D array is a univariate series (n, 1)."""
+    try:
+        arr = np.asarray(a, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{name} must be a numeric array of shape (n_frames, n_features): {exc}"
+        ) from None
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.ndim != 2:
+        raise InvalidInputError(
+            f"{name} must have shape (n_frames, n_features) (or (n_frames,) for one feature), got "
+            f"ndim={arr.ndim} with shape {arr.shape}; reshape it, e.g. motion features to (n_frames, -1)"
+        )
+    return np.ascontiguousarray(arr)
+
+
+def _as_count(value: Any, name: str) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        raise InvalidInputError(f"{name} must be a non-negative integer, got {value!r}")
+    return int(value)
+
+
+def _as_columns(a: Any, name: str) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise InvalidInputError(f"window {name} must be a 1-D integer array (one column per frame of x)")
+    return np.ascontiguousarray(arr, dtype=np.int64)
+
+
+def dtw(
+    x: Any,
+    y: Any,
+    *,
+    band: int | None = None,
+    window: tuple[Any, Any] | None = None,
+    max_run: int | None = None,
+    slope_weight: float | None = None,
+    slope_weight_mode: str = "local",
+) -> Alignment:
+    """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean frame distances.
+
+    Parameters
+    ----------
+    x, y : array_like
+        The two series, one frame per row; any float or integer dtype and any strides (converted once to
+        contiguous float64). A 1-D array is a univariate series of shape (n, 1).
+    band : int, optional
+        Only cells with ``|j - i·(m-1)/(n-1)| <= band`` (a slanted Sakoe-Chiba band). Exclusive with
+        ``window``.
+    window : (lo, hi), optional
+        Two integer arrays of length n: row ``i`` may use the columns ``lo[i]..=hi[i]``. It must be monotone,
+        connected (``lo[i+1] <= hi[i] + 1``) and cover ``(0, 0)`` and ``(n-1, m-1)``.
+    max_run : int, optional
+        At most this many consecutive vertical or horizontal steps (holds or skips), solved exactly by a
+        state-augmented programme. Exclusive with ``slope_weight``.
+    slope_weight : float, optional
+        Weight ``k >= 1`` of non-diagonal steps.
+    slope_weight_mode : {"local", "accumulated"}
+        ``"local"``: ``min(g↘ + d, g↓ + k·d, g→ + k·d)``; ``"accumulated"`` (the paper's formula):
+        ``d + min(g↘, k·g↓, k·g→)``.
+
+    Returns
+    -------
+    Alignment
+        The path (``(K, 2)`` int64), ``cost`` (the DP objective) and ``distance`` (plain sum along the path).
+
+    Raises
+    ------
+    stylewarp.InvalidInputError
+        Empty, non-finite, wrongly shaped input, differing feature counts, a bad window or parameter.
+    stylewarp.InfeasibleAlignmentError
+        ``max_run`` admits no path (length ratio above ``max_run + 1`` or a window too narrow).
+
+    The GIL is released while the kernel runs.
+
+    >>> import numpy as np, stylewarp
+    >>> a = stylewarp.dtw(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 1.0, 2.0]))
+    >>> a.cost, a.path.tolist()
+    (0.0, [[0, 0], [1, 1], [1, 2], [2, 3]])
+    """
+    xs, ys = _as_series(x, "x"), _as_series(y, "y")
+    band = _as_count(band, "band")
+    max_run = _as_count(max_run, "max_run")
+    if band is not None and window is not None:
+        raise InvalidInputError("band and window are exclusive; give one of them")
+    if max_run is not None and slope_weight is not None:
+        raise InvalidInputError("max_run and slope_weight are exclusive; give one of them")
+    lo = hi = None
+    if window is not None:
+        try:
+            lo, hi = window
+        except (TypeError, ValueError):
+            raise InvalidInputError("window must be a pair (lo, hi) of integer arrays of length n") from None
+        lo, hi = _as_columns(lo, "lo"), _as_columns(hi, "hi")
+    if slope_weight is not None:
+        if isinstance(slope_weight, bool) or not isinstance(slope_weight, numbers.Real):
+            raise InvalidInputError(f"slope_weight must be a number >= 1, got {slope_weight!r}")
+        slope_weight = float(slope_weight)
+    if not isinstance(slope_weight_mode, str):
+        raise InvalidInputError(
+            f'slope_weight_mode must be "local" or "accumulated", got {slope_weight_mode!r}'
+        )
+    path, cost, distance = _core.dtw(
+        xs,
+        ys,
+        band=band,
+        lo=lo,
+        hi=hi,
+        max_run=max_run,
+        slope_weight=slope_weight,
+        slope_weight_mode=slope_weight_mode,
+    )
+    return Alignment(path, cost, distance)

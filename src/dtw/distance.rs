@@ -1,0 +1,72 @@
+//! Local distances δ(i, j) = ‖x_i − y_j‖ (Euclidean), one window row at a time.
+//!
+//! `y` is stored transposed (feature-major, `d × m`), so the distances of a row segment are computed by `d`
+//! streaming passes of the form `acc[j] += (y_k[j] − x_ik)²` and a square-root pass, all of which vectorise.
+
+use ndarray::ArrayView2;
+
+/// The two series in the layout the distance passes need.
+pub(crate) struct SeriesPair {
+    /// `x` row-major, `n × d`.
+    x: Vec<f64>,
+    /// `y` feature-major, `d × m`.
+    y_t: Vec<f64>,
+    d: usize,
+    m: usize,
+}
+
+impl SeriesPair {
+    /// Copies `x` (n × d) and `y` (m × d) once into contiguous buffers (O((n + m)·d) memory).
+    pub(crate) fn new(x: ArrayView2<f64>, y: ArrayView2<f64>) -> SeriesPair {
+        let (m, d) = y.dim();
+        let x = x.iter().copied().collect();
+        let mut y_t = Vec::with_capacity(m * d);
+        for k in 0..d {
+            y_t.extend(y.column(k).iter().copied());
+        }
+        SeriesPair { x, y_t, d, m }
+    }
+
+    /// δ(i, j) for one cell (used for the path's plain distance).
+    pub(crate) fn cell(&self, i: usize, j: usize) -> f64 {
+        let xi = &self.x[i * self.d..(i + 1) * self.d];
+        xi.iter()
+            .enumerate()
+            .map(|(k, &v)| {
+                let t = self.y_t[k * self.m + j] - v;
+                t * t
+            })
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+/// A reusable row buffer of local distances.
+pub(crate) struct RowDistances {
+    buf: Vec<f64>,
+}
+
+impl RowDistances {
+    /// A buffer for rows of up to `m` cells.
+    pub(crate) fn new(m: usize) -> RowDistances {
+        RowDistances { buf: vec![0.0; m] }
+    }
+
+    /// δ(i, lo..=hi), returned as a slice of length `hi − lo + 1`.
+    pub(crate) fn compute(&mut self, pair: &SeriesPair, i: usize, lo: usize, hi: usize) -> &[f64] {
+        let out = &mut self.buf[..hi - lo + 1];
+        let xi = &pair.x[i * pair.d..(i + 1) * pair.d];
+        out.fill(0.0);
+        for (k, &xk) in xi.iter().enumerate() {
+            let col = &pair.y_t[k * pair.m + lo..=k * pair.m + hi];
+            for (o, &v) in out.iter_mut().zip(col) {
+                let t = v - xk;
+                *o += t * t;
+            }
+        }
+        for o in out.iter_mut() {
+            *o = o.sqrt();
+        }
+        out
+    }
+}

@@ -1,0 +1,139 @@
+//! The one windowed dynamic programme behind every step rule.
+//!
+//! [`run`] walks the window row by row: it computes the row's local distances `δ(i, lo..=hi)` in one
+//! vectorisable pass ([`super::distance`]), hands them to the rule's [`Recurrence`], which updates its rolling
+//! cost rows and writes one traceback code per window cell, and finally traces the path back from the codes
+//! (stored row after row, row `i` starting at `offsets[i]`). The recurrences are generic parameters, so each
+//! rule gets its own monomorphised copy of this loop and no kernel is written twice.
+
+use ndarray::ArrayView2;
+
+use super::distance::{RowDistances, SeriesPair};
+use crate::window::Window;
+use crate::{Result, StylewarpError};
+
+/// One step of a warping path, seen backwards from the cell it enters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Step {
+    /// From `(i−1, j−1)`.
+    Diagonal,
+    /// From `(i−1, j)`: a vertical step (1,0), the second sequence holds.
+    Vertical,
+    /// From `(i, j−1)`: a horizontal step (0,1), the first sequence holds.
+    Horizontal,
+}
+
+/// The column range of the row being computed and of the row before it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RowSpan {
+    /// Row index.
+    pub i: usize,
+    /// First column of the row.
+    pub lo: usize,
+    /// Last column of the row (inclusive).
+    pub hi: usize,
+    /// Column range of row `i − 1` (`None` for row 0).
+    pub prev: Option<(usize, usize)>,
+}
+
+/// A step rule's recurrence: rolling cost rows plus the per-cell traceback code.
+pub(crate) trait Recurrence {
+    /// Traceback information stored for every window cell.
+    type Code: Copy + Default;
+    /// Which sub-state of a cell the traceback is in (`()` for rules with one state per cell).
+    type Selector: Copy;
+
+    /// Computes row `span.i` from its local distances `delta` (`delta[j − lo]`), writing `codes[j − lo]`.
+    fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [Self::Code]);
+    /// The DP objective at the last computed cell `(n−1, m−1)`; `+inf` if no path reaches it.
+    fn end_cost(&self) -> f64;
+    /// The selector the traceback starts with at `(n−1, m−1)`.
+    fn end_selector(&self) -> Self::Selector;
+    /// Given the selector of the current cell and the cell's code: the step that entered the cell and the
+    /// selector of the predecessor cell.
+    fn back(&self, selector: Self::Selector, code: Self::Code) -> (Step, Self::Selector);
+}
+
+/// A solved programme: the path, the DP objective and the plain sum of local distances along the path.
+pub(crate) struct Solution {
+    pub path: Vec<(usize, usize)>,
+    pub cost: f64,
+    pub distance: f64,
+}
+
+/// Runs `rec` over `window`; `None` if no path reaches the end cell.
+///
+/// Inputs must already be validated (same `d`, finite, window of shape `n × m`).
+pub(crate) fn run<R: Recurrence>(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rec: &mut R,
+) -> Result<Option<Solution>> {
+    let pair = SeriesPair::new(x, y);
+    let n = window.n_rows();
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0usize);
+    for i in 0..n {
+        let (lo, hi) = window.row(i);
+        offsets.push(offsets[i] + hi - lo + 1);
+    }
+    let mut codes = vec![R::Code::default(); offsets[n]];
+    let mut distances = RowDistances::new(window.n_cols());
+    for i in 0..n {
+        let (lo, hi) = window.row(i);
+        let delta = distances.compute(&pair, i, lo, hi);
+        let span = RowSpan {
+            i,
+            lo,
+            hi,
+            prev: (i > 0).then(|| window.row(i - 1)),
+        };
+        rec.row(span, delta, &mut codes[offsets[i]..offsets[i + 1]]);
+    }
+    let cost = rec.end_cost();
+    if !cost.is_finite() {
+        return Ok(None);
+    }
+    let path = trace_back(window, &offsets, &codes, rec)?;
+    let distance = path.iter().map(|&(i, j)| pair.cell(i, j)).sum();
+    Ok(Some(Solution {
+        path,
+        cost,
+        distance,
+    }))
+}
+
+/// Follows the codes from `(n−1, m−1)` back to `(0, 0)`.
+fn trace_back<R: Recurrence>(
+    window: &Window,
+    offsets: &[usize],
+    codes: &[R::Code],
+    rec: &R,
+) -> Result<Vec<(usize, usize)>> {
+    let (mut i, mut j) = (window.n_rows() - 1, window.n_cols() - 1);
+    let mut selector = rec.end_selector();
+    let mut path = Vec::with_capacity(window.n_rows() + window.n_cols());
+    path.push((i, j));
+    while (i, j) != (0, 0) {
+        let code = codes[offsets[i] + j - window.row(i).0];
+        let (step, next) = rec.back(selector, code);
+        let moved = match step {
+            Step::Diagonal => i.checked_sub(1).zip(j.checked_sub(1)),
+            Step::Vertical => i.checked_sub(1).map(|i| (i, j)),
+            Step::Horizontal => j.checked_sub(1).map(|j| (i, j)),
+        };
+        match moved {
+            Some((pi, pj)) if window.contains(pi, pj) => (i, j) = (pi, pj),
+            _ => {
+                return Err(StylewarpError::Infeasible(format!(
+                "internal traceback error at cell ({i}, {j}); please report this with the inputs"
+            )))
+            }
+        }
+        selector = next;
+        path.push((i, j));
+    }
+    path.reverse();
+    Ok(path)
+}
