@@ -8,9 +8,10 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import stylewarp
 from _timing import best_time
 from scipy.spatial.transform import Rotation
+
+import stylewarp
 
 N_FRAMES, N_JOINTS = 7000, 63
 

@@ -7,9 +7,10 @@ skips the Karcher refinement, so it does less work than stylewarp), then ``mean.
 
 
 import numpy as np
-import stylewarp
 from _timing import best_time
 from scipy.spatial.transform import Rotation
+
+import stylewarp
 
 N_FRAMES, N_JOINTS = 7000, 63
 

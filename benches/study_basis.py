@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
 import stylewarp
 from stylewarp import EigenpostureBasis
 

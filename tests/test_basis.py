@@ -14,6 +14,7 @@ from _basis_reference import (
     rotation_angle_deg,
 )
 from scipy.spatial.transform import Rotation
+
 from stylewarp import EigenpostureBasis, Motion, read_bvh
 
 

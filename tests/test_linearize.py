@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
-import stylewarp
 from scipy.spatial.transform import Rotation
+
+import stylewarp
 
 
 def random_takes(n=400, joints=6, spread=0.5, seed=0):

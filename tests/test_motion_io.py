@@ -4,8 +4,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import stylewarp
 from scipy.spatial.transform import Rotation
+
+import stylewarp
 from stylewarp import Motion
 
 DATA = Path(__file__).parent / "data"

@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 from _basis_reference import REFERENCE
+
 from stylewarp import read_bvh
 from stylewarp.skeleton import SUBSTRUCTURES, analyse_skeleton, classify_joints, joint_weights, moved_mass
 

@@ -4,6 +4,7 @@ Quaternion log-map linearization, a weighted-PCA eigenposture space fitted on a 
 Adaptive DTW (FastDTW whose slope constraint adapts per resolution level), after Heloir et al.
 """
 
+from stylewarp._alignment import Alignment
 from stylewarp._core import (
     InfeasibleAlignmentError,
     InvalidInputError,
@@ -14,12 +15,14 @@ from stylewarp._core import (
     linearize,
 )
 from stylewarp._core import __version__ as __version__
+from stylewarp._dtw import dtw
 from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.motion import Motion
 
 __all__ = [
+    "Alignment",
     "EigenpostureBasis",
     "InfeasibleAlignmentError",
     "InvalidInputError",
@@ -28,6 +31,7 @@ __all__ = [
     "NotConvergedError",
     "StylewarpError",
     "delinearize",
+    "dtw",
     "linearize",
     "read_amass",
     "read_bvh",

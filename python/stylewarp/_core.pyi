@@ -55,3 +55,16 @@ def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> N
     ``order`` is 1 to 3 upper-case axes, e.g. ``"ZXY"``, as scipy's ``Rotation.from_euler(order, angles,
     degrees=True)``. The GIL is released.
     """
+
+def dtw(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    *,
+    band: int | None = None,
+    lo: NDArray[np.int64] | None = None,
+    hi: NDArray[np.int64] | None = None,
+    max_run: int | None = None,
+    slope_weight: float | None = None,
+    slope_weight_mode: str = "local",
+) -> tuple[NDArray[np.int64], float, float]:
+    """Windowed DTW of x (n, d) and y (m, d): (path (K, 2) int64, cost, distance). Use ``stylewarp.dtw``."""

@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod dtw;
 mod errors;
 mod linearize;
 mod table;
@@ -13,6 +14,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     linearize::register(m)?;
     table::register(m)?;
+    dtw::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
