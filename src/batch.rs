@@ -1,0 +1,173 @@
+//! Aligning many pairs at once, in parallel across pairs with rayon.
+
+use ndarray::ArrayView2;
+use rayon::prelude::*;
+
+use crate::dtw::{dtw, Alignment, RunLimits, SlopeMode, StepRule};
+use crate::multilevel::{adaptive_dtw, fastdtw, validate_pair, AdaptiveParams};
+use crate::window::Window;
+use crate::{Result, StylewarpError};
+
+/// The step rule of [`Method::Dtw`], independent of the pair sizes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DtwRule {
+    /// Classic DTW.
+    Symmetric,
+    /// Non-diagonal steps weighted by `k` (see [`SlopeMode`]).
+    SlopeWeight {
+        /// The weight, finite and ≥ 1.
+        k: f64,
+        /// Local or accumulated weighting.
+        mode: SlopeMode,
+    },
+    /// Exact `max_run`: at most this many consecutive holds or skips.
+    MaxRun(usize),
+}
+
+impl DtwRule {
+    /// The engine's rule for an `n × m` problem.
+    pub fn for_size(&self, n: usize, m: usize) -> StepRule {
+        match *self {
+            DtwRule::Symmetric => StepRule::Symmetric,
+            DtwRule::SlopeWeight { k, mode } => StepRule::SlopeWeight { k, mode },
+            DtwRule::MaxRun(l) => StepRule::MaxRun(RunLimits::uniform(l, n, m)),
+        }
+    }
+}
+
+/// How every pair of a batch is aligned.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Method {
+    /// Exact windowed DTW: the full matrix, or the slanted band of the given radius.
+    Dtw {
+        /// Band radius (`None` = full matrix).
+        band: Option<usize>,
+        /// The step rule.
+        rule: DtwRule,
+    },
+    /// [`fastdtw`] with the given radius.
+    FastDtw {
+        /// Search radius.
+        radius: usize,
+    },
+    /// [`adaptive_dtw`] with the given parameters.
+    Adaptive(AdaptiveParams),
+}
+
+impl Method {
+    /// Aligns one pair.
+    pub fn align(&self, x: ArrayView2<f64>, y: ArrayView2<f64>) -> Result<Alignment> {
+        match self {
+            Method::Dtw { band, rule } => {
+                validate_pair(x, y)?;
+                let (n, m) = (x.nrows(), y.nrows());
+                let window = match band {
+                    Some(radius) => Window::band(n, m, *radius)?,
+                    None => Window::full(n, m),
+                };
+                dtw(x, y, &window, &rule.for_size(n, m))
+            }
+            Method::FastDtw { radius } => fastdtw(x, y, *radius),
+            Method::Adaptive(params) => adaptive_dtw(x, y, params),
+        }
+    }
+}
+
+/// Aligns every pair `(x, y)` of `pairs` with `method`, in parallel across pairs.
+///
+/// `threads = None` uses rayon's global pool (one thread per core), `Some(1)` runs serially on the calling
+/// thread and `Some(k)` a local pool of `k` threads. Each pair is solved by the same deterministic code
+/// whatever the thread count, so the results are identical for any `threads`. The outer `Result` fails only
+/// for `threads = Some(0)` or when the pool cannot be built; each pair gets its own `Result`, so one bad pair
+/// does not hide the others.
+///
+/// ```
+/// use ndarray::Array2;
+/// use stylewarp::batch::{align_batch, Method};
+/// let a = Array2::from_shape_fn((80, 2), |(i, k)| (i as f64 * 0.1 + k as f64).sin());
+/// let b = Array2::from_shape_fn((70, 2), |(i, k)| (i as f64 * 0.11 + k as f64).sin());
+/// let pairs = vec![(a.view(), b.view()), (b.view(), a.view())];
+/// let parallel = align_batch(&pairs, &Method::FastDtw { radius: 2 }, None).unwrap();
+/// let serial = align_batch(&pairs, &Method::FastDtw { radius: 2 }, Some(1)).unwrap();
+/// assert_eq!(parallel, serial);
+/// ```
+pub fn align_batch(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    method: &Method,
+    threads: Option<usize>,
+) -> Result<Vec<Result<Alignment>>> {
+    let align = |&(x, y): &(ArrayView2<f64>, ArrayView2<f64>)| method.align(x, y);
+    match threads {
+        Some(0) => Err(StylewarpError::InvalidParameter {
+            name: "threads",
+            reason: "must be at least 1 (or None for one thread per core)".to_string(),
+        }),
+        Some(1) => Ok(pairs.iter().map(align).collect()),
+        None => Ok(pairs.par_iter().map(align).collect()),
+        Some(k) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .map_err(|e| StylewarpError::InvalidParameter {
+                    name: "threads",
+                    reason: format!("cannot start {k} threads: {e}"),
+                })?;
+            Ok(pool.install(|| pairs.par_iter().map(align).collect()))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+
+    #[test]
+    fn every_thread_count_gives_the_single_call_results() {
+        let series: Vec<Array2<f64>> = (0..5)
+            .map(|s| {
+                Array2::from_shape_fn((40 + 7 * s, 2), |(i, k)| {
+                    (i as f64 * (0.1 + 0.01 * s as f64) + k as f64).sin()
+                })
+            })
+            .collect();
+        let pairs: Vec<_> = (0..5)
+            .map(|s| (series[s].view(), series[(s + 1) % 5].view()))
+            .collect();
+        for method in [
+            Method::Dtw {
+                band: None,
+                rule: DtwRule::MaxRun(3),
+            },
+            Method::FastDtw { radius: 1 },
+            Method::Adaptive(AdaptiveParams::default().radius(3)),
+        ] {
+            let single: Vec<_> = pairs.iter().map(|&(x, y)| method.align(x, y)).collect();
+            for threads in [None, Some(1), Some(2), Some(3)] {
+                assert_eq!(
+                    align_batch(&pairs, &method, threads).unwrap(),
+                    single,
+                    "{method:?} {threads:?}"
+                );
+            }
+        }
+        assert!(align_batch(&pairs, &Method::FastDtw { radius: 1 }, Some(0)).is_err());
+    }
+
+    #[test]
+    fn a_bad_pair_fails_alone() {
+        let good = Array2::from_shape_fn((20, 1), |(i, _)| i as f64);
+        let bad = Array2::from_elem((20, 1), f64::NAN);
+        let out = align_batch(
+            &[(good.view(), good.view()), (good.view(), bad.view())],
+            &Method::FastDtw { radius: 1 },
+            Some(2),
+        )
+        .unwrap();
+        assert!(out[0].is_ok());
+        assert!(matches!(
+            out[1],
+            Err(StylewarpError::NonFinite { what: "y", .. })
+        ));
+    }
+}

@@ -1,0 +1,148 @@
+//! Style compensation: removing the amplitude and slow-offset differences between two takes that mislead the
+//! alignment, given a current path.
+//!
+//! A style changes *how much* a pose deviates from the mean (gain) and adds slow drifts (offset) on top of the
+//! timing change. Distances between differently-styled frames then favour the wrong matches. Given a path,
+//! every frame `j` of `y` has a matched frame of `x`, `xm[j]` = mean of `x[i]` over the path cells `(i, j)`.
+//! Per feature column `c` a least-squares gain `g_c = Σ_j xm[j,c]·y[j,c] / Σ_j xm[j,c]²` (clipped to
+//! [`GAIN_RANGE`], 1 when the denominator is ~0) and the residual `r = y − g·xm` are computed; the offset is
+//! `r` smoothed along the frames by a Gaussian of `sigma` frames (as `scipy.ndimage.gaussian_filter1d` with
+//! `mode="nearest"`, `truncate=4`), so only slow drifts are removed and the fast detail that carries timing
+//! stays. The compensated series is `y' = (y − offset) / g`, which looks like `x` in amplitude and drift.
+
+use ndarray::{Array1, Array2, ArrayView2, Axis};
+
+/// Gains are clipped to this range: a style does not scale a motion by more than a factor of two.
+pub const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
+
+/// `y` compensated towards `x` along `path` (a warping path of `x` × `y`); see the [module docs](self).
+///
+/// ```
+/// use ndarray::Array2;
+/// use stylewarp::multilevel::compensate;
+/// let x = Array2::from_shape_fn((50, 1), |(i, _)| (i as f64 * 0.3).sin());
+/// let y = x.mapv(|v| 1.5 * v + 0.2);
+/// let path: Vec<(usize, usize)> = (0..50).map(|i| (i, i)).collect();
+/// let yc = compensate(x.view(), y.view(), &path, 8.0);
+/// assert!((&yc - &x).iter().all(|d| d.abs() < 0.05));
+/// ```
+pub fn compensate(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    path: &[(usize, usize)],
+    sigma: f64,
+) -> Array2<f64> {
+    let (m, d) = y.dim();
+    let mut matched = Array2::<f64>::zeros((m, d));
+    let mut count = vec![0usize; m];
+    for &(i, j) in path {
+        matched.row_mut(j).zip_mut_with(&x.row(i), |a, &b| *a += b);
+        count[j] += 1;
+    }
+    for (mut row, &k) in matched.axis_iter_mut(Axis(0)).zip(&count) {
+        row /= k.max(1) as f64;
+    }
+    let gains: Array1<f64> = (0..d)
+        .map(|c| {
+            let (xm, yc) = (matched.column(c), y.column(c));
+            let num = xm.dot(&yc);
+            let den = xm.dot(&xm);
+            if den <= 1e-12 * (1.0 + yc.dot(&yc)) {
+                1.0
+            } else {
+                (num / den).clamp(GAIN_RANGE.0, GAIN_RANGE.1)
+            }
+        })
+        .collect();
+    let mut out = y.to_owned();
+    for c in 0..d {
+        let residual: Vec<f64> = (0..m)
+            .map(|j| y[[j, c]] - gains[c] * matched[[j, c]])
+            .collect();
+        let offset = gaussian_smooth(&residual, sigma);
+        for j in 0..m {
+            out[[j, c]] = (y[[j, c]] - offset[j]) / gains[c];
+        }
+    }
+    out
+}
+
+/// Gaussian smoothing with `scipy.ndimage.gaussian_filter1d(v, sigma, mode="nearest", truncate=4.0)`
+/// semantics: kernel radius `⌊4σ + 0.5⌋`, normalised weights, edges extended with the end values.
+pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
+    let radius = (4.0 * sigma + 0.5) as usize;
+    let weights: Vec<f64> = (0..=2 * radius)
+        .map(|k| {
+            let t = k as f64 - radius as f64;
+            (-0.5 * t * t / (sigma * sigma)).exp()
+        })
+        .collect();
+    let total: f64 = weights.iter().sum();
+    let last = v.len() - 1;
+    (0..v.len())
+        .map(|j| {
+            weights
+                .iter()
+                .enumerate()
+                .map(|(k, w)| w * v[(j + k).saturating_sub(radius).min(last)])
+                .sum::<f64>()
+                / total
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_matches_scipy_reference_values() {
+        // scipy.ndimage.gaussian_filter1d(v, sigma, mode="nearest") for two sigmas (values from scipy 1.x).
+        let v = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 5.0, 1.0, 2.0];
+        let cases: [(f64, &[f64]); 2] = [
+            (
+                1.0,
+                &[
+                    0.05399113, 0.24197145, 0.39961262, 0.26479991, 0.34677523, 1.50707319,
+                    3.4974925,
+                ],
+            ),
+            (
+                2.5,
+                &[
+                    0.16633965, 0.27309047, 0.42977696, 0.65000846, 0.93163742, 1.24415082,
+                    1.53538056, 1.75815456, 1.89524702,
+                ],
+            ),
+        ];
+        for (sigma, expected) in cases {
+            let input = &v[..expected.len()];
+            let got = gaussian_smooth(input, sigma);
+            for (g, e) in got.iter().zip(expected) {
+                assert!((g - e).abs() < 1e-7, "sigma={sigma}: {got:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn gain_is_clipped_and_zero_columns_keep_unit_gain() {
+        let x = Array2::from_shape_fn(
+            (40, 2),
+            |(i, c)| if c == 0 { (i as f64 * 0.4).sin() } else { 0.0 },
+        );
+        let y = Array2::from_shape_fn((40, 2), |(i, c)| {
+            if c == 0 {
+                5.0 * (i as f64 * 0.4).sin()
+            } else {
+                0.3
+            }
+        });
+        let path: Vec<(usize, usize)> = (0..40).map(|i| (i, i)).collect();
+        let yc = compensate(x.view(), y.view(), &path, 4.0);
+        // Gain 5 clipped to 2: the compensated column is 2.5 × x (the residual 3·x is fast, barely smoothed away).
+        let ratio = yc[[10, 0]] / x[[10, 0]];
+        assert!(ratio > 2.0 && ratio < 3.0, "{ratio}");
+        // Column of zeros in x: gain 1, the constant offset 0.3 is removed entirely.
+        assert!(yc.column(1).iter().all(|v| v.abs() < 1e-12));
+    }
+}

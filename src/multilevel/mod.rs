@@ -1,0 +1,54 @@
+//! Multi-level alignment: FastDTW and the paper's Adaptive DTW, built from small pieces.
+//!
+//! * [`coarsen`] — halving a series (pairs averaged, odd tail kept);
+//! * [`project_path`], [`path_ranges`], [`expand`] — from a coarse path to the next level's window
+//!   (Salvador & Chan's block projection with diagonal connectors, grown by the radius);
+//! * [`slope_run_limits`] — per-row/per-column run limits from a coarse path's local slope;
+//! * [`compensate`] — per-feature gain and slow-offset compensation of one take towards the other along a path;
+//! * [`fastdtw`] and [`adaptive_dtw`] — the recursions themselves, every level refined by the exact windowed
+//!   engine of [`crate::dtw`].
+//!
+//! All of it runs in O((n + m) · radius) time and memory: windows are per-row column ranges and no n × m
+//! structure is ever allocated.
+
+mod adaptive;
+mod coarsen;
+mod compensation;
+mod fastdtw;
+mod levels;
+mod projection;
+mod slope_limits;
+
+use ndarray::ArrayView2;
+
+pub use adaptive::{adaptive_dtw, AdaptiveParams, Schedule};
+pub use coarsen::coarsen;
+pub use compensation::{compensate, gaussian_smooth, GAIN_RANGE};
+pub use fastdtw::fastdtw;
+pub use projection::{expand, path_ranges, project_path, Ranges};
+pub use slope_limits::slope_run_limits;
+
+use crate::{Result, StylewarpError};
+
+/// Rejects empty or non-finite series and differing feature dimensions before any coarsening.
+pub(crate) fn validate_pair(x: ArrayView2<f64>, y: ArrayView2<f64>) -> Result<()> {
+    for (a, what) in [(x, "x"), (y, "y")] {
+        if a.is_empty() {
+            return Err(StylewarpError::EmptyInput { what });
+        }
+        if let Some(((row, col), _)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
+            return Err(StylewarpError::NonFinite { what, row, col });
+        }
+    }
+    if x.ncols() != y.ncols() {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "x has {} features per frame but y has {}; both series must live in the same feature space",
+            x.ncols(),
+            y.ncols()
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

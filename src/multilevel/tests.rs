@@ -1,0 +1,87 @@
+//! End-to-end properties of the recursions against the exact engine.
+
+use ndarray::Array2;
+
+use super::*;
+use crate::dtw::{dtw, dtw_full, RunLimits, StepRule};
+use crate::window::Window;
+
+/// Smooth pseudo-random d-dimensional series: sums of sines with seed-dependent frequencies.
+fn smooth(n: usize, d: usize, seed: u64, speed: f64) -> Array2<f64> {
+    Array2::from_shape_fn((n, d), |(i, k)| {
+        let f = 0.05 + 0.03 * ((seed * 7 + k as u64 * 3) % 5) as f64;
+        (i as f64 * speed * f + k as f64).sin()
+            + 0.5 * (i as f64 * speed * f * 2.3 + seed as f64).cos()
+    })
+}
+
+#[test]
+fn fastdtw_is_an_upper_bound_and_exact_with_a_covering_radius() {
+    for (n, m, radius) in [(61, 47, 1), (40, 40, 0), (33, 75, 3), (101, 99, 10)] {
+        let (x, y) = (smooth(n, 3, 1, 1.0), smooth(m, 3, 2, 1.2));
+        let exact = dtw_full(x.view(), y.view()).unwrap();
+        let fast = fastdtw(x.view(), y.view(), radius).unwrap();
+        assert!(fast.cost >= exact.cost - 1e-9, "n={n} m={m} r={radius}");
+        let covering = fastdtw(x.view(), y.view(), n.min(m)).unwrap();
+        assert!((covering.cost - exact.cost).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn adaptive_runs_equal_exact_max_run_when_the_window_covers_the_matrix() {
+    // 25 × 23 with radius 20: one refinement level (13 × 12 is the base case) whose window is the full matrix;
+    // the series have a tempo ratio near 1, so every slope-derived limit equals max_run = 2.
+    let (x, y) = (smooth(25, 2, 3, 1.0), smooth(23, 2, 3, 1.08));
+    let params = AdaptiveParams::default().radius(20).compensation_passes(0);
+    let adaptive = adaptive_dtw(x.view(), y.view(), &params).unwrap();
+    let coarse = fastdtw(coarsen(x.view()).view(), coarsen(y.view()).view(), 20).unwrap();
+    let limits = slope_run_limits(&coarse.path, 25, 23, 2);
+    assert!(
+        limits
+            .horizontal
+            .iter()
+            .chain(&limits.vertical)
+            .all(|&l| l == 2),
+        "{limits:?}"
+    );
+    let exact = dtw(
+        x.view(),
+        y.view(),
+        &Window::full(25, 23),
+        &StepRule::MaxRun(RunLimits::uniform(2, 25, 23)),
+    );
+    assert!((adaptive.cost - exact.unwrap().cost).abs() < 1e-9);
+}
+
+#[test]
+fn adaptive_stays_feasible_on_steep_tempo() {
+    // 200 frames against 40: a ratio of 5 that max_run = 2 alone cannot absorb.
+    let (x, y) = (smooth(200, 2, 4, 0.2), smooth(40, 2, 4, 1.0));
+    assert!(dtw(
+        x.view(),
+        y.view(),
+        &Window::full(200, 40),
+        &StepRule::MaxRun(RunLimits::uniform(2, 200, 40))
+    )
+    .is_err());
+    let a = adaptive_dtw(x.view(), y.view(), &AdaptiveParams::default().radius(2)).unwrap();
+    assert_eq!(a.path.last(), Some(&(199, 39)));
+    let exact = dtw_full(x.view(), y.view()).unwrap();
+    assert!(a.distance >= exact.cost - 1e-9);
+}
+
+#[test]
+fn bad_inputs_are_rejected_before_coarsening() {
+    let x = smooth(10, 2, 1, 1.0);
+    let mut bad = x.clone();
+    bad[[3, 1]] = f64::NAN;
+    let err = fastdtw(x.view(), bad.view(), 1).unwrap_err().to_string();
+    assert!(err.contains("row 3, column 1"), "{err}");
+    let narrow = smooth(10, 3, 1, 1.0);
+    assert!(adaptive_dtw(x.view(), narrow.view(), &AdaptiveParams::default()).is_err());
+    let empty = Array2::<f64>::zeros((0, 2));
+    assert!(fastdtw(empty.view(), x.view(), 1)
+        .unwrap_err()
+        .to_string()
+        .contains("x is empty"));
+}
