@@ -78,16 +78,15 @@ pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
         })
         .collect();
     let total: f64 = weights.iter().sum();
-    let last = v.len() - 1;
-    (0..v.len())
-        .map(|j| {
-            weights
-                .iter()
-                .enumerate()
-                .map(|(k, w)| w * v[(j + k).saturating_sub(radius).min(last)])
-                .sum::<f64>()
-                / total
-        })
+    // Edge-extended copy ("nearest" mode), so the convolution below is a plain sliding dot product.
+    let (first, last) = (v[0], v[v.len() - 1]);
+    let padded: Vec<f64> = std::iter::repeat_n(first, radius)
+        .chain(v.iter().copied())
+        .chain(std::iter::repeat_n(last, radius))
+        .collect();
+    padded
+        .windows(2 * radius + 1)
+        .map(|w| w.iter().zip(&weights).map(|(a, b)| a * b).sum::<f64>() / total)
         .collect()
 }
 
