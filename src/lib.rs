@@ -9,12 +9,16 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod dtw;
 pub mod error;
+pub mod multilevel;
 pub mod window;
 
+pub use batch::{align_batch, DtwRule, Method};
 pub use dtw::{dtw, dtw_band, dtw_full, Alignment, RunLimits, SlopeMode, StepRule};
 pub use error::{Result, StylewarpError};
+pub use multilevel::{adaptive_dtw, fastdtw, AdaptiveParams, Schedule};
 pub use window::Window;
 
 #[cfg(feature = "python")]

@@ -12,11 +12,15 @@ from stylewarp._core import (
 )
 from stylewarp._core import __version__ as __version__
 from stylewarp._dtw import dtw
+from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 
 __all__ = [
     "Alignment",
     "InfeasibleAlignmentError",
     "InvalidInputError",
     "StylewarpError",
+    "adaptive_dtw",
+    "align_batch",
     "dtw",
+    "fastdtw",
 ]

@@ -4,7 +4,7 @@ use ndarray::{ArrayView2, Zip};
 
 use super::compensation::compensate;
 use super::levels::{dtw_relaxing_runs, is_base_case, refinement_levels, solve, LevelRules};
-use super::projection::{expand, path_ranges};
+use super::projection::{expand_cross, path_ranges};
 use super::slope_limits::slope_run_limits;
 use super::validate_pair;
 use crate::dtw::{Alignment, SlopeMode, StepRule};
@@ -187,7 +187,8 @@ impl AdaptiveParams {
 /// 2. **Compensation** (`params.compensation_passes` times): `y` is compensated towards `x` along the current
 ///    path (per-feature gain and slow offset, [`super::compensate`]) and `x` is re-aligned with the compensated
 ///    series. For speed, a pass does not redo the hierarchy: it refines at the finest level inside the previous
-///    path grown by `radius`, under the finest level's rule of the schedule, derived from the previous path
+///    path grown by `radius` frames along each axis ([`super::expand_cross`]), under the finest level's rule of
+///    the schedule, derived from the previous path
 ///    (coarsened by halving its indices) — the slope-adaptive limits, or the paper's finest weight.
 ///
 /// `cost` is the DP objective of the final pass (after compensation, on the compensated `y`); `distance` is
@@ -225,7 +226,8 @@ pub fn adaptive_dtw(
     Ok(alignment)
 }
 
-/// One refinement at full resolution inside `previous` grown by the radius, under the schedule's finest rule.
+/// One refinement at full resolution inside `previous` grown by the radius along each axis, under the
+/// schedule's finest rule.
 fn refine_finest(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -237,7 +239,7 @@ fn refine_finest(
     if is_base_case(n, m, params.radius) {
         return dtw_relaxing_runs(x, y, &Window::full(n, m), schedule.base(n, m));
     }
-    let window = expand(&path_ranges(previous, n), params.radius, m)?;
+    let window = expand_cross(&path_ranges(previous, n), params.radius, m)?;
     let rule = schedule.refine(
         refinement_levels(n, m, params.radius),
         &halve_path(previous),

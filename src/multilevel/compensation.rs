@@ -84,10 +84,15 @@ pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
         .chain(v.iter().copied())
         .chain(std::iter::repeat_n(last, radius))
         .collect();
-    padded
-        .windows(2 * radius + 1)
-        .map(|w| w.iter().zip(&weights).map(|(a, b)| a * b).sum::<f64>() / total)
-        .collect()
+    // One axpy pass per tap (vectorises), instead of one dot product per output frame.
+    let mut out = vec![0.0; v.len()];
+    for (k, w) in weights.iter().enumerate() {
+        let w = w / total;
+        out.iter_mut()
+            .zip(&padded[k..k + v.len()])
+            .for_each(|(o, p)| *o += w * p);
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,8 +1,8 @@
 //! Multi-level alignment: FastDTW and the paper's Adaptive DTW, built from small pieces.
 //!
 //! * [`coarsen`] — halving a series (pairs averaged, odd tail kept);
-//! * [`project_path`], [`path_ranges`], [`expand`] — from a coarse path to the next level's window
-//!   (Salvador & Chan's block projection with diagonal connectors, grown by the radius);
+//! * [`project_path`], [`path_ranges`], [`expand`], [`expand_cross`] — from a coarse path to the next level's
+//!   window (Salvador & Chan's block projection with diagonal connectors, grown by the radius);
 //! * [`slope_run_limits`] — per-row/per-column run limits from a coarse path's local slope;
 //! * [`compensate`] — per-feature gain and slow-offset compensation of one take towards the other along a path;
 //! * [`fastdtw`] and [`adaptive_dtw`] — the recursions themselves, every level refined by the exact windowed
@@ -25,7 +25,7 @@ pub use adaptive::{adaptive_dtw, AdaptiveParams, Schedule};
 pub use coarsen::coarsen;
 pub use compensation::{compensate, gaussian_smooth, GAIN_RANGE};
 pub use fastdtw::fastdtw;
-pub use projection::{expand, path_ranges, project_path, Ranges};
+pub use projection::{expand, expand_cross, path_ranges, project_path, Ranges};
 pub use slope_limits::slope_run_limits;
 
 use crate::{Result, StylewarpError};

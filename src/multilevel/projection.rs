@@ -107,6 +107,36 @@ pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
     Window::from_ranges(lo, hi, m)
 }
 
+/// Grows `ranges` (over `m` columns) by `radius` cells along each axis separately — the union of the set
+/// shifted by up to `radius` rows and of the set shifted by up to `radius` columns (a Minkowski sum with a
+/// cross instead of a square) — and returns it as a [`Window`].
+///
+/// Around a path of slope `s` this holds about `2·radius·max(1, s)` cells per row instead of the
+/// `2·radius·(1 + s)` of [`expand`]: the compensation passes of Adaptive DTW, which only re-refine an already
+/// full-resolution path, use it. Row `i` is `min(lo[i − radius], lo[i] − radius) ..= max(hi[i + radius],
+/// hi[i] + radius)`; the input must be monotone and connected, as for [`expand`].
+///
+/// ```
+/// use stylewarp::multilevel::{expand_cross, path_ranges};
+/// let path = [(0, 0), (1, 1), (2, 2), (3, 3), (4, 4)];
+/// let w = expand_cross(&path_ranges(&path, 5), 1, 5).unwrap();
+/// assert_eq!((w.lo(), w.hi()), (&[0, 0, 1, 2, 3][..], &[1, 2, 3, 4, 4][..]));
+/// ```
+pub fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
+    let n = ranges.lo.len();
+    let lo = (0..n)
+        .map(|i| ranges.lo[i.saturating_sub(radius)].min(ranges.lo[i].saturating_sub(radius)))
+        .collect();
+    let hi = (0..n)
+        .map(|i| {
+            ranges.hi[(i + radius).min(n - 1)]
+                .max(ranges.hi[i] + radius)
+                .min(m - 1)
+        })
+        .collect();
+    Window::from_ranges(lo, hi, m)
+}
+
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)] // the brute-force references index cells the plain way
 mod tests {
@@ -218,6 +248,37 @@ mod tests {
                     assert_eq!(
                         window.contains(i, j),
                         inside,
+                        "n={n} m={m} r={radius} cell ({i},{j})"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cross_expansion_is_the_union_of_row_and_column_shifts() {
+        for (n, m, seed, radius) in [
+            (20usize, 11usize, 9, 2),
+            (13, 30, 3, 4),
+            (25, 25, 5, 0),
+            (9, 9, 1, 20),
+        ] {
+            let path = some_path(n, m, seed);
+            let window = expand_cross(&path_ranges(&path, n), radius, m).unwrap();
+            let mut cells = vec![vec![false; m]; n];
+            for &(i, j) in &path {
+                for r in i.saturating_sub(radius)..(i + radius + 1).min(n) {
+                    cells[r][j] = true;
+                }
+                for c in j.saturating_sub(radius)..(j + radius + 1).min(m) {
+                    cells[i][c] = true;
+                }
+            }
+            for i in 0..n {
+                for j in 0..m {
+                    assert_eq!(
+                        window.contains(i, j),
+                        cells[i][j],
                         "n={n} m={m} r={radius} cell ({i},{j})"
                     );
                 }

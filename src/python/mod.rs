@@ -5,12 +5,14 @@ use pyo3::prelude::*;
 
 mod dtw;
 mod errors;
+mod multilevel;
 
 /// The `stylewarp._core` module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     dtw::register(m)?;
+    multilevel::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
