@@ -1,0 +1,135 @@
+"""Speed of the multi-level aligners, as same-run ratios (DESIGN.md "Performance", issue 5 section 4).
+
+Run: ``python benches/bench_multilevel.py`` (after ``maturin develop --release``). Series: smooth random 4-D
+signals; the second of each pair is a known warp of the first (local speed 0.6–1.6), scaled by 1.25, plus
+noise.
+
+* our ``fastdtw(radius=10)`` vs PyPI ``fastdtw.fastdtw(x, y, radius=10, dist=2)`` at 7000 frames
+  (target ≥ 300×; PyPI is run once, it takes seconds);
+* ``adaptive_dtw`` (defaults) vs our ``fastdtw(10)`` (target ≤ 4×);
+* linearity: ``adaptive_dtw`` at 28000 vs 7000 frames (target ≤ 5.5× the time for 4× the frames);
+* ``align_batch`` of 16 pairs (1000 frames), ``threads=None`` vs ``threads=1`` (target ≥ 0.75 × cores);
+* peak memory of ``adaptive_dtw`` at 100 000 frames: in a fresh subprocess that has loaded the inputs, the
+  peak-RSS counter is reset (``/proc/self/clear_refs``, Linux) and the growth of ``VmHWM`` over ``VmRSS``
+  during the call is reported (the path's numpy array included; the interpreter and inputs not).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import stylewarp
+from scipy.ndimage import gaussian_filter1d
+
+
+def smooth_signal(n: int, seed: int, d: int = 4) -> np.ndarray:
+    """White noise low-passed by a Gaussian of 15 frames, normalised to unit variance per feature."""
+    noise = np.random.default_rng(seed).standard_normal((n, d))
+    signal = gaussian_filter1d(noise, 15.0, axis=0, mode="nearest")
+    return signal / signal.std(axis=0)
+
+
+def warped_pair(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed + 1000)
+    x = smooth_signal(n, seed)
+    m = int(n * 0.85)
+    speed = 1.1 + 0.5 * np.sin(np.linspace(0, 8, m) + rng.uniform(0, 6))
+    tau = np.cumsum(speed)
+    tau = (tau - tau[0]) / (tau[-1] - tau[0]) * (n - 1)
+    grid = np.arange(n)
+    y = 1.25 * np.stack([np.interp(tau, grid, x[:, c]) for c in range(x.shape[1])], axis=1)
+    return x, y + 0.02 * rng.standard_normal(y.shape)
+
+
+def best_time(func, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+MEMORY_CHILD = """
+import sys, numpy as np, stylewarp
+
+def status_kb(field):
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith(field + ":"))
+
+x, y = np.load(sys.argv[1]), np.load(sys.argv[2])
+with open("/proc/self/clear_refs", "w") as f:
+    f.write("5")  # reset the peak-RSS counter (VmHWM) to the current RSS
+before = status_kb("VmRSS")
+a = stylewarp.adaptive_dtw(x, y)
+print((status_kb("VmHWM") - before) / 1024.0, len(a.path))
+"""
+
+
+def peak_memory_mb(n: int, workdir: str) -> tuple[float, int]:
+    """Peak-RSS growth (MB) of one adaptive_dtw call on n frames in a fresh interpreter (inputs excluded)."""
+    x, y = warped_pair(n, 7)
+    paths = [os.path.join(workdir, name) for name in ("x.npy", "y.npy")]
+    np.save(paths[0], x)
+    np.save(paths[1], y)
+    command = [sys.executable, "-c", MEMORY_CHILD, *paths]
+    out = subprocess.run(command, capture_output=True, text=True, check=True)
+    growth, k = out.stdout.split()
+    return float(growth), int(k)
+
+
+def main() -> None:
+    import fastdtw as pypi_fastdtw
+
+    rows: list[tuple[str, str, str, str]] = []
+    x, y = warped_pair(7000, 1)
+
+    ours_fast = best_time(lambda: stylewarp.fastdtw(x, y, radius=10), 15)
+    pypi = best_time(lambda: pypi_fastdtw.fastdtw(x, y, radius=10, dist=2), 1)
+    rows.append(
+        ("fastdtw r=10, 7000×5950×4", f"{ours_fast * 1e3:.2f} ms", f"PyPI fastdtw {pypi:.2f} s",
+         f"{pypi / ours_fast:.0f}× faster (target ≥ 300×)")
+    )
+
+    adaptive = best_time(lambda: stylewarp.adaptive_dtw(x, y), 15)
+    rows.append(
+        ("adaptive_dtw (defaults), 7000", f"{adaptive * 1e3:.2f} ms", f"fastdtw(10) {ours_fast * 1e3:.2f} ms",
+         f"{adaptive / ours_fast:.2f}× (target ≤ 4×)")
+    )
+
+    x4, y4 = warped_pair(28000, 2)
+    adaptive4 = best_time(lambda: stylewarp.adaptive_dtw(x4, y4), 5)
+    x1, y1 = warped_pair(7000, 2)
+    adaptive1 = best_time(lambda: stylewarp.adaptive_dtw(x1, y1), 15)
+    rows.append(("adaptive_dtw 28000 vs 7000", f"{adaptive4 * 1e3:.2f} ms", f"{adaptive1 * 1e3:.2f} ms",
+                 f"{adaptive4 / adaptive1:.2f}× time for 4× frames (target ≤ 5.5×)"))
+
+    pairs = [warped_pair(1000, 10 + k) for k in range(16)]
+    xs, ys = [p[0] for p in pairs], [p[1] for p in pairs]
+    serial = best_time(lambda: stylewarp.align_batch(xs, ys, threads=1), 5)
+    parallel = best_time(lambda: stylewarp.align_batch(xs, ys, threads=None), 5)
+    cores = os.cpu_count() or 1
+    rows.append(
+        ("align_batch 16 × 1000 frames", f"{parallel * 1e3:.2f} ms (all)", f"{serial * 1e3:.2f} ms (1)",
+         f"{serial / parallel:.2f}× on {cores} cores = {serial / parallel / cores:.2f}×cores (target ≥ 0.75)")
+    )
+
+    with tempfile.TemporaryDirectory() as workdir:
+        memory, k = peak_memory_mb(100_000, workdir)
+    rows.append(("adaptive_dtw 100000×85000×4 peak", f"{memory:.1f} MB", "VmHWM growth, subprocess",
+                 f"path of {k} cells"))
+
+    widths = [max(len(r[c]) for r in rows) for c in range(4)]
+    header = ("workload", "ours", "peer", "ratio")
+    widths = [max(w, len(h)) for w, h in zip(widths, header)]
+    for row in (header, *rows):
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)))
+
+
+if __name__ == "__main__":
+    main()
