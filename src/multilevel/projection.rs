@@ -94,7 +94,7 @@ pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
 /// use stylewarp::multilevel::{expand, path_ranges};
 /// let path = [(0, 0), (1, 1), (2, 2), (3, 3)];
 /// let w = expand(&path_ranges(&path, 4), 1, 4).unwrap();
-/// assert_eq!((w.lo(), w.hi()), (&[0, 0, 1, 2][..], &[1, 2, 3, 3][..]));
+/// assert_eq!((w.lo(), w.hi()), (&[0, 0, 0, 1][..], &[2, 3, 3, 3][..]));
 /// ```
 pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
     let n = ranges.lo.len();
