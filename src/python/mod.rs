@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod dtw;
 mod errors;
 mod linearize;
+mod multilevel;
 mod table;
 
 /// The `stylewarp._core` module.
@@ -15,6 +16,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     linearize::register(m)?;
     table::register(m)?;
     dtw::register(m)?;
+    multilevel::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
