@@ -13,8 +13,10 @@ from stylewarp._core import (
     linearize,
 )
 from stylewarp._core import __version__ as __version__
+from stylewarp.basis import EigenpostureBasis
 
 __all__ = [
+    "EigenpostureBasis",
     "InfeasibleAlignmentError",
     "InvalidInputError",
     "NotConvergedError",
