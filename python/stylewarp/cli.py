@@ -1,0 +1,310 @@
+"""The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles against a reference, run the ``demo``.
+
+Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
+or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
+``stylewarp: error: ...``, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.resources
+import json
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+__all__ = ["DEMO_REFERENCE", "DEMO_TAKES", "main"]
+
+#: The demo's reference take and the takes compared with it (files in the package's ``data`` folder).
+DEMO_REFERENCE = "dataset-1_bye_normal_001.bvh"
+DEMO_TAKES = ("dataset-1_bye_angry_001.bvh", "dataset-1_bye_old_001.bvh", "dataset-1_bye_tired_001.bvh")
+
+_PROG = "stylewarp"
+
+
+class UsageError(Exception):
+    """A bad command line (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (``stylewarp: error: ...``) and exit with status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Prints the problem and where to find help, on one line, and exits with status 2."""
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
+    return value
+
+
+# Which method takes which option (the CLI refuses an option the chosen method would ignore).
+_OPTION_METHODS = {"radius": ("adaptive", "fastdtw"), "max_run": ("adaptive", "dtw"), "band": ("dtw",)}
+
+
+def _add_method_options(parser: argparse.ArgumentParser) -> None:
+    from stylewarp.workflows import METHODS
+
+    group = parser.add_argument_group("alignment")
+    group.add_argument(
+        "--method", choices=METHODS, default="adaptive", help="alignment method (default: %(default)s)"
+    )
+    group.add_argument(
+        "--radius", type=_non_negative_int, help="window growth per level of adaptive / fastdtw (default: theirs)"
+    )
+    group.add_argument(
+        "--max-run", type=_positive_int, help="most consecutive holds or skips, for adaptive or dtw"
+    )
+    group.add_argument("--band", type=_non_negative_int, help="slanted band half-width in frames, for dtw")
+    group.add_argument(
+        "--components", type=_positive_int, default=4, help="eigenpostures of the basis (default: %(default)s)"
+    )
+
+
+def _method_params(args: argparse.Namespace) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for name, methods in _OPTION_METHODS.items():
+        value = getattr(args, name)
+        if value is None:
+            continue
+        if args.method not in methods:
+            flag = "--" + name.replace("_", "-")
+            raise UsageError(f"{flag} applies to --method {' or '.join(methods)}, not {args.method}")
+        params[name] = value
+    return params
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog=_PROG,
+        description="Time-align motion-capture takes of one gesture performed in different styles.",
+        epilog="Run 'stylewarp COMMAND --help' for the options of a command.",
+    )
+    from stylewarp import __version__
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    commands.required = True
+
+    align = commands.add_parser(
+        "align",
+        help="align one take to a reference and warp it onto the reference timeline",
+        description="Align OTHER to REF in the eigenposture space of REF and warp OTHER onto REF's timeline.",
+    )
+    align.add_argument("reference", metavar="REF", help="reference take (BVH)")
+    align.add_argument("other", metavar="OTHER", help="take to align (BVH, same skeleton)")
+    _add_method_options(align)
+    out = align.add_argument_group("output")
+    out.add_argument("--out", metavar="WARPED.bvh", help="write the warped take as BVH")
+    out.add_argument("--plot", metavar="FIG.png", help="write the paper's Fig. 3 (coordinates and path)")
+    out.add_argument("--poses", metavar="FIG.png", help="write the paper's Fig. 4 (poses at equal time steps)")
+    out.add_argument("--json", metavar="RESULT.json", help="write the result (statistics, path, time map)")
+
+    compare = commands.add_parser(
+        "compare",
+        help="align several takes to a reference and write a report, figures and warped takes",
+        description="Align every TAKE to REF on one basis (in parallel) and write DIR/report.md, "
+        "DIR/report.json, DIR/tempo.png, and per take DIR/<take>_fig3.png, DIR/<take>_poses.png and "
+        "DIR/<take>_warped.bvh.",
+    )
+    _add_compare_arguments(compare, takes=True)
+
+    demo = commands.add_parser(
+        "demo",
+        help="compare the sample takes shipped with stylewarp (bye: normal vs angry, old, tired)",
+        description="Run 'compare' on sample takes shipped inside the package (Bandai Namco Research Motion "
+        "Dataset, CC BY-NC 4.0) and print what was written.",
+    )
+    _add_compare_arguments(demo, takes=False)
+    return parser
+
+
+def _add_compare_arguments(parser: argparse.ArgumentParser, takes: bool) -> None:
+    if takes:
+        parser.add_argument("reference", metavar="REF", help="reference take (BVH)")
+        parser.add_argument("takes", metavar="TAKE", nargs="+", help="takes to compare (BVH, same skeleton)")
+        parser.add_argument("--out-dir", metavar="DIR", required=True, help="folder for the report and files")
+    else:
+        parser.add_argument(
+            "--out-dir", metavar="DIR", default="stylewarp-demo", help="output folder (default: ./%(default)s)"
+        )
+    _add_method_options(parser)
+    parser.add_argument("--threads", type=_positive_int, help="worker threads (default: all cores)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar and no listing of the files")
+
+
+# ---------------------------------------------------------------------------------------------- commands
+def _summary_line(result: Any) -> str:
+    tempo = result.tempo_statistics()
+    return (
+        f"cost {result.cost:.4g}, distance {result.distance:.4g}, longest run {result.longest_run}, "
+        f"non-diagonal steps {result.non_diagonal_share:.1%}, duration ratio {result.duration_ratio:.3f}, "
+        f"tempo {tempo['min']:.2f}-{tempo['max']:.2f} (mean {tempo['mean']:.2f})"
+    )
+
+
+def _write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+
+
+def _cmd_align(args: argparse.Namespace) -> int:
+    from stylewarp import align, write_bvh
+
+    params = _method_params(args)
+    result = align(args.reference, args.other, method=args.method, n_components=args.components, **params)
+    written = []
+    if args.out:
+        write_bvh(result.warped, args.out)
+        written.append(f"{args.out} (warped take, {len(result.warped)} frames)")
+    if args.plot:
+        result.plot(args.plot)
+        written.append(f"{args.plot} (Fig. 3)")
+    if args.poses:
+        result.plot_poses(args.poses)
+        written.append(f"{args.poses} (Fig. 4)")
+    if args.json:
+        _write_json(Path(args.json), result.to_dict())
+        written.append(f"{args.json} (result)")
+    print(
+        f"aligned {args.other} ({len(result.other)} frames) to {args.reference} ({len(result.reference)} frames) "
+        f"with {args.method}{_params_text(params)}"
+    )
+    print(_summary_line(result))
+    for line in written:
+        print(f"wrote {line}")
+    return 0
+
+
+def _params_text(params: dict[str, Any]) -> str:
+    return " (" + ", ".join(f"{k}={v}" for k, v in params.items()) + ")" if params else ""
+
+
+def _safe_name(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+def _run_compare(args: argparse.Namespace, reference: Any, takes: Sequence[Any]) -> list[Path]:
+    """Aligns, then writes the report, figures and warped takes into ``args.out_dir``; returns the files."""
+    from stylewarp import compare_styles, write_bvh
+    from stylewarp._progress import ProgressBar
+
+    params = _method_params(args)
+    out_dir = Path(args.out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
+    comparison = compare_styles(
+        reference,
+        list(takes),
+        method=args.method,
+        n_components=args.components,
+        threads=args.threads,
+        progress=not args.quiet and len(takes) > 1,
+        **params,
+    )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    def save(name: str, write: Any) -> None:
+        target = out_dir / name
+        write(target)
+        written.append(target)
+
+    save("report.md", lambda p: p.write_text(comparison.to_markdown(), encoding="utf-8"))
+    save("report.json", lambda p: p.write_text(comparison.to_json() + "\n", encoding="utf-8"))
+    save("tempo.png", comparison.plot)
+    bar = ProgressBar(len(comparison.alignments), "writing", enabled=not args.quiet and len(takes) > 1)
+    for k, (name, result) in enumerate(comparison.alignments.items()):
+        stem = _safe_name(name)
+        save(f"{stem}_fig3.png", result.plot)
+        save(f"{stem}_poses.png", result.plot_poses)
+        save(f"{stem}_warped.bvh", lambda p, r=result: write_bvh(r.warped, p))
+        bar.update(k + 1, name)
+    bar.close()
+    if not args.quiet:
+        for name, result in comparison.alignments.items():
+            print(f"{name}: {_summary_line(result)}")
+    return written
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    written = _run_compare(args, args.reference, args.takes)
+    if not args.quiet:
+        print(f"wrote {len(written)} files to {args.out_dir}: " + ", ".join(p.name for p in written))
+    return 0
+
+
+@contextlib.contextmanager
+def _demo_files() -> Iterator[tuple[Path, list[Path]]]:
+    """The demo takes as filesystem paths (extracted to a temporary folder if the package is zipped)."""
+    data = importlib.resources.files("stylewarp") / "data"
+    with contextlib.ExitStack() as stack:
+        reference = stack.enter_context(importlib.resources.as_file(data / DEMO_REFERENCE))
+        takes = [stack.enter_context(importlib.resources.as_file(data / name)) for name in DEMO_TAKES]
+        yield Path(reference), [Path(t) for t in takes]
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    with _demo_files() as (reference, takes):
+        if not args.quiet:
+            print(
+                f"demo: aligning {', '.join(t.stem for t in takes)} to {reference.stem} "
+                "(Bandai Namco Research Motion Dataset, CC BY-NC 4.0, (c) 2022 Bandai Namco Research Inc.)"
+            )
+        written = _run_compare(args, reference, takes)
+    if not args.quiet:
+        print(f"wrote {len(written)} files to {os.fspath(Path(args.out_dir).resolve())}:")
+        for p in written:
+            print(f"  {p.name}")
+    return 0
+
+
+_COMMANDS = {"align": _cmd_align, "compare": _cmd_compare, "demo": _cmd_demo}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit status (0 success, 1 bad data, 2 usage)."""
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return _COMMANDS[args.command](args)
+    except UsageError as exc:
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, OSError, ImportError) as exc:
+        print(f"{_PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{_PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.strerror and exc.filename:
+        text = f"{exc.filename}: {exc.strerror}"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

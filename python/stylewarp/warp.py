@@ -1,0 +1,175 @@
+"""From a warping path to a warped motion: the monotone time map, slerp/lerp resampling, tempo and path stats.
+
+A path pairs frames ``i`` of a *reference* take (column 0, ``n`` frames) with frames ``j`` of an *other* take
+(column 1, ``m`` frames). Everything here puts the other take on the reference's timeline.
+
+**Time map** (:func:`time_map_from_path`): for each reference frame ``i`` the fractional frame ``τ(i)`` of the
+other take it corresponds to. It is built in two steps:
+
+1. ``τ₀(i)`` = the mean of the ``j`` matched to ``i``. A run of horizontal steps (several other frames on one
+   reference frame) becomes its midpoint. ``τ₀`` is non-decreasing because the path is monotone, and two
+   neighbours are equal only inside a run of vertical steps (one other frame held over several reference frames).
+2. Each such plateau is collapsed to a single anchor at its centre (the mean ``i`` of the run, value ``j``) —
+   the symmetric counterpart of step 1 — and ``τ`` linearly interpolates the anchors. This makes ``τ``
+   *strictly* increasing wherever the path has information on both sides, so a warped motion glides through a
+   hold of the path instead of freezing and then jumping. Only reference frames before the first or after the
+   last anchor (a path that begins or ends with a hold) keep a constant value. ``τ`` is clipped to
+   ``[0, m - 1]``.
+
+**Tempo** (:func:`tempo_curve`): the local time-scale ``dτ/di`` converted to seconds (other take's seconds per
+reference second, so that its mean is close to the duration ratio ``len(other) / len(reference)``): above 1
+where the other take is slower than the reference (it needs longer for the same content), below 1 where it is
+faster. It is the central difference of ``τ`` smoothed by a Gaussian of ``sigma`` seconds (default 0.1 s, three
+frames at 30 fps; ``mode="nearest"`` at the ends), which removes the staircase left by the integer path while
+keeping changes of tempo that last a few tenths of a second.
+
+**Warping** (:func:`warp_motion`): rotations are slerped between the two frames bracketing ``τ(i)`` (shorter
+arc, per joint), local translations (position channels; ``Motion.positions``) linearly interpolated.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from stylewarp._quaternion import lerp_at, slerp_at
+
+__all__ = ["path_statistics", "tempo_curve", "time_map_from_path", "validate_path", "warp_motion"]
+
+
+def validate_path(path: Any, n: int | None = None, m: int | None = None) -> np.ndarray:
+    """The path as a ``(K, 2)`` int64 array after checking it is a warping path (starts at ``(0, 0)``, steps
+    ``(1, 0)``, ``(0, 1)``, ``(1, 1)``, ends at ``(n - 1, m - 1)`` when ``n`` and ``m`` are given).
+
+    Raises:
+        ValueError: naming the first violation.
+    """
+    arr = np.asarray(path)
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
+        raise ValueError(f"a warping path is a non-empty (K, 2) array of frame pairs; got shape {arr.shape}")
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"a warping path holds integer frame indices; got dtype {arr.dtype}")
+    arr = arr.astype(np.int64, copy=False)
+    if tuple(arr[0]) != (0, 0):
+        raise ValueError(f"a warping path starts at (0, 0); this one starts at {tuple(arr[0].tolist())}")
+    steps = np.diff(arr, axis=0)
+    bad = ~(((steps == 0) | (steps == 1)).all(axis=1) & (steps.sum(axis=1) > 0))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"step {k} of the path goes from {tuple(arr[k].tolist())} to {tuple(arr[k + 1].tolist())}; "
+            "only (1, 0), (0, 1) and (1, 1) steps are allowed"
+        )
+    end = (n - 1 if n is not None else int(arr[-1, 0]), m - 1 if m is not None else int(arr[-1, 1]))
+    if tuple(arr[-1].tolist()) != end:
+        raise ValueError(f"the path ends at {tuple(arr[-1].tolist())}, not at the last frame pair {end}")
+    return arr
+
+
+def time_map_from_path(path: Any, n: int | None = None, m: int | None = None) -> np.ndarray:
+    """For each of the ``n`` reference frames, the fractional frame of the other take, ``(n,)`` float64:
+    monotone (strictly increasing except at held ends), in ``[0, m - 1]``; see the module docs.
+
+    ``n`` and ``m`` default to the path's last cell plus one.
+    """
+    arr = validate_path(path, n, m)
+    n, m = int(arr[-1, 0]) + 1, int(arr[-1, 1]) + 1
+    counts = np.bincount(arr[:, 0], minlength=n)
+    mean_j = np.bincount(arr[:, 0], weights=arr[:, 1].astype(np.float64), minlength=n) / counts
+    # Plateaus of equal mean_j are exactly the vertical runs; collapse each to its centre.
+    starts = np.flatnonzero(np.concatenate(([True], np.diff(mean_j) != 0)))
+    ends = np.concatenate((starts[1:], [n])) - 1
+    anchor_i = (starts + ends) / 2.0
+    anchor_j = mean_j[starts]
+    tau = np.interp(np.arange(n, dtype=np.float64), anchor_i, anchor_j)
+    return np.clip(tau, 0.0, m - 1.0)
+
+
+def tempo_curve(
+    time_map: Any, sigma: float = 0.1, reference_frame_time: float = 1.0, other_frame_time: float = 1.0
+) -> np.ndarray:
+    """Smoothed local time-scale of the other take against the reference, ``(n,)``: seconds of the other take
+    per second of the reference (1.0 = same tempo, 2.0 = the other take is twice as slow there).
+
+    Args:
+        time_map: ``(n,)`` fractional frames of the other take per reference frame (:func:`time_map_from_path`).
+        sigma: standard deviation of the Gaussian smoothing in *seconds of the reference*; 0 disables it.
+        reference_frame_time, other_frame_time: seconds per frame of the two takes (default 1: frame units).
+    """
+    tau = np.asarray(time_map, dtype=np.float64)
+    if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
+        raise ValueError("time_map must be a non-empty 1-D array of finite fractional frames")
+    if not sigma >= 0 or reference_frame_time <= 0 or other_frame_time <= 0:
+        raise ValueError("sigma must be >= 0 seconds and frame times > 0 seconds")
+    if tau.size == 1:
+        return np.ones(1)
+    slope = np.gradient(tau) * (other_frame_time / reference_frame_time)
+    sigma_frames = sigma / reference_frame_time
+    if sigma_frames > 0:
+        from scipy.ndimage import gaussian_filter1d
+
+        slope = gaussian_filter1d(slope, sigma_frames, mode="nearest")
+    return slope
+
+
+def path_statistics(path: Any) -> dict[str, Any]:
+    """Counts of a path's steps and its holds and skips (plain Python numbers).
+
+    Keys: ``n_steps``, ``diagonal_steps``, ``vertical_steps`` (``(1, 0)``: the reference advances on one frame of
+    the other take, a *hold* of the other), ``horizontal_steps`` (``(0, 1)``: several frames of the other take on
+    one reference frame, a *skip* when warped), ``longest_hold`` and ``longest_skip`` (longest runs of
+    consecutive vertical / horizontal steps), ``longest_run`` (the larger of the two) and
+    ``non_diagonal_share`` (share of steps that are not ``(1, 1)``).
+    """
+    arr = validate_path(path)
+    steps = np.diff(arr, axis=0)
+    kind = np.where(steps.sum(axis=1) == 2, 0, np.where(steps[:, 0] == 1, 1, 2))
+    longest = {1: 0, 2: 0}
+    if kind.size:
+        starts = np.flatnonzero(np.concatenate(([True], np.diff(kind) != 0)))
+        lengths = np.diff(np.concatenate((starts, [kind.size])))
+        for k in (1, 2):
+            mine = kind[starts] == k
+            longest[k] = int(lengths[mine].max()) if mine.any() else 0
+    n_steps = int(kind.size)
+    return {
+        "n_steps": n_steps,
+        "diagonal_steps": int(np.sum(kind == 0)),
+        "vertical_steps": int(np.sum(kind == 1)),
+        "horizontal_steps": int(np.sum(kind == 2)),
+        "longest_hold": longest[1],
+        "longest_skip": longest[2],
+        "longest_run": max(longest.values()),
+        "non_diagonal_share": float(np.mean(kind != 0)) if n_steps else 0.0,
+    }
+
+
+def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> Any:
+    """The other take resampled at fractional frames: a :class:`stylewarp.Motion` with ``len(time_map)`` frames
+    and the other take's skeleton (joint names, parents, offsets, channels).
+
+    Frame ``i`` of the result holds, per joint, the slerp of the other take's rotations at frames ``⌊τ(i)⌋`` and
+    ``⌊τ(i)⌋ + 1`` (shorter arc) and the linear interpolation of its position channels. ``frame_time`` is the
+    result's seconds per frame (pass the reference's to put it on the reference timeline; default: the other
+    take's).
+
+    Raises:
+        ValueError: a time map that is not 1-D, empty, non-finite or outside ``[0, len(other) - 1]``.
+    """
+    tau = np.asarray(time_map, dtype=np.float64)
+    m = int(other.quaternions.shape[0])
+    if tau.ndim != 1 or tau.size == 0:
+        raise ValueError(f"time_map must be a non-empty 1-D array of fractional frames; got shape {tau.shape}")
+    if not np.all(np.isfinite(tau)):
+        raise ValueError("time_map contains NaN or inf; every entry must be a fractional frame of the other take")
+    if tau.min() < 0.0 or tau.max() > m - 1.0:
+        raise ValueError(
+            f"time_map spans [{tau.min():.6g}, {tau.max():.6g}] but the other take has frames 0..{m - 1}; "
+            "clip it to that range"
+        )
+    quaternions = slerp_at(np.asarray(other.quaternions, dtype=np.float64), tau)
+    positions = lerp_at(np.asarray(other.positions, dtype=np.float64), tau)
+    return other.with_quaternions(
+        quaternions, positions=positions, frame_time=float(other.frame_time if frame_time is None else frame_time)
+    )

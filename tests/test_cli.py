@@ -1,0 +1,114 @@
+"""The ``stylewarp`` command line, run as a subprocess: exit codes, files written, and one-line errors."""
+
+from __future__ import annotations
+
+import importlib.resources
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import stylewarp
+
+PACKAGE_DATA = importlib.resources.files("stylewarp") / "data"
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def bye(style: str) -> str:
+    return str(PACKAGE_DATA / f"dataset-1_bye_{style}_001.bvh")
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "stylewarp.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=120
+    )
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, code: int, *fragments: str) -> None:
+    assert proc.returncode == code, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("stylewarp: error: "), proc.stderr
+    assert "Traceback" not in proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+def test_help_everywhere():
+    for args in ([], ["align"], ["compare"], ["demo"]):
+        proc = run(*args, "--help")
+        assert proc.returncode == 0 and "usage: stylewarp" in proc.stdout
+
+
+def test_align_writes_the_warped_take_figures_and_json(tmp_path):
+    out, fig, poses, result = (tmp_path / n for n in ("warped.bvh", "fig.png", "poses.png", "result.json"))
+    proc = run("align", bye("normal"), bye("tired"), "--radius", "8", "--max-run", "2", "--out", str(out),
+               "--plot", str(fig), "--poses", str(poses), "--json", str(result))
+    assert proc.returncode == 0, proc.stderr
+    assert "longest run" in proc.stdout and "duration ratio 1.892" in proc.stdout and str(out) in proc.stdout
+    assert fig.read_bytes()[:8] == PNG and poses.read_bytes()[:8] == PNG
+    data = json.loads(result.read_text())
+    assert {"method", "params", "cost", "distance", "longest_run", "duration_ratio", "time_map", "tempo", "path",
+            "residual_shares"} <= set(data)
+    assert data["params"] == {"radius": 8, "max_run": 2} and data["longest_run"] <= 2
+    warped = stylewarp.read_bvh(out)
+    assert len(warped) == 111 and len(data["time_map"]) == 111
+
+
+def test_compare_writes_report_figures_and_warped_takes(tmp_path):
+    proc = run("compare", bye("normal"), bye("angry"), bye("old"), "--out-dir", str(tmp_path / "out"),
+               "--threads", "2", "--method", "fastdtw", "--radius", "4")
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "out"
+    report = json.loads((out / "report.json").read_text())
+    assert [t["take"] for t in report["takes"]] == ["dataset-1_bye_angry_001", "dataset-1_bye_old_001"]
+    assert report["method"] == "fastdtw" and report["params"] == {"radius": 4}
+    assert "# Style comparison" in (out / "report.md").read_text()
+    assert (out / "tempo.png").read_bytes()[:8] == PNG
+    for stem in ("dataset-1_bye_angry_001", "dataset-1_bye_old_001"):
+        assert (out / f"{stem}_fig3.png").read_bytes()[:8] == PNG
+        assert len(stylewarp.read_bvh(out / f"{stem}_warped.bvh")) == 111
+
+
+def test_demo_runs_on_the_shipped_takes(tmp_path):
+    proc = run("demo", "--out-dir", "demo-out", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "CC BY-NC 4.0" in proc.stdout and "report.md" in proc.stdout
+    out = tmp_path / "demo-out"
+    assert len(json.loads((out / "report.json").read_text())["takes"]) == 3
+    assert (out / "dataset-1_bye_tired_001_fig3.png").read_bytes()[:8] == PNG
+
+
+def test_missing_file_is_a_data_error(tmp_path):
+    assert_one_line_error(run("align", bye("normal"), str(tmp_path / "nope.bvh")), 1, "nope.bvh")
+
+
+def test_malformed_bvh_is_a_data_error(tmp_path):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text(Path(bye("angry")).read_text()[:3000])
+    assert_one_line_error(run("align", bye("normal"), str(bad)), 1, "bad.bvh")
+
+
+def test_incompatible_skeletons_are_a_data_error(tmp_path):
+    other = tmp_path / "renamed.bvh"
+    other.write_text(Path(bye("angry")).read_text().replace("Hand_L", "LeftHand"))
+    assert_one_line_error(run("compare", bye("normal"), str(other), "--out-dir", str(tmp_path / "o")), 1,
+                          "Hand_L", "LeftHand")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["align", "a.bvh"], "OTHER"),
+        (["align", "a.bvh", "b.bvh", "--method", "sakoe"], "--method"),
+        (["align", "a.bvh", "b.bvh", "--radius", "-1"], "--radius"),
+        (["align", "a.bvh", "b.bvh", "--max-run", "two"], "--max-run"),
+        (["align", "a.bvh", "b.bvh", "--band", "5"], "--band"),
+        (["compare", "a.bvh", "b.bvh"], "--out-dir"),
+        (["frobnicate"], "frobnicate"),
+    ],
+)
+def test_usage_errors_exit_2(args, fragment):
+    assert_one_line_error(run(*args), 2, fragment)
