@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 import stylewarp
 
 PACKAGE_DATA = importlib.resources.files("stylewarp") / "data"
@@ -43,22 +42,59 @@ def test_help_everywhere():
 
 def test_align_writes_the_warped_take_figures_and_json(tmp_path):
     out, fig, poses, result = (tmp_path / n for n in ("warped.bvh", "fig.png", "poses.png", "result.json"))
-    proc = run("align", bye("normal"), bye("tired"), "--radius", "8", "--max-run", "2", "--out", str(out),
-               "--plot", str(fig), "--poses", str(poses), "--json", str(result))
+    proc = run(
+        "align",
+        bye("normal"),
+        bye("tired"),
+        "--radius",
+        "8",
+        "--max-run",
+        "2",
+        "--out",
+        str(out),
+        "--plot",
+        str(fig),
+        "--poses",
+        str(poses),
+        "--json",
+        str(result),
+    )
     assert proc.returncode == 0, proc.stderr
     assert "longest run" in proc.stdout and "duration ratio 1.892" in proc.stdout and str(out) in proc.stdout
     assert fig.read_bytes()[:8] == PNG and poses.read_bytes()[:8] == PNG
     data = json.loads(result.read_text())
-    assert {"method", "params", "cost", "distance", "longest_run", "duration_ratio", "time_map", "tempo", "path",
-            "residual_shares"} <= set(data)
+    assert {
+        "method",
+        "params",
+        "cost",
+        "distance",
+        "longest_run",
+        "duration_ratio",
+        "time_map",
+        "tempo",
+        "path",
+        "residual_shares",
+    } <= set(data)
     assert data["params"] == {"radius": 8, "max_run": 2} and data["longest_run"] <= 2
     warped = stylewarp.read_bvh(out)
     assert len(warped) == 111 and len(data["time_map"]) == 111
 
 
 def test_compare_writes_report_figures_and_warped_takes(tmp_path):
-    proc = run("compare", bye("normal"), bye("angry"), bye("old"), "--out-dir", str(tmp_path / "out"),
-               "--threads", "2", "--method", "fastdtw", "--radius", "4")
+    proc = run(
+        "compare",
+        bye("normal"),
+        bye("angry"),
+        bye("old"),
+        "--out-dir",
+        str(tmp_path / "out"),
+        "--threads",
+        "2",
+        "--method",
+        "fastdtw",
+        "--radius",
+        "4",
+    )
     assert proc.returncode == 0, proc.stderr
     out = tmp_path / "out"
     report = json.loads((out / "report.json").read_text())
@@ -93,8 +129,9 @@ def test_malformed_bvh_is_a_data_error(tmp_path):
 def test_incompatible_skeletons_are_a_data_error(tmp_path):
     other = tmp_path / "renamed.bvh"
     other.write_text(Path(bye("angry")).read_text().replace("Hand_L", "LeftHand"))
-    assert_one_line_error(run("compare", bye("normal"), str(other), "--out-dir", str(tmp_path / "o")), 1,
-                          "Hand_L", "LeftHand")
+    assert_one_line_error(
+        run("compare", bye("normal"), str(other), "--out-dir", str(tmp_path / "o")), 1, "Hand_L", "LeftHand"
+    )
     assert not (tmp_path / "o").exists()
 
 

@@ -12,11 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import stylewarp
 from scipy.interpolate import interp1d
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation, Slerp
-
-import stylewarp
 from stylewarp.kinematics import forward_kinematics
 from stylewarp.skeleton import SUBSTRUCTURES
 from stylewarp.warp import path_statistics, tempo_curve, time_map_from_path, warp_motion
@@ -49,11 +48,14 @@ def same_rotations(a: np.ndarray, b: np.ndarray, atol: float = 1e-9) -> bool:
 
 
 def scipy_resample(motion, times: np.ndarray):
-    """``motion`` sampled at fractional frames: scipy Slerp per joint, linear interpolation of translations."""
+    """``motion`` sampled at fractional frames: scipy Slerp per joint, linear interpolation of positions."""
     n = len(motion)
     frames = np.arange(n)
     q = np.stack(
-        [Slerp(frames, Rotation.from_quat(motion.quaternions[:, j]))(times).as_quat() for j in range(motion.n_joints)],
+        [
+            Slerp(frames, Rotation.from_quat(motion.quaternions[:, j]))(times).as_quat()
+            for j in range(motion.n_joints)
+        ],
         axis=1,
     )
     positions = interp1d(frames, motion.positions, axis=0)(times)
@@ -76,8 +78,8 @@ def stylise(q: np.ndarray, scale: float, noise_deg: float, seed: int) -> np.ndar
 
 
 def known_warp(kind: str, n: int, ratio: float) -> np.ndarray:
-    """τ: for each of the ``m = round(n·ratio)`` frames of the warped take, the fractional frame of the take it
-    shows (monotone, τ(0) = 0, τ(m-1) = n-1). ``smooth``: local speed 0.45-2.2x; ``holds``: two segments at
+    """τ: for each of the ``m = round(n·ratio)`` frames of the warped take, the fractional frame of the take
+    it shows (monotone, τ(0) = 0, τ(m-1) = n-1). ``smooth``: local speed 0.45-2.2x; ``holds``: two segments at
     0.1x speed."""
     m = int(round(n * ratio))
     u = np.linspace(0.0, 1.0, m)
@@ -126,7 +128,9 @@ def test_identity_path_returns_the_other_motion_unchanged(wave_normal):
     warped = warp_motion(wave_normal, tau)
     # scipy's view: every rotation is the original one (angle of the relative rotation ~ 0).
     for j in range(wave_normal.n_joints):
-        angle = (Rotation.from_quat(warped.quaternions[:, j]).inv() * Rotation.from_quat(wave_normal.quaternions[:, j]))
+        angle = Rotation.from_quat(warped.quaternions[:, j]).inv() * Rotation.from_quat(
+            wave_normal.quaternions[:, j]
+        )
         assert angle.magnitude().max() < 1e-12
     np.testing.assert_array_equal(warped.positions, wave_normal.positions)
     assert warped.joint_names == wave_normal.joint_names
@@ -134,8 +138,8 @@ def test_identity_path_returns_the_other_motion_unchanged(wave_normal):
 
 
 def test_time_map_of_hand_made_paths():
-    # (0,0) (0,1) (0,2): a horizontal run -> its midpoint; (1,3); then a vertical run (2,4) (3,4) (4,4) collapsed
-    # to its centre i = 3; then (5,5) (5,6).
+    # (0,0) (0,1) (0,2): a horizontal run -> its midpoint; (1,3); then a vertical run (2,4) (3,4) (4,4)
+    # collapsed to its centre i = 3; then (5,5) (5,6).
     path = [(0, 0), (0, 1), (0, 2), (1, 3), (2, 4), (3, 4), (4, 4), (5, 5), (5, 6)]
     tau = time_map_from_path(np.array(path))
     # anchors (0, 1), (1, 3), (3, 4), (5, 5.5); linear in between
@@ -164,8 +168,10 @@ def test_path_statistics_count_holds_and_skips():
 
 
 def test_tempo_of_a_uniform_stretch_is_the_stretch():
-    tau = np.linspace(0, 199, 100)  # the other take is twice as long: 2 seconds of it per reference second
-    np.testing.assert_allclose(tempo_curve(tau, sigma=0.1, reference_frame_time=1 / 30, other_frame_time=1 / 30), 2.0)
+    tau = 2.0 * np.arange(100)  # 199 frames against 100: two seconds of the other take per reference second
+    np.testing.assert_allclose(
+        tempo_curve(tau, sigma=0.1, reference_frame_time=1 / 30, other_frame_time=1 / 30), 2.0
+    )
     with pytest.raises(ValueError):
         tempo_curve(np.array([0.0, np.nan]))
 
@@ -177,16 +183,19 @@ def test_warp_rejects_times_outside_the_take(wave_normal):
 
 # ---------------------------------------------------------------------------------------------- kinematics
 def test_forward_kinematics_of_a_three_joint_chain_by_hand():
-    # root at (1, 2, 3) rotated +90° about z; child offset (2, 0, 0) rotated +90° about x; tip offset (0, 1, 0).
+    # root at (1, 2, 3) rotated +90° about z; child offset (2, 0, 0) rotated +90° about x;
+    # tip offset (0, 1, 0).
     rz = Rotation.from_euler("z", 90, degrees=True).as_quat()
     rx = Rotation.from_euler("x", 90, degrees=True).as_quat()
     quats = np.array([[rz, rx, [0, 0, 0, 1.0]]])
     offsets = np.array([[1.0, 2.0, 3.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     positions, rotations = forward_kinematics([-1, 0, 1], offsets, quats)
-    # child: root + Rz·(2,0,0) = (1,2,3) + (0,2,0); tip: child + Rz·Rx·(0,1,0) = child + Rz·(0,0,1) = + (0,0,1)
+    # child: root + Rz·(2,0,0) = (1,2,3) + (0,2,0);
+    # tip: child + Rz·Rx·(0,1,0) = child + Rz·(0,0,1) = child + (0,0,1)
     np.testing.assert_allclose(positions[0], [[1, 2, 3], [1, 4, 3], [1, 4, 4]], atol=1e-12)
     np.testing.assert_allclose(
-        Rotation.from_quat(rotations[0, 2]).as_matrix(), Rotation.from_euler("zx", [90, 90], degrees=True).as_matrix(),
+        Rotation.from_quat(rotations[0, 2]).as_matrix(),
+        Rotation.from_euler("ZX", [90, 90], degrees=True).as_matrix(),
         atol=1e-12,
     )
     # per-frame translations replace the offsets where given
@@ -202,7 +211,9 @@ def test_forward_kinematics_rejects_a_cycle():
 
 
 # ---------------------------------------------------------------------------------------------- align
-@pytest.mark.parametrize("kind, ratio, style", [("smooth", 1.3, True), ("holds", 0.8, True), ("smooth", 1.1, False)])
+@pytest.mark.parametrize(
+    "kind, ratio, style", [("smooth", 1.3, True), ("holds", 0.8, True), ("smooth", 1.1, False)]
+)
 def test_align_recovers_a_known_warp_written_as_bvh(tmp_path, wave_normal, kind, ratio, style):
     n = len(wave_normal)
     tau = known_warp(kind, n, ratio)
@@ -259,7 +270,9 @@ def test_methods_and_params_pass_through(bye_normal):
     ]:
         result = stylewarp.align(bye_normal, other, method=method, basis=basis, **params)
         np.testing.assert_array_equal(result.path, direct.path)
-        assert result.cost == pytest.approx(direct.cost) and result.method == method and result.params == params
+        assert (
+            result.cost == pytest.approx(direct.cost) and result.method == method and result.params == params
+        )
     summary = json.loads(json.dumps(result.to_dict()))
     assert summary["method"] == "adaptive" and summary["params"] == {"radius": 5}
     assert len(summary["time_map"]) == len(bye_normal) and summary["path"][0] == [0, 0]
@@ -298,7 +311,8 @@ def test_compare_styles_reports_every_take(bye_normal):
         assert row["longest_run"] <= 3
         assert row["tempo_min"] <= row["tempo_mean"] <= row["tempo_max"] and row["tempo_std"] >= 0
         assert sum(row["residual_shares"].values()) == pytest.approx(1.0)
-        # independent residual: scipy rotation vectors about the basis means, weighted, summed per substructure
+        # independent residual: scipy rotation vectors about the basis means, weighted, summed per
+        # substructure
         warped = comparison.alignments[row["take"]].warped
         energy = np.zeros(len(groups))
         for j in range(len(groups)):
@@ -323,7 +337,9 @@ def test_compare_styles_input_errors(bye_normal):
     with pytest.raises(ValueError, match="empty"):
         stylewarp.compare_styles(bye_normal, {})
     progress = []
-    stylewarp.compare_styles(bye_normal, {"a": bye("angry"), "o": bye("old")}, progress=lambda d, t: progress.append((d, t)))
+    stylewarp.compare_styles(
+        bye_normal, {"a": bye("angry"), "o": bye("old")}, progress=lambda d, t: progress.append((d, t))
+    )
     assert progress[-1] == (2, 2)
 
 
@@ -331,7 +347,11 @@ def test_plots_write_png_figures(tmp_path, bye_normal):
     pytest.importorskip("matplotlib")
     comparison = stylewarp.compare_styles(bye_normal, {"angry": bye("angry"), "tired": bye("tired")})
     result = comparison.alignments["tired"]
-    for name, draw in [("fig3.png", result.plot), ("fig4.png", result.plot_poses), ("tempo.png", comparison.plot)]:
+    for name, draw in [
+        ("fig3.png", result.plot),
+        ("fig4.png", result.plot_poses),
+        ("tempo.png", comparison.plot),
+    ]:
         fig = draw(tmp_path / name)
         assert (tmp_path / name).read_bytes()[:8] == PNG
         assert len(fig.axes) >= 1

@@ -20,6 +20,8 @@ from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.motion import Motion
+from stylewarp.warp import warp_motion
+from stylewarp.workflows import MotionAlignment, StyleComparison, align, compare_styles
 
 __all__ = [
     "Alignment",
@@ -28,12 +30,17 @@ __all__ = [
     "InvalidInputError",
     "MalformedFileError",
     "Motion",
+    "MotionAlignment",
     "NotConvergedError",
+    "StyleComparison",
     "StylewarpError",
+    "align",
+    "compare_styles",
     "delinearize",
     "dtw",
     "linearize",
     "read_amass",
     "read_bvh",
+    "warp_motion",
     "write_bvh",
 ]

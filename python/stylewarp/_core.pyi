@@ -1,8 +1,8 @@
 """Type stubs of the Rust extension module `stylewarp._core`."""
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 import numpy.typing as npt
+from numpy.typing import ArrayLike, NDArray
 
 __version__: str
 

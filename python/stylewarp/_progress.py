@@ -12,8 +12,11 @@ class ProgressBar:
     Call :meth:`update` with the number of items done, :meth:`close` at the end (it finishes the line).
     """
 
-    def __init__(self, total: int, label: str = "", enabled: bool = True, stream: TextIO | None = None) -> None:
-        """A bar over ``total`` items; ``enabled=False`` or a non-TTY ``stream`` (default stderr) draws nothing."""
+    def __init__(
+        self, total: int, label: str = "", enabled: bool = True, stream: TextIO | None = None
+    ) -> None:
+        """A bar over ``total`` items; draws nothing when ``enabled=False`` or ``stream`` (default stderr) is
+        not a terminal."""
         self.total = max(int(total), 0)
         self.label = label
         self.stream = sys.stderr if stream is None else stream

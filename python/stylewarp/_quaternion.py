@@ -1,12 +1,12 @@
-"""Vectorised quaternion helpers (float64, scalar last ``(x, y, z, w)``, any leading shape) used by the warp and
-the forward kinematics."""
+"""Vectorised quaternion helpers (float64, scalar last ``(x, y, z, w)``, any leading shape) used by the warp
+and the forward kinematics."""
 
 from __future__ import annotations
 
 import numpy as np
 
-# Below this angle between two rotations (radians on the unit 4-sphere) slerp is replaced by a normalised lerp:
-# sin(θ) ≈ θ loses precision there, and the two agree to ~θ³.
+# Below this angle between two rotations (radians on the unit 4-sphere) slerp is replaced by a normalised
+# lerp: sin(θ) ≈ θ loses precision there, and the two agree to ~θ³.
 _SMALL_ANGLE = 1e-6
 
 
@@ -58,8 +58,8 @@ def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 
 def interpolation_brackets(times: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """For fractional sample times in ``[0, n_samples - 1]``: the lower sample index ``k`` (so that ``k + 1`` is a
-    valid sample; ``k = n_samples - 2`` at the last sample) and the fraction ``u = t - k`` in ``[0, 1]``.
+    """For fractional sample times in ``[0, n_samples - 1]``: the lower sample index ``k`` (so that ``k + 1``
+    is a valid sample; ``k = n_samples - 2`` at the last sample) and the fraction ``u = t - k`` in ``[0, 1]``.
     A single sample gives ``k = 0`` and ``u = 0`` (use ``min(k + 1, n_samples - 1)`` as the upper index)."""
     if n_samples == 1:
         return np.zeros(times.shape, dtype=np.int64), np.zeros(times.shape)
@@ -77,8 +77,8 @@ def slerp_at(quaternions: np.ndarray, times: np.ndarray) -> np.ndarray:
 
 
 def lerp_at(values: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Samples a track ``(m, ...)`` at fractional frame times ``(n,)`` in ``[0, m - 1]`` by linear interpolation
-    between the two neighbouring frames: ``(n, ...)``."""
+    """Samples a track ``(m, ...)`` at fractional frame times ``(n,)`` in ``[0, m - 1]`` by linear
+    interpolation between the two neighbouring frames: ``(n, ...)``."""
     m = values.shape[0]
     k, u = interpolation_brackets(times, m)
     upper = np.minimum(k + 1, m - 1)

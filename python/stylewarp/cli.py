@@ -1,4 +1,4 @@
-"""The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles against a reference, run the ``demo``.
+"""The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, run the ``demo``.
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
@@ -70,14 +70,19 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
         "--method", choices=METHODS, default="adaptive", help="alignment method (default: %(default)s)"
     )
     group.add_argument(
-        "--radius", type=_non_negative_int, help="window growth per level of adaptive / fastdtw (default: theirs)"
+        "--radius",
+        type=_non_negative_int,
+        help="window growth per level of adaptive / fastdtw (default: theirs)",
     )
     group.add_argument(
         "--max-run", type=_positive_int, help="most consecutive holds or skips, for adaptive or dtw"
     )
     group.add_argument("--band", type=_non_negative_int, help="slanted band half-width in frames, for dtw")
     group.add_argument(
-        "--components", type=_positive_int, default=4, help="eigenpostures of the basis (default: %(default)s)"
+        "--components",
+        type=_positive_int,
+        default=4,
+        help="eigenpostures of the basis (default: %(default)s)",
     )
 
 
@@ -117,7 +122,9 @@ def _build_parser() -> argparse.ArgumentParser:
     out = align.add_argument_group("output")
     out.add_argument("--out", metavar="WARPED.bvh", help="write the warped take as BVH")
     out.add_argument("--plot", metavar="FIG.png", help="write the paper's Fig. 3 (coordinates and path)")
-    out.add_argument("--poses", metavar="FIG.png", help="write the paper's Fig. 4 (poses at equal time steps)")
+    out.add_argument(
+        "--poses", metavar="FIG.png", help="write the paper's Fig. 4 (poses at equal time steps)"
+    )
     out.add_argument("--json", metavar="RESULT.json", help="write the result (statistics, path, time map)")
 
     compare = commands.add_parser(
@@ -146,7 +153,10 @@ def _add_compare_arguments(parser: argparse.ArgumentParser, takes: bool) -> None
         parser.add_argument("--out-dir", metavar="DIR", required=True, help="folder for the report and files")
     else:
         parser.add_argument(
-            "--out-dir", metavar="DIR", default="stylewarp-demo", help="output folder (default: ./%(default)s)"
+            "--out-dir",
+            metavar="DIR",
+            default="stylewarp-demo",
+            help="output folder (default: ./%(default)s)",
         )
     _add_method_options(parser)
     parser.add_argument("--threads", type=_positive_int, help="worker threads (default: all cores)")
@@ -186,8 +196,8 @@ def _cmd_align(args: argparse.Namespace) -> int:
         _write_json(Path(args.json), result.to_dict())
         written.append(f"{args.json} (result)")
     print(
-        f"aligned {args.other} ({len(result.other)} frames) to {args.reference} ({len(result.reference)} frames) "
-        f"with {args.method}{_params_text(params)}"
+        f"aligned {args.other} ({len(result.other)} frames) to {args.reference} "
+        f"({len(result.reference)} frames) with {args.method}{_params_text(params)}"
     )
     print(_summary_line(result))
     for line in written:

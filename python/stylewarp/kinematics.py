@@ -29,7 +29,9 @@ def _parents_first(parents: Sequence[int]) -> list[int]:
     n = len(parents)
     for j, p in enumerate(parents):
         if (p != -1 and not 0 <= p < n) or p == j:
-            raise ValueError(f"joint {j} has parent index {p}; parents must be -1 (a root) or another joint's index")
+            raise ValueError(
+                f"joint {j} has parent index {p}; parents must be -1 (a root) or another joint's index"
+            )
     order: list[int] = []
     placed = [False] * n
     while len(order) < n:
@@ -71,7 +73,9 @@ def forward_kinematics(
     quaternions = np.asarray(quaternions, dtype=np.float64)
     n_joints = len(parents)
     if offsets.shape != (n_joints, 3):
-        raise ValueError(f"offsets have shape {offsets.shape}; expected ({n_joints}, 3) for {n_joints} joints")
+        raise ValueError(
+            f"offsets have shape {offsets.shape}; expected ({n_joints}, 3) for {n_joints} joints"
+        )
     if quaternions.ndim != 3 or quaternions.shape[1:] != (n_joints, 4):
         raise ValueError(f"quaternions have shape {quaternions.shape}; expected (n_frames, {n_joints}, 4)")
     n_frames = quaternions.shape[0]
@@ -79,7 +83,9 @@ def forward_kinematics(
     if translations is not None:
         translations = np.asarray(translations, dtype=np.float64)
         if translations.shape != (n_frames, n_joints, 3):
-            raise ValueError(f"translations have shape {translations.shape}; expected ({n_frames}, {n_joints}, 3)")
+            raise ValueError(
+                f"translations have shape {translations.shape}; expected ({n_frames}, {n_joints}, 3)"
+            )
         given = np.isfinite(translations)
         local_t[given] = translations[given]
     local_q = normalize(quaternions)
@@ -97,7 +103,7 @@ def forward_kinematics(
 
 
 def joint_positions(motion: Any) -> np.ndarray:
-    """World positions ``(n, J, 3)`` of a :class:`stylewarp.Motion`'s joints: :func:`forward_kinematics` of its
-    parents, offsets, local rotations and local translations (``Motion.positions``: the position channels where
-    a joint has them, its offset elsewhere)."""
+    """World positions ``(n, J, 3)`` of a :class:`stylewarp.Motion`'s joints: :func:`forward_kinematics` of
+    its parents, offsets, local rotations and local translations (``Motion.positions``: the position channels
+    where a joint has them, its offset elsewhere)."""
     return forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)[0]

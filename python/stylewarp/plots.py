@@ -1,14 +1,14 @@
 """Figures of alignments and comparisons (matplotlib, the ``plot`` extra, imported only when a plot is drawn).
 
-* :func:`plot_alignment` — the paper's Fig. 3: the first eigenposture coordinate over time of the reference, the
-  original take and the warped take, and the warping path over the distance matrix between the two takes'
+* :func:`plot_alignment` — the paper's Fig. 3: the first eigenposture coordinate over time of the reference,
+  the original take and the warped take, and the warping path over the distance matrix between the two takes'
   coordinates.
 * :func:`plot_poses` — the paper's Fig. 4: stick figures at equal time steps for the reference, the original
   take and the warped take (forward kinematics, :mod:`stylewarp.kinematics`), seen from the front.
 * :func:`plot_tempo` — the tempo curves of a :class:`stylewarp.StyleComparison`.
 
-Each returns a :class:`matplotlib.figure.Figure` built without pyplot (no global state, no window) and writes it
-with the Agg renderer when ``path`` is given (the format follows the file's extension).
+Each returns a :class:`matplotlib.figure.Figure` built without pyplot (no global state, no window) and writes
+it with the Agg renderer when ``path`` is given (the format follows the file's extension).
 """
 
 from __future__ import annotations
@@ -52,10 +52,10 @@ def _seconds(n_frames: int, frame_time: float) -> np.ndarray:
 def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, component: int = 0) -> Any:
     """Fig. 3 of the paper for a :class:`stylewarp.MotionAlignment`.
 
-    Left, top: eigenposture coordinate ``component`` of the reference and of the original take, each on its own
-    time axis. Left, bottom: the reference and the warped take (the warped motion projected into the same basis)
-    on the reference timeline. Right: the Euclidean distance matrix between the reference's and the other take's
-    coordinates with the warping path drawn over it.
+    Left, top: eigenposture coordinate ``component`` of the reference and of the original take, each on its
+    own time axis. Left, bottom: the reference and the warped take (the warped motion projected into the same
+    basis) on the reference timeline. Right: the Euclidean distance matrix between the reference's and the
+    other take's coordinates with the warping path drawn over it.
     """
     r = result.reference_coords.shape[1]
     if not 0 <= component < r:

@@ -8,7 +8,8 @@ other take it corresponds to. It is built in two steps:
 
 1. ``τ₀(i)`` = the mean of the ``j`` matched to ``i``. A run of horizontal steps (several other frames on one
    reference frame) becomes its midpoint. ``τ₀`` is non-decreasing because the path is monotone, and two
-   neighbours are equal only inside a run of vertical steps (one other frame held over several reference frames).
+   neighbours are equal only inside a run of vertical steps (one other frame held over several reference
+   frames).
 2. Each such plateau is collapsed to a single anchor at its centre (the mean ``i`` of the run, value ``j``) —
    the symmetric counterpart of step 1 — and ``τ`` linearly interpolates the anchors. This makes ``τ``
    *strictly* increasing wherever the path has information on both sides, so a warped motion glides through a
@@ -19,9 +20,9 @@ other take it corresponds to. It is built in two steps:
 **Tempo** (:func:`tempo_curve`): the local time-scale ``dτ/di`` converted to seconds (other take's seconds per
 reference second, so that its mean is close to the duration ratio ``len(other) / len(reference)``): above 1
 where the other take is slower than the reference (it needs longer for the same content), below 1 where it is
-faster. It is the central difference of ``τ`` smoothed by a Gaussian of ``sigma`` seconds (default 0.1 s, three
-frames at 30 fps; ``mode="nearest"`` at the ends), which removes the staircase left by the integer path while
-keeping changes of tempo that last a few tenths of a second.
+faster. It is the central difference of ``τ`` smoothed by a Gaussian of ``sigma`` seconds (default 0.1 s,
+three frames at 30 fps; ``mode="nearest"`` at the ends), which removes the staircase left by the integer path
+while keeping changes of tempo that last a few tenths of a second.
 
 **Warping** (:func:`warp_motion`): rotations are slerped between the two frames bracketing ``τ(i)`` (shorter
 arc, per joint), local translations (position channels; ``Motion.positions``) linearly interpolated.
@@ -93,7 +94,8 @@ def tempo_curve(
     per second of the reference (1.0 = same tempo, 2.0 = the other take is twice as slow there).
 
     Args:
-        time_map: ``(n,)`` fractional frames of the other take per reference frame (:func:`time_map_from_path`).
+        time_map: ``(n,)`` fractional frames of the other take per reference frame
+            (:func:`time_map_from_path`).
         sigma: standard deviation of the Gaussian smoothing in *seconds of the reference*; 0 disables it.
         reference_frame_time, other_frame_time: seconds per frame of the two takes (default 1: frame units).
     """
@@ -116,9 +118,9 @@ def tempo_curve(
 def path_statistics(path: Any) -> dict[str, Any]:
     """Counts of a path's steps and its holds and skips (plain Python numbers).
 
-    Keys: ``n_steps``, ``diagonal_steps``, ``vertical_steps`` (``(1, 0)``: the reference advances on one frame of
-    the other take, a *hold* of the other), ``horizontal_steps`` (``(0, 1)``: several frames of the other take on
-    one reference frame, a *skip* when warped), ``longest_hold`` and ``longest_skip`` (longest runs of
+    Keys: ``n_steps``, ``diagonal_steps``, ``vertical_steps`` (``(1, 0)``: the reference advances on one frame
+    of the other take, a *hold* of the other), ``horizontal_steps`` (``(0, 1)``: several frames of the other
+    take on one reference frame, a *skip* when warped), ``longest_hold`` and ``longest_skip`` (longest runs of
     consecutive vertical / horizontal steps), ``longest_run`` (the larger of the two) and
     ``non_diagonal_share`` (share of steps that are not ``(1, 1)``).
     """
@@ -146,13 +148,13 @@ def path_statistics(path: Any) -> dict[str, Any]:
 
 
 def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> Any:
-    """The other take resampled at fractional frames: a :class:`stylewarp.Motion` with ``len(time_map)`` frames
-    and the other take's skeleton (joint names, parents, offsets, channels).
+    """The other take resampled at fractional frames: a :class:`stylewarp.Motion` with ``len(time_map)``
+    frames and the other take's skeleton (joint names, parents, offsets, channels).
 
-    Frame ``i`` of the result holds, per joint, the slerp of the other take's rotations at frames ``⌊τ(i)⌋`` and
-    ``⌊τ(i)⌋ + 1`` (shorter arc) and the linear interpolation of its position channels. ``frame_time`` is the
-    result's seconds per frame (pass the reference's to put it on the reference timeline; default: the other
-    take's).
+    Frame ``i`` of the result holds, per joint, the slerp of the other take's rotations at frames ``⌊τ(i)⌋``
+    and ``⌊τ(i)⌋ + 1`` (shorter arc) and the linear interpolation of its position channels. ``frame_time`` is
+    the result's seconds per frame (pass the reference's to put it on the reference timeline; default: the
+    other take's).
 
     Raises:
         ValueError: a time map that is not 1-D, empty, non-finite or outside ``[0, len(other) - 1]``.
@@ -160,9 +162,13 @@ def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> A
     tau = np.asarray(time_map, dtype=np.float64)
     m = int(other.quaternions.shape[0])
     if tau.ndim != 1 or tau.size == 0:
-        raise ValueError(f"time_map must be a non-empty 1-D array of fractional frames; got shape {tau.shape}")
+        raise ValueError(
+            f"time_map must be a non-empty 1-D array of fractional frames; got shape {tau.shape}"
+        )
     if not np.all(np.isfinite(tau)):
-        raise ValueError("time_map contains NaN or inf; every entry must be a fractional frame of the other take")
+        raise ValueError(
+            "time_map contains NaN or inf; every entry must be a fractional frame of the other take"
+        )
     if tau.min() < 0.0 or tau.max() > m - 1.0:
         raise ValueError(
             f"time_map spans [{tau.min():.6g}, {tau.max():.6g}] but the other take has frames 0..{m - 1}; "
@@ -171,5 +177,7 @@ def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> A
     quaternions = slerp_at(np.asarray(other.quaternions, dtype=np.float64), tau)
     positions = lerp_at(np.asarray(other.positions, dtype=np.float64), tau)
     return other.with_quaternions(
-        quaternions, positions=positions, frame_time=float(other.frame_time if frame_time is None else frame_time)
+        quaternions,
+        positions=positions,
+        frame_time=float(other.frame_time if frame_time is None else frame_time),
     )

@@ -1,7 +1,7 @@
 """What most users touch: align two takes, warp one onto the other's timeline, compare several styles.
 
-:func:`align` fits the eigenposture basis on the reference take (or reuses one), projects both takes, aligns the
-coordinates (Adaptive DTW by default) and warps the other take onto the reference timeline
+:func:`align` fits the eigenposture basis on the reference take (or reuses one), projects both takes, aligns
+the coordinates (Adaptive DTW by default) and warps the other take onto the reference timeline
 (:mod:`stylewarp.warp`). :func:`compare_styles` does it for many takes at once: one basis fitted on the
 reference, every take aligned in parallel by :func:`stylewarp.align_batch`, and a report of how each style
 differs from the reference in timing (duration, tempo, holds and skips) and in space (which body parts carry
@@ -10,8 +10,8 @@ the remaining difference once the timing is removed).
 Residual energy per substructure: after alignment the warped take has the reference's frame count, so the two
 can be compared frame by frame in the basis's *weighted* linearized features (rotation vectors about the
 reference's mean rotations, each joint's columns multiplied by its body-mass weight, see
-:mod:`stylewarp.basis`). The residual energy of a substructure (left_hand, right_hand, upper_body, lower_body) is
-the mean over frames of the squared difference summed over its joints' columns
+:mod:`stylewarp.basis`). The residual energy of a substructure (left_hand, right_hand, upper_body, lower_body)
+is the mean over frames of the squared difference summed over its joints' columns
 (:meth:`EigenpostureBasis.energy_by_group`); the report gives the total (in weighted rad², per frame) and each
 substructure's share of it (the shares sum to 1; all zero when the warped take equals the reference).
 """
@@ -60,11 +60,13 @@ def load_motion(value: Any, what: str) -> Any:
         return read_bvh(path)
     if hasattr(value, "quaternions") and hasattr(value, "joint_names"):
         return value
-    raise ValueError(f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}")
+    raise ValueError(
+        f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}"
+    )
 
 
 def check_same_skeleton(reference: Any, other: Any, what: str = "other") -> None:
-    """Raises ``ValueError`` naming the joints when ``other`` does not have the reference's joints in its order."""
+    """Raises ``ValueError`` naming the joints unless ``other`` has the reference's joints in its order."""
     ref_names = list(reference.joint_names)
     names = list(other.joint_names)
     if names == ref_names:
@@ -131,8 +133,8 @@ def jsonable(value: Any) -> Any:
 
 # ---------------------------------------------------------------------------------------------- one pair
 class MotionAlignment:
-    """The result of :func:`align`: a path between a reference take and another take, and the other take warped
-    onto the reference timeline.
+    """The result of :func:`align`: a path between a reference take and another take, and the other take
+    warped onto the reference timeline.
 
     Attributes:
         reference, other: the two :class:`stylewarp.Motion` takes.
@@ -226,7 +228,8 @@ class MotionAlignment:
         return self.basis.energy_by_group(diff)
 
     def to_dict(self, arrays: bool = True) -> dict[str, Any]:
-        """A JSON-ready summary (plain Python types only); with ``arrays`` also the path, time map and tempo."""
+        """A JSON-ready summary (plain Python types only); with ``arrays`` also the path, time map and tempo
+        curve."""
         energy = self.residual_energy()
         total = sum(energy.values())
         out: dict[str, Any] = {
@@ -254,13 +257,15 @@ class MotionAlignment:
         return jsonable(out)
 
     def plot(self, path: str | os.PathLike[str] | None = None, component: int = 0) -> Any:
-        """The paper's Fig. 3 for this pair (:func:`stylewarp.plots.plot_alignment`); saved when ``path`` is given."""
+        """The paper's Fig. 3 for this pair (:func:`stylewarp.plots.plot_alignment`), saved if ``path`` is
+        given."""
         from stylewarp.plots import plot_alignment
 
         return plot_alignment(self, path=path, component=component)
 
     def plot_poses(self, path: str | os.PathLike[str] | None = None, n_poses: int = 6) -> Any:
-        """The paper's Fig. 4 for this pair (:func:`stylewarp.plots.plot_poses`); saved when ``path`` is given."""
+        """The paper's Fig. 4 for this pair (:func:`stylewarp.plots.plot_poses`), saved if ``path`` is
+        given."""
         from stylewarp.plots import plot_poses
 
         return plot_poses(self, path=path, n_poses=n_poses)
@@ -287,7 +292,8 @@ def align(
         reference, other: :class:`stylewarp.Motion` takes or paths of BVH files, with the same joints.
         method: ``"adaptive"`` (:func:`stylewarp.adaptive_dtw`, the default), ``"fastdtw"``
             (:func:`stylewarp.fastdtw`) or ``"dtw"`` (:func:`stylewarp.dtw`).
-        n_components: ``r``, eigenpostures of the basis fitted on the reference (ignored when ``basis`` is given).
+        n_components: ``r``, eigenpostures of the basis fitted on the reference (ignored when ``basis``
+            is given).
         basis: a basis to reuse (e.g. fitted once for many takes); it must have the reference's joints.
         **params: passed to the method (e.g. ``radius=10``, ``max_run=2``, ``band=20``).
 
@@ -398,11 +404,14 @@ class StyleComparison:
                 "method": self.method,
                 "params": self.params,
                 "n_components": int(self.basis.n_components_),
-                "explained_variance": float(self.basis.explained_variance_ratio_[: self.basis.n_components_].sum()),
+                "explained_variance": self._explained_variance(),
                 "takes": self.rows(),
                 "tempo_curves": {name: a.tempo.tolist() for name, a in self.alignments.items()},
             }
         )
+
+    def _explained_variance(self) -> float:
+        return float(self.basis.explained_variance_ratio_[: self.basis.n_components_].sum())
 
     def to_json(self, indent: int | None = 2) -> str:
         """:meth:`to_dict` serialised to a JSON string."""
@@ -416,13 +425,14 @@ class StyleComparison:
             f"# Style comparison against `{self.reference_name}`",
             "",
             f"Reference: {ref_frames} frames at {1.0 / float(self.reference.frame_time):.4g} fps. Method: "
-            f"`{self.method}`{_format_params(self.params)}; basis of {self.basis.n_components_} eigenpostures "
-            f"(explained variance {float(self.basis.explained_variance_ratio_[: self.basis.n_components_].sum()):.1%}).",
+            f"`{self.method}`{_format_params(self.params)}; basis of {self.basis.n_components_} "
+            f"eigenpostures (explained variance {self._explained_variance():.1%}).",
             "",
             "## Timing",
             "",
             "Duration ratio = take / reference. Tempo = seconds of the take per reference second along the "
-            "alignment (smoothed); > 1 where the take is slower. Longest run = most consecutive holds or skips.",
+            "alignment (smoothed); > 1 where the take is slower. Longest run = most consecutive holds or "
+            "skips.",
             "",
             "| " + " | ".join(title for title, _ in _ROW_COLUMNS) + " |",
             "|" + "|".join("---" if key == "take" else "---:" for _, key in _ROW_COLUMNS) + "|",
@@ -452,7 +462,9 @@ class StyleComparison:
 
     def __repr__(self) -> str:
         """A one-line summary."""
-        return f"StyleComparison({self.reference_name!r}, {len(self.alignments)} takes, method={self.method!r})"
+        return (
+            f"StyleComparison({self.reference_name!r}, {len(self.alignments)} takes, method={self.method!r})"
+        )
 
 
 def _format_params(params: Mapping[str, Any]) -> str:
@@ -545,7 +557,9 @@ def compare_styles(
             part = ys[start : start + chunk]
             batch = _run_method(
                 method,
-                lambda part=part: align_batch([x] * len(part), part, method=method, threads=threads, **params),
+                lambda part=part: align_batch(
+                    [x] * len(part), part, method=method, threads=threads, **params
+                ),
                 params,
             )
             results.extend(batch)
