@@ -94,12 +94,21 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
     return _finish(fig, path)
 
 
-def _lateral_axis(positions: np.ndarray, roots: np.ndarray) -> np.ndarray:
+def _lateral_axis(positions: np.ndarray, roots: np.ndarray, groups: Any) -> np.ndarray:
     """The horizontal unit vector (x, z) along which the body is widest (shoulders, arms): the front view's
-    horizontal axis. Assumes the BVH convention of a Y-up world."""
-    horizontal = (positions - positions[:, roots[:1]])[..., [0, 2]].reshape(-1, 2)
-    _, _, vt = np.linalg.svd(horizontal - horizontal.mean(axis=0), full_matrices=False)
-    return vt[0]
+    horizontal axis, pointing to the body's left so that its right side is drawn on the viewer's left, as seen
+    from the front. Assumes the BVH convention of a Y-up world."""
+    horizontal = (positions - positions[:, roots[:1]])[..., [0, 2]]
+    flat = horizontal.reshape(-1, 2)
+    _, _, vt = np.linalg.svd(flat - flat.mean(axis=0), full_matrices=False)
+    axis = vt[0]
+    groups = np.asarray(groups)
+    left, right = groups == "left_hand", groups == "right_hand"
+    if left.any() and right.any():
+        u = horizontal @ axis
+        if u[:, left].mean() < u[:, right].mean():
+            axis = -axis
+    return axis
 
 
 def plot_poses(result: Any, path: str | os.PathLike[str] | None = None, n_poses: int = 6) -> Any:
@@ -117,11 +126,11 @@ def plot_poses(result: Any, path: str | os.PathLike[str] | None = None, n_poses:
         positions = joint_positions(motion)
         frames = np.linspace(0, len(positions) - 1, n_poses).round().astype(int)
         drawn.append((name, motion, positions, frames))
-    axis = _lateral_axis(drawn[0][2], roots)
+    axis = _lateral_axis(drawn[0][2], roots, result.basis.groups_)
     # Centre horizontally on the hips-level joint under the root (the root itself may sit on the floor).
     centre = 1 if len(parents) > 1 and parents[1] == roots[0] else roots[0]
 
-    fig = _figure(1.6 * n_poses + 0.6, 6.2)
+    fig = _figure(1.05 * n_poses + 0.5, 6.0)
     axes = fig.subplots(3, n_poses, squeeze=False, sharex=True, sharey=True)
     for row, (name, motion, positions, frames) in enumerate(drawn):
         p = [int(q) for q in motion.parents]
