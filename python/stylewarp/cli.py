@@ -2,7 +2,8 @@
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
-``stylewarp: error: ...``, never a traceback.
+``stylewarp: error: ...``, never a traceback (an unexpected internal error is reported the same way; set
+``STYLEWARP_DEBUG=1`` to see its traceback).
 """
 
 from __future__ import annotations
@@ -306,6 +307,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{_PROG}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not bad input: still one line, with a way to get the traceback
+        if os.environ.get("STYLEWARP_DEBUG"):
+            raise
+        print(
+            f"{_PROG}: error: internal error ({type(exc).__name__}: {_one_line(exc)}); please report it, "
+            "rerun with STYLEWARP_DEBUG=1 for the traceback",
+            file=sys.stderr,
+        )
+        return 1
 
 
 def _one_line(exc: BaseException) -> str:
