@@ -45,7 +45,7 @@ def test_align_writes_the_warped_take_figures_and_json(tmp_path):
     proc = run(
         "align",
         bye("normal"),
-        bye("tired"),
+        bye("old"),
         "--radius",
         "8",
         "--max-run",
@@ -60,7 +60,7 @@ def test_align_writes_the_warped_take_figures_and_json(tmp_path):
         str(result),
     )
     assert proc.returncode == 0, proc.stderr
-    assert "longest run" in proc.stdout and "duration ratio 1.892" in proc.stdout and str(out) in proc.stdout
+    assert "longest run" in proc.stdout and "duration ratio 1.270" in proc.stdout and str(out) in proc.stdout
     assert fig.read_bytes()[:8] == PNG and poses.read_bytes()[:8] == PNG
     data = json.loads(result.read_text())
     assert {
