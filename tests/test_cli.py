@@ -113,7 +113,7 @@ def test_demo_runs_on_the_shipped_takes(tmp_path):
     assert "CC BY-NC 4.0" in proc.stdout and "report.md" in proc.stdout
     out = tmp_path / "demo-out"
     assert len(json.loads((out / "report.json").read_text())["takes"]) == 3
-    assert (out / "dataset-1_bye_tired_001_fig3.png").read_bytes()[:8] == PNG
+    assert (out / "tired_fig3.png").read_bytes()[:8] == PNG
 
 
 def test_missing_file_is_a_data_error(tmp_path):

@@ -20,9 +20,13 @@ from typing import Any, NoReturn
 
 __all__ = ["DEMO_REFERENCE", "DEMO_TAKES", "main"]
 
-#: The demo's reference take and the takes compared with it (files in the package's ``data`` folder).
+#: The demo's reference take and the takes compared with it, by style (files in the package's ``data``).
 DEMO_REFERENCE = "dataset-1_bye_normal_001.bvh"
-DEMO_TAKES = ("dataset-1_bye_angry_001.bvh", "dataset-1_bye_old_001.bvh", "dataset-1_bye_tired_001.bvh")
+DEMO_TAKES = {
+    "angry": "dataset-1_bye_angry_001.bvh",
+    "old": "dataset-1_bye_old_001.bvh",
+    "tired": "dataset-1_bye_tired_001.bvh",
+}
 
 _PROG = "stylewarp"
 
@@ -214,7 +218,7 @@ def _safe_name(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
 
 
-def _run_compare(args: argparse.Namespace, reference: Any, takes: Sequence[Any]) -> list[Path]:
+def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[Path]:
     """Aligns, then writes the report, figures and warped takes into ``args.out_dir``; returns the files."""
     from stylewarp import compare_styles, write_bvh
     from stylewarp._progress import ProgressBar
@@ -225,7 +229,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Sequence[Any])
         raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
     comparison = compare_styles(
         reference,
-        list(takes),
+        dict(takes) if isinstance(takes, dict) else list(takes),
         method=args.method,
         n_components=args.components,
         threads=args.threads,
@@ -265,20 +269,23 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _demo_files() -> Iterator[tuple[Path, list[Path]]]:
+def _demo_files() -> Iterator[tuple[Path, dict[str, Path]]]:
     """The demo takes as filesystem paths (extracted to a temporary folder if the package is zipped)."""
     data = importlib.resources.files("stylewarp") / "data"
     with contextlib.ExitStack() as stack:
         reference = stack.enter_context(importlib.resources.as_file(data / DEMO_REFERENCE))
-        takes = [stack.enter_context(importlib.resources.as_file(data / name)) for name in DEMO_TAKES]
-        yield Path(reference), [Path(t) for t in takes]
+        takes = {
+            style: Path(stack.enter_context(importlib.resources.as_file(data / name)))
+            for style, name in DEMO_TAKES.items()
+        }
+        yield Path(reference), takes
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     with _demo_files() as (reference, takes):
         if not args.quiet:
             print(
-                f"demo: aligning {', '.join(t.stem for t in takes)} to {reference.stem} "
+                f"demo: aligning the bye takes {', '.join(takes)} to {reference.stem} "
                 "(Bandai Namco Research Motion Dataset, CC BY-NC 4.0, (c) 2022 Bandai Namco Research Inc.)"
             )
         written = _run_compare(args, reference, takes)
