@@ -9,15 +9,19 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod dtw;
 pub mod error;
 pub mod euler;
 pub mod linearize;
+pub mod multilevel;
 pub mod table;
 pub mod window;
 
+pub use batch::{align_batch, DtwRule, Method};
 pub use dtw::{dtw, dtw_band, dtw_full, Alignment, RunLimits, SlopeMode, StepRule};
 pub use error::{Result, StylewarpError};
+pub use multilevel::{adaptive_dtw, fastdtw, AdaptiveParams, Schedule};
 pub use window::Window;
 
 #[cfg(feature = "python")]

@@ -16,6 +16,7 @@ from stylewarp._core import (
 )
 from stylewarp._core import __version__ as __version__
 from stylewarp._dtw import dtw
+from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
@@ -34,10 +35,13 @@ __all__ = [
     "NotConvergedError",
     "StyleComparison",
     "StylewarpError",
+    "adaptive_dtw",
     "align",
+    "align_batch",
     "compare_styles",
     "delinearize",
     "dtw",
+    "fastdtw",
     "linearize",
     "read_amass",
     "read_bvh",
