@@ -21,6 +21,8 @@ from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.motion import Motion
+from stylewarp.warp import warp_motion
+from stylewarp.workflows import MotionAlignment, StyleComparison, align, compare_styles
 
 __all__ = [
     "Alignment",
@@ -29,15 +31,20 @@ __all__ = [
     "InvalidInputError",
     "MalformedFileError",
     "Motion",
+    "MotionAlignment",
     "NotConvergedError",
+    "StyleComparison",
     "StylewarpError",
     "adaptive_dtw",
+    "align",
     "align_batch",
+    "compare_styles",
     "delinearize",
     "dtw",
     "fastdtw",
     "linearize",
     "read_amass",
     "read_bvh",
+    "warp_motion",
     "write_bvh",
 ]

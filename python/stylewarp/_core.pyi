@@ -55,7 +55,6 @@ def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> N
     ``order`` is 1 to 3 upper-case axes, e.g. ``"ZXY"``, as scipy's ``Rotation.from_euler(order, angles,
     degrees=True)``. The GIL is released.
     """
-
 def dtw(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
@@ -70,13 +69,13 @@ def dtw(
     """Windowed DTW of x (n, d) and y (m, d): (path (K, 2) int64, cost, distance). Use ``stylewarp.dtw``."""
 
 def fastdtw(
-    x: npt.NDArray[np.float64], y: npt.NDArray[np.float64], radius: int = 1
-) -> tuple[npt.NDArray[np.int64], float, float]:
+    x: NDArray[np.float64], y: NDArray[np.float64], radius: int = 1
+) -> tuple[NDArray[np.int64], float, float]:
     """FastDTW of x (n, d) and y (m, d): (path, cost, distance). Use ``stylewarp.fastdtw``."""
 
 def adaptive_dtw(
-    x: npt.NDArray[np.float64],
-    y: npt.NDArray[np.float64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
     radius: int = 10,
     schedule: str = "runs",
     max_run: int = 2,
@@ -85,12 +84,12 @@ def adaptive_dtw(
     slope_weight_mode: str = "accumulated",
     compensation_passes: int = 2,
     compensation_sigma: float = 8.0,
-) -> tuple[npt.NDArray[np.int64], float, float]:
+) -> tuple[NDArray[np.int64], float, float]:
     """Adaptive DTW of x and y: (path, cost, distance). Use ``stylewarp.adaptive_dtw``."""
 
 def align_batch(
-    xs: list[npt.NDArray[np.float64]],
-    ys: list[npt.NDArray[np.float64]],
+    xs: list[NDArray[np.float64]],
+    ys: list[NDArray[np.float64]],
     method: str = "adaptive",
     threads: int | None = None,
     *,
@@ -103,5 +102,5 @@ def align_batch(
     slope_weight_mode: str | None = None,
     compensation_passes: int = 2,
     compensation_sigma: float = 8.0,
-) -> list[tuple[npt.NDArray[np.int64], float, float]]:
+) -> list[tuple[NDArray[np.int64], float, float]]:
     """Aligns every pair in parallel: a list of (path, cost, distance). Use ``stylewarp.align_batch``."""
