@@ -248,16 +248,10 @@ def test_warped_take_has_the_reference_length_and_round_trips_bvh(tmp_path, bye_
     assert np.all(np.diff(result.time_map) >= 0) and result.time_map[-1] <= len(other) - 1
 
 
-# The default adaptive schedule widens its run limit where the coarse path is steep; on bye normal -> tired it
-# holds 4 frames (exact max_run=2 keeps 2 at a lower distance). Known issue of the multi-level default,
-# reported; strict so that the test flags the fix.
-_TIRED_RUNS = pytest.mark.xfail(strict=True, reason="adaptive default runs 4 frames on bye normal -> tired")
-
-
 @pytest.mark.parametrize(
     "reference, other, method, params",
     [
-        pytest.param(bye("normal"), bye("tired"), "adaptive", {}, marks=_TIRED_RUNS, id="bye-tired"),
+        pytest.param(bye("normal"), bye("tired"), "adaptive", {}, id="bye-tired"),
         pytest.param(bye("normal"), bye("angry"), "adaptive", {}, id="bye-angry"),
         pytest.param(bye("normal"), bye("old"), "adaptive", {}, id="bye-old"),
         pytest.param(WAVE_NORMAL, WAVE_EXHAUSTED, "adaptive", {}, id="wave-exhausted"),

@@ -5,8 +5,9 @@
 //! uniform `max_run = L` is infeasible (or forces a distorted path) wherever the local tempo ratio exceeds
 //! `L + 1`. The coarse level has already resolved the global timing, so its path tells where the tempo is
 //! steep. For every coarse row `i` the coarse time map `tm[i]` is the mean column of the path cells in row `i`;
-//! its slope `s = max(0, gradient(tm))` (central differences, one-sided at the ends, as `numpy.gradient`) is
-//! widened by a running maximum over rows `i − 1..=i + 1`, and
+//! local slope `s[i] = max(0, (tm[b] − tm[a]) / (b − a))` with `a = i − SLOPE_SPAN`, `b = i + SLOPE_SPAN` clamped to
+//! the rows (a mean over 2·SLOPE_SPAN + 1 coarse rows: a sustained steep tempo raises the limit, a single steep
+//! coarse step does not — on real style pairs the latter only licensed needless long holds), and
 //!
 //! ```text
 //! limit_coarse[i] = max(max_run, ⌈s[i]⌉ − 1),      horizontal limit of fine rows 2i and 2i+1 = limit_coarse[i]
@@ -16,6 +17,9 @@
 //! path cells in each coarse column). Runs stay ≤ `max_run` wherever the local tempo ratio is ≤ `max_run + 1`.
 
 use crate::dtw::RunLimits;
+
+/// Half-width, in coarse rows, of the span over which the local slope is measured.
+pub const SLOPE_SPAN: usize = 4;
 
 /// Fine-level run limits (over `n × m`) from a path of the half-resolution `⌈n/2⌉ × ⌈m/2⌉` problem.
 ///
@@ -59,24 +63,16 @@ fn coarse_limits(
         .zip(&count)
         .map(|(s, &k)| s / k.max(1) as f64)
         .collect();
-    let slope: Vec<f64> = (0..len)
-        .map(|i| {
-            let g = match (i, len) {
-                (_, 1) => 0.0,
-                (0, _) => tm[1] - tm[0],
-                (i, len) if i == len - 1 => tm[i] - tm[i - 1],
-                (i, _) => 0.5 * (tm[i + 1] - tm[i - 1]),
-            };
-            g.max(0.0)
-        })
-        .collect();
     (0..len)
         .map(|i| {
-            let widened = slope[i.saturating_sub(1)..(i + 2).min(len)]
-                .iter()
-                .copied()
-                .fold(0.0, f64::max);
-            max_run.max((widened.ceil() as usize).saturating_sub(1))
+            // The mean slope over rows i − SPAN..=i + SPAN (clamped at the ends): a sustained tempo, not one step.
+            let (a, b) = (i.saturating_sub(SLOPE_SPAN), (i + SLOPE_SPAN).min(len - 1));
+            let slope = if b > a {
+                ((tm[b] - tm[a]) / (b - a) as f64).max(0.0)
+            } else {
+                0.0
+            };
+            max_run.max((slope.ceil() as usize).saturating_sub(1))
         })
         .collect()
 }
@@ -86,18 +82,35 @@ mod tests {
     use super::*;
 
     #[test]
-    fn gradient_and_running_max_follow_the_documented_rule() {
+    fn mean_slope_over_the_span_follows_the_documented_rule() {
         // Coarse 5 × 12 path: rows hold 1, 1, 6, 2, 2 columns -> tm = [0, 1, 4.5, 8.5, 10.5].
         let mut coarse = vec![(0, 0), (1, 1)];
         coarse.extend((2..8).map(|j| (2, j)));
         coarse.extend([(3, 8), (3, 9), (4, 10), (4, 11)]);
-        // gradient = [1, 2.25, 3.75, 3, 2]; running max = [2.25, 3.75, 3.75, 3.75, 3]; ceil - 1 = [2, 3, 3, 3, 2].
+        // SPAN = 4 covers all rows: every slope is (10.5 − 0) / 4 = 2.625 -> ceil − 1 = 2.
         let limits = slope_run_limits(&coarse, 9, 24, 1);
-        assert_eq!(limits.horizontal, vec![2, 2, 3, 3, 3, 3, 3, 3, 2]);
-        // Columns: each coarse column except 2..8 sees one row; tm over columns is flat inside row 2, so the
-        // vertical slope never exceeds 1 and the limit stays at max_run.
+        assert_eq!(limits.horizontal, vec![2; 9]);
+        // Columns: tm over columns is flat inside row 2, so the vertical slope stays below 1.
         assert_eq!(limits.vertical, vec![1; 24]);
         assert_eq!(slope_run_limits(&coarse, 9, 24, 4).horizontal, vec![4; 9]);
+    }
+
+    #[test]
+    fn a_single_steep_step_in_a_long_path_does_not_raise_the_limit() {
+        // 20 diagonal coarse rows with one row holding 6 columns in the middle.
+        let mut coarse = Vec::new();
+        let mut j = 0;
+        for i in 0..20 {
+            let width = if i == 10 { 6 } else { 1 };
+            coarse.extend((j..j + width).map(|c| (i, c)));
+            j += width;
+        }
+        let limits = slope_run_limits(&coarse, 40, 2 * j, 2);
+        assert!(
+            limits.horizontal.iter().all(|&l| l == 2),
+            "{:?}",
+            limits.horizontal
+        );
     }
 
     #[test]
