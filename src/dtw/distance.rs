@@ -53,20 +53,56 @@ impl RowDistances {
     }
 
     /// δ(i, lo..=hi), returned as a slice of length `hi − lo + 1`.
+    #[inline(always)]
     pub(crate) fn compute(&mut self, pair: &SeriesPair, i: usize, lo: usize, hi: usize) -> &[f64] {
         let out = &mut self.buf[..hi - lo + 1];
         let xi = &pair.x[i * pair.d..(i + 1) * pair.d];
-        out.fill(0.0);
-        for (k, &xk) in xi.iter().enumerate() {
-            let col = &pair.y_t[k * pair.m + lo..=k * pair.m + hi];
-            for (o, &v) in out.iter_mut().zip(col) {
-                let t = v - xk;
-                *o += t * t;
-            }
-        }
-        for o in out.iter_mut() {
-            *o = o.sqrt();
+        match pair.d {
+            1 => fused::<1>(pair, xi, lo, out),
+            2 => fused::<2>(pair, xi, lo, out),
+            3 => fused::<3>(pair, xi, lo, out),
+            4 => fused::<4>(pair, xi, lo, out),
+            5 => fused::<5>(pair, xi, lo, out),
+            6 => fused::<6>(pair, xi, lo, out),
+            7 => fused::<7>(pair, xi, lo, out),
+            8 => fused::<8>(pair, xi, lo, out),
+            _ => passes(pair, xi, lo, out),
         }
         out
+    }
+}
+
+/// Small fixed `D`: one pass over the row, reading the `D` feature streams of `y` side by side.
+#[inline(always)]
+fn fused<const D: usize>(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
+    let w = out.len();
+    let streams: [&[f64]; D] =
+        std::array::from_fn(|k| &pair.y_t[k * pair.m + lo..k * pair.m + lo + w]);
+    let xk: [f64; D] = std::array::from_fn(|k| xi[k]);
+    assert!(streams.iter().all(|s| s.len() == w)); // lets the compiler drop the bounds checks below
+    for (j, o) in out.iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for k in 0..D {
+            let t = streams[k][j] - xk[k];
+            acc += t * t;
+        }
+        *o = acc.sqrt();
+    }
+}
+
+/// Any `d`: one accumulation pass per feature, then the square roots.
+#[inline(always)]
+fn passes(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
+    let w = out.len();
+    out.fill(0.0);
+    for (k, &xk) in xi.iter().enumerate() {
+        let col = &pair.y_t[k * pair.m + lo..k * pair.m + lo + w];
+        for (o, &v) in out.iter_mut().zip(col) {
+            let t = v - xk;
+            *o += t * t;
+        }
+    }
+    for o in out.iter_mut() {
+        *o = o.sqrt();
     }
 }

@@ -79,18 +79,7 @@ pub(crate) fn run<R: Recurrence>(
         offsets.push(offsets[i] + hi - lo + 1);
     }
     let mut codes = vec![R::Code::default(); offsets[n]];
-    let mut distances = RowDistances::new(window.n_cols());
-    for i in 0..n {
-        let (lo, hi) = window.row(i);
-        let delta = distances.compute(&pair, i, lo, hi);
-        let span = RowSpan {
-            i,
-            lo,
-            hi,
-            prev: (i > 0).then(|| window.row(i - 1)),
-        };
-        rec.row(span, delta, &mut codes[offsets[i]..offsets[i + 1]]);
-    }
+    fill_rows(&pair, window, &offsets, &mut codes, rec);
     let cost = rec.end_cost();
     if !cost.is_finite() {
         return Ok(None);
@@ -102,6 +91,60 @@ pub(crate) fn run<R: Recurrence>(
         cost,
         distance,
     }))
+}
+
+/// Computes every row of the programme, writing the traceback codes.
+///
+/// The loop is compiled twice: for the baseline target and, selected at run time, with AVX2 enabled (wider
+/// vectors for the distance and entry passes).
+fn fill_rows<R: Recurrence>(
+    pair: &SeriesPair,
+    window: &Window,
+    offsets: &[usize],
+    codes: &mut [R::Code],
+    rec: &mut R,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { fill_rows_avx2(pair, window, offsets, codes, rec) };
+        return;
+    }
+    fill_rows_generic(pair, window, offsets, codes, rec);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fill_rows_avx2<R: Recurrence>(
+    pair: &SeriesPair,
+    window: &Window,
+    offsets: &[usize],
+    codes: &mut [R::Code],
+    rec: &mut R,
+) {
+    fill_rows_generic(pair, window, offsets, codes, rec);
+}
+
+#[inline(always)]
+fn fill_rows_generic<R: Recurrence>(
+    pair: &SeriesPair,
+    window: &Window,
+    offsets: &[usize],
+    codes: &mut [R::Code],
+    rec: &mut R,
+) {
+    let mut distances = RowDistances::new(window.n_cols());
+    for i in 0..window.n_rows() {
+        let (lo, hi) = window.row(i);
+        let delta = distances.compute(pair, i, lo, hi);
+        let span = RowSpan {
+            i,
+            lo,
+            hi,
+            prev: (i > 0).then(|| window.row(i - 1)),
+        };
+        rec.row(span, delta, &mut codes[offsets[i]..offsets[i + 1]]);
+    }
 }
 
 /// Follows the codes from `(n−1, m−1)` back to `(0, 0)`.

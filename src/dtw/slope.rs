@@ -8,7 +8,7 @@
 
 use super::kernel::{Recurrence, RowSpan, Step};
 
-/// Direction codes stored per cell.
+/// Direction codes stored per cell; the horizontal bit (2) overrides the other two.
 const DIAGONAL: u8 = 0;
 const VERTICAL: u8 = 1;
 const HORIZONTAL: u8 = 2;
@@ -29,7 +29,8 @@ pub(crate) struct Symmetric;
 impl Weighting for Symmetric {
     #[inline(always)]
     fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool) {
-        (delta + diag.min(up), diag <= up)
+        let diag_wins = diag <= up;
+        (delta + if diag_wins { diag } else { up }, diag_wins)
     }
     #[inline(always)]
     fn left(self, left: f64, delta: f64) -> f64 {
@@ -48,7 +49,8 @@ impl Weighting for LocalSlope {
     fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool) {
         let d = diag + delta;
         let v = up + self.k * delta;
-        (d.min(v), d <= v)
+        let diag_wins = d <= v;
+        (if diag_wins { d } else { v }, diag_wins)
     }
     #[inline(always)]
     fn left(self, left: f64, delta: f64) -> f64 {
@@ -66,7 +68,8 @@ impl Weighting for AccumulatedSlope {
     #[inline(always)]
     fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool) {
         let v = self.k * up;
-        (delta + diag.min(v), diag <= v)
+        let diag_wins = diag <= v;
+        (delta + if diag_wins { diag } else { v }, diag_wins)
     }
     #[inline(always)]
     fn left(self, left: f64, delta: f64) -> f64 {
@@ -98,7 +101,7 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
     type Code = u8;
     type Selector = ();
 
-    #[inline]
+    #[inline(always)]
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [u8]) {
         let RowSpan { lo, hi, prev, .. } = span;
         let w = hi - lo + 1;
@@ -131,9 +134,11 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
         for j in 0..w {
             let l = weighting.left(left, delta[j]);
             let e = entry[j];
+            // Branch-free: the horizontal bit overrides the diagonal/vertical code (ties keep the entry).
             let horizontal = l < e;
+            codes[j] |= (horizontal as u8) << 1;
+            // `if` rather than `f64::min`: one `minsd`, no NaN handling on the dependency chain.
             left = if horizontal { l } else { e };
-            codes[j] = if horizontal { HORIZONTAL } else { codes[j] };
             cur[j] = left;
         }
         if prev.is_none() {
@@ -150,10 +155,12 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
 
     #[inline]
     fn back(&self, _: (), code: u8) -> (Step, ()) {
-        let step = match code {
-            DIAGONAL => Step::Diagonal,
-            VERTICAL => Step::Vertical,
-            _ => Step::Horizontal,
+        let step = if code & HORIZONTAL != 0 {
+            Step::Horizontal
+        } else if code == VERTICAL {
+            Step::Vertical
+        } else {
+            Step::Diagonal
         };
         (step, ())
     }
