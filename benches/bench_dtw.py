@@ -19,7 +19,6 @@ import time
 import tracemalloc
 
 import numpy as np
-
 import stylewarp
 
 

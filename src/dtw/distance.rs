@@ -41,34 +41,20 @@ impl SeriesPair {
     }
 }
 
-/// A reusable row buffer of local distances.
-pub(crate) struct RowDistances {
-    buf: Vec<f64>,
-}
-
-impl RowDistances {
-    /// A buffer for rows of up to `m` cells.
-    pub(crate) fn new(m: usize) -> RowDistances {
-        RowDistances { buf: vec![0.0; m] }
-    }
-
-    /// δ(i, lo..=hi), returned as a slice of length `hi − lo + 1`.
-    #[inline(always)]
-    pub(crate) fn compute(&mut self, pair: &SeriesPair, i: usize, lo: usize, hi: usize) -> &[f64] {
-        let out = &mut self.buf[..hi - lo + 1];
-        let xi = &pair.x[i * pair.d..(i + 1) * pair.d];
-        match pair.d {
-            1 => fused::<1>(pair, xi, lo, out),
-            2 => fused::<2>(pair, xi, lo, out),
-            3 => fused::<3>(pair, xi, lo, out),
-            4 => fused::<4>(pair, xi, lo, out),
-            5 => fused::<5>(pair, xi, lo, out),
-            6 => fused::<6>(pair, xi, lo, out),
-            7 => fused::<7>(pair, xi, lo, out),
-            8 => fused::<8>(pair, xi, lo, out),
-            _ => passes(pair, xi, lo, out),
-        }
-        out
+/// δ(i, lo + t) into `out[t]` for every `t < out.len()`.
+#[inline(always)]
+pub(crate) fn row_distances(pair: &SeriesPair, i: usize, lo: usize, out: &mut [f64]) {
+    let xi = &pair.x[i * pair.d..(i + 1) * pair.d];
+    match pair.d {
+        1 => fused::<1>(pair, xi, lo, out),
+        2 => fused::<2>(pair, xi, lo, out),
+        3 => fused::<3>(pair, xi, lo, out),
+        4 => fused::<4>(pair, xi, lo, out),
+        5 => fused::<5>(pair, xi, lo, out),
+        6 => fused::<6>(pair, xi, lo, out),
+        7 => fused::<7>(pair, xi, lo, out),
+        8 => fused::<8>(pair, xi, lo, out),
+        _ => passes(pair, xi, lo, out),
     }
 }
 

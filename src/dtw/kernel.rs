@@ -8,7 +8,7 @@
 
 use ndarray::ArrayView2;
 
-use super::distance::{RowDistances, SeriesPair};
+use super::distance::{row_distances, SeriesPair};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 
@@ -43,8 +43,31 @@ pub(crate) trait Recurrence {
     /// Which sub-state of a cell the traceback is in (`()` for rules with one state per cell).
     type Selector: Copy;
 
+    /// Rows the driver hands to one [`Recurrence::strip`] call (rules that interleave rows to shorten the
+    /// dependency chain take several).
+    const STRIP: usize = 1;
+
     /// Computes row `span.i` from its local distances `delta` (`delta[j − lo]`), writing `codes[j − lo]`.
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [Self::Code]);
+
+    /// Computes the consecutive rows `spans` (at most [`Recurrence::STRIP`]). `delta[r·stride + j − L]` holds
+    /// the local distances of row `r` over the strip's column range `L = spans[0].lo ..= spans.last().hi`
+    /// (stride = its width); `codes` holds the rows' codes one after the other. By default row by row.
+    #[inline(always)]
+    fn strip(&mut self, spans: &[RowSpan], delta: &[f64], stride: usize, codes: &mut [Self::Code]) {
+        let base = spans[0].lo;
+        let mut offset = 0;
+        for (r, span) in spans.iter().enumerate() {
+            let w = span.hi - span.lo + 1;
+            let start = r * stride + span.lo - base;
+            self.row(
+                *span,
+                &delta[start..start + w],
+                &mut codes[offset..offset + w],
+            );
+            offset += w;
+        }
+    }
     /// The DP objective at the last computed cell `(n−1, m−1)`; `+inf` if no path reaches it.
     fn end_cost(&self) -> f64;
     /// The selector the traceback starts with at `(n−1, m−1)`.
@@ -133,17 +156,31 @@ fn fill_rows_generic<R: Recurrence>(
     codes: &mut [R::Code],
     rec: &mut R,
 ) {
-    let mut distances = RowDistances::new(window.n_cols());
-    for i in 0..window.n_rows() {
-        let (lo, hi) = window.row(i);
-        let delta = distances.compute(pair, i, lo, hi);
-        let span = RowSpan {
-            i,
-            lo,
-            hi,
-            prev: (i > 0).then(|| window.row(i - 1)),
-        };
-        rec.row(span, delta, &mut codes[offsets[i]..offsets[i + 1]]);
+    let n = window.n_rows();
+    let mut delta = vec![0.0; R::STRIP * window.n_cols()];
+    let mut spans = Vec::with_capacity(R::STRIP);
+    for first in (0..n).step_by(R::STRIP) {
+        let last = (first + R::STRIP).min(n) - 1;
+        let (base, top) = (window.row(first).0, window.row(last).1);
+        let stride = top - base + 1;
+        spans.clear();
+        for i in first..=last {
+            let (lo, hi) = window.row(i);
+            spans.push(RowSpan {
+                i,
+                lo,
+                hi,
+                prev: (i > 0).then(|| window.row(i - 1)),
+            });
+            let r = i - first;
+            row_distances(pair, i, base, &mut delta[r * stride..(r + 1) * stride]);
+        }
+        rec.strip(
+            &spans,
+            &delta,
+            stride,
+            &mut codes[offsets[first]..offsets[last + 1]],
+        );
     }
 }
 
