@@ -95,6 +95,7 @@ impl<W: Weighting, const R: usize> StripKernel<'_, W, R> {
     /// Sweeps the strip's columns `base + from .. base + to`; with `MASK`, cells outside a row's range are
     /// set to +inf (only needed near the strip's ragged ends).
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // `r` indexes five parallel per-row arrays
     fn columns<const MASK: bool>(&mut self, from: usize, to: usize) {
         let weighting = self.weighting;
         let left = &mut *self.left;
