@@ -17,11 +17,19 @@ fn curve(t: &[f64]) -> Array2<f64> {
 fn main() -> stylewarp::Result<()> {
     let n = 2000;
     let reference: Vec<f64> = (0..n).map(|i| i as f64).collect();
-    // The other take: 1700 frames whose clock runs slow, then fast (tau is monotone).
+    // The other take: 1700 frames whose clock runs slow, then fast, with a hold (a pause) in the middle.
     let m = 1700;
     let warped: Vec<f64> = (0..m)
         .map(|j| {
-            let u = j as f64 / (m - 1) as f64;
+            let v = j as f64 / (m - 1) as f64;
+            // Frames 45 %..55 % of the take hold one pose; the remaining time is stretched to fill the take.
+            let u = if v < 0.45 {
+                v / 0.9
+            } else if v < 0.55 {
+                0.5
+            } else {
+                (v - 0.1) / 0.9
+            };
             (n - 1) as f64 * (u + 0.08 * (std::f64::consts::PI * 2.0 * u).sin())
         })
         .collect();
