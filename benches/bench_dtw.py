@@ -19,6 +19,7 @@ import time
 import tracemalloc
 
 import numpy as np
+
 import stylewarp
 
 
