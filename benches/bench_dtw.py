@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import argparse
 import resource
-import time
 import tracemalloc
 
 import numpy as np
+from _timing import best_time
 
 import stylewarp
 
@@ -30,15 +30,6 @@ def series(n: int, seed: int) -> np.ndarray:
     kernel = np.ones(20) / 20
     smooth = np.stack([np.convolve(steps[:, k], kernel, mode="valid")[:n] for k in range(4)], axis=1)
     return np.cumsum(smooth, axis=0)
-
-
-def best_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def traced_peak(fn) -> float:
@@ -86,7 +77,7 @@ def main() -> None:
     dtw_path(x[:50], y[:50])  # numba compilation outside the timing
     results = {}
     for name, fn in runs.items():
-        t = best_time(fn, 1 if "warping_paths" in name else args.repeat)
+        t = best_time(fn, repeats=1 if "warping_paths" in name else args.repeat)
         results[name] = (t, traced_peak(fn))
         print(f"  timed {name}: {t:.3f} s", flush=True)
 

@@ -20,9 +20,9 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
+from _timing import best_time
 from scipy.ndimage import gaussian_filter1d
 
 import stylewarp
@@ -45,15 +45,6 @@ def warped_pair(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     grid = np.arange(n)
     y = 1.25 * np.stack([np.interp(tau, grid, x[:, c]) for c in range(x.shape[1])], axis=1)
     return x, y + 0.02 * rng.standard_normal(y.shape)
-
-
-def best_time(func, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 MEMORY_CHILD = """
@@ -90,30 +81,30 @@ def main() -> None:
     rows: list[tuple[str, str, str, str]] = []
     x, y = warped_pair(7000, 1)
 
-    ours_fast = best_time(lambda: stylewarp.fastdtw(x, y, radius=10), 15)
-    pypi = best_time(lambda: pypi_fastdtw.fastdtw(x, y, radius=10, dist=2), 1)
+    ours_fast = best_time(lambda: stylewarp.fastdtw(x, y, radius=10), repeats=15)
+    pypi = best_time(lambda: pypi_fastdtw.fastdtw(x, y, radius=10, dist=2), repeats=1)
     rows.append(
         ("fastdtw r=10, 7000×5950×4", f"{ours_fast * 1e3:.2f} ms", f"PyPI fastdtw {pypi:.2f} s",
          f"{pypi / ours_fast:.0f}× faster (target ≥ 300×)")
     )
 
-    adaptive = best_time(lambda: stylewarp.adaptive_dtw(x, y), 15)
+    adaptive = best_time(lambda: stylewarp.adaptive_dtw(x, y), repeats=15)
     rows.append(
         ("adaptive_dtw (defaults), 7000", f"{adaptive * 1e3:.2f} ms", f"fastdtw(10) {ours_fast * 1e3:.2f} ms",
          f"{adaptive / ours_fast:.2f}× (target ≤ 4×)")
     )
 
     x4, y4 = warped_pair(28000, 2)
-    adaptive4 = best_time(lambda: stylewarp.adaptive_dtw(x4, y4), 5)
+    adaptive4 = best_time(lambda: stylewarp.adaptive_dtw(x4, y4), repeats=5)
     x1, y1 = warped_pair(7000, 2)
-    adaptive1 = best_time(lambda: stylewarp.adaptive_dtw(x1, y1), 15)
+    adaptive1 = best_time(lambda: stylewarp.adaptive_dtw(x1, y1), repeats=15)
     rows.append(("adaptive_dtw 28000 vs 7000", f"{adaptive4 * 1e3:.2f} ms", f"{adaptive1 * 1e3:.2f} ms",
                  f"{adaptive4 / adaptive1:.2f}× time for 4× frames (target ≤ 5.5×)"))
 
     pairs = [warped_pair(1000, 10 + k) for k in range(16)]
     xs, ys = [p[0] for p in pairs], [p[1] for p in pairs]
-    serial = best_time(lambda: stylewarp.align_batch(xs, ys, threads=1), 5)
-    parallel = best_time(lambda: stylewarp.align_batch(xs, ys, threads=None), 5)
+    serial = best_time(lambda: stylewarp.align_batch(xs, ys, threads=1), repeats=5)
+    parallel = best_time(lambda: stylewarp.align_batch(xs, ys, threads=None), repeats=5)
     cores = os.cpu_count() or 1
     rows.append(
         ("align_batch 16 × 1000 frames", f"{parallel * 1e3:.2f} ms (all)", f"{serial * 1e3:.2f} ms (1)",
