@@ -14,7 +14,7 @@ import importlib.resources
 import json
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -43,24 +43,23 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive whole number, got {value}")
-    return value
+def _int_at_least(minimum: int, expected: str) -> Callable[[str], int]:
+    """An argparse ``type`` accepting whole numbers ``>= minimum``; ``expected`` describes them in errors."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
+        return value
+
+    return parse
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
-    return value
+_positive_int = _int_at_least(1, "a positive whole number")
+_non_negative_int = _int_at_least(0, "a whole number >= 0")
 
 
 # Which method takes which option (the CLI refuses an option the chosen method would ignore).
@@ -184,6 +183,7 @@ def _write_json(path: Path, data: Any) -> None:
 
 def _cmd_align(args: argparse.Namespace) -> int:
     from stylewarp import align, write_bvh
+    from stylewarp.workflows import format_params
 
     params = _method_params(args)
     result = align(args.reference, args.other, method=args.method, n_components=args.components, **params)
@@ -202,16 +202,12 @@ def _cmd_align(args: argparse.Namespace) -> int:
         written.append(f"{args.json} (result)")
     print(
         f"aligned {args.other} ({len(result.other)} frames) to {args.reference} "
-        f"({len(result.reference)} frames) with {args.method}{_params_text(params)}"
+        f"({len(result.reference)} frames) with {args.method}{format_params(params)}"
     )
     print(_summary_line(result))
     for line in written:
         print(f"wrote {line}")
     return 0
-
-
-def _params_text(params: dict[str, Any]) -> str:
-    return " (" + ", ".join(f"{k}={v}" for k, v in params.items()) + ")" if params else ""
 
 
 def _safe_name(name: str) -> str:

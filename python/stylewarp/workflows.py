@@ -425,7 +425,7 @@ class StyleComparison:
             f"# Style comparison against `{self.reference_name}`",
             "",
             f"Reference: {ref_frames} frames at {1.0 / float(self.reference.frame_time):.4g} fps. Method: "
-            f"`{self.method}`{_format_params(self.params)}; basis of {self.basis.n_components_} "
+            f"`{self.method}`{format_params(self.params)}; basis of {self.basis.n_components_} "
             f"eigenpostures (explained variance {self._explained_variance():.1%}).",
             "",
             "## Timing",
@@ -467,7 +467,8 @@ class StyleComparison:
         )
 
 
-def _format_params(params: Mapping[str, Any]) -> str:
+def format_params(params: Mapping[str, Any]) -> str:
+    """``" (radius=10, max_run=2)"`` for the given method parameters, ``""`` for none."""
     return " (" + ", ".join(f"{k}={v}" for k, v in params.items()) + ")" if params else ""
 
 
