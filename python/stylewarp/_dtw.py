@@ -2,43 +2,18 @@
 
 from __future__ import annotations
 
-import numbers
 from typing import Any
 
 import numpy as np
 
 from stylewarp import _core
 from stylewarp._alignment import Alignment
+from stylewarp._arguments import as_series, checked_params
 from stylewarp._core import InvalidInputError
 
 
-def _as_series(a: Any, name: str) -> np.ndarray:
-    """Converts once to a C-contiguous float64 (n, d) array; a 1-D array is a univariate series (n, 1)."""
-    try:
-        arr = np.asarray(a, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"{name} must be a numeric array of shape (n_frames, n_features): {exc}"
-        ) from None
-    if arr.ndim == 1:
-        arr = arr.reshape(-1, 1)
-    if arr.ndim != 2:
-        raise InvalidInputError(
-            f"{name} must have shape (n_frames, n_features) (or (n_frames,) for one feature), got "
-            f"ndim={arr.ndim} with shape {arr.shape}; reshape it, e.g. motion features to (n_frames, -1)"
-        )
-    return np.ascontiguousarray(arr)
-
-
-def _as_count(value: Any, name: str) -> int | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
-        raise InvalidInputError(f"{name} must be a non-negative integer, got {value!r}")
-    return int(value)
-
-
 def _as_columns(a: Any, name: str) -> np.ndarray:
+    """One bound of ``window=(lo, hi)`` as a contiguous int64 array."""
     arr = np.asarray(a)
     if arr.ndim != 1 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
         raise InvalidInputError(f"window {name} must be a 1-D integer array (one column per frame of x)")
@@ -96,9 +71,10 @@ def dtw(
     >>> a.cost, a.path.tolist()
     (0.0, [[0, 0], [1, 1], [1, 2], [2, 3]])
     """
-    xs, ys = _as_series(x, "x"), _as_series(y, "y")
-    band = _as_count(band, "band")
-    max_run = _as_count(max_run, "max_run")
+    xs, ys = as_series(x, "x"), as_series(y, "y")
+    params = checked_params(
+        band=band, max_run=max_run, slope_weight=slope_weight, slope_weight_mode=slope_weight_mode
+    )
     if band is not None and window is not None:
         raise InvalidInputError("band and window are exclusive; give one of them")
     if max_run is not None and slope_weight is not None:
@@ -110,22 +86,4 @@ def dtw(
         except (TypeError, ValueError):
             raise InvalidInputError("window must be a pair (lo, hi) of integer arrays of length n") from None
         lo, hi = _as_columns(lo, "lo"), _as_columns(hi, "hi")
-    if slope_weight is not None:
-        if isinstance(slope_weight, bool) or not isinstance(slope_weight, numbers.Real):
-            raise InvalidInputError(f"slope_weight must be a number >= 1, got {slope_weight!r}")
-        slope_weight = float(slope_weight)
-    if not isinstance(slope_weight_mode, str):
-        raise InvalidInputError(
-            f'slope_weight_mode must be "local" or "accumulated", got {slope_weight_mode!r}'
-        )
-    path, cost, distance = _core.dtw(
-        xs,
-        ys,
-        band=band,
-        lo=lo,
-        hi=hi,
-        max_run=max_run,
-        slope_weight=slope_weight,
-        slope_weight_mode=slope_weight_mode,
-    )
-    return Alignment(path, cost, distance)
+    return Alignment(*_core.dtw(xs, ys, lo=lo, hi=hi, **params))

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Sequence
 from typing import Any
 
 from stylewarp import _core
 from stylewarp._alignment import Alignment
+from stylewarp._arguments import as_count, as_series, checked_params, required_count
 from stylewarp._core import InvalidInputError
-from stylewarp._dtw import _as_count, _as_series
 
 _METHODS = ("dtw", "fastdtw", "adaptive")
 # Keyword parameters each batch method accepts (the single-pair functions' parameters).
@@ -27,19 +26,6 @@ _BATCH_PARAMS = {
         "compensation_sigma",
     },
 }
-
-
-def _as_real(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidInputError(f"{name} must be a number, got {value!r}")
-    return float(value)
-
-
-def _required_count(value: Any, name: str) -> int:
-    count = _as_count(value, name)
-    if count is None:
-        raise InvalidInputError(f"{name} must be a non-negative integer, got None")
-    return count
 
 
 def fastdtw(x: Any, y: Any, radius: int = 1) -> Alignment:
@@ -71,9 +57,8 @@ def fastdtw(x: Any, y: Any, radius: int = 1) -> Alignment:
     >>> a.path[0].tolist(), a.path[-1].tolist()
     ([0, 0], [199, 199])
     """
-    xs, ys = _as_series(x, "x"), _as_series(y, "y")
-    path, cost, distance = _core.fastdtw(xs, ys, _required_count(radius, "radius"))
-    return Alignment(path, cost, distance)
+    xs, ys = as_series(x, "x"), as_series(y, "y")
+    return Alignment(*_core.fastdtw(xs, ys, required_count(radius, "radius")))
 
 
 def adaptive_dtw(
@@ -125,8 +110,8 @@ def adaptive_dtw(
     >>> a.longest_run <= 3
     True
     """
-    xs, ys = _as_series(x, "x"), _as_series(y, "y")
-    params = _adaptive_params(
+    xs, ys = as_series(x, "x"), as_series(y, "y")
+    params = checked_params(
         radius=radius,
         schedule=schedule,
         max_run=max_run,
@@ -136,25 +121,7 @@ def adaptive_dtw(
         compensation_passes=compensation_passes,
         compensation_sigma=compensation_sigma,
     )
-    path, cost, distance = _core.adaptive_dtw(xs, ys, **params)
-    return Alignment(path, cost, distance)
-
-
-def _adaptive_params(**given: Any) -> dict[str, Any]:
-    """Type-checks the adaptive keyword arguments (None means "not given")."""
-    out: dict[str, Any] = {}
-    for name, value in given.items():
-        if value is None:
-            continue
-        if name in ("radius", "max_run", "compensation_passes", "band"):
-            out[name] = _required_count(value, name)
-        elif name in ("slope_weight", "slope_increment", "compensation_sigma"):
-            out[name] = _as_real(value, name)
-        elif not isinstance(value, str):
-            raise InvalidInputError(f"{name} must be a string, got {value!r}")
-        else:
-            out[name] = value
-    return out
+    return Alignment(*_core.adaptive_dtw(xs, ys, **params))
 
 
 def align_batch(
@@ -211,10 +178,10 @@ def align_batch(
     series_x, series_y = [], []
     for k, (x, y) in enumerate(zip(xs, ys)):
         try:
-            series_x.append(_as_series(x, "x"))
-            series_y.append(_as_series(y, "y"))
+            series_x.append(as_series(x, "x"))
+            series_y.append(as_series(y, "y"))
         except InvalidInputError as exc:
             raise InvalidInputError(f"pair {k}: {exc}") from None
-    threads = _as_count(threads, "threads")
-    results = _core.align_batch(series_x, series_y, method, threads, **_adaptive_params(**params))
+    threads = as_count(threads, "threads")
+    results = _core.align_batch(series_x, series_y, method, threads, **checked_params(**params))
     return [Alignment(path, cost, distance) for path, cost, distance in results]
