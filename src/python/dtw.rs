@@ -1,11 +1,11 @@
 //! Bindings of the DTW engine: `_core.dtw`, wrapped by `stylewarp.dtw` (python/stylewarp/_dtw.py).
 
-use ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
+use super::args::{dtw_rule, slope_mode, to_tuple, PyAlignment};
 use super::errors::to_py;
-use crate::{RunLimits, SlopeMode, StepRule, StylewarpError, Window};
+use crate::{StylewarpError, Window};
 
 /// The window from the keyword arguments: a band, explicit ranges, or the full matrix.
 fn build_window(
@@ -53,35 +53,6 @@ fn build_window(
     }
 }
 
-/// The step rule from the keyword arguments.
-fn build_rule(
-    n: usize,
-    m: usize,
-    max_run: Option<usize>,
-    slope_weight: Option<f64>,
-    slope_weight_mode: &str,
-) -> Result<StepRule, StylewarpError> {
-    let mode = match slope_weight_mode {
-        "local" => SlopeMode::Local,
-        "accumulated" => SlopeMode::Accumulated,
-        other => {
-            return Err(StylewarpError::InvalidParameter {
-                name: "slope_weight_mode",
-                reason: format!("must be \"local\" or \"accumulated\", got {other:?}"),
-            })
-        }
-    };
-    match (max_run, slope_weight) {
-        (Some(_), Some(_)) => Err(StylewarpError::InvalidParameter {
-            name: "max_run",
-            reason: "max_run and slope_weight are exclusive; give one of them".to_string(),
-        }),
-        (Some(l), None) => Ok(StepRule::MaxRun(RunLimits::uniform(l, n, m))),
-        (None, Some(k)) => Ok(StepRule::SlopeWeight { k, mode }),
-        (None, None) => Ok(StepRule::Symmetric),
-    }
-}
-
 /// Windowed DTW of `x` (n × d) and `y` (m × d); returns `(path, cost, distance)`.
 #[pyfunction]
 #[pyo3(signature = (x, y, *, band=None, lo=None, hi=None, max_run=None, slope_weight=None, slope_weight_mode="local"))]
@@ -96,7 +67,7 @@ fn dtw<'py>(
     max_run: Option<usize>,
     slope_weight: Option<f64>,
     slope_weight_mode: &str,
-) -> PyResult<(Bound<'py, PyArray2<i64>>, f64, f64)> {
+) -> PyResult<PyAlignment<'py>> {
     let (xv, yv) = (x.as_array(), y.as_array());
     let (n, m) = (xv.nrows(), yv.nrows());
     if n == 0 || m == 0 {
@@ -105,16 +76,14 @@ fn dtw<'py>(
         }));
     }
     let window = build_window(n, m, band, lo, hi).map_err(to_py)?;
-    let rule = build_rule(n, m, max_run, slope_weight, slope_weight_mode).map_err(to_py)?;
+    let rule = slope_mode(slope_weight_mode)
+        .and_then(|mode| dtw_rule(max_run, slope_weight, mode))
+        .map_err(to_py)?
+        .for_size(n, m);
     let alignment = py
         .detach(|| crate::dtw(xv, yv, &window, &rule))
         .map_err(to_py)?;
-    let cells = &alignment.path;
-    let path = Array2::from_shape_fn(
-        (cells.len(), 2),
-        |(r, c)| if c == 0 { cells[r].0 } else { cells[r].1 } as i64,
-    );
-    Ok((path.into_pyarray(py), alignment.cost, alignment.distance))
+    Ok(to_tuple(py, alignment))
 }
 
 /// Adds the DTW functions to the module.

@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod args;
 mod dtw;
 mod errors;
 mod linearize;

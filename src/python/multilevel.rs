@@ -3,83 +3,15 @@
 //! (python/stylewarp/_multilevel.py). Each returns `(path, cost, distance)` tuples; the GIL is released
 //! while the kernels run.
 
-use ndarray::{Array2, ArrayView2};
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use ndarray::ArrayView2;
+use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 
+use super::args::{count, dtw_rule, slope_mode, to_tuple, AdaptiveArgs, PyAlignment};
 use super::errors::to_py;
-use crate::batch::{align_batch as core_batch, DtwRule, Method};
-use crate::multilevel::{AdaptiveParams, Schedule};
-use crate::{Alignment, SlopeMode, StylewarpError};
-
-/// What a binding returns for one alignment: the `(K, 2)` int64 path, the cost and the plain distance.
-type PyAlignment<'py> = (Bound<'py, PyArray2<i64>>, f64, f64);
-
-fn to_tuple(py: Python<'_>, alignment: Alignment) -> PyAlignment<'_> {
-    let flat: Vec<i64> = alignment
-        .path
-        .iter()
-        .flat_map(|&(i, j)| [i as i64, j as i64])
-        .collect();
-    let path = Array2::from_shape_vec((alignment.path.len(), 2), flat)
-        .expect("a path of K cells has 2K indices");
-    (path.into_pyarray(py), alignment.cost, alignment.distance)
-}
-
-/// A non-negative count given as a Python int (negative values get a clear error instead of OverflowError).
-fn count(value: i64, name: &'static str) -> Result<usize, StylewarpError> {
-    usize::try_from(value).map_err(|_| StylewarpError::InvalidParameter {
-        name,
-        reason: format!("must be a non-negative integer, got {value}"),
-    })
-}
-
-fn slope_mode(mode: &str) -> Result<SlopeMode, StylewarpError> {
-    match mode {
-        "local" => Ok(SlopeMode::Local),
-        "accumulated" => Ok(SlopeMode::Accumulated),
-        other => Err(StylewarpError::InvalidParameter {
-            name: "slope_weight_mode",
-            reason: format!("must be \"local\" or \"accumulated\", got {other:?}"),
-        }),
-    }
-}
-
-/// The adaptive parameters from the keyword arguments.
-#[allow(clippy::too_many_arguments)]
-fn adaptive_params(
-    radius: i64,
-    schedule: &str,
-    max_run: i64,
-    slope_weight: f64,
-    slope_increment: f64,
-    slope_weight_mode: &str,
-    compensation_passes: i64,
-    compensation_sigma: f64,
-) -> Result<AdaptiveParams, StylewarpError> {
-    let schedule = match schedule {
-        "runs" => Schedule::runs(count(max_run, "max_run")?),
-        "paper" => Schedule::PaperSlopeWeight {
-            k0: slope_weight,
-            increment: slope_increment,
-            mode: slope_mode(slope_weight_mode)?,
-        },
-        other => {
-            return Err(StylewarpError::InvalidParameter {
-                name: "schedule",
-                reason: format!("must be \"runs\" (the default) or \"paper\", got {other:?}"),
-            })
-        }
-    };
-    let params = AdaptiveParams::default()
-        .radius(count(radius, "radius")?)
-        .schedule(schedule)
-        .compensation_passes(count(compensation_passes, "compensation_passes")?)
-        .compensation_sigma(compensation_sigma);
-    params.validate()?;
-    Ok(params)
-}
+use crate::batch::{align_batch as core_batch, Method};
+use crate::{SlopeMode, StylewarpError};
 
 /// FastDTW of `x` (n × d) and `y` (m × d) with the given radius; returns `(path, cost, distance)`.
 #[pyfunction]
@@ -116,7 +48,7 @@ fn adaptive_dtw<'py>(
     compensation_passes: i64,
     compensation_sigma: f64,
 ) -> PyResult<PyAlignment<'py>> {
-    let params = adaptive_params(
+    let params = AdaptiveArgs {
         radius,
         schedule,
         max_run,
@@ -125,7 +57,8 @@ fn adaptive_dtw<'py>(
         slope_weight_mode,
         compensation_passes,
         compensation_sigma,
-    )
+    }
+    .params()
     .map_err(to_py)?;
     let (xv, yv) = (x.as_array(), y.as_array());
     let alignment = py
@@ -159,8 +92,7 @@ fn align_batch<'py>(
     compensation_passes: i64,
     compensation_sigma: f64,
 ) -> PyResult<Vec<PyAlignment<'py>>> {
-    let method = batch_method(
-        method,
+    let method = BatchArgs {
         radius,
         band,
         schedule,
@@ -170,7 +102,8 @@ fn align_batch<'py>(
         slope_weight_mode,
         compensation_passes,
         compensation_sigma,
-    )
+    }
+    .method(method)
     .map_err(to_py)?;
     if xs.len() != ys.len() {
         return Err(to_py(StylewarpError::ShapeMismatch(format!(
@@ -208,75 +141,73 @@ fn with_pair_index(py: Python<'_>, k: usize, err: StylewarpError) -> PyErr {
     PyErr::from_type(class, message)
 }
 
-/// The batch method from the keyword arguments.
-#[allow(clippy::too_many_arguments)]
-fn batch_method(
-    method: &str,
+/// The keyword arguments of `align_batch`: those of every method, `None` where the method's own default
+/// applies (`max_run`, `slope_weight` and `slope_weight_mode` mean different things for `"dtw"` and
+/// `"adaptive"`).
+struct BatchArgs<'a> {
     radius: Option<i64>,
     band: Option<i64>,
-    schedule: &str,
+    schedule: &'a str,
     max_run: Option<i64>,
     slope_weight: Option<f64>,
     slope_increment: f64,
-    slope_weight_mode: Option<&str>,
+    slope_weight_mode: Option<&'a str>,
     compensation_passes: i64,
     compensation_sigma: f64,
-) -> Result<Method, StylewarpError> {
-    let unused = |name: &'static str, given: bool| -> Result<(), StylewarpError> {
-        if given {
-            return Err(StylewarpError::InvalidParameter {
-                name,
-                reason: format!("does not apply to method={method:?}"),
-            });
+}
+
+impl BatchArgs<'_> {
+    /// The batch method named `method`, refusing the arguments that do not apply to it.
+    fn method(&self, method: &str) -> Result<Method, StylewarpError> {
+        let unused = |name: &'static str, given: bool| -> Result<(), StylewarpError> {
+            if given {
+                return Err(StylewarpError::InvalidParameter {
+                    name,
+                    reason: format!("does not apply to method={method:?}"),
+                });
+            }
+            Ok(())
+        };
+        match method {
+            "dtw" => {
+                unused("radius", self.radius.is_some())?;
+                // The mode only matters (and is only checked) with a slope weight.
+                let mode = match self.slope_weight {
+                    Some(_) => slope_mode(self.slope_weight_mode.unwrap_or("local"))?,
+                    None => SlopeMode::Local,
+                };
+                let max_run = self.max_run.map(|l| count(l, "max_run")).transpose()?;
+                let rule = dtw_rule(max_run, self.slope_weight, mode)?;
+                let band = self.band.map(|b| count(b, "band")).transpose()?;
+                Ok(Method::Dtw { band, rule })
+            }
+            "fastdtw" => {
+                unused("band", self.band.is_some())?;
+                unused("max_run", self.max_run.is_some())?;
+                unused("slope_weight", self.slope_weight.is_some())?;
+                Ok(Method::FastDtw {
+                    radius: count(self.radius.unwrap_or(1), "radius")?,
+                })
+            }
+            "adaptive" => {
+                unused("band", self.band.is_some())?;
+                let args = AdaptiveArgs {
+                    radius: self.radius.unwrap_or(10),
+                    schedule: self.schedule,
+                    max_run: self.max_run.unwrap_or(2),
+                    slope_weight: self.slope_weight.unwrap_or(1.0),
+                    slope_increment: self.slope_increment,
+                    slope_weight_mode: self.slope_weight_mode.unwrap_or("accumulated"),
+                    compensation_passes: self.compensation_passes,
+                    compensation_sigma: self.compensation_sigma,
+                };
+                Ok(Method::Adaptive(args.params()?))
+            }
+            other => Err(StylewarpError::InvalidParameter {
+                name: "method",
+                reason: format!("must be \"dtw\", \"fastdtw\" or \"adaptive\", got {other:?}"),
+            }),
         }
-        Ok(())
-    };
-    match method {
-        "dtw" => {
-            unused("radius", radius.is_some())?;
-            let rule = match (max_run, slope_weight) {
-                (Some(_), Some(_)) => {
-                    return Err(StylewarpError::InvalidParameter {
-                        name: "max_run",
-                        reason: "max_run and slope_weight are exclusive; give one of them"
-                            .to_string(),
-                    })
-                }
-                (Some(l), None) => DtwRule::MaxRun(count(l, "max_run")?),
-                (None, Some(k)) => DtwRule::SlopeWeight {
-                    k,
-                    mode: slope_mode(slope_weight_mode.unwrap_or("local"))?,
-                },
-                (None, None) => DtwRule::Symmetric,
-            };
-            let band = band.map(|b| count(b, "band")).transpose()?;
-            Ok(Method::Dtw { band, rule })
-        }
-        "fastdtw" => {
-            unused("band", band.is_some())?;
-            unused("max_run", max_run.is_some())?;
-            unused("slope_weight", slope_weight.is_some())?;
-            Ok(Method::FastDtw {
-                radius: count(radius.unwrap_or(1), "radius")?,
-            })
-        }
-        "adaptive" => {
-            unused("band", band.is_some())?;
-            Ok(Method::Adaptive(adaptive_params(
-                radius.unwrap_or(10),
-                schedule,
-                max_run.unwrap_or(2),
-                slope_weight.unwrap_or(1.0),
-                slope_increment,
-                slope_weight_mode.unwrap_or("accumulated"),
-                compensation_passes,
-                compensation_sigma,
-            )?))
-        }
-        other => Err(StylewarpError::InvalidParameter {
-            name: "method",
-            reason: format!("must be \"dtw\", \"fastdtw\" or \"adaptive\", got {other:?}"),
-        }),
     }
 }
 
