@@ -287,7 +287,12 @@ class EigenpostureBasis:
         With ``whiten=True`` these are the paper's ``Vᵢ`` (``Vᵢᵀ = Σ_r⁺ U_rᵀ Mᵢ``; for the reference itself
         the columns are orthonormal); with ``whiten=False`` the PCA scores ``U_rᵀ Mᵢ``.
         """
-        scores = self.weighted_features(data, joint_names) @ self.components_.T
+        return self.transform_weighted(self.weighted_features(data, joint_names))
+
+    def transform_weighted(self, weighted: np.ndarray) -> np.ndarray:
+        """:meth:`transform` of weighted features ``(n, 3J)`` already computed by :meth:`weighted_features`
+        (to linearize a take once when both its features and its coordinates are needed)."""
+        scores = np.asarray(weighted, dtype=np.float64) @ self.components_.T
         if self.whiten:
             scores = scores / self.singular_values_[: self.n_components_]
         return scores

@@ -160,8 +160,13 @@ class MotionAlignment:
         params: Mapping[str, Any],
         reference_coords: np.ndarray,
         other_coords: np.ndarray,
+        reference_features: np.ndarray | None = None,
     ) -> None:
-        """Derives the time map, tempo and warped take from an engine alignment (use :func:`align`)."""
+        """Derives the time map, tempo and warped take from an engine alignment (use :func:`align`).
+
+        ``reference_features``: the reference's :meth:`EigenpostureBasis.weighted_features`, when the caller
+        already has them (otherwise computed on first use by :meth:`residual_energy`).
+        """
         self.reference = reference
         self.other = other
         self.alignment = alignment
@@ -179,6 +184,8 @@ class MotionAlignment:
             other_frame_time=float(other.frame_time),
         )
         self.warped = warp_motion(other, self.time_map, frame_time=float(reference.frame_time))
+        self._reference_features = reference_features
+        self._residual_energy: dict[str, float] | None = None
 
     @property
     def path(self) -> np.ndarray:
@@ -223,9 +230,13 @@ class MotionAlignment:
 
     def residual_energy(self) -> dict[str, float]:
         """Mean squared weighted-feature difference per frame between the warped take and the reference, per
-        substructure (module docs)."""
-        diff = self.basis.weighted_features(self.warped) - self.basis.weighted_features(self.reference)
-        return self.basis.energy_by_group(diff)
+        substructure (module docs); computed on the first call."""
+        if self._residual_energy is None:
+            if self._reference_features is None:
+                self._reference_features = self.basis.weighted_features(self.reference)
+            diff = self.basis.weighted_features(self.warped) - self._reference_features
+            self._residual_energy = self.basis.energy_by_group(diff)
+        return dict(self._residual_energy)
 
     def to_dict(self, arrays: bool = True) -> dict[str, Any]:
         """A JSON-ready summary (plain Python types only); with ``arrays`` also the path, time map and tempo
@@ -316,10 +327,11 @@ def align(
     check_same_skeleton(reference, other)
     if basis is None:
         basis = EigenpostureBasis.fit(reference, n_components=n_components)
-    x = basis.transform(reference)
+    reference_features = basis.weighted_features(reference)
+    x = basis.transform_weighted(reference_features)
     y = basis.transform(other)
     alignment = _run_method(method, lambda: fn(x, y, **params), params)
-    return MotionAlignment(reference, other, alignment, basis, method, params, x, y)
+    return MotionAlignment(reference, other, alignment, basis, method, params, x, y, reference_features)
 
 
 # ---------------------------------------------------------------------------------------------- many takes
@@ -545,7 +557,8 @@ def compare_styles(
     for name, take in named:
         check_same_skeleton(reference, take, f"take {name!r}")
     basis = EigenpostureBasis.fit(reference, n_components=n_components)
-    x = basis.transform(reference)
+    reference_features = basis.weighted_features(reference)
+    x = basis.transform_weighted(reference_features)
     ys = [basis.transform(take) for _, take in named]
 
     total = len(named)
@@ -570,7 +583,7 @@ def compare_styles(
     finally:
         bar.close()
     alignments = {
-        name: MotionAlignment(reference, take, result, basis, method, params, x, y)
+        name: MotionAlignment(reference, take, result, basis, method, params, x, y, reference_features)
         for (name, take), result, y in zip(named, results, ys)
     }
     return StyleComparison(reference, reference_name, basis, alignments, method, params)
