@@ -78,10 +78,10 @@ def adaptive_dtw(
     1. **Multi-level pass**: the FastDTW recursion with a step rule chosen per level by ``schedule``:
 
        * ``"runs"`` (default): classic DTW at the coarsest level; at each finer level the exact ``max_run``
-         rule with per-row/per-column limits derived from the coarse path's local slope (the time map's
-         ``numpy.gradient``, widened by a running maximum over ±1 coarse rows: ``limit = max(max_run,
-         ceil(slope) - 1)``). Runs stay ≤ ``max_run`` wherever the local tempo ratio is ≤ ``max_run + 1``
-         and grow only where the tempo is steeper, so the problem stays feasible. If a refinement is still
+         rule with per-row/per-column limits derived from the coarse path's local slope (the coarse time
+         map's mean slope over ±4 coarse rows: ``limit = max(max_run, ceil(slope) - 1)``). Runs stay
+         ≤ ``max_run`` wherever the local tempo ratio is ≤ ``max_run + 1`` and grow only where the tempo is
+         steeper, so the problem stays feasible. If a refinement is still
          infeasible inside its window (rare), its limits are doubled until a path fits.
        * ``"paper"``: the paper's literal schedule, slope weight ``slope_weight`` at the coarsest level plus
          ``slope_increment`` at each finer level, in ``slope_weight_mode`` (``"accumulated"`` is the paper's
@@ -96,8 +96,9 @@ def adaptive_dtw(
        differences pull the path away from the true timing.
 
     The defaults (``radius=10``, ``schedule="runs"``, ``max_run=2``, two compensation passes,
-    ``compensation_sigma=8``) are what the known-warp evaluation chose: in the prototype evaluation the
-    compensated default reached 0.54× classic DTW's timing error, slope-adaptive ``max_run`` alone 0.92×.
+    ``compensation_sigma=8``) are what the known-warp evaluation chose (``benches/eval_known_warps.py``, table
+    in the README): the compensated default reaches 0.50× classic DTW's timing error, slope-adaptive
+    ``max_run`` alone 0.78×.
 
     ``cost`` is the DP objective of the final pass (on the compensated ``y`` when compensation is on);
     ``distance`` is always the plain sum of Euclidean distances between the original ``x`` and ``y`` along the
