@@ -275,6 +275,7 @@ def test_batch_names_the_bad_pair() -> None:
         ({"threads": -2}, "threads"),
         ({"schedule": "fast"}, "schedule"),
         ({"compensation_sigma": 0.0}, "compensation_sigma"),
+        ({"method": "dtw", "slope_weight_mode": "bogus"}, "slope_weight_mode"),
     ],
 )
 def test_batch_rejects_bad_parameters(kwargs: dict, match: str) -> None:

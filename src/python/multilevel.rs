@@ -11,7 +11,7 @@ use pyo3::types::PyType;
 use super::args::{count, dtw_rule, slope_mode, to_tuple, AdaptiveArgs, PyAlignment};
 use super::errors::to_py;
 use crate::batch::{align_batch as core_batch, Method};
-use crate::{SlopeMode, StylewarpError};
+use crate::StylewarpError;
 
 /// FastDTW of `x` (n × d) and `y` (m × d) with the given radius; returns `(path, cost, distance)`.
 #[pyfunction]
@@ -171,11 +171,8 @@ impl BatchArgs<'_> {
         match method {
             "dtw" => {
                 unused("radius", self.radius.is_some())?;
-                // The mode only matters (and is only checked) with a slope weight.
-                let mode = match self.slope_weight {
-                    Some(_) => slope_mode(self.slope_weight_mode.unwrap_or("local"))?,
-                    None => SlopeMode::Local,
-                };
+                // The mode is checked even without a slope weight, as `stylewarp.dtw` does.
+                let mode = slope_mode(self.slope_weight_mode.unwrap_or("local"))?;
                 let max_run = self.max_run.map(|l| count(l, "max_run")).transpose()?;
                 let rule = dtw_rule(max_run, self.slope_weight, mode)?;
                 let band = self.band.map(|b| count(b, "band")).transpose()?;
