@@ -55,6 +55,7 @@ def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> N
     ``order`` is 1 to 3 upper-case axes, e.g. ``"ZXY"``, as scipy's ``Rotation.from_euler(order, angles,
     degrees=True)``. The GIL is released.
     """
+
 def dtw(
     x: NDArray[np.float64],
     y: NDArray[np.float64],

@@ -35,7 +35,7 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
-from stylewarp.skeleton import SUBSTRUCTURES, analyse_skeleton, joint_weights
+from stylewarp.skeleton import SUBSTRUCTURES, analyse_skeleton, check_joint_names, joint_weights
 
 __all__ = ["EigenpostureBasis"]
 
@@ -253,22 +253,7 @@ class EigenpostureBasis:
                     f"({', '.join(self.joint_names_)}); project takes of the reference's skeleton"
                 )
             return
-        if tuple(names) == self.joint_names_:
-            return
-        missing = [n for n in self.joint_names_ if n not in names]
-        extra = [n for n in names if n not in self.joint_names_]
-        if missing or extra:
-            raise InvalidInputError(
-                f"{what} has another skeleton than the basis: joints missing from it {missing}, "
-                f"joints the basis "
-                f"does not know {extra}; retarget it to the reference skeleton first"
-            )
-        first = next(k for k, (a, b) in enumerate(zip(names, self.joint_names_)) if a != b)
-        raise InvalidInputError(
-            f"{what} has the basis's joints in another order (position {first}: {names[first]!r}, "
-            f"the basis has "
-            f"{self.joint_names_[first]!r}); reorder its joints to the reference's order"
-        )
+        check_joint_names(names, self.joint_names_, what, "the basis")
 
     def weighted_features(self, data: Any, joint_names: Sequence[str] | None = None) -> np.ndarray:
         """The weighted linearized features of a take, ``(n, 3J)``: ``Mᵢᵀ`` (about the reference's means).

@@ -52,6 +52,7 @@ __all__ = [
     "SUBSTRUCTURE_WEIGHTS",
     "SkeletonAnalysis",
     "analyse_skeleton",
+    "check_joint_names",
     "classify_joints",
     "joint_weights",
     "moved_mass",
@@ -402,3 +403,26 @@ def joint_weights(
     if not np.any(array > 0):
         raise InvalidInputError("weights are all zero: at least one joint must count")
     return array.copy()
+
+
+def check_joint_names(names: Sequence[str], expected: Sequence[str], what: str, against: str) -> None:
+    """Raises ``InvalidInputError`` (a ValueError) unless ``names`` are ``expected`` in the same order.
+
+    The message names the joints missing or extra (or the first joint out of order) in ``what`` compared with
+    ``against`` (e.g. ``"the reference"``, ``"the basis"``) and says how to fix it.
+    """
+    names, expected = list(names), list(expected)
+    if names == expected:
+        return
+    missing = [n for n in expected if n not in names]
+    extra = [n for n in names if n not in expected]
+    if missing or extra:
+        raise InvalidInputError(
+            f"{what} has another skeleton than {against}: joints missing from it {missing}, joints {against} "
+            f"does not have {extra}; retarget it to the reference skeleton first"
+        )
+    first = next(k for k, (a, b) in enumerate(zip(names, expected)) if a != b)
+    raise InvalidInputError(
+        f"{what} has {against}'s joints in another order (position {first}: {names[first]!r} where {against} "
+        f"has {expected[first]!r}); reorder its joints to the reference's order"
+    )

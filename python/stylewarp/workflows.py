@@ -27,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from stylewarp.basis import EigenpostureBasis
-from stylewarp.skeleton import SUBSTRUCTURES
+from stylewarp.skeleton import SUBSTRUCTURES, check_joint_names
 from stylewarp.warp import path_statistics, tempo_curve, time_map_from_path, warp_motion
 
 __all__ = ["METHODS", "MotionAlignment", "StyleComparison", "align", "compare_styles"]
@@ -67,22 +67,7 @@ def load_motion(value: Any, what: str) -> Any:
 
 def check_same_skeleton(reference: Any, other: Any, what: str = "other") -> None:
     """Raises ``ValueError`` naming the joints unless ``other`` has the reference's joints in its order."""
-    ref_names = list(reference.joint_names)
-    names = list(other.joint_names)
-    if names == ref_names:
-        return
-    missing = [n for n in ref_names if n not in names]
-    extra = [n for n in names if n not in ref_names]
-    if missing or extra:
-        raise ValueError(
-            f"{what} has another skeleton than the reference: joints missing from it {missing}, joints the "
-            f"reference does not have {extra}; retarget it to the reference skeleton first"
-        )
-    first = next(k for k, (a, b) in enumerate(zip(names, ref_names)) if a != b)
-    raise ValueError(
-        f"{what} has the reference's joints in another order (position {first}: {names[first]!r} where the "
-        f"reference has {ref_names[first]!r}); reorder its joints to the reference's order"
-    )
+    check_joint_names(other.joint_names, reference.joint_names, what, "the reference")
 
 
 #: The public function behind each method name.
