@@ -10,7 +10,8 @@ For every real take of ../shared/mocap/bandai (or --data DIR) and every (family,
 2. the take slerp-resampled at τ (scipy), then the style-like change: each joint's deviation from its mean rotation
    (the linearized features) scaled by ``--gain`` (1.25) plus smooth noise (``--noise`` rad, a cubic spline
    through Gaussian knots every ``--noise-frames`` frames, independently per feature);
-3. both projected with the eigenposture basis of the original take (r = 4, whitened, body-mass weights);
+3. both projected with the eigenposture basis of the original take (r = 4, body-mass weights, plain PCA scores
+   as ``stylewarp.align`` uses by default; ``--components``, ``--whiten``);
 4. every method aligns (original, other); the error is, per frame j of the other take, |mean matched i − τ(j)|,
    averaged and converted to milliseconds at the take's frame rate.
 
@@ -142,13 +143,13 @@ def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
     return {**ours, **peer_methods()}
 
 
-def evaluate(files, seeds, ratios, gain, noise, noise_frames, only=None):
+def evaluate(files, seeds, ratios, gain, noise, noise_frames, only=None, n_components=4, whiten=False):
     """Runs every method on every known-warp pair; returns {method: list of per-pair records}."""
     table = {name: fn for name, fn in methods().items() if only is None or name in only or name == "dtw (classic)"}
     records: dict[str, list[dict]] = {name: [] for name in table}
     for file_index, path in enumerate(files):
         take = stylewarp.read_bvh(path)
-        basis = stylewarp.EigenpostureBasis.fit(take, n_components=4)
+        basis = stylewarp.EigenpostureBasis.fit(take, n_components=n_components, whiten=whiten)
         x = basis.transform(take)
         for family_index, family in enumerate(("smooth", "hold")):
             for seed in seeds:
@@ -219,6 +220,8 @@ def main() -> None:
     parser.add_argument("--noise", type=float, default=0.08, help="smooth noise amplitude (rad)")
     parser.add_argument("--noise-frames", type=float, default=30.0, help="knot spacing of the smooth noise")
     parser.add_argument("--max-frames", type=int, default=400, help="skip takes longer than this")
+    parser.add_argument("--components", type=int, default=4, help="eigenpostures of the basis (r)")
+    parser.add_argument("--whiten", action="store_true", help="whitened coordinates instead of plain PCA scores")
     parser.add_argument("--only", nargs="*", help="run only these methods (classic DTW always runs)")
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")
     args = parser.parse_args()
@@ -227,12 +230,21 @@ def main() -> None:
     if not files:
         raise SystemExit(f"no BVH takes of at most {args.max_frames} frames in {args.data}")
     records = evaluate(
-        files, range(args.seeds), args.ratios, args.gain, args.noise, args.noise_frames, only=args.only
+        files,
+        range(args.seeds),
+        args.ratios,
+        args.gain,
+        args.noise,
+        args.noise_frames,
+        only=args.only,
+        n_components=args.components,
+        whiten=args.whiten,
     )
     n_pairs = len(records["dtw (classic)"])
     print(
         f"{n_pairs} known-warp pairs from {len(files)} takes; gain {args.gain}, noise {args.noise} rad "
-        f"every {args.noise_frames:g} frames"
+        f"every {args.noise_frames:g} frames; r = {args.components}, "
+        f"{'whitened' if args.whiten else 'plain PCA scores'}"
     )
     print(summarize(records, args.markdown))
 

@@ -261,9 +261,14 @@ def test_warped_take_has_the_reference_length_and_round_trips_bvh(tmp_path, bye_
 def test_real_style_pairs_have_short_runs(reference, other, method, params):
     result = stylewarp.align(reference, other, method=method, **params)
     assert result.longest_run <= 3
-    # classic DTW holds or skips far longer on the slow takes (the jerks the method removes)
-    if "tired" in str(other) or "exhausted" in str(other):
+    # classic DTW holds or skips far longer on the slow takes (the jerks the method removes): on bye tired in
+    # the default space (plain PCA scores), on wave exhausted in the paper's whitened space (plain scores
+    # keep classic DTW's runs at 3 there)
+    if "tired" in str(other):
         assert stylewarp.align(reference, other, method="dtw").longest_run > 20
+    if "exhausted" in str(other):
+        assert stylewarp.align(reference, other, method="dtw", whiten=True).longest_run > 20
+        assert stylewarp.align(reference, other, whiten=True).longest_run <= 3
 
 
 def test_methods_and_params_pass_through(bye_normal):

@@ -88,6 +88,11 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
         default=4,
         help="eigenpostures of the basis (default: %(default)s)",
     )
+    group.add_argument(
+        "--whiten",
+        action="store_true",
+        help="whitened eigenposture coordinates (the paper's) instead of plain PCA scores",
+    )
 
 
 def _method_params(args: argparse.Namespace) -> dict[str, Any]:
@@ -186,7 +191,9 @@ def _cmd_align(args: argparse.Namespace) -> int:
     from stylewarp.workflows import format_params
 
     params = _method_params(args)
-    result = align(args.reference, args.other, method=args.method, n_components=args.components, **params)
+    result = align(
+        args.reference, args.other, method=args.method, n_components=args.components, whiten=args.whiten, **params
+    )
     written = []
     if args.out:
         write_bvh(result.warped, args.out)
@@ -228,6 +235,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[P
         dict(takes) if isinstance(takes, dict) else list(takes),
         method=args.method,
         n_components=args.components,
+        whiten=args.whiten,
         threads=args.threads,
         progress=not args.quiet and len(takes) > 1,
         **params,

@@ -280,6 +280,7 @@ def align(
     method: str = "adaptive",
     n_components: int = 4,
     basis: EigenpostureBasis | None = None,
+    whiten: bool = False,
     **params: Any,
 ) -> MotionAlignment:
     """Aligns ``other`` to ``reference`` in the eigenposture space and warps it onto the reference timeline.
@@ -291,6 +292,11 @@ def align(
         n_components: ``r``, eigenpostures of the basis fitted on the reference (ignored when ``basis``
             is given).
         basis: a basis to reuse (e.g. fitted once for many takes); it must have the reference's joints.
+        whiten: whiten the coordinates (the paper's ``Σ⁺Uᵀ M``) or use plain PCA scores (``Uᵀ M``, the default:
+            in the known-warp evaluation plain scores land closer to the true warp for every method — adaptive
+            31.0 ms against 40.9 ms whitened at r = 4, classic DTW 53.7 against 81.5 — because whitening
+            amplifies the low-variance eigenpostures, where the style change and the noise live). Ignored when
+            ``basis`` is given.
         **params: passed to the method (e.g. ``radius=10``, ``max_run=2``, ``band=20``).
 
     Returns:
@@ -311,7 +317,7 @@ def align(
     other = load_motion(other, "other")
     check_same_skeleton(reference, other)
     if basis is None:
-        basis = EigenpostureBasis.fit(reference, n_components=n_components)
+        basis = EigenpostureBasis.fit(reference, n_components=n_components, whiten=whiten)
     reference_features = basis.weighted_features(reference)
     x = basis.transform_weighted(reference_features)
     y = basis.transform(other)
@@ -507,6 +513,7 @@ def compare_styles(
     takes: Any,
     method: str = "adaptive",
     n_components: int = 4,
+    whiten: bool = False,
     threads: int | None = None,
     progress: bool | Callable[[int, int], None] = False,
     **params: Any,
@@ -518,6 +525,7 @@ def compare_styles(
         takes: ``{name: Motion or path}``, or a list of Motions or paths (a path is named by its file stem).
         method: ``"adaptive"``, ``"fastdtw"`` or ``"dtw"`` (see :func:`align`); params: passed to it.
         n_components: ``r``, eigenpostures of the basis fitted on the reference.
+        whiten: whitened coordinates or plain PCA scores (the default); see :func:`align`.
         threads: worker threads of :func:`stylewarp.align_batch` (default: all cores).
         progress: ``True`` for a bar on stderr (when it is a terminal), or a callable ``(done, total)``; the
             takes are then aligned in chunks of a few per thread so that the progress can advance.
@@ -541,7 +549,7 @@ def compare_styles(
     named = [(name, load_motion(take, f"take {name!r}")) for name, take in _name_takes(takes)]
     for name, take in named:
         check_same_skeleton(reference, take, f"take {name!r}")
-    basis = EigenpostureBasis.fit(reference, n_components=n_components)
+    basis = EigenpostureBasis.fit(reference, n_components=n_components, whiten=whiten)
     reference_features = basis.weighted_features(reference)
     x = basis.transform_weighted(reference_features)
     ys = [basis.transform(take) for _, take in named]
