@@ -97,8 +97,8 @@ def adaptive_dtw(
 
     The defaults (``radius=10``, ``schedule="runs"``, ``max_run=2``, two compensation passes,
     ``compensation_sigma=8``) are what the known-warp evaluation chose (``benches/eval_known_warps.py``, table
-    in the README): the compensated default reaches 0.50× classic DTW's timing error, slope-adaptive
-    ``max_run`` alone 0.78×.
+    in the README): on plain PCA scores the compensated default reaches 0.55× classic DTW's timing error
+    (29.5 ms against 53.4), exact ``max_run=2`` alone 0.91×.
 
     ``cost`` is the DP objective of the final pass (on the compensated ``y`` when compensation is on);
     ``distance`` is always the plain sum of Euclidean distances between the original ``x`` and ``y`` along the
