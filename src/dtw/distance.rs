@@ -5,12 +5,22 @@
 
 use ndarray::ArrayView2;
 
+use super::lanes::{Simd, LANES};
+
+/// Padding of the reversed copy of `y` on each side: the skewed strips reach this many columns past
+/// either end (at most this many rows per strip).
+pub(crate) const SKEW_PAD: usize = 8;
+
 /// The two series in the layout the distance passes need.
 pub(crate) struct SeriesPair {
     /// `x` row-major, `n × d`.
     x: Vec<f64>,
     /// `y` feature-major, `d × m`.
     y_t: Vec<f64>,
+    /// `y` feature-major with each feature's column order reversed and [`SKEW_PAD`] zeros on either side
+    /// (`d` rows of `rev_stride`): consecutive lanes of a skewed strip read consecutive values.
+    y_rev: Vec<f64>,
+    rev_stride: usize,
     d: usize,
     m: usize,
 }
@@ -24,7 +34,59 @@ impl SeriesPair {
         for k in 0..d {
             y_t.extend(y.column(k).iter().copied());
         }
-        SeriesPair { x, y_t, d, m }
+        let rev_stride = m + 2 * SKEW_PAD;
+        let mut y_rev = vec![0.0; d * rev_stride];
+        for k in 0..d {
+            let row = &mut y_rev[k * rev_stride + SKEW_PAD..k * rev_stride + SKEW_PAD + m];
+            row.copy_from_slice(&y_t[k * m..(k + 1) * m]);
+            row.reverse();
+        }
+        SeriesPair {
+            x,
+            y_t,
+            y_rev,
+            rev_stride,
+            d,
+            m,
+        }
+    }
+
+    /// Number of features per frame.
+    pub(crate) fn dim(&self) -> usize {
+        self.d
+    }
+
+    /// Frame `i` of `x`.
+    pub(crate) fn x_row(&self, i: usize) -> &[f64] {
+        &self.x[i * self.d..(i + 1) * self.d]
+    }
+
+    /// The local distances of one step of a skewed strip: lane `g = LANES·v + r` of vector `v` gets
+    /// δ(x_(row g), y_(j − g)), where `xl[k][g]` holds feature `k` of lane `g`'s row.
+    /// Columns `j − g` may lie up to [`SKEW_PAD`] − 1 outside `0..m` (the value there is finite and
+    /// meaningless). `D` is the number of features, or 0 for "read it at run time". The summation order is
+    /// that of [`row_distances`], so both give the same bits.
+    #[inline(always)]
+    pub(crate) fn skewed<S: Simd, const NV: usize, const D: usize>(
+        &self,
+        xl: &[[f64; 8]],
+        j: usize,
+    ) -> [S::V; NV] {
+        let d = if D == 0 { self.d } else { D };
+        // Column j − g sits at reversed position SKEW_PAD + m − 1 − (j − g).
+        let q = SKEW_PAD + self.m - 1 - j;
+        let mut acc = [S::splat(0.0); NV];
+        for (k, xk) in xl[..d].iter().enumerate() {
+            let start = k * self.rev_stride + q;
+            let ys = &self.y_rev[start..start + LANES * NV];
+            for v in 0..NV {
+                let x = S::load(&xk[LANES * v..]);
+                let t = S::sub(S::load(&ys[LANES * v..]), x);
+                let t2 = S::mul(t, t);
+                acc[v] = if k == 0 { t2 } else { S::add(acc[v], t2) };
+            }
+        }
+        acc.map(S::sqrt)
     }
 
     /// δ(i, j) for one cell (used for the path's plain distance).

@@ -1,9 +1,10 @@
 //! The one windowed dynamic programme behind every step rule.
 //!
-//! [`run`] walks the window row by row: it computes the row's local distances `δ(i, lo..=hi)` in one
-//! vectorisable pass ([`super::distance`]), hands them to the rule's [`Recurrence`], which updates its rolling
-//! cost rows and writes one traceback code per window cell, and finally traces the path back from the codes
-//! (stored row after row, row `i` starting at `offsets[i]`). The recurrences are generic parameters, so each
+//! [`run`] walks the window in strips of consecutive rows ([`Recurrence::STRIP`] of them) and hands each strip
+//! to the rule's [`Recurrence`], which takes the local distances from the [`SeriesPair`] (by default one row
+//! at a time, `δ(i, lo..=hi)` in one vectorisable pass of [`super::distance`]), updates its rolling cost rows
+//! and writes one traceback code per window cell; finally it traces the path back from the codes (stored row
+//! after row, row `i` starting at `offsets[i]`). The recurrences are generic parameters, so each
 //! rule gets its own monomorphised copy of this loop and no kernel is written twice.
 
 use ndarray::ArrayView2;
@@ -50,21 +51,22 @@ pub(crate) trait Recurrence {
     /// Computes row `span.i` from its local distances `delta` (`delta[j − lo]`), writing `codes[j − lo]`.
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [Self::Code]);
 
-    /// Computes the consecutive rows `spans` (at most [`Recurrence::STRIP`]). `delta[r·stride + j − L]` holds
-    /// the local distances of row `r` over the strip's column range `L = spans[0].lo ..= spans.last().hi`
-    /// (stride = its width); `codes` holds the rows' codes one after the other. By default row by row.
+    /// Computes the consecutive rows `spans` (at most [`Recurrence::STRIP`]), taking their local distances
+    /// from `pair`; `codes` holds the rows' codes one after the other and `delta` is scratch space of the
+    /// matrix's width. By default row by row, each row's distances computed into `delta` first.
     #[inline(always)]
-    fn strip(&mut self, spans: &[RowSpan], delta: &[f64], stride: usize, codes: &mut [Self::Code]) {
-        let base = spans[0].lo;
+    fn strip(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        delta: &mut [f64],
+        codes: &mut [Self::Code],
+    ) {
         let mut offset = 0;
-        for (r, span) in spans.iter().enumerate() {
+        for span in spans {
             let w = span.hi - span.lo + 1;
-            let start = r * stride + span.lo - base;
-            self.row(
-                *span,
-                &delta[start..start + w],
-                &mut codes[offset..offset + w],
-            );
+            row_distances(pair, span.i, span.lo, &mut delta[..w]);
+            self.row(*span, &delta[..w], &mut codes[offset..offset + w]);
             offset += w;
         }
     }
@@ -157,28 +159,24 @@ fn fill_rows_generic<R: Recurrence>(
     rec: &mut R,
 ) {
     let n = window.n_rows();
-    let mut delta = vec![0.0; R::STRIP * window.n_cols()];
+    let mut delta = vec![0.0; window.n_cols()];
     let mut spans = Vec::with_capacity(R::STRIP);
     for first in (0..n).step_by(R::STRIP) {
         let last = (first + R::STRIP).min(n) - 1;
-        let (base, top) = (window.row(first).0, window.row(last).1);
-        let stride = top - base + 1;
         spans.clear();
-        for i in first..=last {
+        spans.extend((first..=last).map(|i| {
             let (lo, hi) = window.row(i);
-            spans.push(RowSpan {
+            RowSpan {
                 i,
                 lo,
                 hi,
                 prev: (i > 0).then(|| window.row(i - 1)),
-            });
-            let r = i - first;
-            row_distances(pair, i, base, &mut delta[r * stride..(r + 1) * stride]);
-        }
+            }
+        }));
         rec.strip(
             &spans,
-            &delta,
-            stride,
+            pair,
+            &mut delta,
             &mut codes[offsets[first]..offsets[last + 1]],
         );
     }

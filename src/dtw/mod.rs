@@ -12,7 +12,7 @@
 //! # Memory
 //! The programme keeps rolling cost rows only and one traceback code per window cell, stored row after row;
 //! it never allocates an n × m f64 matrix. For the full 7000 × 7000 matrix with its path: 49 MB of direction
-//! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.6 MB of rows and copies of the inputs —
+//! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.8 MB of rows and copies of the inputs —
 //! about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes.
 //!
 //! # Example
@@ -34,6 +34,7 @@
 
 mod distance;
 mod kernel;
+mod lanes;
 mod max_run;
 mod rule;
 mod slope;

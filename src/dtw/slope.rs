@@ -1,27 +1,38 @@
 //! Recurrence of the rules with one state per cell: symmetric and slope-weighted (local or accumulated).
 //!
 //! Every such rule has the form `γ(i,j) = min(E(γ↘, γ↓, δ), W(γ→, δ))`: an *entry* term from the previous row
-//! (diagonal and vertical predecessors) and a *left* term along the row. The row is computed in two passes:
-//! the entry terms (and whether the diagonal or the vertical predecessor won) in a vectorisable pass, then
-//! the serial left-to-right minimum, whose dependency chain is one add (a multiply and an add for the accumulated
-//! mode) and one min per cell. Memory: two rolling cost rows of `m + 1` f64, one entry row, and one byte of direction per window cell.
+//! (diagonal and vertical predecessors) and a *left* term along the row. Rows are computed
+//! [`STRIP_ROWS`] at a time in a skewed strip ([`SkewedStrip`]): row `g` of the strip lags `g` columns behind
+//! its first row, so one step computes one cell of every row with vector operations, local distances
+//! included (one square root instruction per [`LANES`] cells), and the rows' serial dependency chains
+//! (one lane shift, one add and two minima per step) overlap. Memory: two rolling cost rows of `m + 16` f64,
+//! one strip of codes (`8·(m + 16)` bytes) and one byte of direction per window cell.
 
+use super::distance::SeriesPair;
 use super::kernel::{Recurrence, RowSpan, Step};
+#[cfg(target_arch = "x86_64")]
+use super::lanes::Avx2;
+use super::lanes::{Portable, Simd, LANES};
 
 /// Direction code bits stored per cell (0 = diagonal); the horizontal bit overrides the vertical one.
 const VERTICAL: u8 = 1;
 const HORIZONTAL: u8 = 2;
 
-/// Rows computed together by [`SlopeRows`]' interleaved strips.
-const STRIP_ROWS: usize = 4;
+/// Vectors of [`LANES`] rows per strip.
+const VECTORS: usize = 2;
+/// Rows computed together by one skewed strip of [`SlopeRows`].
+const STRIP_ROWS: usize = LANES * VECTORS;
+/// Offset of column 0 in the rolling cost rows: a strip reads and writes up to `STRIP_ROWS` columns past
+/// either end of its range (column −1 is the virtual start cell).
+const OFF: usize = STRIP_ROWS;
 
-/// The cost terms of a one-state rule.
+/// The cost terms of a one-state rule, lane-wise.
 pub(crate) trait Weighting: Copy {
     /// The entry term from the diagonal and vertical predecessors, and whether the diagonal won (ties go
     /// to the diagonal).
-    fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool);
+    fn entry<S: Simd>(self, diag: S::V, up: S::V, delta: S::V) -> (S::V, S::M);
     /// The term of a horizontal step from the left neighbour.
-    fn left(self, left: f64, delta: f64) -> f64;
+    fn left<S: Simd>(self, left: S::V, delta: S::V) -> S::V;
 }
 
 /// Classic DTW: `δ + min(γ↘, γ↓, γ→)`.
@@ -30,13 +41,13 @@ pub(crate) struct Symmetric;
 
 impl Weighting for Symmetric {
     #[inline(always)]
-    fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool) {
-        let diag_wins = diag <= up;
-        (delta + if diag_wins { diag } else { up }, diag_wins)
+    fn entry<S: Simd>(self, diag: S::V, up: S::V, delta: S::V) -> (S::V, S::M) {
+        let diag_wins = S::le(diag, up);
+        (S::add(delta, S::select(diag_wins, diag, up)), diag_wins)
     }
     #[inline(always)]
-    fn left(self, left: f64, delta: f64) -> f64 {
-        left + delta
+    fn left<S: Simd>(self, left: S::V, delta: S::V) -> S::V {
+        S::add(left, delta)
     }
 }
 
@@ -48,15 +59,15 @@ pub(crate) struct LocalSlope {
 
 impl Weighting for LocalSlope {
     #[inline(always)]
-    fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool) {
-        let d = diag + delta;
-        let v = up + self.k * delta;
-        let diag_wins = d <= v;
-        (if diag_wins { d } else { v }, diag_wins)
+    fn entry<S: Simd>(self, diag: S::V, up: S::V, delta: S::V) -> (S::V, S::M) {
+        let d = S::add(diag, delta);
+        let v = S::add(up, S::mul(S::splat(self.k), delta));
+        let diag_wins = S::le(d, v);
+        (S::select(diag_wins, d, v), diag_wins)
     }
     #[inline(always)]
-    fn left(self, left: f64, delta: f64) -> f64 {
-        left + self.k * delta
+    fn left<S: Simd>(self, left: S::V, delta: S::V) -> S::V {
+        S::add(left, S::mul(S::splat(self.k), delta))
     }
 }
 
@@ -68,66 +79,143 @@ pub(crate) struct AccumulatedSlope {
 
 impl Weighting for AccumulatedSlope {
     #[inline(always)]
-    fn entry(self, diag: f64, up: f64, delta: f64) -> (f64, bool) {
-        let v = self.k * up;
-        let diag_wins = diag <= v;
-        (delta + if diag_wins { diag } else { v }, diag_wins)
+    fn entry<S: Simd>(self, diag: S::V, up: S::V, delta: S::V) -> (S::V, S::M) {
+        let v = S::mul(S::splat(self.k), up);
+        let diag_wins = S::le(diag, v);
+        (S::add(delta, S::select(diag_wins, diag, v)), diag_wins)
     }
     #[inline(always)]
-    fn left(self, left: f64, delta: f64) -> f64 {
-        self.k * left + delta
+    fn left<S: Simd>(self, left: S::V, delta: S::V) -> S::V {
+        S::add(S::mul(S::splat(self.k), left), delta)
     }
 }
 
-/// The state of one interleaved strip while its columns are swept.
-struct StripKernel<'a, W: Weighting, const R: usize> {
+/// Where a skewed strip's local distances come from: `at(j)` gives one step's, lane 0 at column `j` and
+/// lane `g` at column `j − g`.
+trait StepDistances<S: Simd> {
+    fn at(&self, j: usize) -> [S::V; VECTORS];
+}
+
+/// Computed from the series, `D` features (0: read at run time); `xl[k][g]` holds feature `k` of lane
+/// `g`'s row.
+struct FromPair<'a, const D: usize> {
+    pair: &'a SeriesPair,
+    xl: &'a [[f64; STRIP_ROWS]],
+}
+
+impl<S: Simd, const D: usize> StepDistances<S> for FromPair<'_, D> {
+    #[inline(always)]
+    fn at(&self, j: usize) -> [S::V; VECTORS] {
+        self.pair.skewed::<S, VECTORS, D>(self.xl, j)
+    }
+}
+
+/// One given row in the last lane (the other lanes are phantoms): `delta[j − lo]`.
+struct GivenRow<'a> {
+    delta: &'a [f64],
+    lo: usize,
+}
+
+impl<S: Simd> StepDistances<S> for GivenRow<'_> {
+    #[inline(always)]
+    fn at(&self, j: usize) -> [S::V; VECTORS] {
+        let last = STRIP_ROWS - 1;
+        let value = j
+            .checked_sub(last + self.lo)
+            .and_then(|t| self.delta.get(t));
+        let mut lanes = [S::splat(0.0); VECTORS];
+        lanes[VECTORS - 1] = S::from_array([0.0, 0.0, 0.0, value.copied().unwrap_or(0.0)]);
+        lanes
+    }
+}
+
+/// One skewed strip of `LANES · NV` rows being swept.
+///
+/// Lane `g` (vector `g / LANES`, lane `g % LANES`) holds row `g` of the strip, lagging `g` columns behind
+/// lane 0: at step `t` lane 0 computes column `base + t` and lane `g` column `base + t − g`. A cell's upper
+/// neighbour is then the previous step's value of the lane before (one lane shift), its diagonal neighbour
+/// is the upper neighbour of the step before, and its left neighbour the lane's own previous value, so every
+/// step computes `LANES · NV` cells with vector operations and the rows' dependency chains overlap. The
+/// strip's first `phantom` lanes carry no row (a strip at the bottom with fewer rows): they pass the
+/// previous row through unchanged, so the real rows always end in the last lane.
+struct SkewedStrip<'a, W: Weighting, S: Simd, const NV: usize> {
     weighting: W,
-    bounds: [(usize, usize); R],
-    rows: [&'a [f64]; R],
+    /// Column of lane 0 at step 0.
+    base: usize,
+    /// Per lane: first and last column of the lane's row (as f64, for masking).
+    lo: [S::V; NV],
+    hi: [S::V; NV],
+    /// Per lane: its offset `g`, as f64.
+    lag: [S::V; NV],
+    /// Per lane: whether it carries no row.
+    phantom: [S::M; NV],
+    /// Rolling cost rows, column `j` at index `j + OFF`.
     prev: &'a [f64],
     cur: &'a mut [f64],
-    codes: [&'a mut [u8]; R],
-    left: &'a mut [f64; R],
-    base: usize,
+    /// Codes, lane `g`'s column `j` at `g · code_stride + OFF + j − base`.
+    codes: &'a mut [u8],
+    code_stride: usize,
+    /// Per vector: the values of the last step (left neighbours) and the upper neighbours of the last step
+    /// (diagonal neighbours).
+    value: [S::V; NV],
+    upper: [S::V; NV],
 }
 
-impl<W: Weighting, const R: usize> StripKernel<'_, W, R> {
-    /// Sweeps the strip's columns `base + from .. base + to`; with `MASK`, cells outside a row's range are
-    /// set to +inf (only needed near the strip's ragged ends).
+impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
+    /// Runs steps `from..to`, taking the step's local distances from `delta`; with `MASK`, cells outside
+    /// their row's range become +inf and phantom lanes pass the row above through (only needed near the
+    /// strip's ends and in strips with phantom lanes).
     #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // `r` indexes five parallel per-row arrays
-    fn columns<const MASK: bool>(&mut self, from: usize, to: usize) {
+    #[allow(clippy::needless_range_loop)] // `v` indexes several parallel per-vector arrays
+    fn steps<const MASK: bool>(&mut self, from: usize, to: usize, delta: &impl StepDistances<S>) {
         let weighting = self.weighting;
-        let left = &mut *self.left;
+        let lanes = LANES * NV;
+        let cs = self.code_stride;
+        let codes = &mut self.codes[..lanes * cs];
+        let (prev, cur) = (self.prev, &mut *self.cur);
         for t in from..to {
             let j = self.base + t;
-            let (mut diag, mut up) = (self.prev[t], self.prev[t + 1]);
-            for r in 0..R {
-                let d = self.rows[r][t];
-                let (e, diag_wins) = weighting.entry(diag, up, d);
-                let l = weighting.left(left[r], d);
-                let horizontal = l < e;
-                let mut c = if horizontal { l } else { e };
-                if MASK && (j < self.bounds[r].0 || j > self.bounds[r].1) {
-                    c = f64::INFINITY;
-                }
-                self.codes[r][t] = (!diag_wins) as u8 | ((horizontal as u8) << 1);
-                diag = left[r];
-                up = c;
-                left[r] = c;
+            let d = delta.at(j);
+            let mut upper = [S::splat(0.0); NV];
+            upper[0] = S::shift_in(self.value[0], prev[j + OFF]);
+            for v in 1..NV {
+                upper[v] = S::shift_in(self.value[v], S::last(self.value[v - 1]));
             }
-            self.cur[t] = left[R - 1];
+            let column = S::splat(j as f64);
+            for v in 0..NV {
+                let (entry, diag_wins) = weighting.entry::<S>(self.upper[v], upper[v], d[v]);
+                let left = weighting.left::<S>(self.value[v], d[v]);
+                let horizontal = S::lt(left, entry);
+                let mut value = S::select(horizontal, left, entry);
+                if MASK {
+                    let col = S::sub(column, self.lag[v]);
+                    let outside = S::or(S::lt(col, self.lo[v]), S::lt(self.hi[v], col));
+                    value = S::select(outside, S::splat(f64::INFINITY), value);
+                    value = S::select(self.phantom[v], upper[v], value);
+                }
+                let word = S::codes(diag_wins, horizontal);
+                for r in 0..LANES {
+                    let g = LANES * v + r;
+                    codes[g * cs + OFF + t - g] = (word >> (8 * r)) as u8;
+                }
+                self.value[v] = value;
+            }
+            self.upper = upper;
+            cur[j + OFF + 1 - lanes] = S::last(self.value[NV - 1]);
         }
     }
 }
 
-/// Rolling rows of a one-state rule. Buffers are indexed by column + 1; index 0 is the virtual column −1.
+/// Rolling rows of a one-state rule. Buffers are indexed by column + [`OFF`]; index `OFF − 1` is the virtual
+/// column −1.
 pub(crate) struct SlopeRows<W: Weighting> {
     weighting: W,
     prev: Vec<f64>,
     cur: Vec<f64>,
-    /// Codes of one strip over its column range, row after row.
+    /// Codes of one strip over its column range, lane after lane (see [`SkewedStrip`]).
     scratch: Vec<u8>,
+    /// Features of the strip's rows, lane-wise (`xl[k][g]`).
+    xl: Vec<[f64; STRIP_ROWS]>,
 }
 
 impl<W: Weighting> SlopeRows<W> {
@@ -137,85 +225,147 @@ impl<W: Weighting> SlopeRows<W> {
     fn prepare_prev(&mut self, lo: usize, hi: usize, prev: Option<(usize, usize)>) {
         match prev {
             // Row 0: the path starts at (0, 0) as if entered diagonally from a virtual cell of cost 0.
-            None => self.prev[0] = 0.0,
+            None => self.prev[OFF - 1] = 0.0,
             // Columns of the previous row outside its range hold stale costs from older rows: mask them.
             Some((plo, phi)) => {
                 if hi > phi {
-                    self.prev[phi + 2..=hi + 1].fill(f64::INFINITY);
+                    self.prev[phi + 1 + OFF..=hi + OFF].fill(f64::INFINITY);
                 }
                 if lo == plo && lo > 0 {
-                    self.prev[lo] = f64::INFINITY;
+                    self.prev[lo - 1 + OFF] = f64::INFINITY;
                 }
             }
         }
     }
 
-    /// `R` rows interleaved column by column: row `r + 1` reads row `r`'s fresh values from registers, so the
-    /// `R` serial chains (one add and one min per cell each) overlap in the pipeline.
+    /// Computes the rows `spans` (at most [`STRIP_ROWS`]) as one [`SkewedStrip`], their local distances
+    /// from `delta(j)` (see [`SkewedStrip::steps`]).
     #[inline(always)]
-    fn interleaved<const R: usize>(
+    fn skewed<S: Simd>(
         &mut self,
         spans: &[RowSpan],
-        delta: &[f64],
-        stride: usize,
         codes: &mut [u8],
+        delta: &impl StepDistances<S>,
     ) {
         let inf = f64::INFINITY;
-        let (base, top) = (spans[0].lo, spans[R - 1].hi);
+        let rows = spans.len();
+        let phantom = STRIP_ROWS - rows;
+        let (base, top) = (spans[0].lo, spans[rows - 1].hi);
         self.prepare_prev(base, top, spans[0].prev);
-        let bounds: [(usize, usize); R] = std::array::from_fn(|r| (spans[r].lo, spans[r].hi));
-        let rows: [&[f64]; R] = std::array::from_fn(|r| &delta[r * stride..r * stride + stride]);
-        let weighting = self.weighting;
-        let mut left = [inf; R];
-        debug_assert!(spans.len() == R);
+        let stride = top - base + 1;
+        let code_stride = stride + 2 * OFF;
+        // Lane g carries span g − phantom.
+        let span_of = |g: usize| spans[g.saturating_sub(phantom)];
+        let lane = |f: &dyn Fn(usize) -> f64| -> [S::V; VECTORS] {
+            std::array::from_fn(|v| S::from_array(std::array::from_fn(|r| f(LANES * v + r))))
+        };
+        let steps = stride + STRIP_ROWS - 1;
+        // Steps at which every lane carries a row and is inside it need no masking.
+        let (mut inner_lo, mut inner_hi) = (0, steps);
+        for g in 0..STRIP_ROWS {
+            let s = span_of(g);
+            inner_lo = inner_lo.max(s.lo + g - base);
+            inner_hi = inner_hi.min(s.hi + g + 1 - base);
+        }
+        if phantom > 0 {
+            inner_lo = steps;
+        }
+        let inner_hi = inner_hi.max(inner_lo);
         {
-            let (scratch, prev, cur) = (&mut self.scratch[..R * stride], &self.prev, &mut self.cur);
-            let (prev, cur) = (&prev[base..=top + 1], &mut cur[base + 1..=top + 1]);
-            let codes_rows: [&mut [u8]; R] = {
-                let mut rest = scratch;
-                std::array::from_fn(|_| {
-                    let (head, tail) = std::mem::take(&mut rest).split_at_mut(stride);
-                    rest = tail;
-                    head
-                })
-            };
-            // Columns where every row of the strip is inside its range need no masking.
-            let inner_lo = bounds[R - 1].0.max(base) - base;
-            let inner_hi = (bounds[0].1 + 1).min(top + 1).max(inner_lo + base) - base;
-            let mut kernel = StripKernel {
-                weighting,
-                bounds,
-                rows,
-                prev,
-                cur,
-                codes: codes_rows,
-                left: &mut left,
+            let above = self.prev[base - 1 + OFF];
+            let first =
+                |v: usize, x: f64| S::from_array([if v == 0 { x } else { inf }, inf, inf, inf]);
+            let upper = std::array::from_fn(|v| first(v, above));
+            // A phantom lane 0 passes column base − 1 of the row above at step −1.
+            let value = std::array::from_fn(|v| first(v, if phantom > 0 { above } else { inf }));
+            let mut strip = SkewedStrip {
+                weighting: self.weighting,
                 base,
+                lo: lane(&|g| span_of(g).lo as f64),
+                hi: lane(&|g| span_of(g).hi as f64),
+                lag: lane(&|g| g as f64),
+                phantom: std::array::from_fn(|v| {
+                    S::mask(std::array::from_fn(|r| LANES * v + r < phantom))
+                }),
+                prev: &self.prev,
+                cur: &mut self.cur,
+                codes: &mut self.scratch[..STRIP_ROWS * code_stride],
+                code_stride,
+                value,
+                upper,
             };
-            kernel.columns::<true>(0, inner_lo);
-            kernel.columns::<false>(inner_lo, inner_hi);
-            kernel.columns::<true>(inner_hi, stride);
+            strip.steps::<true>(0, inner_lo, delta);
+            strip.steps::<false>(inner_lo, inner_hi, delta);
+            strip.steps::<true>(inner_hi, steps, delta);
         }
         let mut offset = 0;
-        for (r, &(lo, hi)) in bounds.iter().enumerate() {
-            let w = hi - lo + 1;
-            let start = r * stride + lo - base;
+        for (r, span) in spans.iter().enumerate() {
+            let g = r + phantom;
+            let w = span.hi - span.lo + 1;
+            let start = g * code_stride + OFF + span.lo - base;
             codes[offset..offset + w].copy_from_slice(&self.scratch[start..start + w]);
             offset += w;
         }
         if spans[0].prev.is_none() {
-            self.prev[0] = inf;
+            self.prev[OFF - 1] = inf;
         }
         std::mem::swap(&mut self.prev, &mut self.cur);
+    }
+
+    /// A strip whose local distances come from `pair`, `D` features (0: read at run time).
+    #[inline(always)]
+    fn strip_from<S: Simd, const D: usize>(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+    ) {
+        let phantom = STRIP_ROWS - spans.len();
+        let mut xl = std::mem::take(&mut self.xl);
+        xl.clear();
+        xl.extend(
+            (0..pair.dim()).map(|k| {
+                std::array::from_fn(|g| pair.x_row(spans[g.saturating_sub(phantom)].i)[k])
+            }),
+        );
+        self.skewed::<S>(spans, codes, &FromPair::<D> { pair, xl: &xl });
+        self.xl = xl;
+    }
+
+    /// [`Self::strip_from`] with the number of features as a constant where it is small.
+    #[inline(always)]
+    fn strip_with<S: Simd>(&mut self, spans: &[RowSpan], pair: &SeriesPair, codes: &mut [u8]) {
+        match pair.dim() {
+            1 => self.strip_from::<S, 1>(spans, pair, codes),
+            2 => self.strip_from::<S, 2>(spans, pair, codes),
+            3 => self.strip_from::<S, 3>(spans, pair, codes),
+            4 => self.strip_from::<S, 4>(spans, pair, codes),
+            5 => self.strip_from::<S, 5>(spans, pair, codes),
+            6 => self.strip_from::<S, 6>(spans, pair, codes),
+            7 => self.strip_from::<S, 7>(spans, pair, codes),
+            8 => self.strip_from::<S, 8>(spans, pair, codes),
+            _ => self.strip_from::<S, 0>(spans, pair, codes),
+        }
+    }
+
+    /// [`Self::strip_with`] compiled with AVX2 enabled, on the AVX2 backend.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn strip_avx2(&mut self, spans: &[RowSpan], pair: &SeriesPair, codes: &mut [u8]) {
+        self.strip_with::<Avx2>(spans, pair, codes);
     }
 
     /// Rows for problems with `m` columns.
     pub(crate) fn new(weighting: W, m: usize) -> Self {
         SlopeRows {
             weighting,
-            prev: vec![f64::INFINITY; m + 1],
-            cur: vec![f64::INFINITY; m + 1],
-            scratch: vec![0; STRIP_ROWS * m],
+            prev: vec![f64::INFINITY; m + 2 * OFF],
+            cur: vec![f64::INFINITY; m + 2 * OFF],
+            scratch: vec![0; STRIP_ROWS * (m + 2 * OFF)],
+            xl: Vec::new(),
         }
     }
 }
@@ -226,22 +376,24 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
     const STRIP: usize = STRIP_ROWS;
 
     #[inline(always)]
-    fn strip(&mut self, spans: &[RowSpan], delta: &[f64], stride: usize, codes: &mut [u8]) {
-        match spans.len() {
-            4 => self.interleaved::<4>(spans, delta, stride, codes),
-            3 => self.interleaved::<3>(spans, delta, stride, codes),
-            2 => self.interleaved::<2>(spans, delta, stride, codes),
-            _ => self.interleaved::<1>(spans, delta, stride, codes),
+    fn strip(&mut self, spans: &[RowSpan], pair: &SeriesPair, _: &mut [f64], codes: &mut [u8]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { self.strip_avx2(spans, pair, codes) };
+            return;
         }
+        self.strip_with::<Portable>(spans, pair, codes);
     }
 
+    /// One row from given local distances (`delta[j − lo]`), in the last lane of a strip of phantoms.
     #[inline(always)]
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [u8]) {
-        self.interleaved::<1>(&[span], delta, span.hi - span.lo + 1, codes);
+        self.skewed::<Portable>(&[span], codes, &GivenRow { delta, lo: span.lo });
     }
 
     fn end_cost(&self) -> f64 {
-        self.prev[self.prev.len() - 1]
+        self.prev[self.prev.len() - 1 - OFF]
     }
 
     fn end_selector(&self) {}
