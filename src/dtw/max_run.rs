@@ -20,8 +20,20 @@
 //! (`0` = D, `r` = V_r; the entry of an H_1 step) and one bit saying which of the two is the overall argmin
 //! (the entry of a diagonal step). Packed, that is `2·⌈log2(L+1)⌉ + 1` bits: **one byte per window cell for
 //! L ≤ 7**, two bytes for L ≤ 127, four beyond (limits are clamped to `m − 1` and `n − 1`, which changes
-//! nothing). Rolling memory: `2·m·(Lv + 2)` f64 (the vertical states of the previous and current rows) plus
-//! `Lh` f64; work per cell is O(Lh + Lv).
+//! nothing).
+//!
+//! # Row passes
+//! `D` and the `V` states depend only on the previous row, and `H_r(i, j) = δ(i,j) + (δ(i,j−1) + (… +
+//! (δ(i,j−r+1) + min(D, V…)(i, j−r))))` only on this row's `min(D, V…)`, so no state chains along the row
+//! through a minimum: a row is two column passes that vectorise (the vertical states and their minimum, then
+//! the horizontal states, the overall minimum and the codes), over rows stored state-major. A row whose
+//! limits all equal a small `L` (1–3, e.g. the paper's 2) runs an exact kernel with `L` states unrolled;
+//! otherwise states go in masked blocks of four (a state above its row's or column's limit is +inf). Each
+//! sum is formed with the same additions in the same order as the recursion, and ties go the same way
+//! (D first, then the lowest `r`; the non-V minimum when both minima are equal), so costs and paths are
+//! exactly those of the cell-by-cell recursion. Rolling memory: `2·m·(⌈Lv/4⌉·4 + 2)` f64 (the vertical
+//! states of the previous and current rows) plus about `8·m` f64 of row scratch; work per cell is
+//! O(Lh + Lv).
 
 use std::marker::PhantomData;
 
@@ -74,21 +86,47 @@ pub(crate) enum Selector {
     Vertical(u32),
 }
 
+/// Front padding (inf or 0) of the row-local scratch rows, so shifted reads `t − k` never go below index 0.
+/// At least the largest block of states.
+const PAD: usize = BLOCK;
+
+/// States per block in the general (masked) path.
+const BLOCK: usize = 4;
+
 /// Rolling rows of the state-augmented programme, with codes of type `C`.
+///
+/// Column-indexed rows hold the previous and the current row; the vertical states are stored state-major
+/// (`V_r` of column `j` at `(r − 1)·m + j`) so that a pass over a row's columns reads and writes contiguous
+/// memory. Row-local scratch rows are indexed by `t = j − lo` (plus [`PAD`] where shifted reads happen).
 pub(crate) struct MaxRunRows<C: PackedCode> {
     horizontal: Vec<usize>,
-    vertical: Vec<usize>,
-    /// Vertical states per column in the row buffers (the largest vertical limit).
-    stride: usize,
+    /// Vertical limits as f64, for branch-free comparisons against a state number.
+    vertical: Vec<f64>,
+    m: usize,
     bits_a: u32,
     bits_b: u32,
+    /// Vertical state rows allocated (the largest vertical limit rounded up to a whole [`BLOCK`]).
+    v_rows: usize,
+    /// `2^bits_a` and `2^(bits_a + bits_b)`: where `b` and the overall bit go in a packed code.
+    scale_b: f64,
+    scale_flag: f64,
+    /// Overall minimum of `(i−1, j−1)` at index `j` (index 0 is the virtual column −1).
     prev_all: Vec<f64>,
-    prev_non_v: Vec<f64>,
-    prev_v: Vec<f64>,
     cur_all: Vec<f64>,
+    prev_non_v: Vec<f64>,
     cur_non_v: Vec<f64>,
+    prev_v: Vec<f64>,
     cur_v: Vec<f64>,
-    h: Vec<f64>,
+    /// The row's local distances, `PAD` zeros in front.
+    delta: Vec<f64>,
+    /// The row's minimum over D and V states (`PAD` infinities in front) and its argmin `b`.
+    non_h: Vec<f64>,
+    arg_b: Vec<f64>,
+    /// Running minimum over D and H states and its argmin `a` while several blocks of H states are added.
+    non_v: Vec<f64>,
+    arg_a: Vec<f64>,
+    /// The last H state of a block, the base of the next one (`PAD` infinities in front), ping-ponged.
+    h_base: [Vec<f64>; 2],
     _code: PhantomData<C>,
 }
 
@@ -98,23 +136,32 @@ impl<C: PackedCode> MaxRunRows<C> {
     pub(crate) fn new(horizontal: Vec<usize>, vertical: Vec<usize>) -> Self {
         let m = vertical.len();
         let h_max = horizontal.iter().copied().max().unwrap_or(0);
-        let stride = vertical.iter().copied().max().unwrap_or(0);
-        let (bits_a, bits_b) = (bits_for(h_max), bits_for(stride));
+        let v_max = vertical.iter().copied().max().unwrap_or(0);
+        let (bits_a, bits_b) = (bits_for(h_max), bits_for(v_max));
         debug_assert!(bits_a + bits_b < C::BITS);
+        let v_rows = v_max.div_ceil(BLOCK) * BLOCK;
         let inf = f64::INFINITY;
         MaxRunRows {
             horizontal,
-            vertical,
-            stride,
+            vertical: vertical.iter().map(|&l| l as f64).collect(),
+            m,
             bits_a,
             bits_b,
-            prev_all: vec![inf; m],
+            v_rows,
+            scale_b: (1u64 << bits_a) as f64,
+            scale_flag: (1u64 << (bits_a + bits_b)) as f64,
+            prev_all: vec![inf; m + 1],
+            cur_all: vec![inf; m + 1],
             prev_non_v: vec![inf; m],
-            prev_v: vec![inf; m * stride],
-            cur_all: vec![inf; m],
             cur_non_v: vec![inf; m],
-            cur_v: vec![inf; m * stride],
-            h: vec![inf; h_max],
+            prev_v: vec![inf; m * v_rows],
+            cur_v: vec![inf; m * v_rows],
+            delta: vec![0.0; PAD + m],
+            non_h: vec![inf; PAD + m],
+            arg_b: vec![0.0; m],
+            non_v: vec![inf; m],
+            arg_a: vec![0.0; m],
+            h_base: [vec![inf; PAD + m], vec![inf; PAD + m]],
             _code: PhantomData,
         }
     }
@@ -123,73 +170,252 @@ impl<C: PackedCode> MaxRunRows<C> {
     pub(crate) fn code_bits(h_max: usize, v_max: usize) -> u32 {
         bits_for(h_max) + bits_for(v_max) + 1
     }
+
+    /// Masks the entries of the previous row that lie outside its range but are read by row `lo..=hi`
+    /// (stale costs of older rows), for the first `v_states` vertical states.
+    fn mask_previous(
+        &mut self,
+        lo: usize,
+        hi: usize,
+        prev: Option<(usize, usize)>,
+        v_states: usize,
+    ) {
+        let inf = f64::INFINITY;
+        match prev {
+            // Row 0 (lo = 0): (0, 0) is entered diagonally from a virtual start of cost 0; nothing is above.
+            None => self.prev_all[0] = 0.0,
+            Some((plo, phi)) => {
+                if lo == plo {
+                    self.prev_all[lo] = inf; // column lo − 1 is outside row i − 1
+                }
+                if hi > phi {
+                    self.prev_all[phi + 2..=hi].fill(inf);
+                    self.prev_non_v[phi + 1..=hi].fill(inf);
+                    for r in 0..v_states.min(self.v_rows) {
+                        self.prev_v[r * self.m + phi + 1..=r * self.m + hi].fill(inf);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Vertical states `first .. first + N` of columns `lo .. lo + w` (and, with `FIRST`, the D state): the
+    /// running minimum over D and V states goes to `non_h`/`arg_b`. With `MASKED`, states above a column's
+    /// limit are +inf; without, every column's limit must be exactly `first + N − 1`.
+    #[inline(always)]
+    fn vertical_block<const N: usize, const MASKED: bool, const FIRST: bool>(
+        &mut self,
+        first: usize,
+        lo: usize,
+        w: usize,
+    ) {
+        let m = self.m;
+        let inf = f64::INFINITY;
+        let delta = &self.delta[PAD..PAD + w];
+        let diag = &self.prev_all[lo..lo + w];
+        let limits = &self.vertical[lo..lo + w];
+        // V_1 extends the non-V minimum of the cell above, V_r (r > 1) the cell above's V_{r−1}.
+        let sources: [&[f64]; N] = std::array::from_fn(|k| match first + k {
+            1 => &self.prev_non_v[lo..lo + w],
+            r => &self.prev_v[(r - 2) * m + lo..(r - 2) * m + lo + w],
+        });
+        let mut rest = &mut self.cur_v[(first - 1) * m..(first - 1 + N) * m];
+        let targets: [&mut [f64]; N] = std::array::from_fn(|_| {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(m);
+            rest = tail;
+            &mut head[lo..lo + w]
+        });
+        let (non_h, arg_b) = (&mut self.non_h[PAD..PAD + w], &mut self.arg_b[..w]);
+        for t in 0..w {
+            let d = delta[t];
+            let (mut best, mut b) = if FIRST {
+                (d + diag[t], 0.0)
+            } else {
+                (non_h[t], arg_b[t])
+            };
+            for k in 0..N {
+                let r = (first + k) as f64;
+                let mut v = d + sources[k][t];
+                if MASKED && r > limits[t] {
+                    v = inf;
+                }
+                targets[k][t] = v;
+                if v < best {
+                    best = v;
+                    b = r;
+                }
+            }
+            non_h[t] = best;
+            arg_b[t] = b;
+        }
+    }
+
+    /// Horizontal states `first .. first + N` of the row (limit `lh`), each recomputed from the block's base
+    /// row (`non_h` for the first block, else the previous block's last state) as
+    /// `H_{first−1+k}[t] = δ[t] + (δ[t−1] + (… + (δ[t−k+1] + base[t−k])))` — the same additions, in the same
+    /// order, as the recursion `H_r(i, j) = δ + H_{r−1}(i, j−1)`. With `LAST` the row is finished: overall
+    /// minimum, non-V minimum and packed codes.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn horizontal_block<const N: usize, const MASKED: bool, const FIRST: bool, const LAST: bool>(
+        &mut self,
+        first: usize,
+        lo: usize,
+        w: usize,
+        lh: usize,
+        base: usize,
+        codes: &mut [C],
+    ) {
+        let inf = f64::INFINITY;
+        let (scale_b, scale_flag) = (self.scale_b, self.scale_flag);
+        let delta = &self.delta[..PAD + w];
+        let diag = &self.prev_all[lo..lo + w];
+        let non_h = &self.non_h[..PAD + w];
+        let arg_b = &self.arg_b[..w];
+        let [h0, h1] = &mut self.h_base;
+        let (base_row, next_row) = if base == 0 { (&*h0, h1) } else { (&*h1, h0) };
+        let base_row = if FIRST { non_h } else { &base_row[..PAD + w] };
+        let next_row = &mut next_row[PAD..PAD + w];
+        let (non_v, arg_a) = (&mut self.non_v[..w], &mut self.arg_a[..w]);
+        let all = &mut self.cur_all[lo + 1..lo + 1 + w];
+        let non_v_out = &mut self.cur_non_v[lo..lo + w];
+        let codes = &mut codes[..w];
+        for t in 0..w {
+            let (mut best, mut a) = if FIRST {
+                (delta[PAD + t] + diag[t], 0.0)
+            } else {
+                (non_v[t], arg_a[t])
+            };
+            let mut last = inf;
+            for k in 0..N {
+                let mut h = base_row[PAD + t - k - 1];
+                for q in (0..=k).rev() {
+                    h += delta[PAD + t - q];
+                }
+                let r = first + k;
+                if MASKED && r > lh {
+                    h = inf;
+                }
+                if h < best {
+                    best = h;
+                    a = r as f64;
+                }
+                last = h;
+            }
+            if LAST {
+                let nh = non_h[PAD + t];
+                let overall_is_non_h = nh < best;
+                all[t] = if overall_is_non_h { nh } else { best };
+                non_v_out[t] = best;
+                let flag = if overall_is_non_h { scale_flag } else { 0.0 };
+                codes[t] = C::pack((a + arg_b[t] * scale_b + flag) as u32);
+            } else {
+                non_v[t] = best;
+                arg_a[t] = a;
+                next_row[t] = last;
+            }
+        }
+    }
+
+    /// Every vertical state of the row: one exact block of `L` states, or masked blocks of [`BLOCK`].
+    #[inline(always)]
+    fn vertical_states<const L: usize>(&mut self, lo: usize, w: usize, v_states: usize) {
+        if L > 0 {
+            return self.vertical_block::<L, false, true>(1, lo, w);
+        }
+        if v_states == 0 {
+            return self.vertical_block::<0, false, true>(1, lo, w);
+        }
+        self.vertical_block::<BLOCK, true, true>(1, lo, w);
+        for first in (1 + BLOCK..=v_states).step_by(BLOCK) {
+            self.vertical_block::<BLOCK, true, false>(first, lo, w);
+        }
+    }
+
+    /// Every horizontal state of the row and its codes: one exact block of `L` states, or masked blocks.
+    #[inline(always)]
+    fn horizontal_states<const L: usize>(
+        &mut self,
+        lo: usize,
+        w: usize,
+        lh: usize,
+        codes: &mut [C],
+    ) {
+        if L > 0 {
+            return self.horizontal_block::<L, false, true, true>(1, lo, w, L, 0, codes);
+        }
+        // States above w − 1 cannot be reached inside the row.
+        let states = lh.min(w - 1);
+        if states == 0 {
+            return self.horizontal_block::<0, false, true, true>(1, lo, w, 0, 0, codes);
+        }
+        if states <= BLOCK {
+            return self.horizontal_block::<BLOCK, true, true, true>(1, lo, w, lh, 0, codes);
+        }
+        self.horizontal_block::<BLOCK, true, true, false>(1, lo, w, lh, 0, codes);
+        let mut first = 1 + BLOCK;
+        while first + BLOCK <= states {
+            self.horizontal_block::<BLOCK, true, false, false>(
+                first,
+                lo,
+                w,
+                lh,
+                first / BLOCK % 2,
+                codes,
+            );
+            first += BLOCK;
+        }
+        self.horizontal_block::<BLOCK, true, false, true>(
+            first,
+            lo,
+            w,
+            lh,
+            first / BLOCK % 2,
+            codes,
+        );
+    }
+
+    /// The whole row with `L` horizontal and vertical states (`L = 0`: any limits, in blocks).
+    #[inline(always)]
+    fn states<const L: usize>(
+        &mut self,
+        lo: usize,
+        w: usize,
+        lh: usize,
+        v_states: usize,
+        codes: &mut [C],
+    ) {
+        self.vertical_states::<L>(lo, w, v_states);
+        self.horizontal_states::<L>(lo, w, lh, codes);
+    }
 }
 
 impl<C: PackedCode> Recurrence for MaxRunRows<C> {
     type Code = C;
     type Selector = Selector;
 
+    #[inline(always)]
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [C]) {
         let RowSpan { i, lo, hi, prev } = span;
-        let inf = f64::INFINITY;
+        let w = hi - lo + 1;
         let lh = self.horizontal[i];
-        let stride = self.stride;
-        let mut left_non_h = inf;
-        for j in lo..=hi {
-            let d = delta[j - lo];
-            let (up_ok, diag) = match prev {
-                None => (false, if j == 0 { 0.0 } else { inf }),
-                Some((plo, phi)) => {
-                    let diag_ok = j > plo && j - 1 <= phi;
-                    (j <= phi, if diag_ok { self.prev_all[j - 1] } else { inf })
-                }
-            };
-            let dstate = diag + d;
-            // Vertical states of this column, V_r at index r − 1.
-            let lv = self.vertical[j];
-            let (pv, cv) = (
-                &self.prev_v[j * stride..j * stride + lv],
-                &mut self.cur_v[j * stride..j * stride + lv],
-            );
-            let (mut non_h, mut b) = (dstate, 0u32);
-            if lv > 0 {
-                cv[0] = if up_ok { self.prev_non_v[j] + d } else { inf };
-                for r in 1..lv {
-                    cv[r] = if up_ok { pv[r - 1] + d } else { inf };
-                }
-                for (r, &v) in cv.iter().enumerate() {
-                    if v < non_h {
-                        non_h = v;
-                        b = r as u32 + 1;
-                    }
-                }
-            }
-            // Horizontal states of this row, H_r at index r − 1, updated in place from the left neighbour.
-            let h = &mut self.h[..lh];
-            let (mut non_v, mut a) = (dstate, 0u32);
-            if lh > 0 {
-                if j > lo {
-                    for r in (1..lh).rev() {
-                        h[r] = h[r - 1] + d;
-                    }
-                    h[0] = left_non_h + d;
-                } else {
-                    h.fill(inf);
-                }
-                for (r, &v) in h.iter().enumerate() {
-                    if v < non_v {
-                        non_v = v;
-                        a = r as u32 + 1;
-                    }
-                }
-            }
-            let overall_is_non_h = non_h < non_v;
-            self.cur_all[j] = if overall_is_non_h { non_h } else { non_v };
-            self.cur_non_v[j] = non_v;
-            left_non_h = non_h;
-            let packed =
-                a | (b << self.bits_a) | ((overall_is_non_h as u32) << (self.bits_a + self.bits_b));
-            codes[j - lo] = C::pack(packed);
+        // The row's vertical limits: the largest decides how many states to compute; if all equal the
+        // horizontal limit and are small, an exact unmasked kernel runs.
+        let (v_min, v_max) = self.vertical[lo..=hi]
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+        let v_states = v_max as usize;
+        self.mask_previous(lo, hi, prev, v_states);
+        self.delta[PAD..PAD + w].copy_from_slice(delta);
+        let uniform = v_min == v_max && v_states == lh;
+        match lh {
+            1 if uniform => self.states::<1>(lo, w, lh, v_states, codes),
+            2 if uniform => self.states::<2>(lo, w, lh, v_states, codes),
+            3 if uniform => self.states::<3>(lo, w, lh, v_states, codes),
+            _ => self.states::<0>(lo, w, lh, v_states, codes),
+        }
+        if prev.is_none() {
+            self.prev_all[0] = f64::INFINITY;
         }
         std::mem::swap(&mut self.prev_all, &mut self.cur_all);
         std::mem::swap(&mut self.prev_non_v, &mut self.cur_non_v);

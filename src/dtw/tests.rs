@@ -356,3 +356,109 @@ fn strided_views_give_the_same_result() {
     let b = dtw_full(x.view(), owned.view()).unwrap();
     assert_eq!(a, b);
 }
+
+/// Optimum under per-row/per-column run limits by forward relaxation over (cell, last step, run length),
+/// cells in row-major order (every step moves to a later cell); +inf if no path fits.
+fn forward_max_run(dl: &Array2<f64>, limits: &RunLimits, window: &Window) -> f64 {
+    let (n, m) = dl.dim();
+    let runs = 1 + limits
+        .horizontal
+        .iter()
+        .chain(&limits.vertical)
+        .max()
+        .copied()
+        .unwrap_or(0);
+    // best[i][j][kind][run]: kind 0 = diagonal (or start), 1 = vertical, 2 = horizontal.
+    let idx = |i: usize, j: usize, kind: usize, run: usize| ((i * m + j) * 3 + kind) * runs + run;
+    let mut best = vec![f64::INFINITY; n * m * 3 * runs];
+    best[idx(0, 0, 0, 0)] = dl[[0, 0]];
+    for i in 0..n {
+        for j in 0..m {
+            for kind in 0..3 {
+                for run in 0..runs {
+                    let cost = best[idx(i, j, kind, run)];
+                    if cost.is_infinite() {
+                        continue;
+                    }
+                    let mut relax = |pi: usize, pj: usize, k: usize, r: usize| {
+                        if pi < n && pj < m && window.contains(pi, pj) {
+                            let slot = &mut best[idx(pi, pj, k, r)];
+                            *slot = slot.min(cost + dl[[pi, pj]]);
+                        }
+                    };
+                    relax(i + 1, j + 1, 0, 0);
+                    let v_run = if kind == 1 { run + 1 } else { 1 };
+                    if j < m && v_run <= limits.vertical[j] {
+                        relax(i + 1, j, 1, v_run);
+                    }
+                    let h_run = if kind == 2 { run + 1 } else { 1 };
+                    if h_run <= limits.horizontal[i] {
+                        relax(i, j + 1, 2, h_run);
+                    }
+                }
+            }
+        }
+    }
+    (0..3 * runs)
+        .map(|s| best[idx(n - 1, m - 1, s / runs, s % runs)])
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn long_and_mixed_run_limits_are_exact() {
+    // Limits up to 11 with steep shapes: the kernel's general path (several blocks of states per row, limits
+    // that differ between neighbouring columns), checked against a forward DP over explicit run states.
+    let mut rng = Rng(4242);
+    let mut feasible = 0;
+    for _ in 0..600 {
+        // Half the shapes are steep (up to 12 frames of one series per frame of the other), which forces runs
+        // of up to 11 steps and so every block of states.
+        let (short, long) = (2 + rng.below(4), 2 + rng.below(14));
+        let long = if rng.below(2) == 0 {
+            long
+        } else {
+            short * (2 + rng.below(11))
+        };
+        let (n, m) = if rng.below(2) == 0 {
+            (short, long)
+        } else {
+            (long, short)
+        };
+        let (x, y) = (rng.series(n, 2), rng.series(m, 2));
+        // Random limits below 2, 5 or 13, or one uniform limit near the steepest ratio.
+        let tight = n.max(m).div_ceil(n.min(m)).saturating_sub(1) + rng.below(2);
+        let limits = match rng.below(4) {
+            3 => RunLimits::uniform(tight, n, m),
+            k => {
+                let spread = [2, 5, 13][k];
+                RunLimits {
+                    horizontal: (0..n).map(|_| rng.below(spread)).collect(),
+                    vertical: (0..m).map(|_| rng.below(spread)).collect(),
+                }
+            }
+        };
+        let window = random_window(&mut rng, n, m);
+        let want = forward_max_run(&delta(&x, &y), &limits, &window);
+        match dtw(
+            x.view(),
+            y.view(),
+            &window,
+            &StepRule::MaxRun(limits.clone()),
+        ) {
+            Ok(a) => {
+                feasible += 1;
+                assert!(
+                    (a.cost - want).abs() <= 1e-9 * want.max(1.0),
+                    "{n}x{m} {limits:?}: {} vs {want}",
+                    a.cost
+                );
+                check_path(&a, &window);
+                assert!(runs_ok(&a.path, &limits), "{:?} {limits:?}", a.path);
+                assert!((a.cost - a.distance).abs() <= 1e-9 * want.max(1.0));
+            }
+            Err(StylewarpError::Infeasible(_)) => assert!(want.is_infinite(), "{n}x{m}: {want}"),
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert!(feasible > 100, "{feasible}");
+}
