@@ -31,13 +31,15 @@
 //! otherwise states go in masked blocks of four (a state above its row's or column's limit is +inf). Each
 //! sum is formed with the same additions in the same order as the recursion, and ties go the same way
 //! (D first, then the lowest `r`; the non-V minimum when both minima are equal), so costs and paths are
-//! exactly those of the cell-by-cell recursion. Rolling memory: `2·m·(⌈Lv/4⌉·4 + 2)` f64 (the vertical
-//! states of the previous and current rows) plus about `8·m` f64 of row scratch; work per cell is
-//! O(Lh + Lv).
+//! exactly those of the cell-by-cell recursion. Rolling memory is window-relative: with `c` = the widest span
+//! a row reads (`hi[i] − lo[i−1] + 1`, about the window width), `2·c·(⌈Lv/4⌉·4 + 2) + 8·c` f64 (the
+//! vertical states of the previous and current rows, and row scratch), plus `m` f64 of limits; work per
+//! cell is O(Lh + Lv).
 
 use std::marker::PhantomData;
 
 use super::kernel::{Recurrence, RowSpan, Step};
+use crate::window::Window;
 
 /// An unsigned integer that holds one packed traceback code.
 pub(crate) trait PackedCode: Copy + Default {
@@ -95,14 +97,18 @@ const BLOCK: usize = 4;
 
 /// Rolling rows of the state-augmented programme, with codes of type `C`.
 ///
-/// Column-indexed rows hold the previous and the current row; the vertical states are stored state-major
-/// (`V_r` of column `j` at `(r − 1)·m + j`) so that a pass over a row's columns reads and writes contiguous
-/// memory. Row-local scratch rows are indexed by `t = j − lo` (plus [`PAD`] where shifted reads happen).
+/// The rolling rows of the previous and the current row are window-relative: column `j` of a row starting at
+/// `lo` sits at `t = j − lo`, so every buffer holds [`MaxRunRows::capacity`] entries, not `m`. The vertical
+/// states are stored state-major (`V_r` at `(r − 1)·capacity + t`) so that a pass over a row's columns reads
+/// and writes contiguous memory. Scratch rows with shifted reads carry [`PAD`] entries in front.
 pub(crate) struct MaxRunRows<C: PackedCode> {
     horizontal: Vec<usize>,
     /// Vertical limits as f64, for branch-free comparisons against a state number.
     vertical: Vec<f64>,
-    m: usize,
+    /// Entries of every rolling row (see [`MaxRunRows::capacity`]).
+    cap: usize,
+    /// Width of the last computed row.
+    width: usize,
     bits_a: u32,
     bits_b: u32,
     /// Vertical state rows allocated (the largest vertical limit rounded up to a whole [`BLOCK`]).
@@ -110,7 +116,8 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
     /// `2^bits_a` and `2^(bits_a + bits_b)`: where `b` and the overall bit go in a packed code.
     scale_b: f64,
     scale_flag: f64,
-    /// Overall minimum of `(i−1, j−1)` at index `j` (index 0 is the virtual column −1).
+    /// Overall minimum of column `lo + t` at index `t + 1` (index 0 is column `lo − 1`, +inf but for the
+    /// virtual start of row 0).
     prev_all: Vec<f64>,
     cur_all: Vec<f64>,
     prev_non_v: Vec<f64>,
@@ -133,8 +140,8 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
 impl<C: PackedCode> MaxRunRows<C> {
     /// Rows for limits already clamped to `m − 1` (horizontal) and `n − 1` (vertical); `C` must hold
     /// [`MaxRunRows::code_bits`] bits.
-    pub(crate) fn new(horizontal: Vec<usize>, vertical: Vec<usize>) -> Self {
-        let m = vertical.len();
+    pub(crate) fn new(horizontal: Vec<usize>, vertical: Vec<usize>, window: &Window) -> Self {
+        let cap = Self::capacity(window);
         let h_max = horizontal.iter().copied().max().unwrap_or(0);
         let v_max = vertical.iter().copied().max().unwrap_or(0);
         let (bits_a, bits_b) = (bits_for(h_max), bits_for(v_max));
@@ -144,26 +151,38 @@ impl<C: PackedCode> MaxRunRows<C> {
         MaxRunRows {
             horizontal,
             vertical: vertical.iter().map(|&l| l as f64).collect(),
-            m,
+            cap,
+            width: 0,
             bits_a,
             bits_b,
             v_rows,
             scale_b: (1u64 << bits_a) as f64,
             scale_flag: (1u64 << (bits_a + bits_b)) as f64,
-            prev_all: vec![inf; m + 1],
-            cur_all: vec![inf; m + 1],
-            prev_non_v: vec![inf; m],
-            cur_non_v: vec![inf; m],
-            prev_v: vec![inf; m * v_rows],
-            cur_v: vec![inf; m * v_rows],
-            delta: vec![0.0; PAD + m],
-            non_h: vec![inf; PAD + m],
-            arg_b: vec![0.0; m],
-            non_v: vec![inf; m],
-            arg_a: vec![0.0; m],
-            h_base: [vec![inf; PAD + m], vec![inf; PAD + m]],
+            prev_all: vec![inf; cap + 1],
+            cur_all: vec![inf; cap + 1],
+            prev_non_v: vec![inf; cap],
+            cur_non_v: vec![inf; cap],
+            prev_v: vec![inf; cap * v_rows],
+            cur_v: vec![inf; cap * v_rows],
+            delta: vec![0.0; PAD + cap],
+            non_h: vec![inf; PAD + cap],
+            arg_b: vec![0.0; cap],
+            non_v: vec![inf; cap],
+            arg_a: vec![0.0; cap],
+            h_base: [vec![inf; PAD + cap], vec![inf; PAD + cap]],
             _code: PhantomData,
         }
+    }
+
+    /// Entries of a rolling row: row `i` reads row `i − 1` over columns `lo[i−1] ..= hi[i]`.
+    fn capacity(window: &Window) -> usize {
+        (0..window.n_rows())
+            .map(|i| {
+                let start = if i == 0 { 0 } else { window.row(i - 1).0 };
+                window.row(i).1 + 1 - start
+            })
+            .max()
+            .unwrap_or(1)
     }
 
     /// Bits of one packed code for the given largest horizontal and vertical limits.
@@ -171,32 +190,31 @@ impl<C: PackedCode> MaxRunRows<C> {
         bits_for(h_max) + bits_for(v_max) + 1
     }
 
-    /// Masks the entries of the previous row that lie outside its range but are read by row `lo..=hi`
-    /// (stale costs of older rows), for the first `v_states` vertical states.
+    /// Masks the entries of the previous row (starting at `plo`) that lie right of its range but are read by
+    /// row `lo..=hi` (stale costs of older rows), for the first `v_states` vertical states; returns the offset
+    /// `lo − plo` of this row in the previous row's buffers.
     fn mask_previous(
         &mut self,
         lo: usize,
         hi: usize,
         prev: Option<(usize, usize)>,
         v_states: usize,
-    ) {
+    ) -> usize {
         let inf = f64::INFINITY;
-        match prev {
+        let Some((plo, phi)) = prev else {
             // Row 0 (lo = 0): (0, 0) is entered diagonally from a virtual start of cost 0; nothing is above.
-            None => self.prev_all[0] = 0.0,
-            Some((plo, phi)) => {
-                if lo == plo {
-                    self.prev_all[lo] = inf; // column lo − 1 is outside row i − 1
-                }
-                if hi > phi {
-                    self.prev_all[phi + 2..=hi].fill(inf);
-                    self.prev_non_v[phi + 1..=hi].fill(inf);
-                    for r in 0..v_states.min(self.v_rows) {
-                        self.prev_v[r * self.m + phi + 1..=r * self.m + hi].fill(inf);
-                    }
-                }
+            self.prev_all[0] = 0.0;
+            return 0;
+        };
+        if hi > phi {
+            let (top, end) = (phi - plo, hi - plo);
+            self.prev_all[top + 2..=end].fill(inf);
+            self.prev_non_v[top + 1..=end].fill(inf);
+            for r in 0..v_states.min(self.v_rows) {
+                self.prev_v[r * self.cap + top + 1..=r * self.cap + end].fill(inf);
             }
         }
+        lo - plo
     }
 
     /// Vertical states `first .. first + N` of columns `lo .. lo + w` (and, with `FIRST`, the D state): the
@@ -206,24 +224,24 @@ impl<C: PackedCode> MaxRunRows<C> {
     fn vertical_block<const N: usize, const MASKED: bool, const FIRST: bool>(
         &mut self,
         first: usize,
-        lo: usize,
-        w: usize,
+        cols: Cols,
     ) {
-        let m = self.m;
+        let Cols { lo, off, w } = cols;
+        let cap = self.cap;
         let inf = f64::INFINITY;
         let delta = &self.delta[PAD..PAD + w];
-        let diag = &self.prev_all[lo..lo + w];
+        let diag = &self.prev_all[off..off + w];
         let limits = &self.vertical[lo..lo + w];
         // V_1 extends the non-V minimum of the cell above, V_r (r > 1) the cell above's V_{r−1}.
         let sources: [&[f64]; N] = std::array::from_fn(|k| match first + k {
-            1 => &self.prev_non_v[lo..lo + w],
-            r => &self.prev_v[(r - 2) * m + lo..(r - 2) * m + lo + w],
+            1 => &self.prev_non_v[off..off + w],
+            r => &self.prev_v[(r - 2) * cap + off..(r - 2) * cap + off + w],
         });
-        let mut rest = &mut self.cur_v[(first - 1) * m..(first - 1 + N) * m];
+        let mut rest = &mut self.cur_v[(first - 1) * cap..(first - 1 + N) * cap];
         let targets: [&mut [f64]; N] = std::array::from_fn(|_| {
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(m);
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(cap);
             rest = tail;
-            &mut head[lo..lo + w]
+            &mut head[..w]
         });
         let (non_h, arg_b) = (&mut self.non_h[PAD..PAD + w], &mut self.arg_b[..w]);
         for t in 0..w {
@@ -256,20 +274,19 @@ impl<C: PackedCode> MaxRunRows<C> {
     /// order, as the recursion `H_r(i, j) = δ + H_{r−1}(i, j−1)`. With `LAST` the row is finished: overall
     /// minimum, non-V minimum and packed codes.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn horizontal_block<const N: usize, const MASKED: bool, const FIRST: bool, const LAST: bool>(
         &mut self,
         first: usize,
-        lo: usize,
-        w: usize,
+        cols: Cols,
         lh: usize,
         base: usize,
         codes: &mut [C],
     ) {
+        let Cols { off, w, .. } = cols;
         let inf = f64::INFINITY;
         let (scale_b, scale_flag) = (self.scale_b, self.scale_flag);
         let delta = &self.delta[..PAD + w];
-        let diag = &self.prev_all[lo..lo + w];
+        let diag = &self.prev_all[off..off + w];
         let non_h = &self.non_h[..PAD + w];
         let arg_b = &self.arg_b[..w];
         let [h0, h1] = &mut self.h_base;
@@ -277,8 +294,8 @@ impl<C: PackedCode> MaxRunRows<C> {
         let base_row = if FIRST { non_h } else { &base_row[..PAD + w] };
         let next_row = &mut next_row[PAD..PAD + w];
         let (non_v, arg_a) = (&mut self.non_v[..w], &mut self.arg_a[..w]);
-        let all = &mut self.cur_all[lo + 1..lo + 1 + w];
-        let non_v_out = &mut self.cur_non_v[lo..lo + w];
+        let all = &mut self.cur_all[1..1 + w];
+        let non_v_out = &mut self.cur_non_v[..w];
         let codes = &mut codes[..w];
         for t in 0..w {
             let (mut best, mut a) = if FIRST {
@@ -319,75 +336,58 @@ impl<C: PackedCode> MaxRunRows<C> {
 
     /// Every vertical state of the row: one exact block of `L` states, or masked blocks of [`BLOCK`].
     #[inline(always)]
-    fn vertical_states<const L: usize>(&mut self, lo: usize, w: usize, v_states: usize) {
+    fn vertical_states<const L: usize>(&mut self, cols: Cols, v_states: usize) {
         if L > 0 {
-            return self.vertical_block::<L, false, true>(1, lo, w);
+            return self.vertical_block::<L, false, true>(1, cols);
         }
         if v_states == 0 {
-            return self.vertical_block::<0, false, true>(1, lo, w);
+            return self.vertical_block::<0, false, true>(1, cols);
         }
-        self.vertical_block::<BLOCK, true, true>(1, lo, w);
+        self.vertical_block::<BLOCK, true, true>(1, cols);
         for first in (1 + BLOCK..=v_states).step_by(BLOCK) {
-            self.vertical_block::<BLOCK, true, false>(first, lo, w);
+            self.vertical_block::<BLOCK, true, false>(first, cols);
         }
     }
 
     /// Every horizontal state of the row and its codes: one exact block of `L` states, or masked blocks.
     #[inline(always)]
-    fn horizontal_states<const L: usize>(
-        &mut self,
-        lo: usize,
-        w: usize,
-        lh: usize,
-        codes: &mut [C],
-    ) {
+    fn horizontal_states<const L: usize>(&mut self, cols: Cols, lh: usize, codes: &mut [C]) {
         if L > 0 {
-            return self.horizontal_block::<L, false, true, true>(1, lo, w, L, 0, codes);
+            return self.horizontal_block::<L, false, true, true>(1, cols, L, 0, codes);
         }
         // States above w − 1 cannot be reached inside the row.
-        let states = lh.min(w - 1);
+        let states = lh.min(cols.w - 1);
         if states == 0 {
-            return self.horizontal_block::<0, false, true, true>(1, lo, w, 0, 0, codes);
+            return self.horizontal_block::<0, false, true, true>(1, cols, 0, 0, codes);
         }
         if states <= BLOCK {
-            return self.horizontal_block::<BLOCK, true, true, true>(1, lo, w, lh, 0, codes);
+            return self.horizontal_block::<BLOCK, true, true, true>(1, cols, lh, 0, codes);
         }
-        self.horizontal_block::<BLOCK, true, true, false>(1, lo, w, lh, 0, codes);
+        self.horizontal_block::<BLOCK, true, true, false>(1, cols, lh, 0, codes);
         let mut first = 1 + BLOCK;
         while first + BLOCK <= states {
-            self.horizontal_block::<BLOCK, true, false, false>(
-                first,
-                lo,
-                w,
-                lh,
-                first / BLOCK % 2,
-                codes,
-            );
+            let base = first / BLOCK % 2;
+            self.horizontal_block::<BLOCK, true, false, false>(first, cols, lh, base, codes);
             first += BLOCK;
         }
-        self.horizontal_block::<BLOCK, true, false, true>(
-            first,
-            lo,
-            w,
-            lh,
-            first / BLOCK % 2,
-            codes,
-        );
+        let base = first / BLOCK % 2;
+        self.horizontal_block::<BLOCK, true, false, true>(first, cols, lh, base, codes);
     }
 
     /// The whole row with `L` horizontal and vertical states (`L = 0`: any limits, in blocks).
     #[inline(always)]
-    fn states<const L: usize>(
-        &mut self,
-        lo: usize,
-        w: usize,
-        lh: usize,
-        v_states: usize,
-        codes: &mut [C],
-    ) {
-        self.vertical_states::<L>(lo, w, v_states);
-        self.horizontal_states::<L>(lo, w, lh, codes);
+    fn states<const L: usize>(&mut self, cols: Cols, lh: usize, v_states: usize, codes: &mut [C]) {
+        self.vertical_states::<L>(cols, v_states);
+        self.horizontal_states::<L>(cols, lh, codes);
     }
+}
+
+/// The columns of the row being computed: `lo .. lo + w`, at offset `off` in the previous row's buffers.
+#[derive(Clone, Copy)]
+struct Cols {
+    lo: usize,
+    off: usize,
+    w: usize,
 }
 
 impl<C: PackedCode> Recurrence for MaxRunRows<C> {
@@ -401,19 +401,24 @@ impl<C: PackedCode> Recurrence for MaxRunRows<C> {
         let lh = self.horizontal[i];
         // The row's vertical limits: the largest decides how many states to compute; if all equal the
         // horizontal limit and are small, an exact unmasked kernel runs.
+        // (Selects rather than f64::min/max, so the fold vectorises.)
         let (v_min, v_max) = self.vertical[lo..=hi]
             .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &l| {
+                (if l < a { l } else { a }, if l > b { l } else { b })
+            });
         let v_states = v_max as usize;
-        self.mask_previous(lo, hi, prev, v_states);
+        let off = self.mask_previous(lo, hi, prev, v_states);
         self.delta[PAD..PAD + w].copy_from_slice(delta);
+        let cols = Cols { lo, off, w };
         let uniform = v_min == v_max && v_states == lh;
         match lh {
-            1 if uniform => self.states::<1>(lo, w, lh, v_states, codes),
-            2 if uniform => self.states::<2>(lo, w, lh, v_states, codes),
-            3 if uniform => self.states::<3>(lo, w, lh, v_states, codes),
-            _ => self.states::<0>(lo, w, lh, v_states, codes),
+            1 if uniform => self.states::<1>(cols, lh, v_states, codes),
+            2 if uniform => self.states::<2>(cols, lh, v_states, codes),
+            3 if uniform => self.states::<3>(cols, lh, v_states, codes),
+            _ => self.states::<0>(cols, lh, v_states, codes),
         }
+        self.width = w;
         if prev.is_none() {
             self.prev_all[0] = f64::INFINITY;
         }
@@ -423,7 +428,7 @@ impl<C: PackedCode> Recurrence for MaxRunRows<C> {
     }
 
     fn end_cost(&self) -> f64 {
-        self.prev_all[self.prev_all.len() - 1]
+        self.prev_all[self.width]
     }
 
     fn end_selector(&self) -> Selector {

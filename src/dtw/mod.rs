@@ -12,8 +12,8 @@
 //! # Memory
 //! The programme keeps rolling cost rows only and one traceback code per window cell, stored row after row;
 //! it never allocates an n × m f64 matrix. For the full 7000 × 7000 matrix with its path: 49 MB of direction
-//! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.6 MB of rows and copies of the inputs —
-//! about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes.
+//! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.6 MB (1.2 MB for `max_run ≤ 4`) of rows and
+//! copies of the inputs — about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes.
 //!
 //! # Example
 //! ```
@@ -208,19 +208,19 @@ fn run_max_run(
             x,
             y,
             window,
-            &mut MaxRunRows::<u8>::new(horizontal, vertical),
+            &mut MaxRunRows::<u8>::new(horizontal, vertical, window),
         ),
         9..=16 => run(
             x,
             y,
             window,
-            &mut MaxRunRows::<u16>::new(horizontal, vertical),
+            &mut MaxRunRows::<u16>::new(horizontal, vertical, window),
         ),
         _ => run(
             x,
             y,
             window,
-            &mut MaxRunRows::<u32>::new(horizontal, vertical),
+            &mut MaxRunRows::<u32>::new(horizontal, vertical, window),
         ),
     }
 }
