@@ -184,6 +184,10 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
     if a.nrows() == 0 || a.ncols() == 0 {
         return Err(StylewarpError::EmptyInput { what });
     }
+    // A vectorisable pass first; the position is only searched for when something is not finite.
+    if a.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return Ok(());
+    }
     match a.indexed_iter().find(|(_, v)| !v.is_finite()) {
         Some(((row, col), _)) => Err(StylewarpError::NonFinite { what, row, col }),
         None => Ok(()),

@@ -84,16 +84,30 @@ pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
         .chain(v.iter().copied())
         .chain(std::iter::repeat_n(last, radius))
         .collect();
-    // One axpy pass per tap (vectorises), instead of one dot product per output frame.
+    // Blocks of output frames accumulate every tap in registers (one vector load per tap and block, no
+    // stores until the block is done), the taps in kernel order as a plain sliding dot product would.
+    let weights: Vec<f64> = weights.iter().map(|w| w / total).collect();
     let mut out = vec![0.0; v.len()];
-    for (k, w) in weights.iter().enumerate() {
-        let w = w / total;
-        out.iter_mut()
-            .zip(&padded[k..k + v.len()])
-            .for_each(|(o, p)| *o += w * p);
+    let mut blocks = out.chunks_exact_mut(SMOOTH_BLOCK);
+    for (b, block) in blocks.by_ref().enumerate() {
+        let mut acc = [0.0; SMOOTH_BLOCK];
+        for (k, &w) in weights.iter().enumerate() {
+            let window = &padded[b * SMOOTH_BLOCK + k..b * SMOOTH_BLOCK + k + SMOOTH_BLOCK];
+            for (a, &p) in acc.iter_mut().zip(window) {
+                *a += w * p;
+            }
+        }
+        block.copy_from_slice(&acc);
+    }
+    let done = v.len() - blocks.into_remainder().len();
+    for (t, o) in out.iter_mut().enumerate().skip(done) {
+        *o = weights.iter().zip(&padded[t..]).map(|(w, p)| w * p).sum();
     }
     out
 }
+
+/// Output frames per register block in [`gaussian_smooth`]: enough independent sums to hide the add latency.
+const SMOOTH_BLOCK: usize = 16;
 
 #[cfg(test)]
 mod tests {
