@@ -12,8 +12,8 @@
 //! # Memory
 //! The programme keeps rolling cost rows only and one traceback code per window cell, stored row after row;
 //! it never allocates an n × m f64 matrix. For the full 7000 × 7000 matrix with its path: 49 MB of direction
-//! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.8 MB of rows and copies of the inputs —
-//! about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes.
+//! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.8 MB (1.2 MB for `max_run ≤ 4`) of rows and
+//! copies of the inputs — about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes.
 //!
 //! # Example
 //! ```
@@ -185,6 +185,10 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
     if a.nrows() == 0 || a.ncols() == 0 {
         return Err(StylewarpError::EmptyInput { what });
     }
+    // A vectorisable pass first; the position is only searched for when something is not finite.
+    if a.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return Ok(());
+    }
     match a.indexed_iter().find(|(_, v)| !v.is_finite()) {
         Some(((row, col), _)) => Err(StylewarpError::NonFinite { what, row, col }),
         None => Ok(()),
@@ -209,19 +213,19 @@ fn run_max_run(
             x,
             y,
             window,
-            &mut MaxRunRows::<u8>::new(horizontal, vertical),
+            &mut MaxRunRows::<u8>::new(horizontal, vertical, window),
         ),
         9..=16 => run(
             x,
             y,
             window,
-            &mut MaxRunRows::<u16>::new(horizontal, vertical),
+            &mut MaxRunRows::<u16>::new(horizontal, vertical, window),
         ),
         _ => run(
             x,
             y,
             window,
-            &mut MaxRunRows::<u32>::new(horizontal, vertical),
+            &mut MaxRunRows::<u32>::new(horizontal, vertical, window),
         ),
     }
 }
