@@ -6,7 +6,8 @@
 //! its first row, so one step computes one cell of every row with vector operations, local distances
 //! included (one square root instruction per [`LANES`] cells), and the rows' serial dependency chains
 //! (one lane shift, one add and two minima per step) overlap. Memory: two rolling cost rows of `m + 16` f64,
-//! one strip of codes (`8·(m + 16)` bytes) and one byte of direction per window cell.
+//! one strip of codes (one `u64` per step, `8·(m + 8)` bytes, transposed into rows when the strip is done)
+//! and one byte of direction per window cell.
 
 use super::distance::SeriesPair;
 use super::kernel::{Recurrence, RowSpan, Step};
@@ -152,9 +153,8 @@ struct SkewedStrip<'a, W: Weighting, S: Simd, const NV: usize> {
     /// Rolling cost rows, column `j` at index `j + OFF`.
     prev: &'a [f64],
     cur: &'a mut [f64],
-    /// Codes, lane `g`'s column `j` at `g · code_stride + OFF + j − base`.
-    codes: &'a mut [u8],
-    code_stride: usize,
+    /// Codes step-major: step `t` holds lane `g`'s code in byte `g` of `codes[t]`.
+    codes: &'a mut [u64],
     /// Per vector: the values of the last step (left neighbours) and the upper neighbours of the last step
     /// (diagonal neighbours).
     value: [S::V; NV],
@@ -170,10 +170,8 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
     fn steps<const MASK: bool>(&mut self, from: usize, to: usize, delta: &impl StepDistances<S>) {
         let weighting = self.weighting;
         let lanes = LANES * NV;
-        let cs = self.code_stride;
-        let codes = &mut self.codes[..lanes * cs];
         let (prev, cur) = (self.prev, &mut *self.cur);
-        for t in from..to {
+        for (t, slot) in (from..to).zip(self.codes[from..to].iter_mut()) {
             let j = self.base + t;
             let d = delta.at(j);
             let mut upper = [S::splat(0.0); NV];
@@ -182,6 +180,7 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
                 upper[v] = S::shift_in(self.value[v], S::last(self.value[v - 1]));
             }
             let column = S::splat(j as f64);
+            let mut word = 0u64;
             for v in 0..NV {
                 let (entry, diag_wins) = weighting.entry::<S>(self.upper[v], upper[v], d[v]);
                 let left = weighting.left::<S>(self.value[v], d[v]);
@@ -193,13 +192,10 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
                     value = S::select(outside, S::splat(f64::INFINITY), value);
                     value = S::select(self.phantom[v], upper[v], value);
                 }
-                let word = S::codes(diag_wins, horizontal);
-                for r in 0..LANES {
-                    let g = LANES * v + r;
-                    codes[g * cs + OFF + t - g] = (word >> (8 * r)) as u8;
-                }
+                word |= u64::from(S::codes(diag_wins, horizontal)) << (8 * LANES * v);
                 self.value[v] = value;
             }
+            *slot = word;
             self.upper = upper;
             cur[j + OFF + 1 - lanes] = S::last(self.value[NV - 1]);
         }
@@ -212,8 +208,8 @@ pub(crate) struct SlopeRows<W: Weighting> {
     weighting: W,
     prev: Vec<f64>,
     cur: Vec<f64>,
-    /// Codes of one strip over its column range, lane after lane (see [`SkewedStrip`]).
-    scratch: Vec<u8>,
+    /// Codes of one strip, one word per step (see [`SkewedStrip`]).
+    scratch: Vec<u64>,
     /// Features of the strip's rows, lane-wise (`xl[k][g]`).
     xl: Vec<[f64; STRIP_ROWS]>,
 }
@@ -253,7 +249,6 @@ impl<W: Weighting> SlopeRows<W> {
         let (base, top) = (spans[0].lo, spans[rows - 1].hi);
         self.prepare_prev(base, top, spans[0].prev);
         let stride = top - base + 1;
-        let code_stride = stride + 2 * OFF;
         // Lane g carries span g − phantom.
         let span_of = |g: usize| spans[g.saturating_sub(phantom)];
         let lane = |f: &dyn Fn(usize) -> f64| -> [S::V; VECTORS] {
@@ -289,8 +284,7 @@ impl<W: Weighting> SlopeRows<W> {
                 }),
                 prev: &self.prev,
                 cur: &mut self.cur,
-                codes: &mut self.scratch[..STRIP_ROWS * code_stride],
-                code_stride,
+                codes: &mut self.scratch[..steps],
                 value,
                 upper,
             };
@@ -298,12 +292,16 @@ impl<W: Weighting> SlopeRows<W> {
             strip.steps::<false>(inner_lo, inner_hi, delta);
             strip.steps::<true>(inner_hi, steps, delta);
         }
+        // Transpose out: row g's column j was computed at step j − base + g, in byte g.
         let mut offset = 0;
         for (r, span) in spans.iter().enumerate() {
             let g = r + phantom;
             let w = span.hi - span.lo + 1;
-            let start = g * code_stride + OFF + span.lo - base;
-            codes[offset..offset + w].copy_from_slice(&self.scratch[start..start + w]);
+            let start = span.lo - base + g;
+            let row = &mut codes[offset..offset + w];
+            for (code, &word) in row.iter_mut().zip(&self.scratch[start..start + w]) {
+                *code = (word >> (8 * g)) as u8;
+            }
             offset += w;
         }
         if spans[0].prev.is_none() {
@@ -364,7 +362,7 @@ impl<W: Weighting> SlopeRows<W> {
             weighting,
             prev: vec![f64::INFINITY; m + 2 * OFF],
             cur: vec![f64::INFINITY; m + 2 * OFF],
-            scratch: vec![0; STRIP_ROWS * (m + 2 * OFF)],
+            scratch: vec![0; m + STRIP_ROWS],
             xl: Vec::new(),
         }
     }
