@@ -103,7 +103,7 @@ pub(crate) fn run<R: Recurrence>(
         let (lo, hi) = window.row(i);
         offsets.push(offsets[i] + hi - lo + 1);
     }
-    let mut codes = vec![R::Code::default(); offsets[n]];
+    let mut codes = code_buffer::<R::Code>(offsets[n]);
     fill_rows(&pair, window, &offsets, &mut codes, rec);
     let cost = rec.end_cost();
     if !cost.is_finite() {
@@ -214,4 +214,31 @@ fn trace_back<R: Recurrence>(
     }
     path.reverse();
     Ok(path)
+}
+
+/// A buffer of `len` default codes. On Linux a large buffer is first advised to be backed by transparent
+/// huge pages: every code is written exactly once, and faulting tens of megabytes in one 4 KiB page at a
+/// time costs about a quarter of a full-matrix run.
+fn code_buffer<C: Copy + Default>(len: usize) -> Vec<C> {
+    let mut codes: Vec<C> = Vec::with_capacity(len);
+    #[cfg(target_os = "linux")]
+    advise_huge_pages(
+        codes.as_mut_ptr().cast::<u8>(),
+        len * std::mem::size_of::<C>(),
+    );
+    codes.resize(len, C::default());
+    codes
+}
+
+/// Asks the kernel to back the whole 2 MiB pages inside `bytes` bytes from `start` with huge pages.
+#[cfg(target_os = "linux")]
+fn advise_huge_pages(start: *mut u8, bytes: usize) {
+    const HUGE: usize = 2 << 20;
+    let from = (start as usize).next_multiple_of(HUGE);
+    let to = (start as usize + bytes) / HUGE * HUGE;
+    if to > from {
+        // SAFETY: `madvise` only advises the kernel about pages of the allocation just made (`from..to` lies
+        // inside its capacity); it changes neither contents nor mappings, and a failure is harmless.
+        unsafe { libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE) };
+    }
 }
