@@ -23,6 +23,14 @@ pub struct Ranges {
 }
 
 impl Ranges {
+    /// `n` rows with no cell marked yet (every `lo` above every `hi`).
+    fn unmarked(n: usize) -> Ranges {
+        Ranges {
+            lo: vec![usize::MAX; n],
+            hi: vec![0; n],
+        }
+    }
+
     /// Marks cell `(i, j)`.
     fn mark(&mut self, i: usize, j: usize) {
         self.lo[i] = self.lo[i].min(j);
@@ -39,10 +47,7 @@ impl Ranges {
 ///
 /// The path must be a warping path of an `n`-row problem (it visits every row).
 pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
-    let mut ranges = Ranges {
-        lo: vec![usize::MAX; n],
-        hi: vec![0; n],
-    };
+    let mut ranges = Ranges::unmarked(n);
     for &(i, j) in path {
         ranges.mark(i, j);
     }
@@ -59,10 +64,7 @@ pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
 /// assert_eq!((r.lo, r.hi), (vec![0, 0, 1], vec![1, 2, 3]));
 /// ```
 pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
-    let mut ranges = Ranges {
-        lo: vec![usize::MAX; n],
-        hi: vec![0; n],
-    };
+    let mut ranges = Ranges::unmarked(n);
     let mut previous: Option<(usize, usize)> = None;
     for &(i, j) in coarse {
         let (fi, fj) = (2 * i, 2 * j);
@@ -97,14 +99,12 @@ pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 0, 1][..], &[2, 3, 3, 3][..]));
 /// ```
 pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
-    let n = ranges.lo.len();
-    let lo = (0..n)
-        .map(|i| ranges.lo[i.saturating_sub(radius)].saturating_sub(radius))
-        .collect();
-    let hi = (0..n)
-        .map(|i| (ranges.hi[(i + radius).min(n - 1)] + radius).min(m - 1))
-        .collect();
-    Window::from_ranges(lo, hi, m)
+    grow(
+        ranges,
+        m,
+        |lo, i| lo[i.saturating_sub(radius)].saturating_sub(radius),
+        |hi, i, last| hi[(i + radius).min(last)] + radius,
+    )
 }
 
 /// Grows `ranges` (over `m` columns) by `radius` cells along each axis separately — the union of the set
@@ -123,16 +123,26 @@ pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 1, 2, 3][..], &[1, 2, 3, 4, 4][..]));
 /// ```
 pub fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
+    grow(
+        ranges,
+        m,
+        |lo, i| lo[i.saturating_sub(radius)].min(lo[i].saturating_sub(radius)),
+        |hi, i, last| hi[(i + radius).min(last)].max(hi[i] + radius),
+    )
+}
+
+/// The window over `m` columns whose row `i` is `row_lo(lo, i) ..= row_hi(hi, i, n − 1)`, the latter clipped
+/// to the last column: the shared frame of [`expand`] and [`expand_cross`].
+fn grow(
+    ranges: &Ranges,
+    m: usize,
+    row_lo: impl Fn(&[usize], usize) -> usize,
+    row_hi: impl Fn(&[usize], usize, usize) -> usize,
+) -> Result<Window> {
     let n = ranges.lo.len();
-    let lo = (0..n)
-        .map(|i| ranges.lo[i.saturating_sub(radius)].min(ranges.lo[i].saturating_sub(radius)))
-        .collect();
+    let lo = (0..n).map(|i| row_lo(&ranges.lo, i)).collect();
     let hi = (0..n)
-        .map(|i| {
-            ranges.hi[(i + radius).min(n - 1)]
-                .max(ranges.hi[i] + radius)
-                .min(m - 1)
-        })
+        .map(|i| row_hi(&ranges.hi, i, n - 1).min(m - 1))
         .collect();
     Window::from_ranges(lo, hi, m)
 }
@@ -174,6 +184,15 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Asserts that `window` holds exactly the `true` cells of `cells`.
+    fn assert_window_is(window: &Window, cells: &[Vec<bool>], context: &str) {
+        for (i, row) in cells.iter().enumerate() {
+            for (j, &inside) in row.iter().enumerate() {
+                assert_eq!(window.contains(i, j), inside, "{context} cell ({i},{j})");
+            }
+        }
     }
 
     /// A deterministic pseudo-random warping path over `n × m`.
@@ -243,15 +262,7 @@ mod tests {
             let coarse = some_path(n.div_ceil(2), m.div_ceil(2), seed);
             let window = expand(&project_path(&coarse, n, m), radius, m).unwrap();
             let dilated = dilate(&marked_cells(&coarse, n, m), radius);
-            for (i, row) in dilated.iter().enumerate() {
-                for (j, &inside) in row.iter().enumerate() {
-                    assert_eq!(
-                        window.contains(i, j),
-                        inside,
-                        "n={n} m={m} r={radius} cell ({i},{j})"
-                    );
-                }
-            }
+            assert_window_is(&window, &dilated, &format!("n={n} m={m} r={radius}"));
         }
     }
 
@@ -274,15 +285,7 @@ mod tests {
                     cells[i][c] = true;
                 }
             }
-            for i in 0..n {
-                for j in 0..m {
-                    assert_eq!(
-                        window.contains(i, j),
-                        cells[i][j],
-                        "n={n} m={m} r={radius} cell ({i},{j})"
-                    );
-                }
-            }
+            assert_window_is(&window, &cells, &format!("n={n} m={m} r={radius}"));
         }
     }
 
