@@ -26,9 +26,10 @@ pub enum Schedule {
         mode: SlopeMode,
     },
     /// The default: classic DTW at the coarsest level, then at each finer level the exact `max_run` rule with
-    /// per-row and per-column limits derived from the coarse path's local slope
-    /// ([`super::slope_run_limits`]): runs stay ≤ `max_run` wherever the local tempo ratio is ≤ `max_run + 1`
-    /// and are allowed just as long as needed where the tempo is steeper, so the problem stays feasible.
+    /// per-row and per-column limits derived from the coarse path's mean slope over ±[`super::SLOPE_SPAN`]
+    /// coarse rows ([`super::slope_run_limits`]): runs stay ≤ `max_run` wherever the local tempo ratio is
+    /// ≤ `max_run + 1` and are allowed just as long as needed where the tempo is steeper, so the problem stays
+    /// feasible.
     SlopeAdaptiveRuns {
         /// The run limit where the tempo allows it. Default 2 (the paper's registration-curve limit).
         max_run: usize,

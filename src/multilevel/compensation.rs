@@ -15,7 +15,12 @@ use ndarray::{Array1, Array2, ArrayView2, Axis};
 /// Gains are clipped to this range: a style does not scale a motion by more than a factor of two.
 pub const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
 
-/// `y` compensated towards `x` along `path` (a warping path of `x` × `y`); see the [module docs](self).
+/// `y` compensated towards `x` along `path` (a warping path of `x` × `y`).
+///
+/// Each frame `j` of `y` is matched with `xm[j]`, the mean of the `x[i]` over the path cells `(i, j)`; per
+/// feature column `c` the gain is `g_c = Σ_j xm[j,c]·y[j,c] / Σ_j xm[j,c]²` (clipped to [`GAIN_RANGE`], 1
+/// when the denominator is ~0), the offset is the residual `y − g·xm` smoothed by [`gaussian_smooth`] with
+/// `sigma` frames, and the result is `(y − offset) / g`.
 ///
 /// ```
 /// use ndarray::Array2;

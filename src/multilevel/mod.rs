@@ -3,10 +3,11 @@
 //! * [`coarsen`] — halving a series (pairs averaged, odd tail kept);
 //! * [`project_path`], [`path_ranges`], [`expand`], [`expand_cross`] — from a coarse path to the next level's
 //!   window (Salvador & Chan's block projection with diagonal connectors, grown by the radius);
-//! * [`slope_run_limits`] — per-row/per-column run limits from a coarse path's local slope;
+//! * [`slope_run_limits`] — per-row/per-column run limits from a coarse path's mean slope over ±[`SLOPE_SPAN`]
+//!   coarse rows;
 //! * [`compensate`] — per-feature gain and slow-offset compensation of one take towards the other along a path;
 //! * [`fastdtw`] and [`adaptive_dtw`] — the recursions themselves, every level refined by the exact windowed
-//!   engine of [`crate::dtw`].
+//!   engine of [`mod@crate::dtw`].
 //!
 //! All of it runs in O((n + m) · radius) time and memory: windows are per-row column ranges and no n × m
 //! structure is ever allocated.
@@ -26,7 +27,7 @@ pub use coarsen::coarsen;
 pub use compensation::{compensate, gaussian_smooth, GAIN_RANGE};
 pub use fastdtw::fastdtw;
 pub use projection::{expand, expand_cross, path_ranges, project_path, Ranges};
-pub use slope_limits::slope_run_limits;
+pub use slope_limits::{slope_run_limits, SLOPE_SPAN};
 
 use crate::{Result, StylewarpError};
 

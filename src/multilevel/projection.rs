@@ -55,7 +55,8 @@ pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
 }
 
 /// Projects a coarse warping path onto the `n × m` fine matrix (the coarse matrix is `⌈n/2⌉ × ⌈m/2⌉`): each
-/// coarse cell's 2 × 2 block (clipped at odd tails) plus the diagonal connectors; see the [module docs](self).
+/// coarse cell `(i, j)`'s 2 × 2 block `{2i, 2i+1} × {2j, 2j+1}` (clipped at odd tails) plus, after a diagonal
+/// coarse step from `(i − 1, j − 1)`, the connector cells `(2i − 1, 2j)` and `(2i, 2j − 1)`.
 ///
 /// ```
 /// use stylewarp::multilevel::project_path;

@@ -23,6 +23,13 @@ pub const SLOPE_SPAN: usize = 4;
 
 /// Fine-level run limits (over `n × m`) from a path of the half-resolution `⌈n/2⌉ × ⌈m/2⌉` problem.
 ///
+/// The coarse time map `tm[i]` is the mean column of the path cells in coarse row `i`; its local slope is the
+/// **mean slope over ±[`SLOPE_SPAN`] coarse rows**, `s[i] = max(0, (tm[b] − tm[a]) / (b − a))` with
+/// `a = i − SLOPE_SPAN`, `b = i + SLOPE_SPAN` clamped to the rows (0 for a single coarse row). Fine rows `2i`
+/// and `2i + 1` may then hold for `max(max_run, ⌈s[i]⌉ − 1)` steps; the vertical limits follow from the same
+/// rule with rows and columns swapped. A sustained steep tempo raises a limit, a single steep coarse step does
+/// not, and runs stay ≤ `max_run` wherever the local tempo ratio is ≤ `max_run + 1`.
+///
 /// ```
 /// use stylewarp::multilevel::slope_run_limits;
 /// // A coarse path that advances 4 columns per row: every row may hold for ⌈4⌉ − 1 = 3 steps.
