@@ -21,7 +21,8 @@ pub(crate) trait LevelRules {
 
 /// Whether a level of `n × m` frames is a base case: either series has at most `radius + 2` frames.
 pub(crate) fn is_base_case(n: usize, m: usize, radius: usize) -> bool {
-    n <= radius + 2 || m <= radius + 2
+    let short = radius.saturating_add(2);
+    n <= short || m <= short
 }
 
 /// Number of refinement levels above the base case for an `n × m` problem.

@@ -11,7 +11,7 @@
 
 use super::coarsen::block_len;
 use crate::window::Window;
-use crate::Result;
+use crate::{Result, StylewarpError};
 
 /// Inclusive column ranges `lo[i]..=hi[i]`, one per row, of a monotone connected set of cells.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -104,7 +104,7 @@ pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
         ranges,
         m,
         |lo, i| lo[i.saturating_sub(radius)].saturating_sub(radius),
-        |hi, i, last| hi[(i + radius).min(last)] + radius,
+        |hi, i, last| hi[i.saturating_add(radius).min(last)].saturating_add(radius),
     )
 }
 
@@ -128,7 +128,7 @@ pub fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> 
         ranges,
         m,
         |lo, i| lo[i.saturating_sub(radius)].min(lo[i].saturating_sub(radius)),
-        |hi, i, last| hi[(i + radius).min(last)].max(hi[i] + radius),
+        |hi, i, last| hi[i.saturating_add(radius).min(last)].max(hi[i].saturating_add(radius)),
     )
 }
 
@@ -141,9 +141,16 @@ fn grow(
     row_hi: impl Fn(&[usize], usize, usize) -> usize,
 ) -> Result<Window> {
     let n = ranges.lo.len();
+    if ranges.hi.len() != n {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "the ranges have {n} lower but {} upper bounds; give one (lo, hi) pair per row",
+            ranges.hi.len()
+        )));
+    }
     let lo = (0..n).map(|i| row_lo(&ranges.lo, i)).collect();
+    // With m = 0 every row clips to column 0 and `Window::from_ranges` names the missing columns.
     let hi = (0..n)
-        .map(|i| row_hi(&ranges.hi, i, n - 1).min(m - 1))
+        .map(|i| row_hi(&ranges.hi, i, n - 1).min(m.saturating_sub(1)))
         .collect();
     Window::from_ranges(lo, hi, m)
 }
@@ -288,6 +295,23 @@ mod tests {
             }
             assert_window_is(&window, &cells, &format!("n={n} m={m} r={radius}"));
         }
+    }
+
+    #[test]
+    fn malformed_ranges_are_errors_not_panics() {
+        let ranges = Ranges {
+            lo: vec![0, 0, 1],
+            hi: vec![1, 2],
+        };
+        for grown in [expand(&ranges, 1, 3), expand_cross(&ranges, 1, 3)] {
+            let err = grown.unwrap_err().to_string();
+            assert!(err.contains("3 lower but 2 upper bounds"), "{err}");
+        }
+        let path = path_ranges(&[(0, 0), (1, 0)], 2);
+        assert!(expand(&path, 1, 0)
+            .unwrap_err()
+            .to_string()
+            .contains("at least one row and one column"));
     }
 
     #[test]

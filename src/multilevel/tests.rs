@@ -85,3 +85,18 @@ fn bad_inputs_are_rejected_before_coarsening() {
         .to_string()
         .contains("x is empty"));
 }
+
+#[test]
+fn the_largest_radius_means_the_whole_matrix() {
+    // `radius + 2` and `hi + radius` must not overflow: usize::MAX covers every matrix, so the result is exact.
+    let (x, y) = (smooth(30, 2, 5, 1.0), smooth(26, 2, 6, 1.1));
+    let exact = dtw_full(x.view(), y.view()).unwrap();
+    let fast = fastdtw(x.view(), y.view(), usize::MAX).unwrap();
+    assert!((fast.cost - exact.cost).abs() < 1e-9);
+    let params = AdaptiveParams::default().radius(usize::MAX);
+    assert!(adaptive_dtw(x.view(), y.view(), &params).is_ok());
+    let path: Vec<(usize, usize)> = (0..5).map(|i| (i, i)).collect();
+    let grown = expand(&path_ranges(&path, 5), usize::MAX, 5).unwrap();
+    let crossed = expand_cross(&path_ranges(&path, 5), usize::MAX, 5).unwrap();
+    assert_eq!((grown.n_cells(), crossed.n_cells()), (25, 25));
+}
