@@ -34,9 +34,18 @@ pub fn intrinsic_euler_to_quaternions(
             }),
         })
         .collect::<Result<_>>()?;
-    if axes.is_empty() || axes.len() > 3 || angles_deg.ncols() != axes.len() {
+    if axes.is_empty() || axes.len() > 3 {
+        return Err(StylewarpError::InvalidParameter {
+            name: "order",
+            reason: format!(
+                "{order:?} has {} axes; give 1 to 3 of X, Y, Z (e.g. \"ZXY\")",
+                axes.len()
+            ),
+        });
+    }
+    if angles_deg.ncols() != axes.len() {
         return Err(StylewarpError::ShapeMismatch(format!(
-            "order {order:?} needs {} angle columns (and 1 to 3 axes); got {}",
+            "order {order:?} needs {} angle columns, one per axis; got {}",
             axes.len(),
             angles_deg.ncols()
         )));
@@ -61,4 +70,23 @@ pub fn intrinsic_euler_to_quaternions(
             q_out.assign(&ndarray::aview1(&q.to_array()));
         });
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_bad_order_or_shape_names_its_problem() {
+        let angles = ndarray::Array2::<f64>::zeros((2, 3));
+        for (order, needle) in [
+            ("", "has 0 axes"),
+            ("ZXYZ", "has 4 axes"),
+            ("zxy", "upper-case"),
+            ("ZX", "needs 2 angle columns"),
+        ] {
+            let err = intrinsic_euler_to_quaternions(angles.view(), order).unwrap_err();
+            assert!(err.to_string().contains(needle), "{order:?}: {err}");
+        }
+    }
 }
