@@ -73,8 +73,12 @@ pub fn compensate(
 }
 
 /// Gaussian smoothing with `scipy.ndimage.gaussian_filter1d(v, sigma, mode="nearest", truncate=4.0)`
-/// semantics: kernel radius `⌊4σ + 0.5⌋`, normalised weights, edges extended with the end values.
+/// semantics: kernel radius `⌊4σ + 0.5⌋`, normalised weights, edges extended with the end values. An empty
+/// `v` gives an empty result.
 pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
+    if v.is_empty() {
+        return Vec::new();
+    }
     let radius = (4.0 * sigma + 0.5) as usize;
     let weights: Vec<f64> = (0..=2 * radius)
         .map(|k| {
@@ -145,6 +149,11 @@ mod tests {
                 assert!((g - e).abs() < 1e-7, "sigma={sigma}: {got:?}");
             }
         }
+    }
+
+    #[test]
+    fn empty_input_smooths_to_empty() {
+        assert!(gaussian_smooth(&[], 2.0).is_empty());
     }
 
     #[test]
