@@ -11,7 +11,7 @@
 
 use super::coarsen::block_len;
 use crate::window::Window;
-use crate::Result;
+use crate::{Result, StylewarpError};
 
 /// Inclusive column ranges `lo[i]..=hi[i]`, one per row, of a monotone connected set of cells.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -23,6 +23,14 @@ pub struct Ranges {
 }
 
 impl Ranges {
+    /// `n` rows with no cell marked yet (every `lo` above every `hi`).
+    fn unmarked(n: usize) -> Ranges {
+        Ranges {
+            lo: vec![usize::MAX; n],
+            hi: vec![0; n],
+        }
+    }
+
     /// Marks cell `(i, j)`.
     fn mark(&mut self, i: usize, j: usize) {
         self.lo[i] = self.lo[i].min(j);
@@ -39,10 +47,7 @@ impl Ranges {
 ///
 /// The path must be a warping path of an `n`-row problem (it visits every row).
 pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
-    let mut ranges = Ranges {
-        lo: vec![usize::MAX; n],
-        hi: vec![0; n],
-    };
+    let mut ranges = Ranges::unmarked(n);
     for &(i, j) in path {
         ranges.mark(i, j);
     }
@@ -50,7 +55,8 @@ pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
 }
 
 /// Projects a coarse warping path onto the `n × m` fine matrix (the coarse matrix is `⌈n/2⌉ × ⌈m/2⌉`): each
-/// coarse cell's 2 × 2 block (clipped at odd tails) plus the diagonal connectors; see the [module docs](self).
+/// coarse cell `(i, j)`'s 2 × 2 block `{2i, 2i+1} × {2j, 2j+1}` (clipped at odd tails) plus, after a diagonal
+/// coarse step from `(i − 1, j − 1)`, the connector cells `(2i − 1, 2j)` and `(2i, 2j − 1)`.
 ///
 /// ```
 /// use stylewarp::multilevel::project_path;
@@ -59,10 +65,7 @@ pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
 /// assert_eq!((r.lo, r.hi), (vec![0, 0, 1], vec![1, 2, 3]));
 /// ```
 pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
-    let mut ranges = Ranges {
-        lo: vec![usize::MAX; n],
-        hi: vec![0; n],
-    };
+    let mut ranges = Ranges::unmarked(n);
     let mut previous: Option<(usize, usize)> = None;
     for &(i, j) in coarse {
         let (fi, fj) = (2 * i, 2 * j);
@@ -97,14 +100,12 @@ pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 0, 1][..], &[2, 3, 3, 3][..]));
 /// ```
 pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
-    let n = ranges.lo.len();
-    let lo = (0..n)
-        .map(|i| ranges.lo[i.saturating_sub(radius)].saturating_sub(radius))
-        .collect();
-    let hi = (0..n)
-        .map(|i| (ranges.hi[(i + radius).min(n - 1)] + radius).min(m - 1))
-        .collect();
-    Window::from_ranges(lo, hi, m)
+    grow(
+        ranges,
+        m,
+        |lo, i| lo[i.saturating_sub(radius)].saturating_sub(radius),
+        |hi, i, last| hi[i.saturating_add(radius).min(last)].saturating_add(radius),
+    )
 }
 
 /// Grows `ranges` (over `m` columns) by `radius` cells along each axis separately — the union of the set
@@ -123,16 +124,33 @@ pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 1, 2, 3][..], &[1, 2, 3, 4, 4][..]));
 /// ```
 pub fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
+    grow(
+        ranges,
+        m,
+        |lo, i| lo[i.saturating_sub(radius)].min(lo[i].saturating_sub(radius)),
+        |hi, i, last| hi[i.saturating_add(radius).min(last)].max(hi[i].saturating_add(radius)),
+    )
+}
+
+/// The window over `m` columns whose row `i` is `row_lo(lo, i) ..= row_hi(hi, i, n − 1)`, the latter clipped
+/// to the last column: the shared frame of [`expand`] and [`expand_cross`].
+fn grow(
+    ranges: &Ranges,
+    m: usize,
+    row_lo: impl Fn(&[usize], usize) -> usize,
+    row_hi: impl Fn(&[usize], usize, usize) -> usize,
+) -> Result<Window> {
     let n = ranges.lo.len();
-    let lo = (0..n)
-        .map(|i| ranges.lo[i.saturating_sub(radius)].min(ranges.lo[i].saturating_sub(radius)))
-        .collect();
+    if ranges.hi.len() != n {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "the ranges have {n} lower but {} upper bounds; give one (lo, hi) pair per row",
+            ranges.hi.len()
+        )));
+    }
+    let lo = (0..n).map(|i| row_lo(&ranges.lo, i)).collect();
+    // With m = 0 every row clips to column 0 and `Window::from_ranges` names the missing columns.
     let hi = (0..n)
-        .map(|i| {
-            ranges.hi[(i + radius).min(n - 1)]
-                .max(ranges.hi[i] + radius)
-                .min(m - 1)
-        })
+        .map(|i| row_hi(&ranges.hi, i, n - 1).min(m.saturating_sub(1)))
         .collect();
     Window::from_ranges(lo, hi, m)
 }
@@ -174,6 +192,15 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Asserts that `window` holds exactly the `true` cells of `cells`.
+    fn assert_window_is(window: &Window, cells: &[Vec<bool>], context: &str) {
+        for (i, row) in cells.iter().enumerate() {
+            for (j, &inside) in row.iter().enumerate() {
+                assert_eq!(window.contains(i, j), inside, "{context} cell ({i},{j})");
+            }
+        }
     }
 
     /// A deterministic pseudo-random warping path over `n × m`.
@@ -243,15 +270,7 @@ mod tests {
             let coarse = some_path(n.div_ceil(2), m.div_ceil(2), seed);
             let window = expand(&project_path(&coarse, n, m), radius, m).unwrap();
             let dilated = dilate(&marked_cells(&coarse, n, m), radius);
-            for (i, row) in dilated.iter().enumerate() {
-                for (j, &inside) in row.iter().enumerate() {
-                    assert_eq!(
-                        window.contains(i, j),
-                        inside,
-                        "n={n} m={m} r={radius} cell ({i},{j})"
-                    );
-                }
-            }
+            assert_window_is(&window, &dilated, &format!("n={n} m={m} r={radius}"));
         }
     }
 
@@ -274,16 +293,25 @@ mod tests {
                     cells[i][c] = true;
                 }
             }
-            for i in 0..n {
-                for j in 0..m {
-                    assert_eq!(
-                        window.contains(i, j),
-                        cells[i][j],
-                        "n={n} m={m} r={radius} cell ({i},{j})"
-                    );
-                }
-            }
+            assert_window_is(&window, &cells, &format!("n={n} m={m} r={radius}"));
         }
+    }
+
+    #[test]
+    fn malformed_ranges_are_errors_not_panics() {
+        let ranges = Ranges {
+            lo: vec![0, 0, 1],
+            hi: vec![1, 2],
+        };
+        for grown in [expand(&ranges, 1, 3), expand_cross(&ranges, 1, 3)] {
+            let err = grown.unwrap_err().to_string();
+            assert!(err.contains("3 lower but 2 upper bounds"), "{err}");
+        }
+        let path = path_ranges(&[(0, 0), (1, 0)], 2);
+        assert!(expand(&path, 1, 0)
+            .unwrap_err()
+            .to_string()
+            .contains("at least one row and one column"));
     }
 
     #[test]
