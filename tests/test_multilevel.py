@@ -320,6 +320,7 @@ def test_bad_inputs_raise_value_errors_naming_the_problem(func) -> None:
         ({"max_run": -1}, "max_run"),
         ({"compensation_passes": -1}, "compensation_passes"),
         ({"compensation_sigma": float("nan")}, "compensation_sigma"),
+        ({"compensation_sigma": 1e19}, "compensation_sigma"),
         ({"schedule": "paper", "slope_weight": 0.5}, "slope_weight"),
         ({"schedule": "paper", "slope_increment": -1.0}, "slope_increment"),
         ({"schedule": "paper", "slope_weight_mode": "global"}, "slope_weight_mode"),

@@ -102,6 +102,9 @@ impl LevelRules for Schedule {
     }
 }
 
+/// The largest accepted [`AdaptiveParams::compensation_sigma`] (frames); wider smoothing is a constant offset.
+pub const MAX_COMPENSATION_SIGMA: f64 = 1e6;
+
 /// Parameters of [`adaptive_dtw`], built with chained setters from [`AdaptiveParams::default`].
 ///
 /// The defaults (radius 10, [`Schedule::SlopeAdaptiveRuns`] with `max_run = 2`, two compensation passes,
@@ -167,11 +170,12 @@ impl AdaptiveParams {
     /// Checks every parameter; the error names the bad one and what is allowed.
     pub fn validate(&self) -> Result<()> {
         self.schedule.validate()?;
-        if !(self.compensation_sigma.is_finite() && self.compensation_sigma > 0.0) {
+        // The Gaussian's support is 4σ frames each side: bound σ so that it stays a sane allocation.
+        if !(self.compensation_sigma > 0.0 && self.compensation_sigma <= MAX_COMPENSATION_SIGMA) {
             return Err(StylewarpError::InvalidParameter {
                 name: "compensation_sigma",
                 reason: format!(
-                    "must be a finite number of frames > 0, got {}",
+                    "must be a number of frames in (0, {MAX_COMPENSATION_SIGMA}], got {}",
                     self.compensation_sigma
                 ),
             });

@@ -22,7 +22,7 @@ mod slope_limits;
 
 use ndarray::ArrayView2;
 
-pub use adaptive::{adaptive_dtw, AdaptiveParams, Schedule};
+pub use adaptive::{adaptive_dtw, AdaptiveParams, Schedule, MAX_COMPENSATION_SIGMA};
 pub use coarsen::coarsen;
 pub use compensation::{compensate, gaussian_smooth, GAIN_RANGE};
 pub use fastdtw::fastdtw;
