@@ -3,75 +3,9 @@
 use ndarray::ArrayView2;
 use rayon::prelude::*;
 
-use crate::dtw::{dtw, Alignment, RunLimits, SlopeMode, StepRule};
-use crate::multilevel::{adaptive_dtw, fastdtw, validate_pair, AdaptiveParams};
-use crate::window::Window;
+use crate::dtw::Alignment;
+use crate::method::Method;
 use crate::{Result, StylewarpError};
-
-/// The step rule of [`Method::Dtw`], independent of the pair sizes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DtwRule {
-    /// Classic DTW.
-    Symmetric,
-    /// Non-diagonal steps weighted by `k` (see [`SlopeMode`]).
-    SlopeWeight {
-        /// The weight, finite and ≥ 1.
-        k: f64,
-        /// Local or accumulated weighting.
-        mode: SlopeMode,
-    },
-    /// Exact `max_run`: at most this many consecutive holds or skips.
-    MaxRun(usize),
-}
-
-impl DtwRule {
-    /// The engine's rule for an `n × m` problem.
-    pub fn for_size(&self, n: usize, m: usize) -> StepRule {
-        match *self {
-            DtwRule::Symmetric => StepRule::Symmetric,
-            DtwRule::SlopeWeight { k, mode } => StepRule::SlopeWeight { k, mode },
-            DtwRule::MaxRun(l) => StepRule::MaxRun(RunLimits::uniform(l, n, m)),
-        }
-    }
-}
-
-/// How every pair of a batch is aligned.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Method {
-    /// Exact windowed DTW: the full matrix, or the slanted band of the given radius.
-    Dtw {
-        /// Band radius (`None` = full matrix).
-        band: Option<usize>,
-        /// The step rule.
-        rule: DtwRule,
-    },
-    /// [`fastdtw`] with the given radius.
-    FastDtw {
-        /// Search radius.
-        radius: usize,
-    },
-    /// [`adaptive_dtw`] with the given parameters.
-    Adaptive(AdaptiveParams),
-}
-
-impl Method {
-    /// Aligns one pair.
-    pub fn align(&self, x: ArrayView2<f64>, y: ArrayView2<f64>) -> Result<Alignment> {
-        match self {
-            Method::Dtw { band, rule } => {
-                validate_pair(x, y)?;
-                let (n, m) = (x.nrows(), y.nrows());
-                let window = match band {
-                    Some(radius) => Window::band(n, m, *radius)?,
-                    None => Window::full(n, m),
-                };
-                dtw(x, y, &window, &rule.for_size(n, m))
-            }
-            Method::FastDtw { radius } => fastdtw(x, y, *radius),
-            Method::Adaptive(params) => adaptive_dtw(x, y, params),
-        }
-    }
-}
 
 /// Aligns every pair `(x, y)` of `pairs` with `method`, in parallel across pairs.
 ///
@@ -83,12 +17,12 @@ impl Method {
 ///
 /// ```
 /// use ndarray::Array2;
-/// use stylewarp::batch::{align_batch, Method};
+/// use stylewarp::{align_batch, FastDtwParams, Method};
 /// let a = Array2::from_shape_fn((80, 2), |(i, k)| (i as f64 * 0.1 + k as f64).sin());
 /// let b = Array2::from_shape_fn((70, 2), |(i, k)| (i as f64 * 0.11 + k as f64).sin());
 /// let pairs = vec![(a.view(), b.view()), (b.view(), a.view())];
-/// let parallel = align_batch(&pairs, &Method::FastDtw { radius: 2 }, None).unwrap();
-/// let serial = align_batch(&pairs, &Method::FastDtw { radius: 2 }, Some(1)).unwrap();
+/// let parallel = align_batch(&pairs, &Method::FastDtw(FastDtwParams { radius: 2 }), None).unwrap();
+/// let serial = align_batch(&pairs, &Method::FastDtw(FastDtwParams { radius: 2 }), Some(1)).unwrap();
 /// assert_eq!(parallel, serial);
 /// ```
 pub fn align_batch(
@@ -120,6 +54,8 @@ pub fn align_batch(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::method::{DtwParams, DtwRule, FastDtwParams};
+    use crate::multilevel::AdaptiveParams;
     use ndarray::Array2;
 
     #[test]
@@ -135,11 +71,8 @@ mod tests {
             .map(|s| (series[s].view(), series[(s + 1) % 5].view()))
             .collect();
         for method in [
-            Method::Dtw {
-                band: None,
-                rule: DtwRule::MaxRun(3),
-            },
-            Method::FastDtw { radius: 1 },
+            Method::Dtw(DtwParams::default().rule(DtwRule::MaxRun(3))),
+            Method::FastDtw(FastDtwParams { radius: 1 }),
             Method::Adaptive(AdaptiveParams::default().radius(3)),
         ] {
             let single: Vec<_> = pairs.iter().map(|&(x, y)| method.align(x, y)).collect();
@@ -151,7 +84,7 @@ mod tests {
                 );
             }
         }
-        assert!(align_batch(&pairs, &Method::FastDtw { radius: 1 }, Some(0)).is_err());
+        assert!(align_batch(&pairs, &Method::FastDtw(FastDtwParams { radius: 1 }), Some(0)).is_err());
     }
 
     #[test]
@@ -160,7 +93,7 @@ mod tests {
         let bad = Array2::from_elem((20, 1), f64::NAN);
         let out = align_batch(
             &[(good.view(), good.view()), (good.view(), bad.view())],
-            &Method::FastDtw { radius: 1 },
+            &Method::FastDtw(FastDtwParams { radius: 1 }),
             Some(2),
         )
         .unwrap();

@@ -14,11 +14,14 @@ pub mod dtw;
 pub mod error;
 pub mod euler;
 pub mod linearize;
+pub mod method;
+pub mod path;
 pub mod multilevel;
 pub mod table;
 pub mod window;
 
-pub use batch::{align_batch, DtwRule, Method};
+pub use batch::align_batch;
+pub use method::{DtwParams, DtwRule, FastDtwParams, Method};
 pub use dtw::{dtw, dtw_band, dtw_full, Alignment, RunLimits, SlopeMode, StepRule};
 pub use error::{Result, StylewarpError};
 pub use multilevel::{adaptive_dtw, fastdtw, AdaptiveParams, Schedule};

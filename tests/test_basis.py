@@ -39,7 +39,7 @@ def test_means_and_features_match_scipy_and_are_centred(reference, scipy_feature
     basis = EigenpostureBasis.fit(reference, weights="uniform")
     same_sign = np.sign(np.sum(basis.means_ * means, axis=1))[:, None]
     np.testing.assert_allclose(basis.means_ * same_sign, means, atol=1e-9)
-    np.testing.assert_allclose(basis.weighted_features(reference), features, atol=1e-9)
+    np.testing.assert_allclose(basis._weighted_features(reference), features, atol=1e-9)
     # Linearizing about the Karcher mean centres the reference: no mean to subtract before the SVD.
     np.testing.assert_allclose(features.mean(axis=0), 0.0, atol=1e-10)
 
@@ -176,7 +176,7 @@ def test_residual_energy_by_group_sums_to_the_discarded_spectrum(reference):
     assert list(energy) == ["left_hand", "right_hand", "upper_body", "lower_body"]
     n = reference.quaternions.shape[0]
     assert sum(energy.values()) == pytest.approx(np.sum(basis.singular_values_[4:] ** 2) / n, rel=1e-8)
-    total = basis.energy_by_group(basis.weighted_features(reference))
+    total = basis.energy_by_group(basis._weighted_features(reference))
     assert sum(total.values()) == pytest.approx(np.sum(basis.singular_values_**2) / n, rel=1e-10)
 
 

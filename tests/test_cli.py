@@ -66,7 +66,6 @@ def test_align_writes_the_warped_take_figures_and_json(tmp_path):
     data = json.loads(result.read_text())
     assert {
         "method",
-        "params",
         "cost",
         "distance",
         "longest_run",
@@ -76,7 +75,8 @@ def test_align_writes_the_warped_take_figures_and_json(tmp_path):
         "path",
         "residual_shares",
     } <= set(data)
-    assert data["params"] == {"radius": 8, "max_run": 2} and data["longest_run"] <= 2
+    assert stylewarp.method_from_dict(data["method"]) == stylewarp.Adaptive(radius=8, max_run=2)
+    assert data["longest_run"] <= 2
     warped = stylewarp.read_bvh(out)
     assert len(warped) == 111 and len(data["time_map"]) == 111
 
@@ -100,7 +100,7 @@ def test_compare_writes_report_figures_and_warped_takes(tmp_path):
     out = tmp_path / "out"
     report = json.loads((out / "report.json").read_text())
     assert [t["take"] for t in report["takes"]] == ["dataset-1_bye_angry_001", "dataset-1_bye_old_001"]
-    assert report["method"] == "fastdtw" and report["params"] == {"radius": 4}
+    assert report["method"] == {"method": "fastdtw", "radius": 4}
     assert "# Style comparison" in (out / "report.md").read_text()
     assert (out / "tempo.png").read_bytes()[:8] == PNG
     for stem in ("dataset-1_bye_angry_001", "dataset-1_bye_old_001"):

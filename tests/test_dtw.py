@@ -288,7 +288,9 @@ def test_alignment_metrics_on_a_known_path():
     a = Alignment(path, 1.5, 1.0)
     assert a.longest_run == 2  # two vertical steps, then (after a diagonal) two horizontal ones
     assert a.non_diagonal_share == pytest.approx(4 / 6)
-    np.testing.assert_allclose(a.time_map(), [0, 0, 0, 2, 4])
+    # Rows 0-2 hold column 0: one anchor at their centre (row 1), interpolated towards (3, 2); row 3 matches
+    # columns 1-3 (mean 2).
+    np.testing.assert_allclose(a.time_map(), [0, 0, 1, 2, 4])
     assert "5×5 frames" in repr(a) and "cost=1.5" in repr(a) and "longest_run=2" in repr(a)
     h_then_v = Alignment(np.array([[0, 0], [0, 1], [1, 1], [1, 2]]), 0, 0)
     assert h_then_v.longest_run == 1  # a horizontal step then a vertical one are two runs of 1
@@ -326,7 +328,7 @@ def test_accepts_f32_strided_and_1d_inputs():
         (np.array([["a"]]), np.zeros((3, 1)), {}, "numeric"),
         (np.zeros((3, 1)), np.zeros((9, 1)), {"band": 1}, "at least 2"),
         (np.zeros((3, 1)), np.zeros((4, 1)), {"band": -1}, "non-negative"),
-        (np.zeros((3, 1)), np.zeros((4, 1)), {"band": 1.5}, "non-negative integer"),
+        (np.zeros((3, 1)), np.zeros((4, 1)), {"band": 1.5}, "non-negative whole number"),
         (np.zeros((3, 1)), np.zeros((4, 1)), {"band": 1, "window": ([0, 0, 0], [3, 3, 3])}, "exclusive"),
         (np.zeros((3, 1)), np.zeros((4, 1)), {"window": ([0, 3, 3], [1, 3, 3])}, "not connected"),
         (np.zeros((3, 1)), np.zeros((4, 1)), {"window": ([1, 1, 1], [3, 3, 3])}, "lo\\[0\\] = 0"),

@@ -158,7 +158,7 @@ def test_adaptive_with_a_covering_radius_is_exact_at_the_base_case() -> None:
     x, y = smooth_series(14, 2, 8), smooth_series(11, 2, 9)
     runs = stylewarp.adaptive_dtw(x, y, radius=20, compensation_passes=0)
     assert runs.cost == pytest.approx(brute_dtw(x, y), abs=1e-9)
-    paper = stylewarp.adaptive_dtw(x, y, radius=20, schedule="paper", slope_weight=1.5, compensation_passes=0)
+    paper = stylewarp.Adaptive.paper(radius=20, k0=1.5, compensation_passes=0).align(x, y)
     assert paper.cost == pytest.approx(brute_accumulated_slope(x, y, 1.5), abs=1e-9)
 
 
@@ -193,11 +193,11 @@ def test_paper_schedule_gives_valid_paths_and_penalises_runs() -> None:
     tau = np.linspace(0, 1, 260) ** 1.3 * 299
     y = warp(x, tau)
     for mode in ("accumulated", "local"):
-        a = stylewarp.adaptive_dtw(x, y, schedule="paper", slope_weight_mode=mode, compensation_passes=0)
+        a = stylewarp.Adaptive.paper(mode=mode, compensation_passes=0).align(x, y)
         assert_valid_path(a.path, 300, 260)
         assert a.cost >= a.distance - 1e-9  # weights ≥ 1 never lower the objective
     classic = stylewarp.fastdtw(x, y, radius=10)
-    heavy = stylewarp.adaptive_dtw(x, y, schedule="paper", slope_increment=3.0, compensation_passes=0)
+    heavy = stylewarp.Adaptive.paper(increment=3.0, compensation_passes=0).align(x, y)
     assert heavy.non_diagonal_share <= classic.non_diagonal_share
 
 
@@ -227,26 +227,21 @@ def test_compensation_brings_the_path_closer_to_a_known_warp() -> None:
 
 
 @pytest.mark.parametrize(
-    ("method", "params"),
+    ("method", "single"),
     [
-        ("adaptive", {}),
-        ("adaptive", {"schedule": "paper", "radius": 3}),
-        ("fastdtw", {"radius": 2}),
-        ("dtw", {"max_run": 3}),
-        ("dtw", {"band": 8, "slope_weight": 2.0}),
+        ("adaptive", lambda x, y: stylewarp.adaptive_dtw(x, y)),
+        (stylewarp.Adaptive.paper(radius=3), lambda x, y: stylewarp.Adaptive.paper(radius=3).align(x, y)),
+        (stylewarp.FastDtw(radius=2), lambda x, y: stylewarp.fastdtw(x, y, radius=2)),
+        (stylewarp.Dtw(max_run=3), lambda x, y: stylewarp.dtw(x, y, max_run=3)),
+        (stylewarp.Dtw(band=8, slope_weight=2.0), lambda x, y: stylewarp.dtw(x, y, band=8, slope_weight=2.0)),
     ],
 )
-def test_batch_equals_serial_and_single_calls(method: str, params: dict) -> None:
+def test_batch_equals_serial_and_single_calls(method, single) -> None:
     xs = [smooth_series(60 + 9 * k, 2, 40 + k) for k in range(5)]
     ys = [smooth_series(70 - 4 * k, 2, 50 + k) for k in range(5)]
-    single = {
-        "adaptive": lambda x, y: stylewarp.adaptive_dtw(x, y, **params),
-        "fastdtw": lambda x, y: stylewarp.fastdtw(x, y, **params),
-        "dtw": lambda x, y: stylewarp.dtw(x, y, **params),
-    }[method]
     expected = [single(x, y) for x, y in zip(xs, ys)]
     for threads in (None, 1, 2):
-        got = stylewarp.align_batch(xs, ys, method=method, threads=threads, **params)
+        got = stylewarp.align_batch(xs, ys, method=method, threads=threads)
         assert len(got) == len(expected)
         for g, e in zip(got, expected):
             np.testing.assert_array_equal(g.path, e.path)
@@ -262,20 +257,19 @@ def test_batch_names_the_bad_pair() -> None:
     with pytest.raises(InvalidInputError, match="pair 2: x must have shape"):
         stylewarp.align_batch([good, good, np.zeros((3, 2, 2))], [good, good, good])
     with pytest.raises(InfeasibleAlignmentError, match="pair 0"):
-        stylewarp.align_batch([good[:5]], [good], method="dtw", max_run=1)
+        stylewarp.align_batch([good[:5]], [good], method=stylewarp.Dtw(max_run=1))
 
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"method": "dtw2"}, "method must be one of"),
-        ({"method": "fastdtw", "max_run": 2}, "does not take max_run"),
-        ({"method": "dtw", "radius": 3}, "does not take radius"),
+        ({"method": "dtw2"}, 'method.*"adaptive", "fastdtw" or "dtw"'),
+        ({"method": 3}, "`method`: must be a method object"),
+        ({"method": None}, "`method`: must be a method object"),
         ({"threads": 0}, "threads"),
         ({"threads": -2}, "threads"),
-        ({"schedule": "fast"}, "schedule"),
-        ({"compensation_sigma": 0.0}, "compensation_sigma"),
-        ({"method": "dtw", "slope_weight_mode": "bogus"}, "slope_weight_mode"),
+        ({"threads": 2**64}, "threads"),
+        ({"threads": 1.5}, "threads"),
     ],
 )
 def test_batch_rejects_bad_parameters(kwargs: dict, match: str) -> None:
@@ -304,8 +298,11 @@ def test_bad_inputs_raise_value_errors_naming_the_problem(func) -> None:
         ((x, np.zeros((0, 3))), {}, "y is empty"),
         ((x, np.zeros((5, 3, 1))), {}, "ndim=3"),
         ((x, x[:, :2]), {}, "3 features per frame but y has 2"),
-        ((x, x), {"radius": -1}, "radius must be a non-negative integer"),
-        ((x, x), {"radius": 1.5}, "radius must be a non-negative integer"),
+        ((x, x), {"radius": -1}, "radius.*must be a non-negative whole number"),
+        ((x, x), {"radius": 1.5}, "radius.*must be a non-negative whole number"),
+        ((x, x), {"radius": 2**64}, "radius.*must be a non-negative whole number"),
+        ((x, x + 1j), {}, "complex"),
+        ((np.ma.masked_array(x, mask=x > 0), x), {}, "masked"),
         ((x, [["a"]]), {}, "numeric array"),
     ]
     for args, kwargs, match in cases:
@@ -316,20 +313,22 @@ def test_bad_inputs_raise_value_errors_naming_the_problem(func) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"schedule": "adaptive"}, 'schedule.*"runs"'),
         ({"max_run": -1}, "max_run"),
+        ({"max_run": True}, "max_run"),
         ({"compensation_passes": -1}, "compensation_passes"),
         ({"compensation_sigma": float("nan")}, "compensation_sigma"),
         ({"compensation_sigma": 1e19}, "compensation_sigma"),
-        ({"schedule": "paper", "slope_weight": 0.5}, "slope_weight"),
-        ({"schedule": "paper", "slope_increment": -1.0}, "slope_increment"),
-        ({"schedule": "paper", "slope_weight_mode": "global"}, "slope_weight_mode"),
+        ({"paper": True, "k0": 0.5}, "k0"),
+        ({"paper": True, "increment": -1.0}, "increment"),
+        ({"paper": True, "mode": "global"}, "mode"),
+        ({"paper": True, "k0": "2"}, "k0"),
     ],
 )
 def test_adaptive_rejects_bad_parameters(kwargs: dict, match: str) -> None:
-    x = smooth_series(30, 2, 71)
+    kwargs = dict(kwargs)
+    build = stylewarp.Adaptive.paper if kwargs.pop("paper", False) else stylewarp.Adaptive
     with pytest.raises(InvalidInputError, match=match):
-        stylewarp.adaptive_dtw(x, x, **kwargs)
+        build(**kwargs)
 
 
 def test_univariate_and_strided_inputs_are_accepted() -> None:

@@ -249,17 +249,17 @@ def test_warped_take_has_the_reference_length_and_round_trips_bvh(tmp_path, bye_
 
 
 @pytest.mark.parametrize(
-    "reference, other, method, params",
+    "reference, other, method",
     [
-        pytest.param(bye("normal"), bye("tired"), "adaptive", {}, id="bye-tired"),
-        pytest.param(bye("normal"), bye("angry"), "adaptive", {}, id="bye-angry"),
-        pytest.param(bye("normal"), bye("old"), "adaptive", {}, id="bye-old"),
-        pytest.param(WAVE_NORMAL, WAVE_EXHAUSTED, "adaptive", {}, id="wave-exhausted"),
-        pytest.param(bye("normal"), bye("tired"), "dtw", {"max_run": 2}, id="bye-tired-max-run"),
+        pytest.param(bye("normal"), bye("tired"), "adaptive", id="bye-tired"),
+        pytest.param(bye("normal"), bye("angry"), "adaptive", id="bye-angry"),
+        pytest.param(bye("normal"), bye("old"), "adaptive", id="bye-old"),
+        pytest.param(WAVE_NORMAL, WAVE_EXHAUSTED, "adaptive", id="wave-exhausted"),
+        pytest.param(bye("normal"), bye("tired"), stylewarp.Dtw(max_run=2), id="bye-tired-max-run"),
     ],
 )
-def test_real_style_pairs_have_short_runs(reference, other, method, params):
-    result = stylewarp.align(reference, other, method=method, **params)
+def test_real_style_pairs_have_short_runs(reference, other, method):
+    result = stylewarp.align(reference, other, method=method)
     assert result.longest_run <= 3
     # classic DTW holds or skips far longer on the slow takes (the jerks the method removes): on bye tired in
     # the default space (plain PCA scores), on wave exhausted in the paper's whitened space (plain scores
@@ -275,18 +275,16 @@ def test_methods_and_params_pass_through(bye_normal):
     basis = stylewarp.EigenpostureBasis.fit(bye_normal, n_components=4)
     other = stylewarp.read_bvh(bye("angry"))
     x, y = basis.transform(bye_normal), basis.transform(other)
-    for method, params, direct in [
-        ("dtw", {"max_run": 2}, stylewarp.dtw(x, y, max_run=2)),
-        ("fastdtw", {"radius": 3}, stylewarp.fastdtw(x, y, radius=3)),
-        ("adaptive", {"radius": 5}, stylewarp.adaptive_dtw(x, y, radius=5)),
+    for method, direct in [
+        (stylewarp.Dtw(max_run=2), stylewarp.dtw(x, y, max_run=2)),
+        (stylewarp.FastDtw(radius=3), stylewarp.fastdtw(x, y, radius=3)),
+        (stylewarp.Adaptive(radius=5), stylewarp.adaptive_dtw(x, y, radius=5)),
     ]:
-        result = stylewarp.align(bye_normal, other, method=method, basis=basis, **params)
+        result = stylewarp.align(bye_normal, other, method=method, basis=basis)
         np.testing.assert_array_equal(result.path, direct.path)
-        assert (
-            result.cost == pytest.approx(direct.cost) and result.method == method and result.params == params
-        )
+        assert result.cost == pytest.approx(direct.cost) and result.method == method
     summary = json.loads(json.dumps(result.to_dict()))
-    assert summary["method"] == "adaptive" and summary["params"] == {"radius": 5}
+    assert stylewarp.method_from_dict(summary["method"]) == stylewarp.Adaptive(radius=5)
     assert len(summary["time_map"]) == len(bye_normal) and summary["path"][0] == [0, 0]
     assert summary["duration_ratio"] == pytest.approx(110 / 111)
 
@@ -298,12 +296,18 @@ def test_align_errors_name_the_problem(bye_normal):
         parents=bye_normal.parents,
         offsets=bye_normal.offsets,
     )
-    with pytest.raises(ValueError, match="Hand_L.*LeftHand"):
+    with pytest.raises(stylewarp.InvalidInputError, match="Hand_L.*LeftHand"):
         stylewarp.align(bye_normal, renamed)
-    with pytest.raises(ValueError, match="unknown method 'sakoe'"):
+    with pytest.raises(stylewarp.InvalidInputError, match="method.*got \"sakoe\""):
         stylewarp.align(bye_normal, bye_normal, method="sakoe")
-    with pytest.raises(ValueError, match="does not accept"):
-        stylewarp.align(bye_normal, bye_normal, method="fastdtw", max_run=2)
+    with pytest.raises(stylewarp.InvalidInputError, match="`method`: must be a method object"):
+        stylewarp.align(bye_normal, bye_normal, method=len)
+    with pytest.raises(stylewarp.InvalidInputError, match="basis must be a stylewarp.EigenpostureBasis"):
+        stylewarp.align(bye_normal, bye_normal, basis="x")
+    with pytest.raises(stylewarp.InvalidInputError, match="must be a stylewarp.Motion"):
+        stylewarp.align(bye_normal, 42)
+    with pytest.raises(stylewarp.InvalidInputError, match="is a directory"):
+        stylewarp.align(bye_normal, DATA)
     with pytest.raises(FileNotFoundError):
         stylewarp.align(bye_normal, "no/such/take.bvh")
 
@@ -314,7 +318,7 @@ def test_compare_styles_reports_every_take(bye_normal):
     comparison = stylewarp.compare_styles(bye_normal, takes, threads=2)
     assert list(comparison.alignments) == [p.stem for p in takes]
     report = json.loads(comparison.to_json())
-    assert report["reference"]["frames"] == 111 and report["method"] == "adaptive"
+    assert report["reference"]["frames"] == 111 and report["method"]["method"] == "adaptive"
     basis = comparison.basis
     groups = np.asarray(basis.groups_)
     for row, take in zip(report["takes"], takes):

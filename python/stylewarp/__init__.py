@@ -6,13 +6,16 @@ Adaptive DTW (FastDTW whose slope constraint adapts per resolution level), after
 
 from stylewarp._alignment import Alignment
 from stylewarp._core import (
+    Adaptive,
+    Dtw,
+    FastDtw,
     InfeasibleAlignmentError,
     InvalidInputError,
     MalformedFileError,
     NotConvergedError,
     StylewarpError,
     delinearize,
-    linearize,
+    method_from_dict,
 )
 from stylewarp._core import __version__ as __version__
 from stylewarp._dtw import dtw
@@ -22,11 +25,16 @@ from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.motion import Motion
 from stylewarp.warp import warp_motion
-from stylewarp.workflows import MotionAlignment, StyleComparison, align, compare_styles
+from stylewarp.linearization import linearize
+from stylewarp.pipeline import align, compare_styles
+from stylewarp.results import MotionAlignment, StyleComparison
 
 __all__ = [
+    "Adaptive",
     "Alignment",
+    "Dtw",
     "EigenpostureBasis",
+    "FastDtw",
     "InfeasibleAlignmentError",
     "InvalidInputError",
     "MalformedFileError",
@@ -43,6 +51,7 @@ __all__ = [
     "dtw",
     "fastdtw",
     "linearize",
+    "method_from_dict",
     "read_amass",
     "read_bvh",
     "warp_motion",

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from stylewarp import _core
+from stylewarp._core import InvalidInputError
 
 
 class Alignment:
@@ -19,16 +24,17 @@ class Alignment:
         The plain sum of Euclidean frame distances along the path (equals ``cost`` for unweighted rules).
     """
 
-    __slots__ = ("_path", "_cost", "_distance")
+    __slots__ = ("_path", "_cost", "_distance", "_statistics")
 
     def __init__(self, path: np.ndarray, cost: float, distance: float) -> None:
         path = np.asarray(path, dtype=np.int64)
         if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0:
-            raise ValueError(f"path must be a non-empty (K, 2) array of frame pairs, got shape {path.shape}")
+            raise InvalidInputError(f"path must be a non-empty (K, 2) array of frame pairs, got shape {path.shape}")
         path.setflags(write=False)
         self._path = path
         self._cost = float(cost)
         self._distance = float(distance)
+        self._statistics: dict[str, Any] | None = None
 
     @property
     def path(self) -> np.ndarray:
@@ -51,8 +57,17 @@ class Alignment:
         last = self._path[-1]
         return int(last[0]) + 1, int(last[1]) + 1
 
-    def _steps(self) -> np.ndarray:
-        return np.diff(self._path, axis=0)
+    def statistics(self) -> dict[str, Any]:
+        """Step counts and the longest holds and skips of the path, as plain Python numbers.
+
+        Keys: ``n_steps``, ``diagonal_steps``, ``vertical_steps`` (``(1, 0)``: ``x`` advances on one frame of
+        ``y``, a *hold* of ``y``), ``horizontal_steps`` (``(0, 1)``: several frames of ``y`` on one frame of
+        ``x``, a *skip* when ``y`` is warped onto ``x``), ``longest_hold``, ``longest_skip``, ``longest_run``
+        (the larger of the two) and ``non_diagonal_share``.
+        """
+        if self._statistics is None:
+            self._statistics = dict(_core.path_statistics(self._path))
+        return dict(self._statistics)
 
     @property
     def longest_run(self) -> int:
@@ -61,32 +76,19 @@ class Alignment:
         A run of vertical steps ``(1, 0)`` holds a frame of ``y`` while ``x`` advances, a run of horizontal
         steps ``(0, 1)`` holds a frame of ``x``; a diagonal step or a change of direction ends the run.
         """
-        steps = self._steps()
-        if len(steps) == 0:
-            return 0
-        kind = np.where((steps[:, 0] == 1) & (steps[:, 1] == 1), 0, np.where(steps[:, 0] == 1, 1, 2))
-        # Split into maximal blocks of equal kind and take the longest non-diagonal block.
-        boundaries = np.flatnonzero(np.diff(kind)) + 1
-        starts = np.concatenate(([0], boundaries))
-        lengths = np.diff(np.concatenate((starts, [len(kind)])))
-        non_diagonal = kind[starts] != 0
-        return int(lengths[non_diagonal].max()) if non_diagonal.any() else 0
+        return int(self.statistics()["longest_run"])
 
     @property
     def non_diagonal_share(self) -> float:
         """Share of the path's steps that are not ``(1, 1)`` (0.0 for a single-cell path)."""
-        steps = self._steps()
-        if len(steps) == 0:
-            return 0.0
-        return float(np.mean(~((steps[:, 0] == 1) & (steps[:, 1] == 1))))
+        return float(self.statistics()["non_diagonal_share"])
 
     def time_map(self) -> np.ndarray:
-        """For each frame ``i`` of ``x``, the matched fractional frame of ``y``: the mean of the ``y`` indices
-        matched to ``i`` (float64 array of length n)."""
-        n = self.n_frames[0]
-        sums = np.bincount(self._path[:, 0], weights=self._path[:, 1].astype(np.float64), minlength=n)
-        counts = np.bincount(self._path[:, 0], minlength=n)
-        return sums / counts
+        """For each frame ``i`` of ``x``, the matched fractional frame of ``y`` (float64, length n): the map a
+        warped motion uses (:func:`stylewarp.warp.time_map_from_path`). Monotone, strictly increasing except
+        where the path begins or ends with a hold."""
+        n, m = self.n_frames
+        return _core.time_map(self._path, n, m)
 
     def __len__(self) -> int:
         return len(self._path)

@@ -1,32 +1,44 @@
-"""Argument checks shared by the aligners (:mod:`stylewarp._dtw`, :mod:`stylewarp._multilevel`).
+"""Conversion of the series the aligners take: once, to the contiguous float64 ``(n, d)`` arrays the kernels
+read, refusing what would otherwise be silently changed (complex parts, masks) with an
+:class:`InvalidInputError` that names the argument.
 
-Python only checks types and converts, so that a wrong type gets an :class:`InvalidInputError` naming the
-argument instead of PyO3's ``TypeError``; the values themselves (ranges, feasibility) are checked in Rust.
+Method parameters are checked by the method objects themselves (``stylewarp.Dtw`` and friends, in Rust).
 """
 
 from __future__ import annotations
 
-import numbers
 from typing import Any
 
 import numpy as np
 
 from stylewarp._core import InvalidInputError
 
-# The type of each keyword parameter of the aligners, by name.
-_COUNTS = frozenset({"band", "radius", "max_run", "compensation_passes"})
-_REALS = frozenset({"slope_weight", "slope_increment", "compensation_sigma"})
-_CHOICES = {"slope_weight_mode": ("local", "accumulated"), "schedule": ("runs", "paper")}
-
 
 def as_series(a: Any, name: str) -> np.ndarray:
-    """Converts once to a C-contiguous float64 (n, d) array; a 1-D array is a univariate series (n, 1)."""
-    try:
-        arr = np.asarray(a, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    """``a`` as a C-contiguous float64 ``(n, d)`` array; a 1-D array is a univariate series ``(n, 1)``.
+
+    Raises:
+        InvalidInputError: not numeric, complex, masked, or not 1-D / 2-D.
+    """
+    if isinstance(a, np.ma.MaskedArray):
         raise InvalidInputError(
-            f"{name} must be a numeric array of shape (n_frames, n_features): {exc}"
-        ) from None
+            f"{name} is a masked array; fill or interpolate the masked frames first (np.ma.filled), its mask "
+            "would otherwise be ignored"
+        )
+    try:
+        raw = np.asarray(a)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a numeric array of shape (n_frames, n_features): {exc}") from None
+    if np.iscomplexobj(raw):
+        raise InvalidInputError(f"{name} is complex; give real numbers (its imaginary part would be dropped)")
+    if raw.dtype.kind not in "biuf":
+        try:
+            raw = raw.astype(np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"{name} must be a numeric array of shape (n_frames, n_features), got dtype {raw.dtype}: {exc}"
+            ) from None
+    arr = raw.astype(np.float64, copy=False)
     if arr.ndim == 1:
         arr = arr.reshape(-1, 1)
     if arr.ndim != 2:
@@ -35,48 +47,3 @@ def as_series(a: Any, name: str) -> np.ndarray:
             f"ndim={arr.ndim} with shape {arr.shape}; reshape it, e.g. motion features to (n_frames, -1)"
         )
     return np.ascontiguousarray(arr)
-
-
-def as_count(value: Any, name: str) -> int | None:
-    """``value`` as a non-negative int (``None`` stays ``None``); bools and floats are refused."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
-        raise InvalidInputError(f"{name} must be a non-negative integer, got {value!r}")
-    return int(value)
-
-
-def required_count(value: Any, name: str) -> int:
-    """:func:`as_count` where ``None`` is refused too."""
-    count = as_count(value, name)
-    if count is None:
-        raise InvalidInputError(f"{name} must be a non-negative integer, got None")
-    return count
-
-
-def as_real(value: Any, name: str) -> float:
-    """``value`` as a float; bools and non-numbers are refused."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidInputError(f"{name} must be a number, got {value!r}")
-    return float(value)
-
-
-def checked_params(**given: Any) -> dict[str, Any]:
-    """Type-checks and converts the aligners' keyword parameters by name; ``None`` means "not given" and is
-    left out of the result."""
-    out: dict[str, Any] = {}
-    for name, value in given.items():
-        if value is None:
-            continue
-        if name in _COUNTS:
-            out[name] = required_count(value, name)
-        elif name in _REALS:
-            out[name] = as_real(value, name)
-        elif name in _CHOICES:
-            if not isinstance(value, str):
-                choices = " or ".join(f'"{c}"' for c in _CHOICES[name])
-                raise InvalidInputError(f"{name} must be {choices}, got {value!r}")
-            out[name] = value
-        else:
-            raise TypeError(f"unknown aligner parameter {name!r}")  # a bug in the caller, not bad input
-    return out

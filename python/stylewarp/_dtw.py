@@ -1,4 +1,5 @@
-"""``stylewarp.dtw``: exact windowed DTW (classic, slope-weighted or with a maximum run length)."""
+"""``stylewarp.dtw``: exact windowed DTW (classic, slope-weighted or with a maximum run length), as sugar over
+the method object :class:`stylewarp.Dtw`."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._alignment import Alignment
-from stylewarp._arguments import as_series, checked_params
-from stylewarp._core import InvalidInputError
+from stylewarp._arguments import as_series
+from stylewarp._core import Dtw, InvalidInputError
 
 
 def _as_columns(a: Any, name: str) -> np.ndarray:
@@ -28,15 +29,16 @@ def dtw(
     window: tuple[Any, Any] | None = None,
     max_run: int | None = None,
     slope_weight: float | None = None,
-    slope_weight_mode: str = "local",
+    slope_weight_mode: str | None = None,
 ) -> Alignment:
-    """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean frame distances.
+    """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean frame distances:
+    ``Dtw(band=..., max_run=..., slope_weight=..., slope_weight_mode=...).align(x, y)``, plus explicit windows.
 
     Parameters
     ----------
     x, y : array_like
-        The two series, one frame per row; any float or integer dtype and any strides (converted once to
-        contiguous float64). A 1-D array is a univariate series of shape (n, 1).
+        The two series, one frame per row; any real dtype and any strides (converted once to contiguous
+        float64). A 1-D array is a univariate series of shape (n, 1).
     band : int, optional
         Only cells with ``|j - i·(m-1)/(n-1)| <= band`` (a slanted Sakoe-Chiba band). Exclusive with
         ``window``.
@@ -48,9 +50,9 @@ def dtw(
         state-augmented programme. Exclusive with ``slope_weight``.
     slope_weight : float, optional
         Weight ``k >= 1`` of non-diagonal steps.
-    slope_weight_mode : {"local", "accumulated"}
-        ``"local"``: ``min(g↘ + d, g↓ + k·d, g→ + k·d)``; ``"accumulated"`` (the paper's formula):
-        ``d + min(g↘, k·g↓, k·g→)``.
+    slope_weight_mode : {"local", "accumulated"}, optional
+        With ``slope_weight``: ``"local"`` (the default) ``min(g↘ + d, g↓ + k·d, g→ + k·d)``;
+        ``"accumulated"`` (the paper's formula) ``d + min(g↘, k·g↓, k·g→)``.
 
     Returns
     -------
@@ -71,19 +73,14 @@ def dtw(
     >>> a.cost, a.path.tolist()
     (0.0, [[0, 0], [1, 1], [1, 2], [2, 3]])
     """
-    xs, ys = as_series(x, "x"), as_series(y, "y")
-    params = checked_params(
-        band=band, max_run=max_run, slope_weight=slope_weight, slope_weight_mode=slope_weight_mode
-    )
-    if band is not None and window is not None:
+    method = Dtw(band=band, max_run=max_run, slope_weight=slope_weight, slope_weight_mode=slope_weight_mode)
+    if window is None:
+        return method.align(x, y)
+    if band is not None:
         raise InvalidInputError("band and window are exclusive; give one of them")
-    if max_run is not None and slope_weight is not None:
-        raise InvalidInputError("max_run and slope_weight are exclusive; give one of them")
-    lo = hi = None
-    if window is not None:
-        try:
-            lo, hi = window
-        except (TypeError, ValueError):
-            raise InvalidInputError("window must be a pair (lo, hi) of integer arrays of length n") from None
-        lo, hi = _as_columns(lo, "lo"), _as_columns(hi, "hi")
-    return Alignment(*_core.dtw(xs, ys, lo=lo, hi=hi, **params))
+    try:
+        lo, hi = window
+    except (TypeError, ValueError):
+        raise InvalidInputError("window must be a pair (lo, hi) of integer arrays of length n") from None
+    xs, ys = as_series(x, "x"), as_series(y, "y")
+    return _core.dtw_window(xs, ys, _as_columns(lo, "lo"), _as_columns(hi, "hi"), method)

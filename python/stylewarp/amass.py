@@ -11,10 +11,13 @@ and the root trajectory are exact, and the skeleton is meant for alignment, not 
 from __future__ import annotations
 
 import os
+import zipfile
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from stylewarp._core import MalformedFileError
+from stylewarp._files import check_input_file
 from stylewarp.motion import Motion
 
 SMPLH_BODY_JOINTS = (
@@ -43,37 +46,41 @@ SMPLH_JOINT_NAMES, SMPLH_PARENTS = _smplh_skeleton()
 def read_amass(path: str | os.PathLike) -> Motion:
     """Reads an AMASS SMPL-H ``.npz`` into a 52-joint :class:`Motion` (see the module docs for offsets).
 
-    Raises FileNotFoundError for a missing file and ValueError for missing keys, wrong shapes or
+    Raises FileNotFoundError for a missing file and MalformedFileError for missing keys, wrong shapes or
     non-finite values.
     """
+    check_input_file(path, "AMASS .npz file")
     try:
         data = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as err:
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            data = None
+            raise ValueError("it holds a single array, not the named arrays of an .npz archive")
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:
         if isinstance(err, FileNotFoundError):
             raise
-        raise ValueError(f"{os.fspath(path)}: not a readable .npz file ({err})") from None
+        raise MalformedFileError(f"{os.fspath(path)}: not a readable .npz file ({err})") from None
     with data:
         missing = [key for key in ("poses", "trans") if key not in data.files]
         rate_key = next((k for k in ("mocap_framerate", "mocap_frame_rate") if k in data.files), None)
         if rate_key is None:
             missing.append("mocap_framerate")
         if missing:
-            raise ValueError(f"{os.fspath(path)}: not an AMASS SMPL-H file, missing {missing} "
+            raise MalformedFileError(f"{os.fspath(path)}: not an AMASS SMPL-H file, missing {missing} "
                              f"(keys present: {sorted(data.files)})")
         poses, trans, rate = data["poses"], data["trans"], data[rate_key]
     n_joints = len(SMPLH_JOINT_NAMES)
     if poses.ndim != 2 or poses.shape[1] != 3 * n_joints or poses.shape[0] == 0:
-        raise ValueError(f"{os.fspath(path)}: 'poses' must have shape (n_frames, {3 * n_joints}) (SMPL-H "
+        raise MalformedFileError(f"{os.fspath(path)}: 'poses' must have shape (n_frames, {3 * n_joints}) (SMPL-H "
                          f"axis-angle, n_frames >= 1); got {poses.shape}")
     if trans.shape != (poses.shape[0], 3):
-        raise ValueError(
+        raise MalformedFileError(
             f"{os.fspath(path)}: 'trans' must have shape ({poses.shape[0]}, 3); got {trans.shape}"
         )
     if np.size(rate) != 1 or not np.isfinite(float(rate)) or float(rate) <= 0:
-        raise ValueError(f"{os.fspath(path)}: '{rate_key}' must be one positive number; got {rate!r}")
+        raise MalformedFileError(f"{os.fspath(path)}: '{rate_key}' must be one positive number; got {rate!r}")
     for key, values in (("poses", poses), ("trans", trans)):
         if not np.all(np.isfinite(values)):
-            raise ValueError(f"{os.fspath(path)}: '{key}' contains NaN or inf")
+            raise MalformedFileError(f"{os.fspath(path)}: '{key}' contains NaN or inf")
     quaternions = Rotation.from_rotvec(poses.reshape(-1, 3).astype(np.float64)).as_quat()
     return Motion.from_arrays(
         quaternions.reshape(poses.shape[0], n_joints, 4),

@@ -64,9 +64,8 @@ def _pose_input(
             raise InvalidInputError(
                 f"{what} is a Motion, which carries its joint names and parents; do not pass them"
             )
-        quats = np.asarray(data.quaternions, dtype=np.float64)
-        joint_names = list(data.joint_names)
-        parents = [int(p) for p in data.parents]
+        # A Motion validated its quaternions when it was built: no copy and no second check.
+        return data.quaternions, list(data.joint_names), [int(p) for p in data.parents]
     else:
         quats = np.asarray(data, dtype=np.float64)
         joint_names = None if joint_names is None else [str(n) for n in joint_names]
@@ -180,6 +179,46 @@ class EigenpostureBasis:
                 ``n_components`` above the rank of the reference, both or neither of ``n_components`` and
                 ``variance``, ``variance`` outside ``(0, 1]``.
         """
+        basis, _ = cls._fit_weighted(
+            reference, n_components, weights, whiten, variance, groups, joint_names=joint_names, parents=parents
+        )
+        return basis
+
+    @classmethod
+    def fit_transform(
+        cls,
+        reference: Any,
+        n_components: int | None = 4,
+        weights: str | Sequence[float] | np.ndarray = "body-mass",
+        whiten: bool = True,
+        variance: float | None = None,
+        groups: Mapping[str, str] | None = None,
+        *,
+        joint_names: Sequence[str] | None = None,
+        parents: Sequence[int] | None = None,
+    ) -> tuple[EigenpostureBasis, np.ndarray]:
+        """:meth:`fit` and the reference's own coordinates ``(n_frames, r)``, linearizing the reference once:
+        ``(basis, coords)``, with ``coords`` equal to ``basis.transform(reference)``. Same arguments as
+        :meth:`fit`."""
+        basis, weighted = cls._fit_weighted(
+            reference, n_components, weights, whiten, variance, groups, joint_names=joint_names, parents=parents
+        )
+        return basis, basis._project(weighted)
+
+    @classmethod
+    def _fit_weighted(
+        cls,
+        reference: Any,
+        n_components: int | None = 4,
+        weights: str | Sequence[float] | np.ndarray = "body-mass",
+        whiten: bool = True,
+        variance: float | None = None,
+        groups: Mapping[str, str] | None = None,
+        *,
+        joint_names: Sequence[str] | None = None,
+        parents: Sequence[int] | None = None,
+    ) -> tuple[EigenpostureBasis, np.ndarray]:
+        """The fitted basis and the reference's weighted features ``(n, 3J)`` (see :meth:`fit`)."""
         quats, names, tree = _pose_input(reference, joint_names, parents, "reference")
         if names is None:
             raise InvalidInputError(
@@ -232,7 +271,7 @@ class EigenpostureBasis:
                     "independent "
                     f"postures or zero-weight joints); use n_components <= {rank}"
                 )
-        return cls(
+        basis = cls(
             joint_names=names,
             parents=tree,
             groups=analysis.groups,
@@ -243,6 +282,7 @@ class EigenpostureBasis:
             n_components=r,
             whiten=whiten,
         )
+        return basis, weighted
 
     # ------------------------------------------------------------------ projection
     def _check_skeleton(self, names: list[str] | None, n_joints: int, what: str) -> None:
@@ -255,7 +295,7 @@ class EigenpostureBasis:
             return
         check_joint_names(names, self.joint_names_, what, "the basis")
 
-    def weighted_features(self, data: Any, joint_names: Sequence[str] | None = None) -> np.ndarray:
+    def _weighted_features(self, data: Any, joint_names: Sequence[str] | None = None) -> np.ndarray:
         """The weighted linearized features of a take, ``(n, 3J)``: ``Mᵢᵀ`` (about the reference's means).
 
         ``data`` is a Motion or a quaternion array of the reference's skeleton; ``joint_names`` (optional,
@@ -272,11 +312,11 @@ class EigenpostureBasis:
         With ``whiten=True`` these are the paper's ``Vᵢ`` (``Vᵢᵀ = Σ_r⁺ U_rᵀ Mᵢ``; for the reference itself
         the columns are orthonormal); with ``whiten=False`` the PCA scores ``U_rᵀ Mᵢ``.
         """
-        return self.transform_weighted(self.weighted_features(data, joint_names))
+        return self._project(self._weighted_features(data, joint_names))
 
-    def transform_weighted(self, weighted: np.ndarray) -> np.ndarray:
-        """:meth:`transform` of weighted features ``(n, 3J)`` already computed by :meth:`weighted_features`
-        (to linearize a take once when both its features and its coordinates are needed)."""
+    def _project(self, weighted: np.ndarray) -> np.ndarray:
+        """:meth:`transform` of weighted features ``(n, 3J)`` already computed by :meth:`_weighted_features`
+        (so that a take is linearized once when both its features and its coordinates are needed)."""
         scores = np.asarray(weighted, dtype=np.float64) @ self.components_.T
         if self.whiten:
             scores = scores / self.singular_values_[: self.n_components_]
@@ -321,7 +361,7 @@ class EigenpostureBasis:
         """Mean squared norm per frame of weighted features ``(n, 3J)`` split by substructure (keys in
         :data:`stylewarp.skeleton.SUBSTRUCTURES` order; a substructure without joints gets 0.0).
 
-        Use it on any difference of :meth:`weighted_features` (e.g. a warped take minus the reference) to see
+        Use it on any difference of weighted features (e.g. a warped take minus the reference) to see
         which body parts carry it.
         """
         weighted = np.asarray(weighted, dtype=np.float64)
@@ -341,7 +381,7 @@ class EigenpostureBasis:
     ) -> dict[str, float]:
         """:meth:`energy_by_group` of what the ``r`` eigenpostures do not capture of a take (the weighted
         features minus their projection onto ``U_r``)."""
-        weighted = self.weighted_features(data, joint_names)
+        weighted = self._weighted_features(data, joint_names)
         residual = weighted - (weighted @ self.components_.T) @ self.components_
         return self.energy_by_group(residual)
 

@@ -16,7 +16,8 @@ from collections import defaultdict
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from stylewarp._core import MalformedFileError, intrinsic_euler_to_quaternions, parse_number_table
+from stylewarp._core import MalformedFileError, StylewarpError, intrinsic_euler_to_quaternions, parse_number_table
+from stylewarp._files import check_input_file
 from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS, Motion
 
 _CHANNEL_NAMES = {name.lower(): name for name in POSITION_CHANNELS + ROTATION_CHANNELS}
@@ -35,8 +36,14 @@ class _Node:
         self.channels: tuple[str, ...] | None = None
 
 
+#: The most frames a BVH file may declare (``Frames:``); larger counts are refused before anything is read.
+MAX_FRAMES = 100_000_000
+
+
 def read_bvh(path: str | os.PathLike) -> Motion:
-    """Reads a BVH file into a :class:`Motion` (FileNotFoundError if missing, MalformedFileError if bad)."""
+    """Reads a BVH file into a :class:`Motion` (FileNotFoundError if missing, InvalidInputError for a
+    directory, MalformedFileError if bad)."""
+    check_input_file(path, "BVH file")
     with open(path, "rb") as handle:
         raw = handle.read()
     try:
@@ -45,7 +52,7 @@ def read_bvh(path: str | os.PathLike) -> Motion:
         text = raw.decode("latin-1")
     try:
         return parse_bvh(text)
-    except MalformedFileError as err:
+    except StylewarpError as err:  # the Motion's own checks (e.g. duplicate joint names) are file errors here
         raise MalformedFileError(f"{os.fspath(path)}: {err}") from None
 
 
@@ -203,8 +210,12 @@ def _motion_header(text: str, position: int, line_no: int) -> tuple[int, float, 
             expected = "'Frames: N' and 'Frame Time: T' after MOTION"
             raise _fail(line_no, f"expected {expected}; found {tokens[0]!r}")
     (frames_tokens, frames_line), (time_tokens, time_line) = found["frames"], found["time"]
-    if len(frames_tokens) != 1 or not frames_tokens[0].isdigit():
-        raise _fail(frames_line, f"'Frames:' needs a whole number; got {' '.join(frames_tokens)!r}")
+    if len(frames_tokens) != 1 or not (frames_tokens[0].isascii() and frames_tokens[0].isdigit()):
+        shown = " ".join(frames_tokens)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise _fail(frames_line, f"'Frames:' needs a whole number; got {shown!r}")
+    if len(frames_tokens[0].lstrip("0")) > len(str(MAX_FRAMES)) or int(frames_tokens[0]) > MAX_FRAMES:
+        raise _fail(frames_line, f"'Frames:' is above the limit of {MAX_FRAMES} frames a BVH file may hold")
     n_frames = int(frames_tokens[0])
     if n_frames == 0:
         raise _fail(frames_line, "the file holds no frames (Frames: 0)")

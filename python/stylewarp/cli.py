@@ -62,21 +62,21 @@ _positive_int = _int_at_least(1, "a positive whole number")
 _non_negative_int = _int_at_least(0, "a whole number >= 0")
 
 
-# Which method takes which option (the CLI refuses an option the chosen method would ignore).
-_OPTION_METHODS = {"radius": ("adaptive", "fastdtw"), "max_run": ("adaptive", "dtw"), "band": ("dtw",)}
+#: The method names of ``--method`` (the default first).
+_METHOD_NAMES = ("adaptive", "fastdtw", "dtw")
+#: The options that set a method parameter, by parameter name; the method object refuses those it lacks.
+_METHOD_OPTIONS = ("radius", "max_run", "band")
 
 
 def _add_method_options(parser: argparse.ArgumentParser) -> None:
-    from stylewarp.workflows import METHODS
-
     group = parser.add_argument_group("alignment")
     group.add_argument(
-        "--method", choices=METHODS, default="adaptive", help="alignment method (default: %(default)s)"
+        "--method", choices=_METHOD_NAMES, default="adaptive", help="alignment method (default: %(default)s)"
     )
     group.add_argument(
         "--radius",
         type=_non_negative_int,
-        help="window growth per level of adaptive / fastdtw (default: theirs)",
+        help="window growth per level of adaptive / fastdtw (default: the method's)",
     )
     group.add_argument(
         "--max-run", type=_positive_int, help="most consecutive holds or skips, for adaptive or dtw"
@@ -95,17 +95,19 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _method_params(args: argparse.Namespace) -> dict[str, Any]:
-    params: dict[str, Any] = {}
-    for name, methods in _OPTION_METHODS.items():
-        value = getattr(args, name)
-        if value is None:
-            continue
-        if args.method not in methods:
-            flag = "--" + name.replace("_", "-")
-            raise UsageError(f"{flag} applies to --method {' or '.join(methods)}, not {args.method}")
-        params[name] = value
-    return params
+def _method(args: argparse.Namespace) -> Any:
+    """The method object the options describe; an option the method does not take is a usage error."""
+    from stylewarp import Adaptive, Dtw, FastDtw, StylewarpError, method_from_dict
+
+    parameters = {"adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}[args.method].parameters
+    given = {name: getattr(args, name) for name in _METHOD_OPTIONS if getattr(args, name) is not None}
+    for name in given:
+        if name not in parameters:
+            raise UsageError(f"--{name.replace('_', '-')} does not apply to --method {args.method}")
+    try:
+        return method_from_dict({"method": args.method, **given})
+    except StylewarpError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -183,80 +185,156 @@ def _summary_line(result: Any) -> str:
 
 
 def _write_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    from stylewarp._files import atomic_output
+
+    with atomic_output(path, "w", encoding="utf-8") as handle:
+        handle.write(json.dumps(data, indent=2) + "\n")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def _check_outputs(outputs: Sequence[tuple[str, Path, str]], inputs: Sequence[Any]) -> dict[Path, bool]:
+    """Checks every output before any work is done: ``(option, path, kind)`` with kind ``"figure"``,
+    ``"bvh"`` or ``"json"``. Refuses a directory, a missing folder, an input file, two outputs on one path
+    and a figure format matplotlib cannot write. Returns ``{path: whether it exists already}``."""
+    from stylewarp.plots import figure_format
+
+    input_paths = [Path(os.fspath(p)) for p in inputs if isinstance(p, (str, os.PathLike))]
+    seen: dict[Path, str] = {}
+    exists: dict[Path, bool] = {}
+    for option, path, kind in outputs:
+        if path.is_dir():
+            raise UsageError(f"{option} {path} is a directory; give the path of a file")
+        parent = path.parent if str(path.parent) else Path(".")
+        if not parent.is_dir():
+            raise UsageError(f"{option} {path}: the folder {parent} does not exist")
+        for source in input_paths:
+            if _same_file(path, source):
+                raise UsageError(f"{option} {path} is an input file; writing it would destroy the input")
+        for other_path, other_option in seen.items():
+            if _same_file(path, other_path):
+                raise UsageError(f"{option} and {other_option} both write {path}; give each its own file")
+        if kind == "figure":
+            try:
+                figure_format(path)
+            except ValueError as exc:
+                raise UsageError(f"{option}: {exc}") from None
+        seen[path] = option
+        exists[path] = path.exists()
+    return exists
+
+
+def _wrote(path: Path, what: str, existed: bool) -> str:
+    return f"{'overwrote' if existed else 'wrote'} {path} ({what})"
 
 
 def _cmd_align(args: argparse.Namespace) -> int:
     from stylewarp import align, write_bvh
-    from stylewarp.workflows import format_params
+    from stylewarp.results import describe_method
 
-    params = _method_params(args)
-    result = align(
-        args.reference, args.other, method=args.method, n_components=args.components, whiten=args.whiten, **params
-    )
+    method = _method(args)
+    requested = [
+        ("--out", args.out, "bvh"),
+        ("--plot", args.plot, "figure"),
+        ("--poses", args.poses, "figure"),
+        ("--json", args.json, "json"),
+    ]
+    outputs = [(option, Path(path), kind) for option, path, kind in requested if path]
+    existed = _check_outputs(outputs, [args.reference, args.other])
+    result = align(args.reference, args.other, method=method, n_components=args.components, whiten=args.whiten)
     written = []
     if args.out:
         write_bvh(result.warped, args.out)
-        written.append(f"{args.out} (warped take, {len(result.warped)} frames)")
+        written.append(_wrote(Path(args.out), f"warped take, {len(result.warped)} frames", existed[Path(args.out)]))
     if args.plot:
         result.plot(args.plot)
-        written.append(f"{args.plot} (Fig. 3)")
+        written.append(_wrote(Path(args.plot), "Fig. 3", existed[Path(args.plot)]))
     if args.poses:
         result.plot_poses(args.poses)
-        written.append(f"{args.poses} (Fig. 4)")
+        written.append(_wrote(Path(args.poses), "Fig. 4", existed[Path(args.poses)]))
     if args.json:
         _write_json(Path(args.json), result.to_dict())
-        written.append(f"{args.json} (result)")
+        written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
     print(
         f"aligned {args.other} ({len(result.other)} frames) to {args.reference} "
-        f"({len(result.reference)} frames) with {args.method}{format_params(params)}"
+        f"({len(result.reference)} frames) with {describe_method(result.method)}"
     )
     print(_summary_line(result))
     for line in written:
-        print(f"wrote {line}")
+        print(line)
     return 0
 
 
-def _safe_name(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+def _safe_names(names: Sequence[str]) -> list[str]:
+    """File-name stems for the takes: unsafe characters replaced by ``_``, and made unique (``t_a``, ``t_a-2``)
+    where two names would otherwise share a stem, so that no take's files overwrite another's."""
+    stems: list[str] = []
+    taken: set[str] = set()
+    for name in names:
+        stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in name).lstrip(".") or "take"
+        unique, k = stem, 2
+        while unique.lower() in taken:
+            unique, k = f"{stem}-{k}", k + 1
+        taken.add(unique.lower())
+        stems.append(unique)
+    return stems
 
 
-def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[Path]:
-    """Aligns, then writes the report, figures and warped takes into ``args.out_dir``; returns the files."""
+def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[str]:
+    """Aligns, then writes the report, figures and warped takes into ``args.out_dir``; returns one line per
+    file written."""
     from stylewarp import compare_styles, write_bvh
     from stylewarp._progress import ProgressBar
 
-    params = _method_params(args)
+    method = _method(args)
     out_dir = Path(args.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
+    names = list(takes) if isinstance(takes, dict) else [Path(t).stem for t in takes]
+    stems = _safe_names(names)
+    planned = [("report.md", "report"), ("report.json", "report"), ("tempo.png", "tempo curves")]
+    for stem in stems:
+        planned += [(f"{stem}_fig3.png", "Fig. 3"), (f"{stem}_poses.png", "Fig. 4"), (f"{stem}_warped.bvh", "warped")]
+    inputs = [reference, *(takes.values() if isinstance(takes, dict) else takes)]
+    existed: dict[Path, bool] = {}
+    if out_dir.is_dir():
+        existed = _check_outputs([("--out-dir", out_dir / name, "file") for name, _ in planned], inputs)
     comparison = compare_styles(
         reference,
         dict(takes) if isinstance(takes, dict) else list(takes),
-        method=args.method,
+        method=method,
         n_components=args.components,
         whiten=args.whiten,
         threads=args.threads,
         progress=not args.quiet and len(takes) > 1,
-        **params,
     )
     out_dir.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
+    written: list[str] = []
 
-    def save(name: str, write: Any) -> None:
+    def save(name: str, what: str, write: Any) -> None:
+        from stylewarp._files import atomic_output
+
         target = out_dir / name
-        write(target)
-        written.append(target)
+        if name.endswith((".md", ".json")):
+            with atomic_output(target, "w", encoding="utf-8") as handle:
+                handle.write(write())
+        else:
+            write(target)
+        written.append(_wrote(target, what, existed.get(target, False)))
 
-    save("report.md", lambda p: p.write_text(comparison.to_markdown(), encoding="utf-8"))
-    save("report.json", lambda p: p.write_text(comparison.to_json() + "\n", encoding="utf-8"))
-    save("tempo.png", comparison.plot)
+    save("report.md", "report", comparison.to_markdown)
+    save("report.json", "report", lambda: comparison.to_json() + "\n")
+    save("tempo.png", "tempo curves", comparison.plot)
     bar = ProgressBar(len(comparison.alignments), "writing", enabled=not args.quiet and len(takes) > 1)
-    for k, (name, result) in enumerate(comparison.alignments.items()):
-        stem = _safe_name(name)
-        save(f"{stem}_fig3.png", result.plot)
-        save(f"{stem}_poses.png", result.plot_poses)
-        save(f"{stem}_warped.bvh", lambda p, r=result: write_bvh(r.warped, p))
+    for k, ((name, result), stem) in enumerate(zip(comparison.alignments.items(), stems)):
+        save(f"{stem}_fig3.png", f"Fig. 3 of {name}", result.plot)
+        save(f"{stem}_poses.png", f"Fig. 4 of {name}", result.plot_poses)
+        save(f"{stem}_warped.bvh", f"{name} warped", lambda p, r=result: write_bvh(r.warped, p))
         bar.update(k + 1, name)
     bar.close()
     if not args.quiet:
@@ -268,7 +346,9 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[P
 def _cmd_compare(args: argparse.Namespace) -> int:
     written = _run_compare(args, args.reference, args.takes)
     if not args.quiet:
-        print(f"wrote {len(written)} files to {args.out_dir}: " + ", ".join(p.name for p in written))
+        print(f"{len(written)} files in {args.out_dir}:")
+        for line in written:
+            print(f"  {line}")
     return 0
 
 
@@ -294,9 +374,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             )
         written = _run_compare(args, reference, takes)
     if not args.quiet:
-        print(f"wrote {len(written)} files to {os.fspath(Path(args.out_dir).resolve())}:")
-        for p in written:
-            print(f"  {p.name}")
+        print(f"{len(written)} files in {os.fspath(Path(args.out_dir).resolve())}:")
+        for line in written:
+            print(f"  {line}")
     return 0
 
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import multiply, normalize, rotate
 
 __all__ = ["forward_kinematics", "joint_positions"]
@@ -29,7 +30,7 @@ def _parents_first(parents: Sequence[int]) -> list[int]:
     n = len(parents)
     for j, p in enumerate(parents):
         if (p != -1 and not 0 <= p < n) or p == j:
-            raise ValueError(
+            raise InvalidInputError(
                 f"joint {j} has parent index {p}; parents must be -1 (a root) or another joint's index"
             )
     order: list[int] = []
@@ -43,7 +44,7 @@ def _parents_first(parents: Sequence[int]) -> list[int]:
                 progress = True
         if not progress:
             stuck = [j for j in range(n) if not placed[j]]
-            raise ValueError(f"the parent list has a cycle through joints {stuck}; it must describe a tree")
+            raise InvalidInputError(f"the parent list has a cycle through joints {stuck}; it must describe a tree")
     return order
 
 
@@ -66,24 +67,24 @@ def forward_kinematics(
         ``(positions, rotations)``: ``(n, J, 3)`` world positions and ``(n, J, 4)`` world rotations.
 
     Raises:
-        ValueError: inconsistent shapes or a parent list that is not a tree.
+        InvalidInputError: inconsistent shapes or a parent list that is not a tree.
     """
     parents = [int(p) for p in parents]
     offsets = np.asarray(offsets, dtype=np.float64)
     quaternions = np.asarray(quaternions, dtype=np.float64)
     n_joints = len(parents)
     if offsets.shape != (n_joints, 3):
-        raise ValueError(
+        raise InvalidInputError(
             f"offsets have shape {offsets.shape}; expected ({n_joints}, 3) for {n_joints} joints"
         )
     if quaternions.ndim != 3 or quaternions.shape[1:] != (n_joints, 4):
-        raise ValueError(f"quaternions have shape {quaternions.shape}; expected (n_frames, {n_joints}, 4)")
+        raise InvalidInputError(f"quaternions have shape {quaternions.shape}; expected (n_frames, {n_joints}, 4)")
     n_frames = quaternions.shape[0]
     local_t = np.broadcast_to(offsets, (n_frames, n_joints, 3)).copy()
     if translations is not None:
         translations = np.asarray(translations, dtype=np.float64)
         if translations.shape != (n_frames, n_joints, 3):
-            raise ValueError(
+            raise InvalidInputError(
                 f"translations have shape {translations.shape}; expected ({n_frames}, {n_joints}, 3)"
             )
         given = np.isfinite(translations)

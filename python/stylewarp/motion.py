@@ -15,9 +15,14 @@ build a motion with new rotations and translations on the same skeleton.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from stylewarp.linearization import as_quaternion_array
+
+from stylewarp._core import InvalidInputError
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
@@ -28,30 +33,42 @@ UNIT_NORM_TOLERANCE = 1e-3
 
 
 def _frozen(array: ArrayLike, dtype=np.float64) -> NDArray:
-    """A read-only, C-contiguous copy of `array`."""
+    """A read-only, C-contiguous copy of `array`; an array that is already read-only and owns its data (another
+    Motion's) is shared instead of copied."""
+    if (
+        isinstance(array, np.ndarray)
+        and array.dtype == dtype
+        and array.flags.c_contiguous
+        and array.flags.owndata
+        and not array.flags.writeable
+    ):
+        return array
     out = np.array(array, dtype=dtype, copy=True, order="C")
     out.setflags(write=False)
     return out
 
 
-def normalized_quaternions(quaternions: ArrayLike, n_joints: int | None = None) -> NDArray[np.float64]:
-    """Validated `(n, J, 4)` unit quaternions (normalised); ValueError names the first bad frame and joint."""
-    q = np.asarray(quaternions, dtype=np.float64)
+def normalized_quaternions(quaternions: Any, n_joints: int | None = None) -> NDArray[np.float64]:
+    """Validated `(n, J, 4)` unit quaternions (normalised) from an array or scipy ``Rotation`` objects
+    (:func:`stylewarp.linearization.as_quaternion_array`); InvalidInputError names the first bad frame and
+    joint."""
+    q = as_quaternion_array(quaternions, n_joints)
     if q.ndim != 3 or q.shape[2] != 4:
-        raise ValueError(f"quaternions must have shape (n_frames, n_joints, 4), (x, y, z, w); got {q.shape}")
+        raise InvalidInputError(f"quaternions must have shape (n_frames, n_joints, 4), (x, y, z, w); got {q.shape}")
     if n_joints is not None and q.shape[1] != n_joints:
-        raise ValueError(f"quaternions have {q.shape[1]} joints but the skeleton has {n_joints}")
+        raise InvalidInputError(f"quaternions have {q.shape[1]} joints but the skeleton has {n_joints}")
     norms = np.linalg.norm(q, axis=2)
     bad = ~(np.abs(norms - 1.0) <= UNIT_NORM_TOLERANCE)
     if bad.any():
         frame, joint = np.argwhere(bad)[0]
-        raise ValueError(
+        raise InvalidInputError(
             f"quaternion at frame {frame}, joint {joint} has norm {norms[frame, joint]:.6g}: rotations "
             f"must be unit quaternions (x, y, z, w), scalar last (norm within {UNIT_NORM_TOLERANCE} of 1)"
         )
-    # Rescale only what is not unit to rounding, so that re-validating a motion's own arrays is exact.
+    # Rescale only what is not unit to rounding (no copy when nothing is), so that re-validating a motion's own
+    # arrays is exact.
     off = np.abs(norms - 1.0) > 4 * np.finfo(np.float64).eps
-    return np.where(off[..., None], q / norms[..., None], q)
+    return np.where(off[..., None], q / norms[..., None], q) if off.any() else q
 
 
 class Motion:
@@ -88,48 +105,48 @@ class Motion:
         names = [str(name) for name in joint_names]
         n_joints = len(names)
         if n_joints == 0:
-            raise ValueError("a motion needs at least one joint")
+            raise InvalidInputError("a motion needs at least one joint")
         if len(set(names)) != n_joints:
             duplicates = sorted({name for name in names if names.count(name) > 1})
-            raise ValueError(f"joint names must be unique; repeated: {duplicates}")
+            raise InvalidInputError(f"joint names must be unique; repeated: {duplicates}")
         parents_arr = np.asarray(parents)
         if parents_arr.shape != (n_joints,) or not np.issubdtype(parents_arr.dtype, np.integer):
-            raise ValueError(f"parents must be {n_joints} integers; got shape {parents_arr.shape}")
+            raise InvalidInputError(f"parents must be {n_joints} integers; got shape {parents_arr.shape}")
         for j, p in enumerate(parents_arr):
             if not (p == -1 or 0 <= p < j):
-                raise ValueError(
+                raise InvalidInputError(
                     f"parents[{j}] = {p}: each parent must be -1 (a root) or a joint listed before its child"
                 )
         if parents_arr[0] != -1:
-            raise ValueError("the first joint must be a root (parents[0] = -1)")
+            raise InvalidInputError("the first joint must be a root (parents[0] = -1)")
         offsets_arr = np.asarray(offsets, dtype=np.float64)
         if offsets_arr.shape != (n_joints, 3):
-            raise ValueError(f"offsets must have shape ({n_joints}, 3); got {offsets_arr.shape}")
+            raise InvalidInputError(f"offsets must have shape ({n_joints}, 3); got {offsets_arr.shape}")
         q = normalized_quaternions(quaternions, n_joints)
         n_frames = q.shape[0]
         pos = np.asarray(positions, dtype=np.float64)
         if pos.shape != (n_frames, n_joints, 3):
-            raise ValueError(f"positions must have shape ({n_frames}, {n_joints}, 3); got {pos.shape}")
+            raise InvalidInputError(f"positions must have shape ({n_frames}, {n_joints}, 3); got {pos.shape}")
         if len(channels) != n_joints:
-            raise ValueError(f"channels must list {n_joints} joints; got {len(channels)}")
+            raise InvalidInputError(f"channels must list {n_joints} joints; got {len(channels)}")
         known = POSITION_CHANNELS + ROTATION_CHANNELS
         layout = []
         for j, joint_channels in enumerate(channels):
             joint_channels = tuple(str(c) for c in joint_channels)
             unknown = [c for c in joint_channels if c not in known]
             if unknown or len(set(joint_channels)) != len(joint_channels):
-                raise ValueError(f"joint {names[j]!r}: channels {joint_channels} must be distinct of {known}")
+                raise InvalidInputError(f"joint {names[j]!r}: channels {joint_channels} must be distinct of {known}")
             layout.append(joint_channels)
         sites = []
         for parent, offset in end_sites:
             if not 0 <= int(parent) < n_joints:
-                raise ValueError(f"end site parent {parent} is not a joint index")
+                raise InvalidInputError(f"end site parent {parent} is not a joint index")
             sites.append((int(parent), _frozen(np.reshape(offset, 3))))
         if not (np.isfinite(frame_time) and frame_time > 0):
-            raise ValueError(f"frame_time must be a positive number of seconds; got {frame_time}")
+            raise InvalidInputError(f"frame_time must be a positive number of seconds; got {frame_time}")
         for name, arr in (("offsets", offsets_arr), ("positions", pos)):
             if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} contain NaN or inf")
+                raise InvalidInputError(f"{name} contain NaN or inf")
 
         self._joint_names = tuple(names)
         self.parents = _frozen(parents_arr, np.int64)
@@ -169,13 +186,13 @@ class Motion:
         n_frames, n_joints, _ = q.shape
         names = list(joint_names) if joint_names is not None else [f"joint_{j}" for j in range(n_joints)]
         if len(names) != n_joints:
-            raise ValueError(f"{len(names)} joint names for {n_joints} joints")
+            raise InvalidInputError(f"{len(names)} joint names for {n_joints} joints")
         parents_arr = np.asarray(parents) if parents is not None else np.array([-1] + [0] * (n_joints - 1))
         offsets_arr = np.zeros((n_joints, 3)) if offsets is None else np.asarray(offsets, dtype=np.float64)
         if offsets_arr.shape != (n_joints, 3):
-            raise ValueError(f"offsets must have shape ({n_joints}, 3); got {offsets_arr.shape}")
+            raise InvalidInputError(f"offsets must have shape ({n_joints}, 3); got {offsets_arr.shape}")
         if not (np.isfinite(fps) and fps > 0):
-            raise ValueError(f"fps must be positive; got {fps}")
+            raise InvalidInputError(f"fps must be positive; got {fps}")
         pos = np.broadcast_to(offsets_arr, (n_frames, n_joints, 3)).copy()
         with_positions = [False] * n_joints
         with_positions[0] = True
@@ -187,7 +204,7 @@ class Motion:
                 pos[:] = given
                 with_positions = [True] * n_joints
             else:
-                raise ValueError(
+                raise InvalidInputError(
                     f"positions must have shape ({n_frames}, 3) (root) or ({n_frames}, {n_joints}, 3); "
                     f"got {given.shape}"
                 )
@@ -203,15 +220,15 @@ class Motion:
         the frame count is unchanged, else at their offsets) may be omitted when the frame count is unchanged
         (the current translations are kept) or when no joint has position channels.
         """
-        q = normalized_quaternions(quaternions, self.n_joints)
-        n_frames = q.shape[0]
+        q = as_quaternion_array(quaternions, self.n_joints)  # validated once, by the new Motion
+        n_frames = q.shape[0] if q.ndim == 3 else 0
         if positions is None:
             if n_frames == len(self):
                 pos = self.positions
             elif not any(set(c) & set(POSITION_CHANNELS) for c in self.channels):
                 pos = np.broadcast_to(self.offsets, (n_frames, self.n_joints, 3))
             else:
-                raise ValueError(
+                raise InvalidInputError(
                     f"the new quaternions have {n_frames} frames instead of {len(self)} and the motion has "
                     "position channels: pass positions of shape (n_frames, 3) or (n_frames, n_joints, 3)"
                 )
@@ -252,16 +269,25 @@ class Motion:
         """``(n, 3)`` translation of the first root joint (its position channels or offset)."""
         return self.positions[:, 0]
 
-    def rotation_order(self, joint: int) -> str:
-        """The joint's rotation channel order as an intrinsic scipy sequence, e.g. ``"ZXY"`` ("" if none)."""
-        return "".join(c[0] for c in self.channels[joint] if c in ROTATION_CHANNELS)
+    def rotation_order(self, joint: int | str) -> str:
+        """The rotation channel order of a joint (its index or its name) as an intrinsic scipy sequence, e.g.
+        ``"ZXY"`` ("" if it has no rotation channels)."""
+        if isinstance(joint, str):
+            index = self.joint_index(joint)
+        elif isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and -self.n_joints <= joint < self.n_joints:
+            index = int(joint)
+        else:
+            raise InvalidInputError(
+                f"joint must be a joint name or an index in 0..{self.n_joints - 1}, got {joint!r}"
+            )
+        return "".join(c[0] for c in self.channels[index] if c in ROTATION_CHANNELS)
 
     def joint_index(self, name: str) -> int:
-        """Index of the joint called `name` (ValueError listing the names if there is none)."""
+        """Index of the joint called `name` (InvalidInputError listing the names if there is none)."""
         try:
             return self._joint_names.index(name)
         except ValueError:
-            raise ValueError(f"no joint named {name!r}; joints: {list(self._joint_names)}") from None
+            raise InvalidInputError(f"no joint named {name!r}; joints: {list(self._joint_names)}") from None
 
     def __len__(self) -> int:
         return self.quaternions.shape[0]
@@ -272,10 +298,10 @@ class Motion:
             raise TypeError(f"a Motion is sliced by frames (motion[10:50]); got {type(frames).__name__}")
         step = 1 if frames.step is None else frames.step
         if step <= 0:
-            raise ValueError(f"frame slices need a positive step; got {step}")
+            raise InvalidInputError(f"frame slices need a positive step; got {step}")
         q = self.quaternions[frames]
         if len(q) == 0:
-            raise ValueError(f"the slice {frames} selects no frames of this {len(self)}-frame motion")
+            raise InvalidInputError(f"the slice {frames} selects no frames of this {len(self)}-frame motion")
         return Motion(self._joint_names, self.parents, self.offsets, q, self.positions[frames], self.channels,
                       self.end_sites, self.frame_time * step)
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from stylewarp._core import InvalidInputError
 from stylewarp.kinematics import joint_positions
 
 __all__ = ["plot_alignment", "plot_poses", "plot_tempo"]
@@ -26,22 +27,37 @@ _COLORS = {"reference": "black", "original": "tab:blue", "warped": "tab:orange"}
 
 
 def _figure(width: float, height: float) -> Any:
-    try:
-        from matplotlib.figure import Figure
-    except ImportError:
-        raise ImportError(
-            "stylewarp's plots need matplotlib, which is not installed; install the plot extra: "
-            "pip install 'stylewarp[plot]'"
-        ) from None
+    from matplotlib.figure import Figure
+
     return Figure(figsize=(width, height), layout="constrained")
+
+
+def figure_format(path: str | os.PathLike[str]) -> str:
+    """The image format of a figure path, from its extension (``"png"``, ``"svg"``, ``"pdf"``, ...).
+
+    Raises:
+        InvalidInputError: no extension, or one matplotlib cannot write (the message lists those it can).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    supported = FigureCanvasAgg.get_supported_filetypes()
+    suffix = os.path.splitext(os.fspath(path))[1].lower().lstrip(".")
+    if suffix not in supported:
+        problem = f"cannot write a figure as {suffix!r}" if suffix else "a figure needs an extension for its format"
+        raise InvalidInputError(f"{os.fspath(path)}: {problem}; use one of {', '.join(sorted(supported))}")
+    return suffix
 
 
 def _finish(fig: Any, path: str | os.PathLike[str] | None) -> Any:
     if path is not None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
+        from stylewarp._files import atomic_output
+
+        image_format = figure_format(path)
         FigureCanvasAgg(fig)
-        fig.savefig(os.fspath(path), dpi=120)
+        with atomic_output(path, "wb") as handle:
+            fig.savefig(handle, format=image_format, dpi=120)
     return fig
 
 
@@ -59,10 +75,10 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
     """
     r = result.reference_coords.shape[1]
     if not 0 <= component < r:
-        raise ValueError(f"component={component} is outside the basis's {r} eigenpostures (0..{r - 1})")
+        raise InvalidInputError(f"component={component} is outside the basis's {r} eigenpostures (0..{r - 1})")
     ref_t = _seconds(len(result.reference_coords), result.reference.frame_time)
     other_t = _seconds(len(result.other_coords), result.other.frame_time)
-    warped = result.basis.transform(result.warped)
+    warped = result.warped_coords
 
     fig = _figure(11.0, 4.8)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.6, 1.0))
@@ -75,7 +91,7 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
     before.set_title("before alignment")
     after.plot(ref_t, result.reference_coords[:, component], color=_COLORS["reference"], label="reference")
     after.plot(ref_t, warped[:, component], color=_COLORS["warped"], label="warped take")
-    after.set_title(f"after alignment ({result.method}, longest run {result.longest_run})")
+    after.set_title(f"after alignment ({result.method.name}, longest run {result.longest_run})")
     after.set_xlabel("time (s)")
     for ax in (before, after):
         ax.set_ylabel(label)
@@ -116,7 +132,7 @@ def plot_poses(result: Any, path: str | os.PathLike[str] | None = None, n_poses:
     steps for the reference, the original take (equal steps of its own duration) and the warped take (the
     reference's time steps), front view, each pose centred on its root."""
     if int(n_poses) < 1:
-        raise ValueError(f"n_poses={n_poses} must be at least 1")
+        raise InvalidInputError(f"n_poses={n_poses} must be at least 1")
     n_poses = int(n_poses)
     rows = [("reference", result.reference), ("original", result.other), ("warped", result.warped)]
     parents = [int(p) for p in result.reference.parents]
@@ -163,7 +179,7 @@ def plot_tempo(comparison: Any, path: str | os.PathLike[str] | None = None) -> A
     ax.axhline(1.0, color="black", linewidth=0.8, linestyle="--")
     ax.set_xlabel(f"time of the reference {comparison.reference_name} (s)")
     ax.set_ylabel("take seconds per reference second")
-    ax.set_title(f"Tempo against the reference ({comparison.method})")
+    ax.set_title(f"Tempo against the reference ({comparison.method.name})")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize="small")
     return _finish(fig, path)

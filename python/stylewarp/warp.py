@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from stylewarp import _core
+from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import lerp_at, slerp_at
 
 __all__ = ["path_statistics", "tempo_curve", "time_map_from_path", "validate_path", "warp_motion"]
@@ -44,27 +46,17 @@ def validate_path(path: Any, n: int | None = None, m: int | None = None) -> np.n
     ``(1, 0)``, ``(0, 1)``, ``(1, 1)``, ends at ``(n - 1, m - 1)`` when ``n`` and ``m`` are given).
 
     Raises:
-        ValueError: naming the first violation.
+        InvalidInputError: naming the first violation.
     """
     arr = np.asarray(path)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
-        raise ValueError(f"a warping path is a non-empty (K, 2) array of frame pairs; got shape {arr.shape}")
+        raise InvalidInputError(f"a warping path is a non-empty (K, 2) array of frame pairs; got shape {arr.shape}")
     if not np.issubdtype(arr.dtype, np.integer):
-        raise ValueError(f"a warping path holds integer frame indices; got dtype {arr.dtype}")
-    arr = arr.astype(np.int64, copy=False)
-    if tuple(arr[0]) != (0, 0):
-        raise ValueError(f"a warping path starts at (0, 0); this one starts at {tuple(arr[0].tolist())}")
-    steps = np.diff(arr, axis=0)
-    bad = ~(((steps == 0) | (steps == 1)).all(axis=1) & (steps.sum(axis=1) > 0))
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"step {k} of the path goes from {tuple(arr[k].tolist())} to {tuple(arr[k + 1].tolist())}; "
-            "only (1, 0), (0, 1) and (1, 1) steps are allowed"
-        )
-    end = (n - 1 if n is not None else int(arr[-1, 0]), m - 1 if m is not None else int(arr[-1, 1]))
-    if tuple(arr[-1].tolist()) != end:
-        raise ValueError(f"the path ends at {tuple(arr[-1].tolist())}, not at the last frame pair {end}")
+        raise InvalidInputError(f"a warping path holds integer frame indices; got dtype {arr.dtype}")
+    arr = np.ascontiguousarray(arr, dtype=np.int64)
+    n = int(arr[-1, 0]) + 1 if n is None else n
+    m = int(arr[-1, 1]) + 1 if m is None else m
+    _core.time_map(arr, max(n, 0), max(m, 0))  # validates (the one check of a path, in Rust)
     return arr
 
 
@@ -75,16 +67,7 @@ def time_map_from_path(path: Any, n: int | None = None, m: int | None = None) ->
     ``n`` and ``m`` default to the path's last cell plus one.
     """
     arr = validate_path(path, n, m)
-    n, m = int(arr[-1, 0]) + 1, int(arr[-1, 1]) + 1
-    counts = np.bincount(arr[:, 0], minlength=n)
-    mean_j = np.bincount(arr[:, 0], weights=arr[:, 1].astype(np.float64), minlength=n) / counts
-    # Plateaus of equal mean_j are exactly the vertical runs; collapse each to its centre.
-    starts = np.flatnonzero(np.concatenate(([True], np.diff(mean_j) != 0)))
-    ends = np.concatenate((starts[1:], [n])) - 1
-    anchor_i = (starts + ends) / 2.0
-    anchor_j = mean_j[starts]
-    tau = np.interp(np.arange(n, dtype=np.float64), anchor_i, anchor_j)
-    return np.clip(tau, 0.0, m - 1.0)
+    return _core.time_map(arr, int(arr[-1, 0]) + 1, int(arr[-1, 1]) + 1)
 
 
 def tempo_curve(
@@ -101,9 +84,9 @@ def tempo_curve(
     """
     tau = np.asarray(time_map, dtype=np.float64)
     if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
-        raise ValueError("time_map must be a non-empty 1-D array of finite fractional frames")
+        raise InvalidInputError("time_map must be a non-empty 1-D array of finite fractional frames")
     if not sigma >= 0 or reference_frame_time <= 0 or other_frame_time <= 0:
-        raise ValueError("sigma must be >= 0 seconds and frame times > 0 seconds")
+        raise InvalidInputError("sigma must be >= 0 seconds and frame times > 0 seconds")
     if tau.size == 1:
         return np.ones(1)
     slope = np.gradient(tau) * (other_frame_time / reference_frame_time)
@@ -116,35 +99,9 @@ def tempo_curve(
 
 
 def path_statistics(path: Any) -> dict[str, Any]:
-    """Counts of a path's steps and its holds and skips (plain Python numbers).
-
-    Keys: ``n_steps``, ``diagonal_steps``, ``vertical_steps`` (``(1, 0)``: the reference advances on one frame
-    of the other take, a *hold* of the other), ``horizontal_steps`` (``(0, 1)``: several frames of the other
-    take on one reference frame, a *skip* when warped), ``longest_hold`` and ``longest_skip`` (longest runs of
-    consecutive vertical / horizontal steps), ``longest_run`` (the larger of the two) and
-    ``non_diagonal_share`` (share of steps that are not ``(1, 1)``).
-    """
-    arr = validate_path(path)
-    steps = np.diff(arr, axis=0)
-    kind = np.where(steps.sum(axis=1) == 2, 0, np.where(steps[:, 0] == 1, 1, 2))
-    longest = {1: 0, 2: 0}
-    if kind.size:
-        starts = np.flatnonzero(np.concatenate(([True], np.diff(kind) != 0)))
-        lengths = np.diff(np.concatenate((starts, [kind.size])))
-        for k in (1, 2):
-            mine = kind[starts] == k
-            longest[k] = int(lengths[mine].max()) if mine.any() else 0
-    n_steps = int(kind.size)
-    return {
-        "n_steps": n_steps,
-        "diagonal_steps": int(np.sum(kind == 0)),
-        "vertical_steps": int(np.sum(kind == 1)),
-        "horizontal_steps": int(np.sum(kind == 2)),
-        "longest_hold": longest[1],
-        "longest_skip": longest[2],
-        "longest_run": max(longest.values()),
-        "non_diagonal_share": float(np.mean(kind != 0)) if n_steps else 0.0,
-    }
+    """Counts of a path's steps and its holds and skips (plain Python numbers); see
+    :meth:`stylewarp.Alignment.statistics` for the keys."""
+    return dict(_core.path_statistics(validate_path(path)))
 
 
 def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> Any:
@@ -157,20 +114,20 @@ def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> A
     other take's).
 
     Raises:
-        ValueError: a time map that is not 1-D, empty, non-finite or outside ``[0, len(other) - 1]``.
+        InvalidInputError: a time map that is not 1-D, empty, non-finite or outside ``[0, len(other) - 1]``.
     """
     tau = np.asarray(time_map, dtype=np.float64)
     m = int(other.quaternions.shape[0])
     if tau.ndim != 1 or tau.size == 0:
-        raise ValueError(
+        raise InvalidInputError(
             f"time_map must be a non-empty 1-D array of fractional frames; got shape {tau.shape}"
         )
     if not np.all(np.isfinite(tau)):
-        raise ValueError(
+        raise InvalidInputError(
             "time_map contains NaN or inf; every entry must be a fractional frame of the other take"
         )
     if tau.min() < 0.0 or tau.max() > m - 1.0:
-        raise ValueError(
+        raise InvalidInputError(
             f"time_map spans [{tau.min():.6g}, {tau.max():.6g}] but the other take has frames 0..{m - 1}; "
             "clip it to that range"
         )

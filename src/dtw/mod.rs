@@ -68,18 +68,12 @@ impl Alignment {
     /// assert_eq!(a.longest_run(), 2);
     /// ```
     pub fn longest_run(&self) -> usize {
-        let (mut best, mut run, mut last) = (0, 0, (1, 1));
-        for pair in self.path.windows(2) {
-            let step = (pair[1].0 - pair[0].0, pair[1].1 - pair[0].1);
-            run = match step {
-                (1, 1) => 0,
-                s if s == last => run + 1,
-                _ => 1,
-            };
-            last = step;
-            best = best.max(run);
-        }
-        best
+        self.statistics().longest_run()
+    }
+
+    /// Step counts, longest hold and longest skip of the path ([`crate::path::PathStatistics`]).
+    pub fn statistics(&self) -> crate::path::PathStatistics {
+        crate::path::PathStatistics::of(&self.path)
     }
 }
 

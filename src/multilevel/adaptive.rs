@@ -55,7 +55,7 @@ impl Schedule {
         if let Schedule::PaperSlopeWeight { k0, increment, .. } = *self {
             if !(k0.is_finite() && k0 >= 1.0) {
                 return Err(StylewarpError::InvalidParameter {
-                    name: "slope_weight",
+                    name: "k0",
                     reason: format!(
                         "the coarsest level's weight must be a finite number ≥ 1, got {k0}"
                     ),
@@ -63,7 +63,7 @@ impl Schedule {
             }
             if !(increment.is_finite() && increment >= 0.0) {
                 return Err(StylewarpError::InvalidParameter {
-                    name: "slope_increment",
+                    name: "increment",
                     reason: format!("must be a finite number ≥ 0, got {increment}"),
                 });
             }

@@ -1,108 +1,151 @@
-//! What the alignment bindings share: keyword arguments turned into core parameters (counts, slope modes,
-//! the DTW step rule, the adaptive parameters) and a core [`Alignment`] turned into the tuple they return.
+//! What the bindings share: Python values checked and turned into core parameters (counts, reals, choices)
+//! with errors that name the argument, and a core [`Alignment`] turned into `stylewarp.Alignment`.
 
 use ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyFloat, PyString};
 
-use crate::batch::DtwRule;
-use crate::multilevel::{AdaptiveParams, Schedule};
 use crate::{Alignment, SlopeMode, StylewarpError};
 
-/// What a binding returns for one alignment: the `(K, 2)` int64 path, the cost and the plain distance.
-pub(crate) type PyAlignment<'py> = (Bound<'py, PyArray2<i64>>, f64, f64);
+/// An argument that was given (`Some`) and is not `None`.
+fn given<'a, 'py>(value: Option<&'a Bound<'py, PyAny>>) -> Option<&'a Bound<'py, PyAny>> {
+    value.filter(|v| !v.is_none())
+}
 
-/// The `(path, cost, distance)` tuple of an alignment; column 0 of the path indexes the first series.
-pub(crate) fn to_tuple(py: Python<'_>, alignment: Alignment) -> PyAlignment<'_> {
+/// A non-negative whole number (`None` or absent stays `None`). Bools, floats and strings are refused, and
+/// so are negative and too-large values, each with an error that names the argument and the value.
+pub(crate) fn opt_count(
+    value: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+) -> Result<Option<usize>, StylewarpError> {
+    let Some(value) = given(value) else {
+        return Ok(None);
+    };
+    let refuse = |why: &str| StylewarpError::InvalidParameter {
+        name,
+        reason: format!("must be a non-negative whole number, got {} {why}", short_repr(value)),
+    };
+    if value.is_instance_of::<PyBool>() || value.is_instance_of::<PyFloat>() {
+        return Err(refuse(""));
+    }
+    let index = value.call_method0("__index__").map_err(|_| refuse(""))?;
+    if index.lt(0).unwrap_or(true) {
+        return Err(refuse("(negative)"));
+    }
+    index
+        .extract::<usize>()
+        .map(Some)
+        .map_err(|_| refuse(&format!("(more than {})", usize::MAX)))
+}
+
+/// A real number (`None` or absent stays `None`); bools and non-numbers are refused, naming the argument.
+pub(crate) fn opt_real(
+    value: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+) -> Result<Option<f64>, StylewarpError> {
+    let Some(value) = given(value) else {
+        return Ok(None);
+    };
+    let refuse = || StylewarpError::InvalidParameter {
+        name,
+        reason: format!("must be a number, got {}", short_repr(value)),
+    };
+    if value.is_instance_of::<PyBool>() || value.is_instance_of::<PyString>() {
+        return Err(refuse());
+    }
+    value.extract::<f64>().map(Some).map_err(|_| refuse())
+}
+
+/// One of `choices` (`None` or absent stays `None`).
+pub(crate) fn opt_choice(
+    value: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+    choices: &[&'static str],
+) -> Result<Option<&'static str>, StylewarpError> {
+    let Some(value) = given(value) else {
+        return Ok(None);
+    };
+    let text = value.extract::<String>().ok();
+    choices
+        .iter()
+        .find(|c| text.as_deref() == Some(**c))
+        .copied()
+        .map(Some)
+        .ok_or_else(|| StylewarpError::InvalidParameter {
+            name,
+            reason: format!(
+                "must be {}, got {}",
+                choices
+                    .iter()
+                    .map(|c| format!("{c:?}"))
+                    .collect::<Vec<_>>()
+                    .join(" or "),
+                short_repr(value)
+            ),
+        })
+}
+
+/// `repr(value)`, cut to 60 characters (a 5000-digit number must not flood the message).
+pub(crate) fn short_repr(value: &Bound<'_, PyAny>) -> String {
+    let text = value
+        .repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "<unprintable>".to_string());
+    if text.chars().count() > 60 {
+        let head: String = text.chars().take(57).collect();
+        format!("{head}...")
+    } else {
+        text
+    }
+}
+
+/// A slope mode by its Python name.
+pub(crate) fn slope_mode(name: &str) -> SlopeMode {
+    match name {
+        "accumulated" => SlopeMode::Accumulated,
+        _ => SlopeMode::Local,
+    }
+}
+
+/// The Python name of a slope mode.
+pub(crate) fn slope_mode_name(mode: SlopeMode) -> &'static str {
+    match mode {
+        SlopeMode::Local => "local",
+        SlopeMode::Accumulated => "accumulated",
+    }
+}
+
+/// The accepted names of the slope modes.
+pub(crate) const SLOPE_MODES: &[&str] = &["local", "accumulated"];
+
+/// A series as the `(n, d)` float64 C-contiguous array the kernels read, converted once by
+/// `stylewarp._arguments.as_series` (which refuses complex, masked, ragged and wrongly shaped input).
+pub(crate) fn series<'py>(
+    value: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    let py = value.py();
+    let converted = py
+        .import("stylewarp._arguments")?
+        .getattr("as_series")?
+        .call1((value, name))?;
+    Ok(converted.extract::<PyReadonlyArray2<'py, f64>>()?)
+}
+
+/// The `(K, 2)` int64 path array of an alignment; column 0 indexes the first series.
+pub(crate) fn path_array(alignment: &Alignment) -> Array2<i64> {
     let cells = &alignment.path;
-    let path = Array2::from_shape_fn(
+    Array2::from_shape_fn(
         (cells.len(), 2),
         |(r, c)| if c == 0 { cells[r].0 } else { cells[r].1 } as i64,
-    );
-    (path.into_pyarray(py), alignment.cost, alignment.distance)
+    )
 }
 
-/// A non-negative count given as a Python int (negative values get a clear error instead of OverflowError).
-pub(crate) fn count(value: i64, name: &'static str) -> Result<usize, StylewarpError> {
-    usize::try_from(value).map_err(|_| StylewarpError::InvalidParameter {
-        name,
-        reason: format!("must be a non-negative integer, got {value}"),
-    })
-}
-
-/// `slope_weight_mode`: `"local"` or `"accumulated"`.
-pub(crate) fn slope_mode(mode: &str) -> Result<SlopeMode, StylewarpError> {
-    match mode {
-        "local" => Ok(SlopeMode::Local),
-        "accumulated" => Ok(SlopeMode::Accumulated),
-        other => Err(StylewarpError::InvalidParameter {
-            name: "slope_weight_mode",
-            reason: format!("must be \"local\" or \"accumulated\", got {other:?}"),
-        }),
-    }
-}
-
-/// The DTW step rule from `max_run` / `slope_weight` (exclusive; neither gives classic DTW).
-pub(crate) fn dtw_rule(
-    max_run: Option<usize>,
-    slope_weight: Option<f64>,
-    mode: SlopeMode,
-) -> Result<DtwRule, StylewarpError> {
-    match (max_run, slope_weight) {
-        (Some(_), Some(_)) => Err(StylewarpError::InvalidParameter {
-            name: "max_run",
-            reason: "max_run and slope_weight are exclusive; give one of them".to_string(),
-        }),
-        (Some(l), None) => Ok(DtwRule::MaxRun(l)),
-        (None, Some(k)) => Ok(DtwRule::SlopeWeight { k, mode }),
-        (None, None) => Ok(DtwRule::Symmetric),
-    }
-}
-
-/// The keyword arguments of the adaptive aligner, as `adaptive_dtw` and `align_batch(method="adaptive")`
-/// take them (with the defaults already applied).
-pub(crate) struct AdaptiveArgs<'a> {
-    /// Window growth per level.
-    pub radius: i64,
-    /// `"runs"` (the default) or `"paper"`.
-    pub schedule: &'a str,
-    /// The run limit of the `"runs"` schedule.
-    pub max_run: i64,
-    /// The coarsest level's slope weight of the `"paper"` schedule.
-    pub slope_weight: f64,
-    /// The slope weight added per finer level of the `"paper"` schedule.
-    pub slope_increment: f64,
-    /// The slope weighting of the `"paper"` schedule.
-    pub slope_weight_mode: &'a str,
-    /// Style-compensation passes (0 disables them).
-    pub compensation_passes: i64,
-    /// Gaussian width, in frames, of the compensation's slow offset.
-    pub compensation_sigma: f64,
-}
-
-impl AdaptiveArgs<'_> {
-    /// The validated core parameters.
-    pub(crate) fn params(&self) -> Result<AdaptiveParams, StylewarpError> {
-        let schedule = match self.schedule {
-            "runs" => Schedule::runs(count(self.max_run, "max_run")?),
-            "paper" => Schedule::PaperSlopeWeight {
-                k0: self.slope_weight,
-                increment: self.slope_increment,
-                mode: slope_mode(self.slope_weight_mode)?,
-            },
-            other => {
-                return Err(StylewarpError::InvalidParameter {
-                    name: "schedule",
-                    reason: format!("must be \"runs\" (the default) or \"paper\", got {other:?}"),
-                })
-            }
-        };
-        let params = AdaptiveParams::default()
-            .radius(count(self.radius, "radius")?)
-            .schedule(schedule)
-            .compensation_passes(count(self.compensation_passes, "compensation_passes")?)
-            .compensation_sigma(self.compensation_sigma);
-        params.validate()?;
-        Ok(params)
-    }
+/// A core alignment as a `stylewarp.Alignment`.
+pub(crate) fn to_alignment(py: Python<'_>, alignment: Alignment) -> PyResult<Bound<'_, PyAny>> {
+    let path = path_array(&alignment).into_pyarray(py);
+    py.import("stylewarp._alignment")?
+        .getattr("Alignment")?
+        .call1((path, alignment.cost, alignment.distance))
 }

@@ -1,19 +1,20 @@
-//! Bindings of the DTW engine: `_core.dtw`, wrapped by `stylewarp.dtw` (python/stylewarp/_dtw.py).
+//! Bindings of the DTW engine with an explicit window: `_core.dtw_window`, used by `stylewarp.dtw(...,
+//! window=(lo, hi))`. Every other alignment goes through a method object's `align`
+//! ([`super::methods`]).
 
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
-use super::args::{dtw_rule, slope_mode, to_tuple, PyAlignment};
-use super::errors::to_py;
+use super::args::to_alignment;
+use super::methods::PyDtw;
 use crate::{StylewarpError, Window};
 
-/// The window from the keyword arguments: a band, explicit ranges, or the full matrix.
-fn build_window(
+/// The window of explicit per-row column ranges `lo[i]..=hi[i]`.
+fn explicit_window(
     n: usize,
     m: usize,
-    band: Option<usize>,
-    lo: Option<PyReadonlyArray1<'_, i64>>,
-    hi: Option<PyReadonlyArray1<'_, i64>>,
+    lo: PyReadonlyArray1<'_, i64>,
+    hi: PyReadonlyArray1<'_, i64>,
 ) -> Result<Window, StylewarpError> {
     let to_columns =
         |a: PyReadonlyArray1<'_, i64>, name: &str| -> Result<Vec<usize>, StylewarpError> {
@@ -29,64 +30,51 @@ fn build_window(
                 })
                 .collect()
         };
-    match (band, lo, hi) {
-        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => Err(StylewarpError::InvalidParameter {
-            name: "band",
-            reason: "band and window are exclusive; give one of them".to_string(),
-        }),
-        (Some(radius), None, None) => Window::band(n, m, radius),
-        (None, Some(lo), Some(hi)) => {
-            let (lo, hi) = (to_columns(lo, "lo")?, to_columns(hi, "hi")?);
-            if lo.len() != n || hi.len() != n {
-                return Err(StylewarpError::InvalidWindow(format!(
-                    "window=(lo, hi) needs one entry per frame of x ({n}), got {} and {}",
-                    lo.len(),
-                    hi.len()
-                )));
-            }
-            Window::from_ranges(lo, hi, m)
-        }
-        (None, None, None) => Ok(Window::full(n, m)),
-        (None, _, _) => Err(StylewarpError::InvalidWindow(
-            "give both lo and hi of window=(lo, hi)".to_string(),
-        )),
+    let (lo, hi) = (to_columns(lo, "lo")?, to_columns(hi, "hi")?);
+    if lo.len() != n || hi.len() != n {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "window=(lo, hi) needs one entry per frame of x ({n}), got {} and {}",
+            lo.len(),
+            hi.len()
+        )));
     }
+    Window::from_ranges(lo, hi, m)
 }
 
-/// Windowed DTW of `x` (n × d) and `y` (m × d); returns `(path, cost, distance)`.
+/// DTW of `x` (n × d) and `y` (m × d) inside the window `lo[i]..=hi[i]`, under `method`'s step rule (its
+/// band must be unset); a `stylewarp.Alignment`. The GIL is released while the kernel runs.
 #[pyfunction]
-#[pyo3(signature = (x, y, *, band=None, lo=None, hi=None, max_run=None, slope_weight=None, slope_weight_mode="local"))]
-#[allow(clippy::too_many_arguments)]
-fn dtw<'py>(
+fn dtw_window<'py>(
     py: Python<'py>,
     x: PyReadonlyArray2<'py, f64>,
     y: PyReadonlyArray2<'py, f64>,
-    band: Option<usize>,
-    lo: Option<PyReadonlyArray1<'py, i64>>,
-    hi: Option<PyReadonlyArray1<'py, i64>>,
-    max_run: Option<usize>,
-    slope_weight: Option<f64>,
-    slope_weight_mode: &str,
-) -> PyResult<PyAlignment<'py>> {
+    lo: PyReadonlyArray1<'py, i64>,
+    hi: PyReadonlyArray1<'py, i64>,
+    method: &Bound<'py, PyDtw>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let params = method.get().0;
+    if params.band.is_some() {
+        return Err(StylewarpError::InvalidParameter {
+            name: "band",
+            reason: "band and window are exclusive; give one of them".to_string(),
+        }
+        .into());
+    }
     let (xv, yv) = (x.as_array(), y.as_array());
     let (n, m) = (xv.nrows(), yv.nrows());
     if n == 0 || m == 0 {
-        return Err(to_py(StylewarpError::EmptyInput {
+        return Err(StylewarpError::EmptyInput {
             what: if n == 0 { "x" } else { "y" },
-        }));
+        }
+        .into());
     }
-    let window = build_window(n, m, band, lo, hi).map_err(to_py)?;
-    let rule = slope_mode(slope_weight_mode)
-        .and_then(|mode| dtw_rule(max_run, slope_weight, mode))
-        .map_err(to_py)?
-        .for_size(n, m);
-    let alignment = py
-        .detach(|| crate::dtw(xv, yv, &window, &rule))
-        .map_err(to_py)?;
-    Ok(to_tuple(py, alignment))
+    let window = explicit_window(n, m, lo, hi)?;
+    let rule = params.rule.for_size(n, m);
+    let alignment = py.detach(|| crate::dtw(xv, yv, &window, &rule))?;
+    to_alignment(py, alignment)
 }
 
 /// Adds the DTW functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(dtw, m)?)
+    m.add_function(wrap_pyfunction!(dtw_window, m)?)
 }

@@ -7,6 +7,8 @@ mod args;
 mod dtw;
 mod errors;
 mod linearize;
+mod methods;
+mod path;
 mod multilevel;
 mod table;
 
@@ -16,6 +18,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     linearize::register(m)?;
     table::register(m)?;
+    methods::register(m)?;
+    path::register(m)?;
     dtw::register(m)?;
     multilevel::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

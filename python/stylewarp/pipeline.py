@@ -1,0 +1,218 @@
+"""What most users call: align two takes, or compare several styles with one reference.
+
+:func:`align` fits the eigenposture basis on the reference take (or reuses one), projects both takes, aligns
+the coordinates with a method object (Adaptive DTW by default) and returns a :class:`MotionAlignment`, which
+warps the other take onto the reference timeline when asked (:mod:`stylewarp.warp`). :func:`compare_styles`
+does it for many takes at once: one basis fitted on the reference, every take aligned in parallel by
+:func:`stylewarp.align_batch`, and a report of how each style differs from the reference in timing (duration,
+tempo, holds and skips) and in space (which body parts carry the remaining difference once the timing is
+removed).
+
+Each take is linearized once per call: the reference's weighted features serve the basis, its coordinates and
+the residual energies; the other take's serve its coordinates; the warped take is linearized once, when its
+coordinates or residual energies are first asked for.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Callable
+
+from stylewarp import _core
+from stylewarp._core import InvalidInputError
+from stylewarp._multilevel import MethodLike
+from stylewarp.basis import EigenpostureBasis
+from stylewarp.results import MotionAlignment, StyleComparison
+from stylewarp.skeleton import check_joint_names
+
+__all__ = ["align", "compare_styles", "load_motion"]
+
+
+def _is_pathlike(value: Any) -> bool:
+    return isinstance(value, (str, os.PathLike))
+
+
+def load_motion(value: Any, what: str) -> Any:
+    """A :class:`stylewarp.Motion` from a Motion (returned as is) or the path of a BVH file (read).
+
+    Raises:
+        FileNotFoundError: the path does not exist.
+        InvalidInputError: a directory, or anything else than a Motion or a path.
+        MalformedFileError: a malformed BVH file (from :func:`stylewarp.read_bvh`).
+    """
+    from stylewarp import read_bvh
+    from stylewarp.motion import Motion
+
+    if _is_pathlike(value):
+        return read_bvh(value)
+    if isinstance(value, Motion):
+        return value
+    raise InvalidInputError(
+        f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}"
+    )
+
+
+def check_same_skeleton(reference: Any, other: Any, what: str = "other") -> None:
+    """Raises ``InvalidInputError`` naming the joints unless ``other`` has the reference's joints in its
+    order."""
+    check_joint_names(other.joint_names, reference.joint_names, what, "the reference")
+
+
+def _check_basis(basis: Any) -> EigenpostureBasis:
+    if not isinstance(basis, EigenpostureBasis):
+        raise InvalidInputError(
+            f"basis must be a stylewarp.EigenpostureBasis (from EigenpostureBasis.fit or .load), not "
+            f"{type(basis).__name__}"
+        )
+    return basis
+
+
+def align(
+    reference: Any,
+    other: Any,
+    method: MethodLike = "adaptive",
+    n_components: int = 4,
+    basis: EigenpostureBasis | None = None,
+    whiten: bool = False,
+) -> MotionAlignment:
+    """Aligns ``other`` to ``reference`` in the eigenposture space and warps it onto the reference timeline.
+
+    Args:
+        reference, other: :class:`stylewarp.Motion` takes or paths of BVH files, with the same joints.
+        method: a method object (``stylewarp.Adaptive()``, the default with its default parameters;
+            ``stylewarp.FastDtw(radius=10)``, ``stylewarp.Dtw(max_run=2)``, ``stylewarp.Adaptive.paper()``)
+            or the name of one (``"adaptive"``, ``"fastdtw"``, ``"dtw"``).
+        n_components: ``r``, eigenpostures of the basis fitted on the reference (ignored when ``basis``
+            is given).
+        basis: a basis to reuse (e.g. fitted once for many takes); it must have the reference's joints.
+        whiten: whiten the coordinates (the paper's ``Σ⁺Uᵀ M``) or use plain PCA scores (``Uᵀ M``, the
+            default: whitening amplifies the low-variance eigenpostures, where the style change and the noise
+            live, and every method lands further from the true timing; the README's evaluation has the
+            numbers). Ignored when ``basis`` is given.
+
+    Returns:
+        a :class:`MotionAlignment` (path, cost, time_map, tempo, warped, ...).
+
+    Raises:
+        InvalidInputError: different skeletons (naming the joints), a bad method or basis, bad input.
+        MalformedFileError: a malformed BVH file. FileNotFoundError: a path that does not exist.
+
+    Example:
+        >>> import stylewarp
+        >>> data = "python/stylewarp/data/dataset-1_bye_"
+        >>> result = stylewarp.align(data + "normal_001.bvh", data + "tired_001.bvh")
+        >>> len(result.warped) == len(result.reference)
+        True
+        >>> result.longest_run <= 2
+        True
+    """
+    method = _core.as_method(method)
+    reference = load_motion(reference, "reference")
+    other = load_motion(other, "other")
+    check_same_skeleton(reference, other)
+    if basis is None:
+        basis, reference_features = EigenpostureBasis._fit_weighted(
+            reference, n_components=n_components, whiten=whiten
+        )
+    else:
+        reference_features = _check_basis(basis)._weighted_features(reference)
+    x = basis._project(reference_features)
+    y = basis.transform(other)
+    alignment = method.align(x, y)
+    return MotionAlignment(reference, other, alignment, basis, method, x, y, reference_features)
+
+
+def _name_takes(takes: Any) -> list[tuple[str, Any]]:
+    """``[(name, Motion or path)]`` from a dict or a sequence (paths named by file stem)."""
+    if isinstance(takes, Mapping):
+        named = [(str(k), v) for k, v in takes.items()]
+    elif isinstance(takes, Sequence) and not isinstance(takes, (str, bytes)):
+        named = []
+        for k, take in enumerate(takes):
+            if _is_pathlike(take):
+                named.append((Path(take).stem, take))
+            else:
+                named.append((str(getattr(take, "name", None) or f"take_{k + 1}"), take))
+    else:
+        raise InvalidInputError(
+            "takes must be a dict {name: Motion or path} or a list of Motions or BVH paths"
+        )
+    if not named:
+        raise InvalidInputError("takes is empty: give at least one take to compare with the reference")
+    seen: set[str] = set()
+    for name, _ in named:
+        if name in seen:
+            raise InvalidInputError(
+                f"two takes are named {name!r}; pass a dict {{name: take}} with distinct names"
+            )
+        seen.add(name)
+    return named
+
+
+def compare_styles(
+    reference: Any,
+    takes: Any,
+    method: MethodLike = "adaptive",
+    n_components: int = 4,
+    whiten: bool = False,
+    threads: int | None = None,
+    progress: bool | Callable[[int, int], None] = False,
+) -> StyleComparison:
+    """Aligns every take to one reference on one basis (in parallel) and reports how the styles differ.
+
+    Args:
+        reference: the reference :class:`stylewarp.Motion` or the path of a BVH file.
+        takes: ``{name: Motion or path}``, or a list of Motions or paths (a path is named by its file stem).
+        method: a method object or its name (see :func:`align`).
+        n_components: ``r``, eigenpostures of the basis fitted on the reference.
+        whiten: whitened coordinates or plain PCA scores (the default); see :func:`align`.
+        threads: worker threads of :func:`stylewarp.align_batch` (default: all cores).
+        progress: ``True`` for a bar on stderr (when it is a terminal), or a callable ``(done, total)``; the
+            takes are then aligned in chunks of a few per thread so that the progress can advance.
+
+    Returns:
+        a :class:`StyleComparison` (``.alignments``, ``.to_markdown()``, ``.to_json()``, ``.plot()``).
+
+    Raises:
+        InvalidInputError: a take with another skeleton (naming the take and the joints), duplicate names, a
+            bad method. FileNotFoundError: a path that does not exist.
+    """
+    from stylewarp._multilevel import align_batch
+    from stylewarp._progress import ProgressBar
+
+    method = _core.as_method(method)
+    if _is_pathlike(reference):
+        reference_name = Path(reference).stem
+    else:
+        reference_name = str(getattr(reference, "name", None) or "reference")
+    reference = load_motion(reference, "reference")
+    named = [(name, load_motion(take, f"take {name!r}")) for name, take in _name_takes(takes)]
+    for name, take in named:
+        check_same_skeleton(reference, take, f"take {name!r}")
+    basis, reference_features = EigenpostureBasis._fit_weighted(
+        reference, n_components=n_components, whiten=whiten
+    )
+    x = basis._project(reference_features)
+    ys = [basis.transform(take) for _, take in named]
+
+    total = len(named)
+    bar = ProgressBar(total, "aligning", enabled=progress is True)
+    report = progress if callable(progress) else None
+    chunk = total if not progress else max(1, 2 * (threads or os.cpu_count() or 1))
+    results: list[Any] = []
+    try:
+        for start in range(0, total, chunk):
+            part = ys[start : start + chunk]
+            results.extend(align_batch([x] * len(part), part, method=method, threads=threads))
+            bar.update(len(results), named[min(len(results), total) - 1][0])
+            if report is not None:
+                report(len(results), total)
+    finally:
+        bar.close()
+    alignments = {
+        name: MotionAlignment(reference, take, result, basis, method, x, y, reference_features)
+        for (name, take), result, y in zip(named, results, ys)
+    }
+    return StyleComparison(reference, reference_name, basis, alignments, method)

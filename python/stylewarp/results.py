@@ -1,0 +1,383 @@
+"""The result and report types of the workflows: :class:`MotionAlignment` (one pair) and
+:class:`StyleComparison` (many takes against one reference). They store what the pipeline
+(:mod:`stylewarp.pipeline`) computed; everything derived (time map, tempo, warped take, residual energies) is
+computed on first use and cached.
+
+Residual energy per substructure: after alignment the warped take has the reference's frame count, so the two
+can be compared frame by frame in the basis's *weighted* linearized features (rotation vectors about the
+reference's mean rotations, each joint's columns multiplied by its body-mass weight, see
+:mod:`stylewarp.basis`). The residual energy of a substructure (left_hand, right_hand, upper_body, lower_body)
+is the mean over frames of the squared difference summed over its joints' columns
+(:meth:`EigenpostureBasis.energy_by_group`); the report gives the total (in weighted rad², per frame) and each
+substructure's share of it (the shares sum to 1; all zero when the warped take equals the reference).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from stylewarp.basis import EigenpostureBasis
+from stylewarp.skeleton import SUBSTRUCTURES
+from stylewarp.warp import tempo_curve, warp_motion
+
+__all__ = ["TEMPO_SIGMA", "MotionAlignment", "StyleComparison", "jsonable"]
+
+#: Smoothing of the tempo curves, seconds of the reference (see :func:`stylewarp.warp.tempo_curve`).
+TEMPO_SIGMA = 0.1
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays, tuples and paths turned into plain JSON types."""
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def describe_method(method: Any) -> str:
+    """``"adaptive (radius=10, max_run=2, ...)"``: a method object's name and parameters, for reports."""
+    params = {k: v for k, v in method.to_dict().items() if k != "method" and v is not None}
+    return method.name + (" (" + ", ".join(f"{k}={v}" for k, v in params.items()) + ")" if params else "")
+
+
+class MotionAlignment:
+    """The result of :func:`stylewarp.align`: a path between a reference take and another take, and the other
+    take warped onto the reference timeline.
+
+    Attributes:
+        reference, other: the two :class:`stylewarp.Motion` takes.
+        alignment: the engine's :class:`stylewarp.Alignment` (path, cost, distance).
+        basis: the :class:`stylewarp.EigenpostureBasis` both takes were projected into.
+        method: the method object that aligned them (``stylewarp.Adaptive(...)``, ...).
+        reference_coords, other_coords: ``(n, r)`` and ``(m, r)`` eigenposture coordinates that were aligned.
+    """
+
+    def __init__(
+        self,
+        reference: Any,
+        other: Any,
+        alignment: Any,
+        basis: EigenpostureBasis,
+        method: Any,
+        reference_coords: np.ndarray,
+        other_coords: np.ndarray,
+        reference_features: np.ndarray | None = None,
+    ) -> None:
+        """Stores the pipeline's results (use :func:`stylewarp.align`). ``reference_features``: the
+        reference's weighted features when the pipeline has them, so that they are not computed again."""
+        self.reference = reference
+        self.other = other
+        self.alignment = alignment
+        self.basis = basis
+        self.method = method
+        self.reference_coords = reference_coords
+        self.other_coords = other_coords
+        self._reference_features = reference_features
+
+    # ------------------------------------------------------------------ timing
+    @cached_property
+    def time_map(self) -> np.ndarray:
+        """``(n,)`` fractional frame of ``other`` for every reference frame: the map the warped take uses
+        (:meth:`stylewarp.Alignment.time_map`; monotone)."""
+        tau = self.alignment.time_map()
+        tau.setflags(write=False)
+        return tau
+
+    @cached_property
+    def tempo(self) -> np.ndarray:
+        """``(n,)`` smoothed local time-scale, seconds of ``other`` per reference second
+        (:func:`stylewarp.warp.tempo_curve`, ``sigma`` = :data:`TEMPO_SIGMA`)."""
+        return tempo_curve(
+            self.time_map,
+            sigma=TEMPO_SIGMA,
+            reference_frame_time=float(self.reference.frame_time),
+            other_frame_time=float(self.other.frame_time),
+        )
+
+    @cached_property
+    def warped(self) -> Any:
+        """``other`` resampled at :attr:`time_map`: the reference's frame count and frame time, the other's
+        skeleton."""
+        return warp_motion(self.other, self.time_map, frame_time=float(self.reference.frame_time))
+
+    @cached_property
+    def warped_features(self) -> np.ndarray:
+        """The warped take's weighted linearized features ``(n, 3J)`` in the basis (linearized once)."""
+        return self.basis._weighted_features(self.warped)
+
+    @cached_property
+    def warped_coords(self) -> np.ndarray:
+        """The warped take's eigenposture coordinates ``(n, r)``."""
+        return self.basis._project(self.warped_features)
+
+    @property
+    def path(self) -> np.ndarray:
+        """The ``(K, 2)`` int64 warping path; column 0 indexes the reference, column 1 the other take."""
+        return self.alignment.path
+
+    @property
+    def cost(self) -> float:
+        """The DP objective at the end cell (see :class:`stylewarp.Alignment`)."""
+        return float(self.alignment.cost)
+
+    @property
+    def distance(self) -> float:
+        """The plain sum of Euclidean distances between matched coordinates along the path."""
+        return float(self.alignment.distance)
+
+    @property
+    def longest_run(self) -> int:
+        """Longest run of consecutive vertical or horizontal steps (holds or skips)."""
+        return int(self.alignment.longest_run)
+
+    @property
+    def non_diagonal_share(self) -> float:
+        """Share of the path's steps that are not diagonal."""
+        return float(self.alignment.non_diagonal_share)
+
+    @property
+    def duration_ratio(self) -> float:
+        """Duration of the other take over the reference's (seconds, ``len × frame_time``)."""
+        return (len(self.other_coords) * float(self.other.frame_time)) / (
+            len(self.reference_coords) * float(self.reference.frame_time)
+        )
+
+    def path_statistics(self) -> dict[str, Any]:
+        """Step counts, longest hold and skip (:meth:`stylewarp.Alignment.statistics`)."""
+        return self.alignment.statistics()
+
+    def tempo_statistics(self) -> dict[str, float]:
+        """``mean``, ``min``, ``max`` and ``std`` of :attr:`tempo`."""
+        t = self.tempo
+        return {"mean": float(t.mean()), "min": float(t.min()), "max": float(t.max()), "std": float(t.std())}
+
+    @cached_property
+    def _residual_energy(self) -> dict[str, float]:
+        if self._reference_features is None:
+            self._reference_features = self.basis._weighted_features(self.reference)
+        return self.basis.energy_by_group(self.warped_features - self._reference_features)
+
+    def residual_energy(self) -> dict[str, float]:
+        """Mean squared weighted-feature difference per frame between the warped take and the reference, per
+        substructure (module docs)."""
+        return dict(self._residual_energy)
+
+    def to_dict(self, arrays: bool = True) -> dict[str, Any]:
+        """A JSON-ready summary (plain Python types only); with ``arrays`` also the path, time map and tempo
+        curve."""
+        energy = self.residual_energy()
+        total = sum(energy.values())
+        out: dict[str, Any] = {
+            "method": self.method.to_dict(),
+            "n_components": int(self.basis.n_components_),
+            "reference_frames": len(self.reference_coords),
+            "other_frames": len(self.other_coords),
+            "reference_frame_time": float(self.reference.frame_time),
+            "other_frame_time": float(self.other.frame_time),
+            "duration_ratio": self.duration_ratio,
+            "cost": self.cost,
+            "distance": self.distance,
+            "longest_run": self.longest_run,
+            "non_diagonal_share": self.non_diagonal_share,
+            "path_statistics": self.path_statistics(),
+            "tempo": self.tempo_statistics(),
+            "residual_energy": total,
+            "residual_shares": {g: (e / total if total > 0 else 0.0) for g, e in energy.items()},
+        }
+        if arrays:
+            out["path"] = self.path.tolist()
+            out["time_map"] = self.time_map.tolist()
+            out["tempo_curve"] = self.tempo.tolist()
+        return jsonable(out)
+
+    def plot(self, path: str | os.PathLike[str] | None = None, component: int = 0) -> Any:
+        """The paper's Fig. 3 for this pair (:func:`stylewarp.plots.plot_alignment`), saved if ``path`` is
+        given."""
+        from stylewarp.plots import plot_alignment
+
+        return plot_alignment(self, path=path, component=component)
+
+    def plot_poses(self, path: str | os.PathLike[str] | None = None, n_poses: int = 6) -> Any:
+        """The paper's Fig. 4 for this pair (:func:`stylewarp.plots.plot_poses`), saved if ``path`` is
+        given."""
+        from stylewarp.plots import plot_poses
+
+        return plot_poses(self, path=path, n_poses=n_poses)
+
+    def __repr__(self) -> str:
+        """A one-line summary."""
+        return (
+            f"MotionAlignment({self.method.name}, {len(self.reference_coords)}×{len(self.other_coords)} frames, "
+            f"cost={self.cost:.4g}, longest_run={self.longest_run}, duration_ratio={self.duration_ratio:.3f})"
+        )
+
+
+_ROW_COLUMNS = (
+    ("take", "take"),
+    ("frames", "frames"),
+    ("duration ratio", "duration_ratio"),
+    ("cost", "cost"),
+    ("distance", "distance"),
+    ("longest run", "longest_run"),
+    ("non-diagonal", "non_diagonal_share"),
+    ("tempo mean", "tempo_mean"),
+    ("tempo min", "tempo_min"),
+    ("tempo max", "tempo_max"),
+    ("tempo std", "tempo_std"),
+)
+
+
+def _format_cell(key: str, value: Any) -> str:
+    if key == "take":
+        return str(value)
+    if key == "non_diagonal_share":
+        return f"{value:.1%}"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.3g}" if key in ("cost", "distance") else f"{value:.2f}"
+
+
+class StyleComparison:
+    """The result of :func:`stylewarp.compare_styles`: every take aligned to one reference on one basis.
+
+    Attributes:
+        reference: the reference :class:`stylewarp.Motion`; reference_name: its name.
+        basis: the :class:`stylewarp.EigenpostureBasis` fitted on the reference.
+        alignments: ``{take name: MotionAlignment}`` in the order the takes were given.
+        method: the method object that aligned them.
+    """
+
+    def __init__(
+        self,
+        reference: Any,
+        reference_name: str,
+        basis: EigenpostureBasis,
+        alignments: Mapping[str, MotionAlignment],
+        method: Any,
+    ) -> None:
+        """Stores the alignments (use :func:`stylewarp.compare_styles`)."""
+        self.reference = reference
+        self.reference_name = reference_name
+        self.basis = basis
+        self.alignments = dict(alignments)
+        self.method = method
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One JSON-ready dict per take: frames, duration ratio, cost, distance, longest run / hold / skip,
+        non-diagonal share, tempo mean/min/max/std, residual energy and its shares per substructure."""
+        out = []
+        for name, result in self.alignments.items():
+            summary = result.to_dict(arrays=False)
+            stats = summary["path_statistics"]
+            out.append(
+                {
+                    "take": name,
+                    "frames": summary["other_frames"],
+                    "duration_ratio": summary["duration_ratio"],
+                    "cost": summary["cost"],
+                    "distance": summary["distance"],
+                    "longest_run": summary["longest_run"],
+                    "longest_hold": stats["longest_hold"],
+                    "longest_skip": stats["longest_skip"],
+                    "non_diagonal_share": summary["non_diagonal_share"],
+                    **{f"tempo_{k}": v for k, v in summary["tempo"].items()},
+                    "residual_energy": summary["residual_energy"],
+                    "residual_shares": summary["residual_shares"],
+                }
+            )
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report as plain JSON types: reference, method, basis summary, one row per take and the tempo
+        curves (``tempo_curves[name]``, on the reference timeline)."""
+        return jsonable(
+            {
+                "reference": {
+                    "name": self.reference_name,
+                    "frames": int(self.reference.quaternions.shape[0]),
+                    "frame_time": float(self.reference.frame_time),
+                    "joints": list(self.reference.joint_names),
+                },
+                "method": self.method.to_dict(),
+                "n_components": int(self.basis.n_components_),
+                "explained_variance": self._explained_variance(),
+                "takes": self.rows(),
+                "tempo_curves": {name: a.tempo.tolist() for name, a in self.alignments.items()},
+            }
+        )
+
+    def _explained_variance(self) -> float:
+        return float(self.basis.explained_variance_ratio_[: self.basis.n_components_].sum())
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """:meth:`to_dict` serialised to a JSON string."""
+        return json.dumps(self.to_dict(), indent=indent)
+
+    def to_markdown(self) -> str:
+        """A Markdown report: a timing table (one row per take) and a table of residual-energy shares."""
+        rows = self.rows()
+        ref_frames = int(self.reference.quaternions.shape[0])
+        lines = [
+            f"# Style comparison against `{self.reference_name}`",
+            "",
+            f"Reference: {ref_frames} frames at {1.0 / float(self.reference.frame_time):.4g} fps. Method: "
+            f"`{describe_method(self.method)}`; basis of {self.basis.n_components_} "
+            f"eigenpostures (explained variance {self._explained_variance():.1%}).",
+            "",
+            "## Timing",
+            "",
+            "Duration ratio = take / reference. Tempo = seconds of the take per reference second along the "
+            "alignment (smoothed); > 1 where the take is slower. Longest run = most consecutive holds or "
+            "skips.",
+            "",
+            "| " + " | ".join(title for title, _ in _ROW_COLUMNS) + " |",
+            "|" + "|".join("---" if key == "take" else "---:" for _, key in _ROW_COLUMNS) + "|",
+        ]
+        for row in rows:
+            lines.append("| " + " | ".join(_format_cell(key, row[key]) for _, key in _ROW_COLUMNS) + " |")
+        lines += [
+            "",
+            "## Which body parts carry the style",
+            "",
+            "Residual energy after alignment (mean squared weighted-feature difference per frame between the "
+            "warped take and the reference) and each substructure's share of it.",
+            "",
+            "| take | residual energy | " + " | ".join(SUBSTRUCTURES) + " |",
+            "|---|---:|" + "---:|" * len(SUBSTRUCTURES),
+        ]
+        for row in rows:
+            shares = " | ".join(f"{row['residual_shares'][g]:.1%}" for g in SUBSTRUCTURES)
+            lines.append(f"| {row['take']} | {row['residual_energy']:.4g} | {shares} |")
+        return "\n".join(lines) + "\n"
+
+    def plot(self, path: str | os.PathLike[str] | None = None) -> Any:
+        """Tempo curves of every take on the reference timeline (:func:`stylewarp.plots.plot_tempo`)."""
+        from stylewarp.plots import plot_tempo
+
+        return plot_tempo(self, path=path)
+
+    def __repr__(self) -> str:
+        """A one-line summary."""
+        return (
+            f"StyleComparison({self.reference_name!r}, {len(self.alignments)} takes, "
+            f"method={self.method.name!r})"
+        )

@@ -1,0 +1,683 @@
+//! The method objects `stylewarp.Dtw`, `stylewarp.FastDtw` and `stylewarp.Adaptive`: frozen wrappers of the
+//! core parameter types ([`crate::method`]), validated once when built. Every argument defaults to `None`,
+//! which means the core type's `Default`, so the defaults are written in one place only (the Rust `Default`
+//! impls). Each object has a `repr`, equality, `to_dict`/`from_dict` and `align(x, y)`.
+
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString, PyType};
+
+use super::args::{
+    opt_choice, opt_count, opt_real, series, short_repr, slope_mode, slope_mode_name,
+    to_alignment, SLOPE_MODES,
+};
+use crate::method::{DtwParams, DtwRule, FastDtwParams, Method};
+use crate::multilevel::{AdaptiveParams, Schedule};
+use crate::{SlopeMode, StylewarpError};
+
+/// Exact windowed DTW (`stylewarp.Dtw`): classic by default, or with a band, an exact run limit or a slope
+/// weight.
+#[pyclass(frozen, eq, module = "stylewarp", name = "Dtw")]
+#[derive(Clone, PartialEq)]
+pub(crate) struct PyDtw(pub(crate) DtwParams);
+
+/// FastDTW (`stylewarp.FastDtw`) with a search radius.
+#[pyclass(frozen, eq, module = "stylewarp", name = "FastDtw")]
+#[derive(Clone, PartialEq)]
+pub(crate) struct PyFastDtw(pub(crate) FastDtwParams);
+
+/// Adaptive DTW (`stylewarp.Adaptive`): the multi-level recursion with a per-level step rule and style
+/// compensation.
+#[pyclass(frozen, eq, module = "stylewarp", name = "Adaptive")]
+#[derive(Clone, PartialEq)]
+pub(crate) struct PyAdaptive(pub(crate) AdaptiveParams);
+
+/// The parameters of `Dtw`, as `to_dict` names them.
+const DTW_PARAMETERS: &[&str] = &["band", "max_run", "slope_weight", "slope_weight_mode"];
+/// The parameters of `FastDtw`.
+const FASTDTW_PARAMETERS: &[&str] = &["radius"];
+/// The parameters of `Adaptive` with the runs schedule.
+const ADAPTIVE_PARAMETERS: &[&str] = &[
+    "schedule",
+    "radius",
+    "max_run",
+    "compensation_passes",
+    "compensation_sigma",
+];
+/// The parameters of `Adaptive.paper()`.
+const ADAPTIVE_PAPER_PARAMETERS: &[&str] = &[
+    "schedule",
+    "radius",
+    "k0",
+    "increment",
+    "mode",
+    "compensation_passes",
+    "compensation_sigma",
+];
+
+/// Aligns `x` and `y` (any array-likes) with `method`, the GIL released; a `stylewarp.Alignment`.
+fn align_with<'py>(
+    method: &Method,
+    x: &Bound<'py, PyAny>,
+    y: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let py = x.py();
+    let (xs, ys) = (series(x, "x")?, series(y, "y")?);
+    let (xv, yv) = (xs.as_array(), ys.as_array());
+    let alignment = py.detach(|| method.align(xv, yv))?;
+    to_alignment(py, alignment)
+}
+
+/// The keys of `data` other than `"method"`, refusing those not in `allowed` and a `"method"` other than
+/// `name`.
+fn check_keys(data: &Bound<'_, PyDict>, name: &str, allowed: &[&str]) -> PyResult<()> {
+    for (key, value) in data.iter() {
+        let key: String = key.extract().map_err(|_| StylewarpError::InvalidParameter {
+            name: "from_dict",
+            reason: format!("keys must be strings, got {}", short_repr(&key)),
+        })?;
+        if key == "method" {
+            let given: Option<String> = value.extract().ok();
+            if given.as_deref() != Some(name) {
+                return Err(StylewarpError::InvalidParameter {
+                    name: "method",
+                    reason: format!("this dict describes {}, not {name:?}", short_repr(&value)),
+                }
+                .into());
+            }
+        } else if !allowed.contains(&key.as_str()) {
+            return Err(StylewarpError::InvalidParameter {
+                name: "from_dict",
+                reason: format!(
+                    "method {name:?} has no parameter {key:?}; it takes {}",
+                    allowed.join(", ")
+                ),
+            }
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// `data[key]`, or `None` when absent.
+fn item<'py>(data: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+    data.get_item(key)
+}
+
+impl PyDtw {
+    fn build(
+        band: Option<&Bound<'_, PyAny>>,
+        max_run: Option<&Bound<'_, PyAny>>,
+        slope_weight: Option<&Bound<'_, PyAny>>,
+        slope_weight_mode: Option<&Bound<'_, PyAny>>,
+    ) -> Result<Self, StylewarpError> {
+        let mut params = DtwParams::default();
+        params.band = opt_count(band, "band")?;
+        let max_run = opt_count(max_run, "max_run")?;
+        let k = opt_real(slope_weight, "slope_weight")?;
+        let mode = opt_choice(slope_weight_mode, "slope_weight_mode", SLOPE_MODES)?;
+        params.rule = match (max_run, k, mode) {
+            (Some(_), Some(_), _) => {
+                return Err(StylewarpError::InvalidParameter {
+                    name: "max_run",
+                    reason: "max_run and slope_weight are exclusive; give one of them".into(),
+                })
+            }
+            (_, None, Some(_)) => {
+                return Err(StylewarpError::InvalidParameter {
+                    name: "slope_weight_mode",
+                    reason: "applies only together with slope_weight".into(),
+                })
+            }
+            (Some(l), None, None) => DtwRule::MaxRun(l),
+            (None, Some(k), mode) => DtwRule::SlopeWeight {
+                k,
+                mode: mode.map(slope_mode).unwrap_or(SlopeMode::Local),
+            },
+            (None, None, None) => params.rule,
+        };
+        params.validate()?;
+        Ok(PyDtw(params))
+    }
+}
+
+#[pymethods]
+impl PyDtw {
+    /// `Dtw(*, band=None, max_run=None, slope_weight=None, slope_weight_mode=None)`: exact DTW over the full
+    /// matrix (or a slanted band of half-width `band` frames) with the classic symmetric step rule, at most
+    /// `max_run` consecutive holds or skips (solved exactly), or non-diagonal steps weighted by
+    /// `slope_weight` ≥ 1 in `slope_weight_mode` `"local"` (the default, `min(g↘ + d, g↓ + k·d, g→ + k·d)`)
+    /// or `"accumulated"` (the paper's formula `d + min(g↘, k·g↓, k·g→)`). `max_run` and `slope_weight`
+    /// are exclusive.
+    #[new]
+    #[pyo3(signature = (*, band=None, max_run=None, slope_weight=None, slope_weight_mode=None))]
+    fn new(
+        band: Option<&Bound<'_, PyAny>>,
+        max_run: Option<&Bound<'_, PyAny>>,
+        slope_weight: Option<&Bound<'_, PyAny>>,
+        slope_weight_mode: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        Ok(Self::build(band, max_run, slope_weight, slope_weight_mode)?)
+    }
+
+    /// The names of the parameters (the keys of `to_dict` besides `"method"`).
+    #[classattr]
+    fn parameters() -> Vec<&'static str> {
+        DTW_PARAMETERS.to_vec()
+    }
+
+    /// `"dtw"`.
+    #[getter]
+    fn name(&self) -> &'static str {
+        "dtw"
+    }
+
+    /// Half-width of the slanted band in frames, or `None` for the full matrix.
+    #[getter]
+    fn band(&self) -> Option<usize> {
+        self.0.band
+    }
+
+    /// The run limit, or `None`.
+    #[getter]
+    fn max_run(&self) -> Option<usize> {
+        match self.0.rule {
+            DtwRule::MaxRun(l) => Some(l),
+            _ => None,
+        }
+    }
+
+    /// The slope weight `k`, or `None`.
+    #[getter]
+    fn slope_weight(&self) -> Option<f64> {
+        match self.0.rule {
+            DtwRule::SlopeWeight { k, .. } => Some(k),
+            _ => None,
+        }
+    }
+
+    /// `"local"` or `"accumulated"` with a slope weight, else `None`.
+    #[getter]
+    fn slope_weight_mode(&self) -> Option<&'static str> {
+        match self.0.rule {
+            DtwRule::SlopeWeight { mode, .. } => Some(slope_mode_name(mode)),
+            _ => None,
+        }
+    }
+
+    /// The parameters as a dict of plain values (``"method": "dtw"`` plus the parameters that are set).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("method", "dtw")?;
+        d.set_item("band", self.0.band)?;
+        d.set_item("max_run", self.max_run())?;
+        d.set_item("slope_weight", self.slope_weight())?;
+        d.set_item("slope_weight_mode", self.slope_weight_mode())?;
+        Ok(d)
+    }
+
+    /// The method that :meth:`to_dict` describes.
+    #[classmethod]
+    fn from_dict(_cls: &Bound<'_, PyType>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        check_keys(data, "dtw", DTW_PARAMETERS)?;
+        Ok(Self::build(
+            item(data, "band")?.as_ref(),
+            item(data, "max_run")?.as_ref(),
+            item(data, "slope_weight")?.as_ref(),
+            item(data, "slope_weight_mode")?.as_ref(),
+        )?)
+    }
+
+    /// Aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`. The GIL is released while it runs.
+    fn align<'py>(
+        &self,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        align_with(&Method::Dtw(self.0), x, y)
+    }
+
+    fn __repr__(&self) -> String {
+        let mut parts = Vec::new();
+        if let Some(b) = self.0.band {
+            parts.push(format!("band={b}"));
+        }
+        match self.0.rule {
+            DtwRule::Symmetric => {}
+            DtwRule::MaxRun(l) => parts.push(format!("max_run={l}")),
+            DtwRule::SlopeWeight { k, mode } => {
+                parts.push(format!("slope_weight={}", float_repr(k)));
+                parts.push(format!("slope_weight_mode='{}'", slope_mode_name(mode)));
+            }
+        }
+        format!("Dtw({})", parts.join(", "))
+    }
+}
+
+/// A float as Python prints it (`8.0`, not `8`).
+fn float_repr(v: f64) -> String {
+    if v.is_finite() && v == v.trunc() && v.abs() < 1e16 {
+        format!("{v:.1}")
+    } else {
+        format!("{v}")
+    }
+}
+
+impl PyFastDtw {
+    fn build(radius: Option<&Bound<'_, PyAny>>) -> Result<Self, StylewarpError> {
+        let mut params = FastDtwParams::default();
+        if let Some(r) = opt_count(radius, "radius")? {
+            params.radius = r;
+        }
+        Ok(PyFastDtw(params))
+    }
+}
+
+#[pymethods]
+impl PyFastDtw {
+    /// `FastDtw(*, radius=None)`: FastDTW (Salvador & Chan) as their reference code does it (pairs averaged,
+    /// odd tails kept, Euclidean distances), searching `radius` cells around the projected path at every
+    /// level; `None` gives the default radius (1).
+    #[new]
+    #[pyo3(signature = (*, radius=None))]
+    fn new(radius: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        Ok(Self::build(radius)?)
+    }
+
+    /// The names of the parameters (the keys of `to_dict` besides `"method"`).
+    #[classattr]
+    fn parameters() -> Vec<&'static str> {
+        FASTDTW_PARAMETERS.to_vec()
+    }
+
+    /// `"fastdtw"`.
+    #[getter]
+    fn name(&self) -> &'static str {
+        "fastdtw"
+    }
+
+    /// The search radius.
+    #[getter]
+    fn radius(&self) -> usize {
+        self.0.radius
+    }
+
+    /// The parameters as a dict (``"method": "fastdtw"``, ``"radius"``).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("method", "fastdtw")?;
+        d.set_item("radius", self.0.radius)?;
+        Ok(d)
+    }
+
+    /// The method that :meth:`to_dict` describes.
+    #[classmethod]
+    fn from_dict(_cls: &Bound<'_, PyType>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        check_keys(data, "fastdtw", FASTDTW_PARAMETERS)?;
+        Ok(Self::build(item(data, "radius")?.as_ref())?)
+    }
+
+    /// Aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`. The GIL is released while it runs.
+    fn align<'py>(
+        &self,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        align_with(&Method::FastDtw(self.0), x, y)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("FastDtw(radius={})", self.0.radius)
+    }
+}
+
+/// The parameters the two Adaptive schedules share.
+struct AdaptiveCommon<'a, 'py> {
+    radius: Option<&'a Bound<'py, PyAny>>,
+    compensation_passes: Option<&'a Bound<'py, PyAny>>,
+    compensation_sigma: Option<&'a Bound<'py, PyAny>>,
+}
+
+impl AdaptiveCommon<'_, '_> {
+    /// The default parameters with `schedule` and the given common ones, validated.
+    fn params(&self, schedule: Schedule) -> Result<PyAdaptive, StylewarpError> {
+        let mut params = AdaptiveParams::default().schedule(schedule);
+        if let Some(r) = opt_count(self.radius, "radius")? {
+            params.radius = r;
+        }
+        if let Some(p) = opt_count(self.compensation_passes, "compensation_passes")? {
+            params.compensation_passes = p;
+        }
+        if let Some(s) = opt_real(self.compensation_sigma, "compensation_sigma")? {
+            params.compensation_sigma = s;
+        }
+        params.validate()?;
+        Ok(PyAdaptive(params))
+    }
+}
+
+/// The paper schedule from its optional arguments, defaults from [`Schedule::paper`].
+fn paper_schedule(
+    k0: Option<&Bound<'_, PyAny>>,
+    increment: Option<&Bound<'_, PyAny>>,
+    mode: Option<&Bound<'_, PyAny>>,
+) -> Result<Schedule, StylewarpError> {
+    let Schedule::PaperSlopeWeight {
+        k0: default_k0,
+        increment: default_increment,
+        mode: default_mode,
+    } = Schedule::paper()
+    else {
+        unreachable!("Schedule::paper() is the paper schedule")
+    };
+    Ok(Schedule::PaperSlopeWeight {
+        k0: opt_real(k0, "k0")?.unwrap_or(default_k0),
+        increment: opt_real(increment, "increment")?.unwrap_or(default_increment),
+        mode: opt_choice(mode, "mode", SLOPE_MODES)?
+            .map(slope_mode)
+            .unwrap_or(default_mode),
+    })
+}
+
+/// The runs schedule from its optional `max_run`, default from [`AdaptiveParams::default`].
+fn runs_schedule(max_run: Option<&Bound<'_, PyAny>>) -> Result<Schedule, StylewarpError> {
+    Ok(match opt_count(max_run, "max_run")? {
+        Some(l) => Schedule::runs(l),
+        None => AdaptiveParams::default().schedule,
+    })
+}
+
+#[pymethods]
+impl PyAdaptive {
+    /// `Adaptive(*, radius=None, max_run=None, compensation_passes=None, compensation_sigma=None)`: the
+    /// default schedule. Classic DTW at the coarsest level; at each finer level the exact run-limited rule,
+    /// at most `max_run` consecutive holds or skips wherever the coarse path's local slope allows it (the
+    /// limits grow only where the local tempo ratio exceeds `max_run + 1`); the window grows by `radius` per
+    /// level. Then `compensation_passes` style-compensation passes: a per-feature gain and a slow offset
+    /// (Gaussian of `compensation_sigma` frames) between the takes are removed along the path and the finest
+    /// level is refined again. `None` keeps a parameter's default (see `repr(Adaptive())`).
+    #[new]
+    #[pyo3(signature = (*, radius=None, max_run=None, compensation_passes=None, compensation_sigma=None))]
+    fn new(
+        radius: Option<&Bound<'_, PyAny>>,
+        max_run: Option<&Bound<'_, PyAny>>,
+        compensation_passes: Option<&Bound<'_, PyAny>>,
+        compensation_sigma: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let common = AdaptiveCommon {
+            radius,
+            compensation_passes,
+            compensation_sigma,
+        };
+        Ok(common.params(runs_schedule(max_run)?)?)
+    }
+
+    /// `Adaptive.paper(*, k0=None, increment=None, mode=None, radius=None, compensation_passes=None,
+    /// compensation_sigma=None)`: the paper's literal schedule, slope weight `k0` (default 1) at the coarsest
+    /// level and `increment` (default 1) more at each finer one, in `mode` (default `"accumulated"`, the
+    /// paper's formula; the weight compounds along a run, which pins the path to the diagonal).
+    #[staticmethod]
+    #[pyo3(signature = (*, k0=None, increment=None, mode=None, radius=None, compensation_passes=None,
+        compensation_sigma=None))]
+    fn paper(
+        k0: Option<&Bound<'_, PyAny>>,
+        increment: Option<&Bound<'_, PyAny>>,
+        mode: Option<&Bound<'_, PyAny>>,
+        radius: Option<&Bound<'_, PyAny>>,
+        compensation_passes: Option<&Bound<'_, PyAny>>,
+        compensation_sigma: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let common = AdaptiveCommon {
+            radius,
+            compensation_passes,
+            compensation_sigma,
+        };
+        Ok(common.params(paper_schedule(k0, increment, mode)?)?)
+    }
+
+    /// The names of the parameters of either schedule (the keys `to_dict` may hold besides `"method"`).
+    #[classattr]
+    fn parameters() -> Vec<&'static str> {
+        let mut all = ADAPTIVE_PARAMETERS.to_vec();
+        all.extend(ADAPTIVE_PAPER_PARAMETERS.iter().filter(|p| !ADAPTIVE_PARAMETERS.contains(p)));
+        all
+    }
+
+    /// `"adaptive"`.
+    #[getter]
+    fn name(&self) -> &'static str {
+        "adaptive"
+    }
+
+    /// `"runs"` (the default schedule) or `"paper"`.
+    #[getter]
+    fn schedule(&self) -> &'static str {
+        match self.0.schedule {
+            Schedule::SlopeAdaptiveRuns { .. } => "runs",
+            Schedule::PaperSlopeWeight { .. } => "paper",
+        }
+    }
+
+    /// Window growth per level.
+    #[getter]
+    fn radius(&self) -> usize {
+        self.0.radius
+    }
+
+    /// The run limit of the runs schedule (`None` for the paper schedule).
+    #[getter]
+    fn max_run(&self) -> Option<usize> {
+        match self.0.schedule {
+            Schedule::SlopeAdaptiveRuns { max_run } => Some(max_run),
+            Schedule::PaperSlopeWeight { .. } => None,
+        }
+    }
+
+    /// The paper schedule's coarsest weight (`None` for the runs schedule).
+    #[getter]
+    fn k0(&self) -> Option<f64> {
+        match self.0.schedule {
+            Schedule::PaperSlopeWeight { k0, .. } => Some(k0),
+            Schedule::SlopeAdaptiveRuns { .. } => None,
+        }
+    }
+
+    /// The paper schedule's weight increment per level (`None` for the runs schedule).
+    #[getter]
+    fn increment(&self) -> Option<f64> {
+        match self.0.schedule {
+            Schedule::PaperSlopeWeight { increment, .. } => Some(increment),
+            Schedule::SlopeAdaptiveRuns { .. } => None,
+        }
+    }
+
+    /// The paper schedule's slope mode (`None` for the runs schedule).
+    #[getter]
+    fn mode(&self) -> Option<&'static str> {
+        match self.0.schedule {
+            Schedule::PaperSlopeWeight { mode, .. } => Some(slope_mode_name(mode)),
+            Schedule::SlopeAdaptiveRuns { .. } => None,
+        }
+    }
+
+    /// Style-compensation passes (0: none).
+    #[getter]
+    fn compensation_passes(&self) -> usize {
+        self.0.compensation_passes
+    }
+
+    /// Width in frames of the compensation's slow offset.
+    #[getter]
+    fn compensation_sigma(&self) -> f64 {
+        self.0.compensation_sigma
+    }
+
+    /// The parameters as a dict (``"method": "adaptive"``, ``"schedule"`` and that schedule's parameters).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("method", "adaptive")?;
+        d.set_item("schedule", self.schedule())?;
+        d.set_item("radius", self.0.radius)?;
+        match self.0.schedule {
+            Schedule::SlopeAdaptiveRuns { max_run } => d.set_item("max_run", max_run)?,
+            Schedule::PaperSlopeWeight {
+                k0,
+                increment,
+                mode,
+            } => {
+                d.set_item("k0", k0)?;
+                d.set_item("increment", increment)?;
+                d.set_item("mode", slope_mode_name(mode))?;
+            }
+        }
+        d.set_item("compensation_passes", self.0.compensation_passes)?;
+        d.set_item("compensation_sigma", self.0.compensation_sigma)?;
+        Ok(d)
+    }
+
+    /// The method that :meth:`to_dict` describes.
+    #[classmethod]
+    fn from_dict(_cls: &Bound<'_, PyType>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let schedule = opt_choice(
+            item(data, "schedule")?.as_ref(),
+            "schedule",
+            &["runs", "paper"],
+        )?;
+        let common = (
+            item(data, "radius")?,
+            item(data, "compensation_passes")?,
+            item(data, "compensation_sigma")?,
+        );
+        let common_args = AdaptiveCommon {
+            radius: common.0.as_ref(),
+            compensation_passes: common.1.as_ref(),
+            compensation_sigma: common.2.as_ref(),
+        };
+        if schedule == Some("paper") {
+            check_keys(data, "adaptive", ADAPTIVE_PAPER_PARAMETERS)?;
+            let schedule = paper_schedule(
+                item(data, "k0")?.as_ref(),
+                item(data, "increment")?.as_ref(),
+                item(data, "mode")?.as_ref(),
+            )?;
+            Ok(common_args.params(schedule)?)
+        } else {
+            check_keys(data, "adaptive", ADAPTIVE_PARAMETERS)?;
+            let schedule = runs_schedule(item(data, "max_run")?.as_ref())?;
+            Ok(common_args.params(schedule)?)
+        }
+    }
+
+    /// Aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`. The GIL is released while it runs.
+    fn align<'py>(
+        &self,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        align_with(&Method::Adaptive(self.0), x, y)
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.0;
+        let common = format!(
+            "radius={}, compensation_passes={}, compensation_sigma={}",
+            p.radius,
+            p.compensation_passes,
+            float_repr(p.compensation_sigma)
+        );
+        match p.schedule {
+            Schedule::SlopeAdaptiveRuns { max_run } => {
+                format!("Adaptive(max_run={max_run}, {common})")
+            }
+            Schedule::PaperSlopeWeight {
+                k0,
+                increment,
+                mode,
+            } => format!(
+                "Adaptive.paper(k0={}, increment={}, mode='{}', {common})",
+                float_repr(k0),
+                float_repr(increment),
+                slope_mode_name(mode)
+            ),
+        }
+    }
+}
+
+/// The core method of a method object or a method name (`"adaptive"`, `"fastdtw"`, `"dtw"`, each with its
+/// defaults).
+pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
+    if let Ok(m) = value.cast::<PyDtw>() {
+        return Ok(Method::Dtw(m.get().0));
+    }
+    if let Ok(m) = value.cast::<PyFastDtw>() {
+        return Ok(Method::FastDtw(m.get().0));
+    }
+    if let Ok(m) = value.cast::<PyAdaptive>() {
+        return Ok(Method::Adaptive(m.get().0));
+    }
+    if let Ok(name) = value.cast::<PyString>() {
+        return Ok(Method::named(&name.to_cow()?)?);
+    }
+    Err(StylewarpError::InvalidParameter {
+        name: "method",
+        reason: format!(
+            "must be a method object (stylewarp.Adaptive(), stylewarp.FastDtw(), stylewarp.Dtw()) or one of \
+             \"adaptive\", \"fastdtw\", \"dtw\"; got {}",
+            short_repr(value)
+        ),
+    }
+    .into())
+}
+
+/// The method object of a core method.
+pub(crate) fn method_object<'py>(py: Python<'py>, method: Method) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match method {
+        Method::Dtw(p) => Bound::new(py, PyDtw(p))?.into_any(),
+        Method::FastDtw(p) => Bound::new(py, PyFastDtw(p))?.into_any(),
+        Method::Adaptive(p) => Bound::new(py, PyAdaptive(p))?.into_any(),
+    })
+}
+
+/// `as_method(value)`: the method object of a method object (itself) or of a method name (its defaults).
+#[pyfunction]
+fn as_method<'py>(value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    if value.cast::<PyString>().is_err() && extract_method(value).is_ok() {
+        return Ok(value.clone());
+    }
+    method_object(value.py(), extract_method(value)?)
+}
+
+/// `method_from_dict(data)`: the method object that `data` (a method's `to_dict()`) describes.
+#[pyfunction]
+fn method_from_dict<'py>(data: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny>> {
+    let py = data.py();
+    let name: Option<String> = data
+        .get_item("method")?
+        .and_then(|v| v.extract::<String>().ok());
+    let class = match name.as_deref() {
+        Some("dtw") => py.get_type::<PyDtw>(),
+        Some("fastdtw") => py.get_type::<PyFastDtw>(),
+        Some("adaptive") => py.get_type::<PyAdaptive>(),
+        _ => {
+            return Err(StylewarpError::InvalidParameter {
+                name: "method",
+                reason: format!(
+                    "a method dict names its method as \"adaptive\", \"fastdtw\" or \"dtw\" under the key \
+                     \"method\"; got {}",
+                    short_repr(data.as_any())
+                ),
+            }
+            .into())
+        }
+    };
+    class.call_method1("from_dict", (data,))
+}
+
+/// Adds the method classes and functions to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyDtw>()?;
+    m.add_class::<PyFastDtw>()?;
+    m.add_class::<PyAdaptive>()?;
+    m.add_function(wrap_pyfunction!(as_method, m)?)?;
+    m.add_function(wrap_pyfunction!(method_from_dict, m)?)?;
+    Ok(())
+}

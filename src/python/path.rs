@@ -1,0 +1,70 @@
+//! Bindings of [`crate::path`]: `_core.time_map(path, n, m)` and `_core.path_statistics(path)`.
+
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::path::{time_map as core_time_map, validate_path, PathStatistics};
+use crate::StylewarpError;
+
+/// A `(K, 2)` integer path as cells, refusing other shapes and negative indices.
+fn cells(path: &PyReadonlyArray2<'_, i64>) -> Result<Vec<(usize, usize)>, StylewarpError> {
+    let view = path.as_array();
+    if view.ncols() != 2 {
+        return Err(StylewarpError::InvalidParameter {
+            name: "path",
+            reason: format!("a warping path has shape (K, 2); got {:?}", view.shape()),
+        });
+    }
+    view.rows()
+        .into_iter()
+        .enumerate()
+        .map(|(k, row)| match (usize::try_from(row[0]), usize::try_from(row[1])) {
+            (Ok(i), Ok(j)) => Ok((i, j)),
+            _ => Err(StylewarpError::InvalidParameter {
+                name: "path",
+                reason: format!("cell {k} = ({}, {}) has a negative index", row[0], row[1]),
+            }),
+        })
+        .collect()
+}
+
+/// The time map of a path of an `n × m` problem: `(n,)` fractional frames of the second series.
+#[pyfunction]
+fn time_map<'py>(
+    py: Python<'py>,
+    path: PyReadonlyArray2<'py, i64>,
+    n: usize,
+    m: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let cells = cells(&path)?;
+    Ok(core_time_map(&cells, n, m)?.into_pyarray(py))
+}
+
+/// The step counts and longest holds and skips of a path (validated against its own last cell), as a dict.
+#[pyfunction]
+fn path_statistics<'py>(
+    py: Python<'py>,
+    path: PyReadonlyArray2<'py, i64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cells = cells(&path)?;
+    let (n, m) = cells.last().map(|&(i, j)| (i + 1, j + 1)).unwrap_or((0, 0));
+    validate_path(&cells, n, m)?;
+    let s = PathStatistics::of(&cells);
+    let d = PyDict::new(py);
+    d.set_item("n_steps", s.n_steps)?;
+    d.set_item("diagonal_steps", s.diagonal_steps)?;
+    d.set_item("vertical_steps", s.vertical_steps)?;
+    d.set_item("horizontal_steps", s.horizontal_steps)?;
+    d.set_item("longest_hold", s.longest_hold)?;
+    d.set_item("longest_skip", s.longest_skip)?;
+    d.set_item("longest_run", s.longest_run())?;
+    d.set_item("non_diagonal_share", s.non_diagonal_share())?;
+    Ok(d)
+}
+
+/// Adds the path functions to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(time_map, m)?)?;
+    m.add_function(wrap_pyfunction!(path_statistics, m)?)
+}
