@@ -1,4 +1,4 @@
-"""Speed of the multi-level aligners, as same-run ratios (DESIGN.md "Performance", issue 5 section 4).
+"""Speed of the multi-level aligners, as same-run ratios (the README's speed tables).
 
 Run: ``python benches/bench_multilevel.py`` (after ``maturin develop --release``). Series: smooth random 4-D
 signals; the second of each pair is a known warp of the first (local speed 0.6–1.6), scaled by 1.25, plus

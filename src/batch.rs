@@ -84,7 +84,12 @@ mod tests {
                 );
             }
         }
-        assert!(align_batch(&pairs, &Method::FastDtw(FastDtwParams { radius: 1 }), Some(0)).is_err());
+        assert!(align_batch(
+            &pairs,
+            &Method::FastDtw(FastDtwParams { radius: 1 }),
+            Some(0)
+        )
+        .is_err());
     }
 
     #[test]

@@ -15,15 +15,15 @@ pub mod error;
 pub mod euler;
 pub mod linearize;
 pub mod method;
-pub mod path;
 pub mod multilevel;
+pub mod path;
 pub mod table;
 pub mod window;
 
 pub use batch::align_batch;
-pub use method::{DtwParams, DtwRule, FastDtwParams, Method};
 pub use dtw::{dtw, dtw_band, dtw_full, Alignment, RunLimits, SlopeMode, StepRule};
 pub use error::{Result, StylewarpError};
+pub use method::{DtwParams, DtwRule, FastDtwParams, Method};
 pub use multilevel::{adaptive_dtw, fastdtw, AdaptiveParams, Schedule};
 pub use window::Window;
 

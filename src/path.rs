@@ -18,7 +18,9 @@ pub fn validate_path(path: &[(usize, usize)], n: usize, m: usize) -> Result<()> 
         return Err(bad("a warping path holds at least one cell".to_string()));
     };
     if first != (0, 0) {
-        return Err(bad(format!("a warping path starts at (0, 0); this one starts at {first:?}")));
+        return Err(bad(format!(
+            "a warping path starts at (0, 0); this one starts at {first:?}"
+        )));
     }
     for (k, pair) in path.windows(2).enumerate() {
         let (a, b) = (pair[0], pair[1]);
@@ -132,7 +134,11 @@ pub fn time_map(path: &[(usize, usize)], n: usize, m: usize) -> Result<Vec<f64>>
         sums[i] += j as f64;
         counts[i] += 1;
     }
-    let mean_j: Vec<f64> = sums.iter().zip(&counts).map(|(s, &c)| s / c as f64).collect();
+    let mean_j: Vec<f64> = sums
+        .iter()
+        .zip(&counts)
+        .map(|(s, &c)| s / c as f64)
+        .collect();
     // Anchors: one per maximal run of equal mean_j, at the run's centre.
     let mut anchors: Vec<(f64, f64)> = Vec::new();
     let mut start = 0;
@@ -169,7 +175,10 @@ mod tests {
     #[test]
     fn a_diagonal_path_maps_every_frame_to_itself() {
         let path: Vec<_> = (0..5).map(|i| (i, i)).collect();
-        assert_eq!(time_map(&path, 5, 5).unwrap(), vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(
+            time_map(&path, 5, 5).unwrap(),
+            vec![0.0, 1.0, 2.0, 3.0, 4.0]
+        );
         let s = PathStatistics::of(&path);
         assert_eq!((s.n_steps, s.diagonal_steps, s.longest_run()), (4, 4, 0));
     }

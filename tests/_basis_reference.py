@@ -1,4 +1,4 @@
-"""Independent references for the basis tests: the real takes used, and the DESIGN.md linearization
+"""Independent references for the basis tests: the real takes used, and the specified linearization
 (Markley mean + Karcher iterations, rotation-vector features) and rotation angles in scipy."""
 
 from __future__ import annotations

@@ -23,11 +23,11 @@ from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
-from stylewarp.motion import Motion
-from stylewarp.warp import warp_motion
 from stylewarp.linearization import linearize
+from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
 from stylewarp.results import MotionAlignment, StyleComparison
+from stylewarp.warp import warp_motion
 
 __all__ = [
     "Adaptive",

@@ -1,7 +1,12 @@
-"""Type stubs of the Rust extension module `stylewarp._core`."""
+"""Type stubs of the Rust extension module `stylewarp._core` (its classes and errors are re-exported by
+`stylewarp`, whose module they name)."""
+
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from stylewarp._alignment import Alignment
 
 __version__: str
 
@@ -9,7 +14,7 @@ class StylewarpError(ValueError):
     """Base class of stylewarp's errors."""
 
 class InvalidInputError(StylewarpError):
-    """Empty, non-finite, wrongly shaped or out-of-range input."""
+    """Empty, non-finite, wrongly typed or shaped input, or a parameter out of range."""
 
 class InfeasibleAlignmentError(StylewarpError):
     """The window or step rule admits no warping path."""
@@ -17,20 +22,108 @@ class InfeasibleAlignmentError(StylewarpError):
 class NotConvergedError(StylewarpError):
     """An iterative estimate (e.g. a joint's Karcher mean rotation) did not converge."""
 
+class MalformedFileError(StylewarpError):
+    """A motion file (BVH, npz) does not follow its format; the message names the line and the problem."""
+
+def _sample_errors() -> list[tuple[str, StylewarpError]]:
+    """One exception per core error variant, by variant name (for the mapping test)."""
+
+class Dtw:
+    """Exact windowed DTW: classic, banded, run-limited (exact) or slope-weighted."""
+
+    parameters: ClassVar[list[str]]
+    def __init__(
+        self,
+        *,
+        band: int | None = None,
+        max_run: int | None = None,
+        slope_weight: float | None = None,
+        slope_weight_mode: str | None = None,
+    ) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def band(self) -> int | None: ...
+    @property
+    def max_run(self) -> int | None: ...
+    @property
+    def slope_weight(self) -> float | None: ...
+    @property
+    def slope_weight_mode(self) -> str | None: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Dtw: ...
+    def align(self, x: ArrayLike, y: ArrayLike) -> Alignment: ...
+
+class FastDtw:
+    """FastDTW with a search radius."""
+
+    parameters: ClassVar[list[str]]
+    def __init__(self, *, radius: int | None = None) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def radius(self) -> int: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> FastDtw: ...
+    def align(self, x: ArrayLike, y: ArrayLike) -> Alignment: ...
+
+class Adaptive:
+    """Adaptive DTW: multi-level, per-level step rule, style compensation."""
+
+    parameters: ClassVar[list[str]]
+    def __init__(
+        self,
+        *,
+        radius: int | None = None,
+        max_run: int | None = None,
+        compensation_passes: int | None = None,
+        compensation_sigma: float | None = None,
+    ) -> None: ...
+    @staticmethod
+    def paper(
+        *,
+        k0: float | None = None,
+        increment: float | None = None,
+        mode: str | None = None,
+        radius: int | None = None,
+        compensation_passes: int | None = None,
+        compensation_sigma: float | None = None,
+    ) -> Adaptive: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def schedule(self) -> str: ...
+    @property
+    def radius(self) -> int: ...
+    @property
+    def max_run(self) -> int | None: ...
+    @property
+    def k0(self) -> float | None: ...
+    @property
+    def increment(self) -> float | None: ...
+    @property
+    def mode(self) -> str | None: ...
+    @property
+    def compensation_passes(self) -> int: ...
+    @property
+    def compensation_sigma(self) -> float: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Adaptive: ...
+    def align(self, x: ArrayLike, y: ArrayLike) -> Alignment: ...
+
+def as_method(value: Dtw | FastDtw | Adaptive | str) -> Dtw | FastDtw | Adaptive:
+    """The method object of a method object (itself) or of a method name (with its defaults)."""
+
+def method_from_dict(data: dict[str, Any]) -> Dtw | FastDtw | Adaptive:
+    """The method object a method's ``to_dict()`` describes."""
+
 def linearize(
     q: ArrayLike, means: ArrayLike | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Rotation-vector features of joint rotations about each joint's mean rotation.
-
-    ``q``: (n_frames, n_joints, 4) unit quaternions, scalar last (x, y, z, w); signs do not matter, near-unit
-    quaternions (norm within 1e-3) are normalised. ``means``: optional (n_joints, 4) mean rotations (e.g. a
-    reference take's) so that several takes share one space; fitted on ``q`` when omitted (Markley's mean
-    refined by Karcher iterations to 1e-12 rad). Returns ``(features, means)``: features (n_frames,
-    3*n_joints), columns 3j..3j+2 = rotation vector of ``means[j]^-1 * q[:, j]`` (as scipy's
-    ``Rotation.as_rotvec``); means (n_joints, 4) with w >= 0. Raises ``InvalidInputError`` (a ValueError) on
-    NaN, non-unit quaternions (naming frame and joint) or wrong shapes; ``NotConvergedError`` if a mean
-    does not converge. The GIL is released.
-    """
+    """Rotation-vector features about each joint's mean rotation; use ``stylewarp.linearize``."""
 
 def delinearize(features: ArrayLike, means: ArrayLike) -> NDArray[np.float64]:
     """Quaternions (n_frames, n_joints, 4), scalar last, from ``linearize``'s features and means.
@@ -39,69 +132,31 @@ def delinearize(features: ArrayLike, means: ArrayLike) -> NDArray[np.float64]:
     each quaternion. Raises ``InvalidInputError`` on NaN or mismatched shapes. The GIL is released.
     """
 
-class MalformedFileError(StylewarpError):
-    """A motion file (BVH, npz) does not follow its format; the message names the line and the problem."""
-
 def parse_number_table(text: str, first_line: int, n_rows: int, n_cols: int) -> NDArray[np.float64]:
-    """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts.
-
-    ``first_line`` is the 1-based file line of the text's first line, used in ``MalformedFileError``
-    messages (truncated data, wrong frame count, non-numeric or non-finite values). The GIL is released.
-    """
+    """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts."""
 
 def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> NDArray[np.float64]:
-    """Quaternions (m, 4), scalar last, of intrinsic Euler angles (m, len(order)) in degrees.
+    """Quaternions (m, 4), scalar last, of intrinsic Euler angles (m, len(order)) in degrees."""
 
-    ``order`` is 1 to 3 upper-case axes, e.g. ``"ZXY"``, as scipy's ``Rotation.from_euler(order, angles,
-    degrees=True)``. The GIL is released.
-    """
-
-def dtw(
+def dtw_window(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
-    *,
-    band: int | None = None,
-    lo: NDArray[np.int64] | None = None,
-    hi: NDArray[np.int64] | None = None,
-    max_run: int | None = None,
-    slope_weight: float | None = None,
-    slope_weight_mode: str = "local",
-) -> tuple[NDArray[np.int64], float, float]:
-    """Windowed DTW of x (n, d) and y (m, d): (path (K, 2) int64, cost, distance). Use ``stylewarp.dtw``."""
-
-def fastdtw(
-    x: NDArray[np.float64], y: NDArray[np.float64], radius: int = 1
-) -> tuple[NDArray[np.int64], float, float]:
-    """FastDTW of x (n, d) and y (m, d): (path, cost, distance). Use ``stylewarp.fastdtw``."""
-
-def adaptive_dtw(
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    radius: int = 10,
-    schedule: str = "runs",
-    max_run: int = 2,
-    slope_weight: float = 1.0,
-    slope_increment: float = 1.0,
-    slope_weight_mode: str = "accumulated",
-    compensation_passes: int = 2,
-    compensation_sigma: float = 8.0,
-) -> tuple[NDArray[np.int64], float, float]:
-    """Adaptive DTW of x and y: (path, cost, distance). Use ``stylewarp.adaptive_dtw``."""
+    lo: NDArray[np.int64],
+    hi: NDArray[np.int64],
+    method: Dtw,
+) -> Alignment:
+    """DTW inside explicit per-row column ranges; use ``stylewarp.dtw(..., window=(lo, hi))``."""
 
 def align_batch(
     xs: list[NDArray[np.float64]],
     ys: list[NDArray[np.float64]],
-    method: str = "adaptive",
+    method: Dtw | FastDtw | Adaptive | str,
     threads: int | None = None,
-    *,
-    radius: int | None = None,
-    band: int | None = None,
-    schedule: str = "runs",
-    max_run: int | None = None,
-    slope_weight: float | None = None,
-    slope_increment: float = 1.0,
-    slope_weight_mode: str | None = None,
-    compensation_passes: int = 2,
-    compensation_sigma: float = 8.0,
-) -> list[tuple[NDArray[np.int64], float, float]]:
-    """Aligns every pair in parallel: a list of (path, cost, distance). Use ``stylewarp.align_batch``."""
+) -> list[Alignment]:
+    """Aligns every pair in parallel; use ``stylewarp.align_batch``."""
+
+def time_map(path: NDArray[np.int64], n: int, m: int) -> NDArray[np.float64]:
+    """The monotone time map of a warping path of an n × m problem."""
+
+def path_statistics(path: NDArray[np.int64]) -> dict[str, Any]:
+    """Step counts and longest holds and skips of a warping path."""

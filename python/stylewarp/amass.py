@@ -64,7 +64,7 @@ def read_amass(path: str | os.PathLike) -> Motion:
         rate_key = next((k for k in ("mocap_framerate", "mocap_frame_rate") if k in data.files), None)
         if rate_key is None:
             missing.append("mocap_framerate")
-        if missing:
+        if missing or rate_key is None:
             raise MalformedFileError(f"{os.fspath(path)}: not an AMASS SMPL-H file, missing {missing} "
                              f"(keys present: {sorted(data.files)})")
         poses, trans, rate = data["poses"], data["trans"], data[rate_key]

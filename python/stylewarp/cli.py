@@ -99,7 +99,8 @@ def _method(args: argparse.Namespace) -> Any:
     """The method object the options describe; an option the method does not take is a usage error."""
     from stylewarp import Adaptive, Dtw, FastDtw, StylewarpError, method_from_dict
 
-    parameters = {"adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}[args.method].parameters
+    classes: dict[str, Any] = {"adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}
+    parameters = classes[args.method].parameters
     given = {name: getattr(args, name) for name in _METHOD_OPTIONS if getattr(args, name) is not None}
     for name in given:
         if name not in parameters:

@@ -1,6 +1,6 @@
 """The `Motion` type: a skeleton plus per-frame local joint rotations (unit quaternions) and translations.
 
-Conventions (DESIGN.md): quaternions are float64, scalar last ``(x, y, z, w)``, shape
+Conventions: quaternions are float64, scalar last ``(x, y, z, w)``, shape
 ``(n_frames, n_joints, 4)``, local (parent-relative) rotations. Joints are the ROOT and JOINT entries of a BVH
 file in file order (End Sites are not joints; they are kept in ``end_sites`` for writing).
 
@@ -20,9 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from stylewarp.linearization import as_quaternion_array
-
 from stylewarp._core import InvalidInputError
+from stylewarp.linearization import as_quaternion_array
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
@@ -274,7 +273,7 @@ class Motion:
         ``"ZXY"`` ("" if it has no rotation channels)."""
         if isinstance(joint, str):
             index = self.joint_index(joint)
-        elif isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and -self.n_joints <= joint < self.n_joints:
+        elif isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and abs(joint + 0.5) < self.n_joints:
             index = int(joint)
         else:
             raise InvalidInputError(
@@ -295,7 +294,7 @@ class Motion:
     def __getitem__(self, frames: slice) -> Motion:
         """Frames `frames` (a slice, positive step) as a new Motion; a step multiplies ``frame_time``."""
         if not isinstance(frames, slice):
-            raise TypeError(f"a Motion is sliced by frames (motion[10:50]); got {type(frames).__name__}")
+            raise InvalidInputError(f"a Motion is sliced by frames (motion[10:50]); got {type(frames).__name__}")
         step = 1 if frames.step is None else frames.step
         if step <= 0:
             raise InvalidInputError(f"frame slices need a positive step; got {step}")

@@ -2,7 +2,7 @@
 //! quaternions are mapped to rotation vectors about that joint's mean rotation, giving a Euclidean
 //! `(n_frames, 3·n_joints)` feature matrix on which PCA and DTW work.
 //!
-//! Conventions (see DESIGN.md): quaternions are `(x, y, z, w)`, scalar last, shape `(n_frames, n_joints, 4)`
+//! Conventions: quaternions are `(x, y, z, w)`, scalar last, shape `(n_frames, n_joints, 4)`
 //! (the layout of glam's `DQuat` and of scipy's `Rotation.as_quat()`); features are joint-major, columns
 //! `3j..3j+3` holding the rotation vector (axis × full angle, as `Rotation.as_rotvec()`) of `μ_j⁻¹·q`, with `q`
 //! flipped so that `⟨μ_j, q⟩ ≥ 0`. Everything is independent of the signs of the input quaternions.

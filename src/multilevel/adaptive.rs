@@ -108,10 +108,9 @@ pub const MAX_COMPENSATION_SIGMA: f64 = 1e6;
 /// Parameters of [`adaptive_dtw`], built with chained setters from [`AdaptiveParams::default`].
 ///
 /// The defaults (radius 10, [`Schedule::SlopeAdaptiveRuns`] with `max_run = 2`, two compensation passes,
-/// `sigma = 8` frames) are the ones the known-warp evaluation chose (`benches/eval_known_warps.py`, table in
-/// the README): on 348 known-warp pairs of real takes the default's mean error is 0.55× classic DTW's
-/// (29.5 ms against 53.4), exact `max_run = 2` alone 0.91×, every run ≤ 2. A narrower compensation window
-/// (radius/2 or ¾·radius around the previous path) measured worse.
+/// `sigma = 8` frames) are the ones the known-warp evaluation chose (`benches/eval_known_warps.py`; the
+/// numbers are in the README's tables). A narrower compensation window (radius/2 or ¾·radius around the
+/// previous path) measured worse.
 ///
 /// ```
 /// use stylewarp::multilevel::{AdaptiveParams, Schedule};

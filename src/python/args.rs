@@ -24,7 +24,10 @@ pub(crate) fn opt_count(
     };
     let refuse = |why: &str| StylewarpError::InvalidParameter {
         name,
-        reason: format!("must be a non-negative whole number, got {} {why}", short_repr(value)),
+        reason: format!(
+            "must be a non-negative whole number, got {} {why}",
+            short_repr(value)
+        ),
     };
     if value.is_instance_of::<PyBool>() || value.is_instance_of::<PyFloat>() {
         return Err(refuse(""));
@@ -130,7 +133,7 @@ pub(crate) fn series<'py>(
         .import("stylewarp._arguments")?
         .getattr("as_series")?
         .call1((value, name))?;
-    Ok(converted.extract::<PyReadonlyArray2<'py, f64>>()?)
+    converted.extract::<PyReadonlyArray2<'py, f64>>()
 }
 
 /// The `(K, 2)` int64 path array of an alignment; column 0 indexes the first series.

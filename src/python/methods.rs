@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyType};
 
 use super::args::{
-    opt_choice, opt_count, opt_real, series, short_repr, slope_mode, slope_mode_name,
-    to_alignment, SLOPE_MODES,
+    opt_choice, opt_count, opt_real, series, short_repr, slope_mode, slope_mode_name, to_alignment,
+    SLOPE_MODES,
 };
 use crate::method::{DtwParams, DtwRule, FastDtwParams, Method};
 use crate::multilevel::{AdaptiveParams, Schedule};
@@ -71,10 +71,12 @@ fn align_with<'py>(
 /// `name`.
 fn check_keys(data: &Bound<'_, PyDict>, name: &str, allowed: &[&str]) -> PyResult<()> {
     for (key, value) in data.iter() {
-        let key: String = key.extract().map_err(|_| StylewarpError::InvalidParameter {
-            name: "from_dict",
-            reason: format!("keys must be strings, got {}", short_repr(&key)),
-        })?;
+        let key: String = key
+            .extract()
+            .map_err(|_| StylewarpError::InvalidParameter {
+                name: "from_dict",
+                reason: format!("keys must be strings, got {}", short_repr(&key)),
+            })?;
         if key == "method" {
             let given: Option<String> = value.extract().ok();
             if given.as_deref() != Some(name) {
@@ -110,8 +112,10 @@ impl PyDtw {
         slope_weight: Option<&Bound<'_, PyAny>>,
         slope_weight_mode: Option<&Bound<'_, PyAny>>,
     ) -> Result<Self, StylewarpError> {
-        let mut params = DtwParams::default();
-        params.band = opt_count(band, "band")?;
+        let mut params = DtwParams {
+            band: opt_count(band, "band")?,
+            ..Default::default()
+        };
         let max_run = opt_count(max_run, "max_run")?;
         let k = opt_real(slope_weight, "slope_weight")?;
         let mode = opt_choice(slope_weight_mode, "slope_weight_mode", SLOPE_MODES)?;
@@ -438,7 +442,11 @@ impl PyAdaptive {
     #[classattr]
     fn parameters() -> Vec<&'static str> {
         let mut all = ADAPTIVE_PARAMETERS.to_vec();
-        all.extend(ADAPTIVE_PAPER_PARAMETERS.iter().filter(|p| !ADAPTIVE_PARAMETERS.contains(p)));
+        all.extend(
+            ADAPTIVE_PAPER_PARAMETERS
+                .iter()
+                .filter(|p| !ADAPTIVE_PARAMETERS.contains(p)),
+        );
         all
     }
 

@@ -8,8 +8,8 @@ mod dtw;
 mod errors;
 mod linearize;
 mod methods;
-mod path;
 mod multilevel;
+mod path;
 mod table;
 
 /// The `stylewarp._core` module.

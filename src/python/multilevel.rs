@@ -1,8 +1,8 @@
 //! Binding of the batch: `_core.align_batch`, wrapped by `stylewarp.align_batch`
 //! (python/stylewarp/_multilevel.py). The GIL is released while the pairs are aligned in parallel.
 
-use numpy::PyReadonlyArray2;
 use ndarray::ArrayView2;
+use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 

@@ -19,13 +19,15 @@ fn cells(path: &PyReadonlyArray2<'_, i64>) -> Result<Vec<(usize, usize)>, Stylew
     view.rows()
         .into_iter()
         .enumerate()
-        .map(|(k, row)| match (usize::try_from(row[0]), usize::try_from(row[1])) {
-            (Ok(i), Ok(j)) => Ok((i, j)),
-            _ => Err(StylewarpError::InvalidParameter {
-                name: "path",
-                reason: format!("cell {k} = ({}, {}) has a negative index", row[0], row[1]),
-            }),
-        })
+        .map(
+            |(k, row)| match (usize::try_from(row[0]), usize::try_from(row[1])) {
+                (Ok(i), Ok(j)) => Ok((i, j)),
+                _ => Err(StylewarpError::InvalidParameter {
+                    name: "path",
+                    reason: format!("cell {k} = ({}, {}) has a negative index", row[0], row[1]),
+                }),
+            },
+        )
         .collect()
 }
 
