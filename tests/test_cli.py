@@ -150,3 +150,51 @@ def test_incompatible_skeletons_are_a_data_error(tmp_path):
 )
 def test_usage_errors_exit_2(args, fragment):
     assert_one_line_error(run(*args), 2, fragment)
+
+
+# ---------------------------------------------------------------------------------------------- safe outputs
+def test_align_refuses_to_overwrite_its_inputs(tmp_path):
+    reference, other = tmp_path / "ref.bvh", tmp_path / "other.bvh"
+    reference.write_text(Path(bye("normal")).read_text())
+    other.write_text(Path(bye("tired")).read_text())
+    before = other.read_bytes()
+    for option, target in (("--out", other), ("--json", reference), ("--plot", tmp_path / "." / "ref.bvh")):
+        assert_one_line_error(run("align", str(reference), str(other), option, str(target)), 2, "input")
+    assert other.read_bytes() == before
+
+
+def test_outputs_are_checked_before_any_work(tmp_path):
+    out = tmp_path / "warped.bvh"
+    for args, fragment in [
+        (["--out", str(out), "--plot", str(tmp_path / "fig.xyz")], "xyz"),
+        (["--out", str(out), "--plot", str(tmp_path / "fig")], "extension"),
+        (["--out", str(tmp_path / "missing" / "w.bvh")], "does not exist"),
+        (["--out", str(tmp_path)], "directory"),
+        (["--plot", str(out.with_suffix(".png")), "--poses", str(out.with_suffix(".png"))], "both write"),
+    ]:
+        assert_one_line_error(run("align", bye("normal"), bye("old"), *args), 2, fragment)
+    assert list(tmp_path.iterdir()) == []  # nothing half-written
+
+
+def test_overwriting_an_existing_output_is_reported(tmp_path):
+    out = tmp_path / "warped.bvh"
+    first = run("align", bye("normal"), bye("old"), "--out", str(out))
+    assert first.returncode == 0 and f"wrote {out}" in first.stdout
+    second = run("align", bye("normal"), bye("old"), "--out", str(out))
+    assert second.returncode == 0 and f"overwrote {out}" in second.stdout
+    assert [p.name for p in tmp_path.iterdir()] == ["warped.bvh"]  # no temporary file left behind
+
+
+def test_compare_gives_takes_whose_names_collide_their_own_files(tmp_path):
+    spaced, underscored = tmp_path / "t a.bvh", tmp_path / "t_a.bvh"
+    spaced.write_text(Path(bye("angry")).read_text())
+    underscored.write_text(Path(bye("old")).read_text())
+    out = tmp_path / "out"
+    proc = run("compare", bye("normal"), str(spaced), str(underscored), "--out-dir", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    warped = sorted(p.name for p in out.glob("*_warped.bvh"))
+    assert warped == ["t_a-2_warped.bvh", "t_a_warped.bvh"]
+    frames = {len(stylewarp.read_bvh(out / name)) for name in warped}
+    assert frames == {111}
+    # each file holds its own take: the angry and the old take differ
+    assert (out / warped[0]).read_bytes() != (out / warped[1]).read_bytes()
