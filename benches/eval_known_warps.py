@@ -136,7 +136,7 @@ def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
         "max_run=2": lambda x, y: stylewarp.dtw(x, y, max_run=2).path,
         "max_run=3": lambda x, y: stylewarp.dtw(x, y, max_run=3).path,
         "fastdtw r10": lambda x, y: stylewarp.fastdtw(x, y, radius=10).path,
-        "adaptive (paper)": lambda x, y: stylewarp.adaptive_dtw(x, y, schedule="paper").path,
+        "adaptive (paper)": lambda x, y: stylewarp.Adaptive.paper().align(x, y).path,
         "adaptive, no compensation": lambda x, y: stylewarp.adaptive_dtw(x, y, compensation_passes=0).path,
         "adaptive (default)": lambda x, y: stylewarp.adaptive_dtw(x, y).path,
     }
