@@ -26,12 +26,13 @@ from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.linearization import linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
-from stylewarp.results import MotionAlignment, StyleComparison
+from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
 from stylewarp.warp import warp_motion
 
 __all__ = [
     "Adaptive",
     "Alignment",
+    "AlignmentWarning",
     "Dtw",
     "EigenpostureBasis",
     "FastDtw",

@@ -16,15 +16,18 @@ coordinates or residual energies are first asked for.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Callable
+
+import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
 from stylewarp._multilevel import MethodLike
 from stylewarp.basis import EigenpostureBasis
-from stylewarp.results import MotionAlignment, StyleComparison
+from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
 from stylewarp.skeleton import check_joint_names
 
 __all__ = ["align", "compare_styles", "load_motion"]
@@ -67,6 +70,31 @@ def _check_basis(basis: Any) -> EigenpostureBasis:
             f"{type(basis).__name__}"
         )
     return basis
+
+
+def _on_reference_rate(reference: Any, other: Any) -> tuple[Any, str | None]:
+    """``other`` resampled (slerp, lerp for translations) to the reference's frame rate when the two differ,
+    with a note saying so; unchanged and ``None`` otherwise."""
+    ref_dt, other_dt = float(reference.frame_time), float(other.frame_time)
+    if abs(ref_dt - other_dt) <= 1e-9 * ref_dt:
+        return other, None
+    from stylewarp.warp import warp_motion
+
+    duration = (len(other) - 1) * other_dt
+    n_frames = int(np.floor(duration / ref_dt + 1e-9)) + 1
+    times = np.minimum(np.arange(n_frames) * (ref_dt / other_dt), len(other) - 1.0)
+    resampled = warp_motion(other, times, frame_time=ref_dt)
+    note = (
+        f"the other take was resampled from {1 / other_dt:.4g} fps to the reference's {1 / ref_dt:.4g} fps "
+        f"(slerp; {len(other)} to {n_frames} frames) before aligning"
+    )
+    return resampled, note
+
+
+def _emit(result: MotionAlignment) -> MotionAlignment:
+    for line in result.warnings:
+        warnings.warn(line, AlignmentWarning, stacklevel=3)
+    return result
 
 
 def align(
@@ -112,6 +140,7 @@ def align(
     reference = load_motion(reference, "reference")
     other = load_motion(other, "other")
     check_same_skeleton(reference, other)
+    other, note = _on_reference_rate(reference, other)
     if basis is None:
         basis, reference_features = EigenpostureBasis._fit_weighted(
             reference, n_components=n_components, whiten=whiten
@@ -121,7 +150,10 @@ def align(
     x = basis._project(reference_features)
     y = basis.transform(other)
     alignment = method.align(x, y)
-    return MotionAlignment(reference, other, alignment, basis, method, x, y, reference_features)
+    result = MotionAlignment(reference, other, alignment, basis, method, x, y, reference_features)
+    if note:
+        result._notes.append(note)
+    return _emit(result)
 
 
 def _name_takes(takes: Any) -> list[tuple[str, Any]]:
@@ -191,6 +223,8 @@ def compare_styles(
     named = [(name, load_motion(take, f"take {name!r}")) for name, take in _name_takes(takes)]
     for name, take in named:
         check_same_skeleton(reference, take, f"take {name!r}")
+    resampled = [_on_reference_rate(reference, take) for _, take in named]
+    named = [(name, take) for (name, _), (take, _) in zip(named, resampled)]
     basis, reference_features = EigenpostureBasis._fit_weighted(
         reference, n_components=n_components, whiten=whiten
     )
@@ -211,8 +245,12 @@ def compare_styles(
                 report(len(results), total)
     finally:
         bar.close()
-    alignments = {
-        name: MotionAlignment(reference, take, result, basis, method, x, y, reference_features)
-        for (name, take), result, y in zip(named, results, ys)
-    }
+    alignments = {}
+    for (name, take), result, y, (_, note) in zip(named, results, ys, resampled):
+        alignment = MotionAlignment(reference, take, result, basis, method, x, y, reference_features)
+        if note:
+            alignment._notes.append(note)
+        for line in alignment.warnings:
+            warnings.warn(f"take {name!r}: {line}", AlignmentWarning, stacklevel=2)
+        alignments[name] = alignment
     return StyleComparison(reference, reference_name, basis, alignments, method)

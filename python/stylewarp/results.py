@@ -26,10 +26,73 @@ from stylewarp.basis import EigenpostureBasis
 from stylewarp.skeleton import SUBSTRUCTURES
 from stylewarp.warp import tempo_curve, warp_motion
 
-__all__ = ["TEMPO_SIGMA", "MotionAlignment", "StyleComparison", "jsonable"]
+__all__ = ["TEMPO_SIGMA", "AlignmentWarning", "MotionAlignment", "StyleComparison", "jsonable"]
 
 #: Smoothing of the tempo curves, seconds of the reference (see :func:`stylewarp.warp.tempo_curve`).
 TEMPO_SIGMA = 0.1
+
+#: A hold, a skip or a stretch at the method's tempo limit longer than this (seconds) is reported.
+SATURATION_SECONDS = 0.5
+#: Below this share of diagonal steps a pair is reported as implausible (style pairs of one gesture measured
+#: 0.39-0.95 with the default method, takes of different gestures 0.29-0.58).
+MIN_DIAGONAL_SHARE = 0.25
+
+class AlignmentWarning(UserWarning):
+    """A result that may be doubtful: long holds or skips, a path at its tempo limit, an implausible pair, or
+    a take resampled to the reference's frame rate. The same one-line texts are in
+    :attr:`MotionAlignment.warnings`."""
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop)]`` of the maximal runs of ``True`` in a 1-D boolean array (``stop`` exclusive)."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], mask, [False])).astype(np.int8)))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+
+
+def _run_limit(method: Any) -> int | None:
+    """The run limit a method imposes on the finest path (``None`` when it imposes none)."""
+    limit = getattr(method, "max_run", None)
+    return int(limit) if isinstance(limit, (int, np.integer)) else None
+
+
+def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
+    """The one-line warnings of an alignment: holds or skips and stretches at the method's tempo limit that
+    last longer than :data:`SATURATION_SECONDS` (and where), and an implausible pair (a tiny share of
+    diagonal steps). The cost per frame is not used: on the public takes it did not separate takes of other
+    gestures (up to 2.8× the reference's spread) from style pairs of one gesture (up to 4.1×)."""
+    out: list[str] = []
+    ref_dt, other_dt = float(result.reference.frame_time), float(result.other.frame_time)
+    steps = np.diff(result.path, axis=0)
+    vertical = (steps[:, 0] == 1) & (steps[:, 1] == 0)
+    horizontal = (steps[:, 0] == 0) & (steps[:, 1] == 1)
+    for mask, what, dt in ((vertical, "holds a frame of the other take", ref_dt), (horizontal, "skips", other_dt)):
+        for start, stop in _runs(mask):
+            if (stop - start) * dt > SATURATION_SECONDS:
+                i0, j0 = result.path[start]
+                out.append(
+                    f"the path {what} for {(stop - start) * dt:.2f} s at {i0 * ref_dt:.2f} s of the reference "
+                    f"({j0 * other_dt:.2f} s of the other take)"
+                )
+    limit = _run_limit(result.method)
+    if limit is not None and len(result.time_map) > 2:
+        slope = np.gradient(result.time_map)
+        window = max(1, int(round(SATURATION_SECONDS / ref_dt)))
+        mean_slope = np.convolve(slope, np.ones(3) / 3, mode="same")
+        at_limit = ((mean_slope >= 0.95 * (limit + 1), "fastest"), (mean_slope <= 1.05 / (limit + 1), "slowest"))
+        for mask, which in at_limit:
+            for start, stop in _runs(mask):
+                if stop - start > window:
+                    out.append(
+                        f"the path runs at its {which} allowed tempo (max_run={limit}) for "
+                        f"{(stop - start) * ref_dt:.2f} s from {start * ref_dt:.2f} s of the reference; a larger "
+                        "max_run may follow the timing better"
+                    )
+    diagonal = result.alignment.statistics()["diagonal_steps"] / max(1, len(result.path) - 1)
+    if len(result.path) > 10 and diagonal < MIN_DIAGONAL_SHARE:
+        out.append(
+            f"only {diagonal:.0%} of the path's steps are diagonal: the two takes may not show the same gesture"
+        )
+    return out
 
 
 def jsonable(value: Any) -> Any:
@@ -92,6 +155,13 @@ class MotionAlignment:
         self.reference_coords = reference_coords
         self.other_coords = other_coords
         self._reference_features = reference_features
+        self._notes: list[str] = []
+
+    @cached_property
+    def warnings(self) -> list[str]:
+        """One line per reason to doubt this result (see :class:`AlignmentWarning`); empty when there is
+        none."""
+        return [*self._notes, *doubtful_result_warnings(self)]
 
     # ------------------------------------------------------------------ timing
     @cached_property
@@ -202,6 +272,7 @@ class MotionAlignment:
             "tempo": self.tempo_statistics(),
             "residual_energy": total,
             "residual_shares": {g: (e / total if total > 0 else 0.0) for g, e in energy.items()},
+            "warnings": list(self.warnings),
         }
         if arrays:
             out["path"] = self.path.tolist()
@@ -302,6 +373,7 @@ class StyleComparison:
                     **{f"tempo_{k}": v for k, v in summary["tempo"].items()},
                     "residual_energy": summary["residual_energy"],
                     "residual_shares": summary["residual_shares"],
+                    "warnings": summary["warnings"],
                 }
             )
         return out
