@@ -198,3 +198,24 @@ def test_compare_gives_takes_whose_names_collide_their_own_files(tmp_path):
     assert frames == {111}
     # each file holds its own take: the angry and the old take differ
     assert (out / warped[0]).read_bytes() != (out / warped[1]).read_bytes()
+
+
+def test_doubtful_results_are_warned_on_stderr_in_one_line_each(tmp_path):
+    data = Path(__file__).parent / "data" / "bandai"
+    proc = run(
+        "align",
+        str(data / "dataset-2_wave-right-hand_normal_001.bvh"),
+        str(data / "dataset-2_raise-up-left-hand_normal_001.bvh"),
+        "--method",
+        "dtw",
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert lines and all(line.startswith("stylewarp: warning: ") for line in lines), proc.stderr
+    assert any("holds a frame" in line for line in lines)
+    quiet = run(
+        "align",
+        str(data / "dataset-2_wave-right-hand_normal_001.bvh"),
+        str(data / "dataset-2_wave-right-hand_normal_002.bvh"),
+    )
+    assert quiet.returncode == 0 and quiet.stderr == ""

@@ -180,7 +180,7 @@ def test_slicing_and_immutability():
         motion.quaternions[0, 0, 0] = 1.0
     with pytest.raises(ValueError, match="no frames"):
         motion[500:600]
-    with pytest.raises(TypeError):
+    with pytest.raises(stylewarp.InvalidInputError):
         motion[3]
     assert "111 frames" in repr(motion) and "22 joints" in repr(motion)
 

@@ -83,7 +83,9 @@ def test_an_implausible_pair_is_reported():
 def test_control_pairs_give_no_warning(gesture, other):
     with warnings.catch_warnings():
         warnings.simplefilter("error", stylewarp.AlignmentWarning)
-        result = stylewarp.align(DATA / f"dataset-2_{gesture}_normal_001.bvh", DATA / f"dataset-2_{gesture}_{other}.bvh")
+        result = stylewarp.align(
+            DATA / f"dataset-2_{gesture}_normal_001.bvh", DATA / f"dataset-2_{gesture}_{other}.bvh"
+        )
     assert result.warnings == []
 
 

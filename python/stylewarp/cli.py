@@ -78,9 +78,7 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
         type=_non_negative_int,
         help="window growth per level of adaptive / fastdtw (default: the method's)",
     )
-    group.add_argument(
-        "--max-run", type=_positive_int, help="most consecutive holds or skips, for adaptive or dtw"
-    )
+    group.add_argument("--max-run", type=_positive_int, help="most consecutive holds or skips, for adaptive or dtw")
     group.add_argument("--band", type=_non_negative_int, help="slanted band half-width in frames, for dtw")
     group.add_argument(
         "--components",
@@ -134,9 +132,7 @@ def _build_parser() -> argparse.ArgumentParser:
     out = align.add_argument_group("output")
     out.add_argument("--out", metavar="WARPED.bvh", help="write the warped take as BVH")
     out.add_argument("--plot", metavar="FIG.png", help="write the paper's Fig. 3 (coordinates and path)")
-    out.add_argument(
-        "--poses", metavar="FIG.png", help="write the paper's Fig. 4 (poses at equal time steps)"
-    )
+    out.add_argument("--poses", metavar="FIG.png", help="write the paper's Fig. 4 (poses at equal time steps)")
     out.add_argument("--json", metavar="RESULT.json", help="write the result (statistics, path, time map)")
 
     compare = commands.add_parser(
@@ -268,7 +264,13 @@ def _cmd_align(args: argparse.Namespace) -> int:
     print(_summary_line(result))
     for line in written:
         print(line)
+    _print_warnings(result.warnings)
     return 0
+
+
+def _print_warnings(lines: Sequence[str], prefix: str = "") -> None:
+    for line in lines:
+        print(f"{_PROG}: warning: {prefix}{line}", file=sys.stderr)
 
 
 def _safe_names(names: Sequence[str]) -> list[str]:
@@ -341,6 +343,8 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     if not args.quiet:
         for name, result in comparison.alignments.items():
             print(f"{name}: {_summary_line(result)}")
+    for name, result in comparison.alignments.items():
+        _print_warnings(result.warnings, f"{name}: ")
     return written
 
 
@@ -386,10 +390,17 @@ _COMMANDS = {"align": _cmd_align, "compare": _cmd_compare, "demo": _cmd_demo}
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status (0 success, 1 bad data, 2 usage)."""
+    import warnings
+
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
-        return _COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            # the commands print the alignments' warnings themselves, one line each
+            from stylewarp.results import AlignmentWarning
+
+            warnings.simplefilter("ignore", AlignmentWarning)
+            return _COMMANDS[args.command](args)
     except UsageError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2

@@ -52,9 +52,7 @@ def load_motion(value: Any, what: str) -> Any:
         return read_bvh(value)
     if isinstance(value, Motion):
         return value
-    raise InvalidInputError(
-        f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}"
-    )
+    raise InvalidInputError(f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}")
 
 
 def check_same_skeleton(reference: Any, other: Any, what: str = "other") -> None:
@@ -142,9 +140,7 @@ def align(
     check_same_skeleton(reference, other)
     other, note = _on_reference_rate(reference, other)
     if basis is None:
-        basis, reference_features = EigenpostureBasis._fit_weighted(
-            reference, n_components=n_components, whiten=whiten
-        )
+        basis, reference_features = EigenpostureBasis._fit_weighted(reference, n_components=n_components, whiten=whiten)
     else:
         reference_features = _check_basis(basis)._weighted_features(reference)
     x = basis._project(reference_features)
@@ -168,17 +164,13 @@ def _name_takes(takes: Any) -> list[tuple[str, Any]]:
             else:
                 named.append((str(getattr(take, "name", None) or f"take_{k + 1}"), take))
     else:
-        raise InvalidInputError(
-            "takes must be a dict {name: Motion or path} or a list of Motions or BVH paths"
-        )
+        raise InvalidInputError("takes must be a dict {name: Motion or path} or a list of Motions or BVH paths")
     if not named:
         raise InvalidInputError("takes is empty: give at least one take to compare with the reference")
     seen: set[str] = set()
     for name, _ in named:
         if name in seen:
-            raise InvalidInputError(
-                f"two takes are named {name!r}; pass a dict {{name: take}} with distinct names"
-            )
+            raise InvalidInputError(f"two takes are named {name!r}; pass a dict {{name: take}} with distinct names")
         seen.add(name)
     return named
 
@@ -225,9 +217,7 @@ def compare_styles(
         check_same_skeleton(reference, take, f"take {name!r}")
     resampled = [_on_reference_rate(reference, take) for _, take in named]
     named = [(name, take) for (name, _), (take, _) in zip(named, resampled)]
-    basis, reference_features = EigenpostureBasis._fit_weighted(
-        reference, n_components=n_components, whiten=whiten
-    )
+    basis, reference_features = EigenpostureBasis._fit_weighted(reference, n_components=n_components, whiten=whiten)
     x = basis._project(reference_features)
     ys = [basis.transform(take) for _, take in named]
 

@@ -37,6 +37,7 @@ SATURATION_SECONDS = 0.5
 #: 0.39-0.95 with the default method, takes of different gestures 0.29-0.58).
 MIN_DIAGONAL_SHARE = 0.25
 
+
 class AlignmentWarning(UserWarning):
     """A result that may be doubtful: long holds or skips, a path at its tempo limit, an implausible pair, or
     a take resampled to the reference's frame rate. The same one-line texts are in
@@ -89,9 +90,7 @@ def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
                     )
     diagonal = result.alignment.statistics()["diagonal_steps"] / max(1, len(result.path) - 1)
     if len(result.path) > 10 and diagonal < MIN_DIAGONAL_SHARE:
-        out.append(
-            f"only {diagonal:.0%} of the path's steps are diagonal: the two takes may not show the same gesture"
-        )
+        out.append(f"only {diagonal:.0%} of the path's steps are diagonal: the two takes may not show the same gesture")
     return out
 
 
@@ -449,7 +448,4 @@ class StyleComparison:
 
     def __repr__(self) -> str:
         """A one-line summary."""
-        return (
-            f"StyleComparison({self.reference_name!r}, {len(self.alignments)} takes, "
-            f"method={self.method.name!r})"
-        )
+        return f"StyleComparison({self.reference_name!r}, {len(self.alignments)} takes, method={self.method.name!r})"
