@@ -29,7 +29,7 @@ fn bench_dtw(c: &mut Criterion) {
     for n in [1000usize, 3000, 7000] {
         let m = n * 85 / 100;
         let (x, y) = (random_walk(n, 1), random_walk(m, 2));
-        let full = Window::full(n, m);
+        let full = Window::full(n, m).unwrap();
         group.throughput(Throughput::Elements((n * m) as u64));
         group.bench_with_input(BenchmarkId::new("full", n), &full, |b, w| {
             b.iter(|| dtw(x.view(), y.view(), w, &StepRule::Symmetric).unwrap())

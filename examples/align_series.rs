@@ -39,7 +39,7 @@ fn main() -> stylewarp::Result<()> {
         .enumerate()
         .for_each(|(k, v)| *v += 0.01 * ((k * 7919) % 101) as f64 / 101.0);
 
-    let full = Window::full(n, m);
+    let full = Window::full(n, m)?;
     let band = Window::band(n, m, 150)?;
     let runs = StepRule::MaxRun(RunLimits::uniform(2, n, m));
     for (name, window, rule) in [

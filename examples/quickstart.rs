@@ -9,7 +9,7 @@ fn main() -> stylewarp::Result<()> {
     let exact = dtw(
         x.view(),
         y.view(),
-        &Window::full(300, 360),
+        &Window::full(300, 360)?,
         &StepRule::MaxRun(RunLimits::uniform(2, 300, 360)),
     )?;
     let adaptive = adaptive_dtw(x.view(), y.view(), &AdaptiveParams::default())?;

@@ -3,8 +3,9 @@
 use ndarray::ArrayView2;
 use rayon::prelude::*;
 
-use crate::dtw::{dtw, Alignment, RunLimits, SlopeMode, StepRule};
-use crate::multilevel::{adaptive_dtw, fastdtw, validate_pair, AdaptiveParams};
+use crate::control::RunControl;
+use crate::dtw::{dtw_with, Alignment, RunLimits, SlopeMode, StepRule};
+use crate::multilevel::{adaptive_dtw_with, fastdtw_with, validate_pair, AdaptiveParams};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 
@@ -55,20 +56,30 @@ pub enum Method {
 }
 
 impl Method {
-    /// Aligns one pair.
+    /// Aligns one pair under [`RunControl::default`].
     pub fn align(&self, x: ArrayView2<f64>, y: ArrayView2<f64>) -> Result<Alignment> {
+        self.align_with(x, y, &RunControl::default())
+    }
+
+    /// Aligns one pair under a memory budget and a cancel flag (see [`crate::control`]).
+    pub fn align_with(
+        &self,
+        x: ArrayView2<f64>,
+        y: ArrayView2<f64>,
+        control: &RunControl,
+    ) -> Result<Alignment> {
         match self {
             Method::Dtw { band, rule } => {
                 validate_pair(x, y)?;
                 let (n, m) = (x.nrows(), y.nrows());
                 let window = match band {
                     Some(radius) => Window::band(n, m, *radius)?,
-                    None => Window::full(n, m),
+                    None => Window::full(n, m)?,
                 };
-                dtw(x, y, &window, &rule.for_size(n, m))
+                dtw_with(x, y, &window, &rule.for_size(n, m), control)
             }
-            Method::FastDtw { radius } => fastdtw(x, y, *radius),
-            Method::Adaptive(params) => adaptive_dtw(x, y, params),
+            Method::FastDtw { radius } => fastdtw_with(x, y, *radius, control),
+            Method::Adaptive(params) => adaptive_dtw_with(x, y, params, control),
         }
     }
 }
@@ -96,7 +107,34 @@ pub fn align_batch(
     method: &Method,
     threads: Option<usize>,
 ) -> Result<Vec<Result<Alignment>>> {
-    let align = |&(x, y): &(ArrayView2<f64>, ArrayView2<f64>)| method.align(x, y);
+    align_batch_with(pairs, method, threads, &RunControl::default())
+}
+
+/// [`align_batch`] under a memory budget (per pair; pairs running in parallel each get it) and a cancel
+/// flag (see [`crate::control`]). Once the flag is set the call returns `Err(Interrupted)` as a whole
+/// (pairs not started are skipped, running ones stop within a strip of rows).
+pub fn align_batch_with(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    method: &Method,
+    threads: Option<usize>,
+    control: &RunControl,
+) -> Result<Vec<Result<Alignment>>> {
+    let results = batch_results(pairs, method, threads, control)?;
+    control.check()?;
+    Ok(results)
+}
+
+/// Every pair's result, in order; a pair not started before the cancel flag was set is `Err(Interrupted)`.
+fn batch_results(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    method: &Method,
+    threads: Option<usize>,
+    control: &RunControl,
+) -> Result<Vec<Result<Alignment>>> {
+    let align = |&(x, y): &(ArrayView2<f64>, ArrayView2<f64>)| {
+        control.check()?;
+        method.align_with(x, y, control)
+    };
     match threads {
         Some(0) => Err(StylewarpError::InvalidParameter {
             name: "threads",

@@ -71,6 +71,57 @@ pub enum StylewarpError {
     /// The window and step rule admit no warping path at all.
     #[error("no warping path fits: {0}")]
     Infeasible(String),
+    /// A buffer would exceed the memory budget ([`crate::RunControl::memory_limit`], default
+    /// [`crate::control::DEFAULT_MEMORY_LIMIT`]); nothing was allocated.
+    #[error(
+        "{what} needs {} ({needed} bytes), above the memory limit of {} ({limit} bytes); align inside a band \
+         (band=, e.g. a radius of a few percent of the length), use fastdtw or adaptive_dtw (linear memory), or \
+         raise memory_limit",
+        human_bytes(*needed),
+        human_bytes(*limit)
+    )]
+    MemoryLimit {
+        /// What the memory is for (e.g. "the traceback of a 200000 × 200000 window").
+        what: String,
+        /// Bytes the buffers would take (saturated at `usize::MAX`).
+        needed: usize,
+        /// The budget in bytes.
+        limit: usize,
+    },
+    /// The system refused an allocation that was within the memory budget (e.g. under `ulimit -v`).
+    #[error(
+        "the system could not allocate {} ({needed} bytes) for {what}; free memory, align inside a band \
+         (band=), or use fastdtw or adaptive_dtw (linear memory)",
+        human_bytes(*needed)
+    )]
+    OutOfMemory {
+        /// What the memory was for.
+        what: String,
+        /// Bytes requested.
+        needed: usize,
+    },
+    /// The call was cancelled through [`crate::RunControl::cancel`] (in Python: Ctrl-C).
+    #[error("interrupted: the computation was cancelled before it finished")]
+    Interrupted,
+    /// A value exceeds the range of f64 inside the computation (e.g. a cost beyond 1.8e308).
+    #[error("numeric overflow: {0}")]
+    Overflow(String),
+}
+
+/// `bytes` in binary units with three significant digits, e.g. `37.3 GiB`.
+pub(crate) fn human_bytes(bytes: usize) -> String {
+    const UNITS: [&str; 7] = ["bytes", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    let mut value = bytes as f64;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{bytes} bytes")
+    } else {
+        format!("{value:.1} {}", UNITS[unit])
+    }
 }
 
 /// Shorthand for results whose error is [`StylewarpError`].

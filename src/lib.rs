@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod batch;
+pub mod control;
 pub mod dtw;
 pub mod error;
 pub mod euler;
@@ -18,10 +19,13 @@ pub mod multilevel;
 pub mod table;
 pub mod window;
 
-pub use batch::{align_batch, DtwRule, Method};
-pub use dtw::{dtw, dtw_band, dtw_full, Alignment, RunLimits, SlopeMode, StepRule};
+pub use batch::{align_batch, align_batch_with, DtwRule, Method};
+pub use control::RunControl;
+pub use dtw::{dtw, dtw_band, dtw_full, dtw_with, Alignment, RunLimits, SlopeMode, StepRule};
 pub use error::{Result, StylewarpError};
-pub use multilevel::{adaptive_dtw, fastdtw, AdaptiveParams, Schedule};
+pub use multilevel::{
+    adaptive_dtw, adaptive_dtw_with, fastdtw, fastdtw_with, AdaptiveParams, Schedule,
+};
 pub use window::Window;
 
 #[cfg(feature = "python")]

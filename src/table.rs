@@ -5,7 +5,15 @@
 use ndarray::{Array2, Axis};
 use rayon::prelude::*;
 
+use crate::control::try_vec;
 use crate::{Result, StylewarpError};
+
+/// The most columns (channels) a table may have: 65 536 (e.g. 10 000 joints of six channels fit).
+pub const MAX_TABLE_COLUMNS: usize = 1 << 16;
+
+/// The most values (rows × columns) a table may hold: 2^27, i.e. 1 GiB of f64 (e.g. 100 000 frames of
+/// 1 342 channels).
+pub const MAX_TABLE_VALUES: usize = 1 << 27;
 
 /// Parses `text` into an `(n_rows, n_cols)` array: each non-blank line is one row of exactly `n_cols`
 /// finite numbers separated by any ASCII whitespace (spaces, tabs, `\r`). Line numbers in errors count
@@ -13,7 +21,10 @@ use crate::{Result, StylewarpError};
 ///
 /// # Errors
 /// [`StylewarpError::MalformedFile`] naming the line: a row with too few or too many values, a value that
-/// is not a number or is not finite, or more or fewer rows than `n_rows`.
+/// is not a number or is not finite, or more or fewer rows than `n_rows`; also more than
+/// [`MAX_TABLE_COLUMNS`] columns or [`MAX_TABLE_VALUES`] values (refused before anything is allocated, as
+/// is a table whose lines are too short to hold `n_cols` values: a value and its separator take at least
+/// two bytes), and [`StylewarpError::OutOfMemory`] when the system refuses the table's memory.
 ///
 /// ```
 /// let t = stylewarp::table::parse_number_table("1 2\t3\r\n\n4 5 6\n", 10, 2, 3).unwrap();
@@ -50,7 +61,29 @@ pub fn parse_number_table(
         };
         return Err(StylewarpError::MalformedFile { line, problem });
     }
-    let mut table = Array2::<f64>::zeros((n_rows, n_cols));
+    if n_cols > MAX_TABLE_COLUMNS || n_rows.saturating_mul(n_cols) > MAX_TABLE_VALUES {
+        return Err(StylewarpError::MalformedFile {
+            line: first_line,
+            problem: format!(
+                "the header announces {n_rows} frames of {n_cols} channels, more than the supported \
+                 {MAX_TABLE_COLUMNS} channels or {MAX_TABLE_VALUES} values in all"
+            ),
+        });
+    }
+    // A line shorter than 2·n_cols − 1 bytes cannot hold n_cols values: report it before allocating.
+    if let Some(&(line, content)) = lines
+        .iter()
+        .find(|(_, content)| content.len() < (2 * n_cols).saturating_sub(1))
+    {
+        let count = content.split_ascii_whitespace().count();
+        return Err(StylewarpError::MalformedFile {
+            line,
+            problem: format!("{count} values where the channels need {n_cols}"),
+        });
+    }
+    let values = try_vec(n_rows * n_cols, 0.0, "the motion table")?;
+    let mut table = Array2::from_shape_vec((n_rows, n_cols), values)
+        .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
     let outcomes: Vec<Result<()>> = table
         .axis_iter_mut(Axis(0))
         .into_par_iter()
@@ -128,5 +161,26 @@ mod tests {
             3
         );
         assert_eq!(parse_number_table("", 1, 0, 2).unwrap().dim(), (0, 2));
+    }
+
+    #[test]
+    fn huge_announced_sizes_are_refused_before_allocating() {
+        for n_cols in [usize::MAX, MAX_TABLE_COLUMNS + 1] {
+            let err = parse_number_table("1 2\n", 5, 1, n_cols).unwrap_err();
+            assert!(err.to_string().contains("more than the supported"), "{err}");
+            assert_eq!(line_of(err), 5);
+        }
+        // 20 000 rows of 10 000 channels: 200 M values, above the value limit.
+        let text = "0\n".repeat(20_000);
+        let err = parse_number_table(&text, 1, 20_000, 10_000).unwrap_err();
+        assert!(err.to_string().contains("values in all"), "{err}");
+        // Short lines that cannot hold the announced channels: named without a 1.6 GB allocation.
+        let err = parse_number_table(&text, 3, 20_000, 5_000).unwrap_err();
+        assert_eq!(line_of(err.clone()), 3);
+        assert!(
+            err.to_string()
+                .contains("1 values where the channels need 5000"),
+            "{err}"
+        );
     }
 }

@@ -6,6 +6,7 @@
 //! and covers both corners (`lo[0] = 0`, `hi[n−1] = m−1`); these conditions guarantee that at least one
 //! warping path with steps (1,0), (0,1), (1,1) lies inside it.
 
+use crate::control::try_vec;
 use crate::{Result, StylewarpError};
 
 /// An inclusive column range `lo[i]..=hi[i]` for every row `i` of an `n × m` cost matrix.
@@ -18,7 +19,7 @@ use crate::{Result, StylewarpError};
 /// let w = Window::band(5, 9, 1).unwrap();
 /// assert_eq!(w.row(0), (0, 1));
 /// assert_eq!(w.row(4), (7, 8));
-/// assert_eq!(Window::full(3, 4).n_cells(), 12);
+/// assert_eq!(Window::full(3, 4).unwrap().n_cells(), 12);
 /// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Window {
@@ -28,14 +29,27 @@ pub struct Window {
 }
 
 impl Window {
-    /// The full `n × m` matrix (every cell allowed). `n` and `m` must be at least 1.
-    pub fn full(n: usize, m: usize) -> Window {
-        assert!(n >= 1 && m >= 1, "Window::full needs n >= 1 and m >= 1");
-        Window {
-            lo: vec![0; n],
-            hi: vec![m - 1; n],
-            n_cols: m,
+    /// The full `n × m` matrix (every cell allowed).
+    ///
+    /// Errors: [`StylewarpError::InvalidWindow`] when `n` or `m` is 0 (a path needs at least one cell), and
+    /// [`StylewarpError::OutOfMemory`] when the `2n` bounds cannot be allocated.
+    ///
+    /// ```
+    /// use stylewarp::Window;
+    /// assert_eq!(Window::full(2, 3).unwrap().row(1), (0, 2));
+    /// assert!(Window::full(0, 5).is_err());
+    /// ```
+    pub fn full(n: usize, m: usize) -> Result<Window> {
+        if n == 0 || m == 0 {
+            return Err(StylewarpError::InvalidWindow(format!(
+                "a window needs at least one row and one column, got {n} × {m}"
+            )));
         }
+        Ok(Window {
+            lo: try_vec(n, 0, "the window's lower bounds")?,
+            hi: try_vec(n, m - 1, "the window's upper bounds")?,
+            n_cols: m,
+        })
     }
 
     /// The slanted band of cells with `|j − i·(m−1)/(n−1)| ≤ radius` (computed in exact integer arithmetic).
@@ -58,7 +72,7 @@ impl Window {
             )));
         }
         if n == 1 || m == 1 {
-            return Ok(Window::full(n, m));
+            return Window::full(n, m);
         }
         let window = Self::band_ranges(n, m, radius);
         if window.first_gap().is_none() {
@@ -95,8 +109,8 @@ impl Window {
         // |j(n-1) - i(m-1)| <= r(n-1)  <=>  ceil((i(m-1) - r(n-1)) / (n-1)) <= j <= floor((i(m-1) + r(n-1)) / (n-1))
         let den = (n - 1) as u128;
         let (m1, r) = ((m - 1) as u128, radius as u128);
-        let mut lo = Vec::with_capacity(n);
-        let mut hi = Vec::with_capacity(n);
+        let mut lo = Vec::new();
+        let mut hi = Vec::new();
         for i in 0..n as u128 {
             let centre = i * m1;
             let low = centre.saturating_sub(r * den).div_ceil(den);
@@ -253,8 +267,8 @@ mod tests {
         assert!(Window::band(4, 20, need).is_ok());
         let err = Window::band(4, 20, need - 1).unwrap_err().to_string();
         assert!(err.contains(&format!("at least {need}")), "{err}");
-        assert_eq!(Window::band(1, 5, 0).unwrap(), Window::full(1, 5));
-        assert_eq!(Window::band(5, 1, 0).unwrap(), Window::full(5, 1));
+        assert_eq!(Window::band(1, 5, 0).unwrap(), Window::full(1, 5).unwrap());
+        assert_eq!(Window::band(5, 1, 0).unwrap(), Window::full(5, 1).unwrap());
     }
 
     #[test]

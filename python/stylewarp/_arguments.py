@@ -14,7 +14,7 @@ import numpy as np
 from stylewarp._core import InvalidInputError
 
 # The type of each keyword parameter of the aligners, by name.
-_COUNTS = frozenset({"band", "radius", "max_run", "compensation_passes"})
+_COUNTS = frozenset({"band", "radius", "max_run", "compensation_passes", "memory_limit"})
 _REALS = frozenset({"slope_weight", "slope_increment", "compensation_sigma"})
 _CHOICES = {"slope_weight_mode": ("local", "accumulated"), "schedule": ("runs", "paper")}
 

@@ -66,6 +66,7 @@ def dtw(
     max_run: int | None = None,
     slope_weight: float | None = None,
     slope_weight_mode: str = "local",
+    memory_limit: int | None = None,
 ) -> tuple[NDArray[np.int64], float, float]:
     """Windowed DTW of x (n, d) and y (m, d): (path (K, 2) int64, cost, distance). Use ``stylewarp.dtw``."""
 
@@ -103,5 +104,6 @@ def align_batch(
     slope_weight_mode: str | None = None,
     compensation_passes: int = 2,
     compensation_sigma: float = 8.0,
+    memory_limit: int | None = None,
 ) -> list[tuple[NDArray[np.int64], float, float]]:
     """Aligns every pair in parallel: a list of (path, cost, distance). Use ``stylewarp.align_batch``."""

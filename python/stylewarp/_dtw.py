@@ -29,6 +29,7 @@ def dtw(
     max_run: int | None = None,
     slope_weight: float | None = None,
     slope_weight_mode: str = "local",
+    memory_limit: int | None = None,
 ) -> Alignment:
     """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean frame distances.
 
@@ -51,6 +52,11 @@ def dtw(
     slope_weight_mode : {"local", "accumulated"}
         ``"local"``: ``min(g↘ + d, g↓ + k·d, g→ + k·d)``; ``"accumulated"`` (the paper's formula):
         ``d + min(g↘, k·g↓, k·g→)``.
+    memory_limit : int, optional
+        Bytes the programme may allocate (default 1 GiB). The traceback takes about one byte per window cell,
+        so the full matrix of 40 000 × 40 000 frames needs ``memory_limit=2 * 10**9``; above the limit the
+        call raises :class:`stylewarp.InvalidInputError` at once, naming the size and the alternatives
+        (``band=``, :func:`fastdtw`, :func:`adaptive_dtw`).
 
     Returns
     -------
@@ -63,6 +69,8 @@ def dtw(
         Empty, non-finite, wrongly shaped input, differing feature counts, a bad window or parameter.
     stylewarp.InfeasibleAlignmentError
         ``max_run`` admits no path (length ratio above ``max_run + 1`` or a window too narrow).
+    KeyboardInterrupt
+        Ctrl-C while the kernel runs (it stops within a few rows of work).
 
     The GIL is released while the kernel runs.
 
@@ -73,7 +81,11 @@ def dtw(
     """
     xs, ys = as_series(x, "x"), as_series(y, "y")
     params = checked_params(
-        band=band, max_run=max_run, slope_weight=slope_weight, slope_weight_mode=slope_weight_mode
+        band=band,
+        max_run=max_run,
+        slope_weight=slope_weight,
+        slope_weight_mode=slope_weight_mode,
+        memory_limit=memory_limit,
     )
     if band is not None and window is not None:
         raise InvalidInputError("band and window are exclusive; give one of them")

@@ -13,7 +13,7 @@ from stylewarp._core import InvalidInputError
 _METHODS = ("dtw", "fastdtw", "adaptive")
 # Keyword parameters each batch method accepts (the single-pair functions' parameters).
 _BATCH_PARAMS = {
-    "dtw": {"band", "max_run", "slope_weight", "slope_weight_mode"},
+    "dtw": {"band", "max_run", "slope_weight", "slope_weight_mode", "memory_limit"},
     "fastdtw": {"radius"},
     "adaptive": {
         "radius",
@@ -141,7 +141,8 @@ def align_batch(
     method : {"adaptive", "fastdtw", "dtw"}
         The aligner, with its keyword parameters in ``params``: ``"adaptive"`` takes those of
         :func:`adaptive_dtw`, ``"fastdtw"`` ``radius``, ``"dtw"`` ``band``, ``max_run``, ``slope_weight`` and
-        ``slope_weight_mode`` (as :func:`stylewarp.dtw`; default full matrix, classic DTW).
+        ``slope_weight_mode`` and ``memory_limit`` (as :func:`stylewarp.dtw`, the limit applying to each pair;
+        default full matrix, classic DTW).
     threads : int, optional
         ``None``: one thread per core; ``1``: serial; ``k``: a pool of ``k`` threads. The results are
         identical for any value.

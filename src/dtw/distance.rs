@@ -6,6 +6,8 @@
 use ndarray::ArrayView2;
 
 use super::lanes::{Simd, LANES};
+use crate::control::{try_vec, try_with_capacity};
+use crate::Result;
 
 /// Padding of the reversed copy of `y` on each side: the skewed strips reach this many columns past
 /// either end (at most this many rows per strip).
@@ -26,29 +28,32 @@ pub(crate) struct SeriesPair {
 }
 
 impl SeriesPair {
-    /// Copies `x` (n × d) and `y` (m × d) once into contiguous buffers (O((n + m)·d) memory).
-    pub(crate) fn new(x: ArrayView2<f64>, y: ArrayView2<f64>) -> SeriesPair {
+    /// Copies `x` (n × d) and `y` (m × d), multiplied by `scale` (a power of two, see
+    /// [`super::overflow_scale`]), once into contiguous buffers (O((n + m)·d) memory, allocated fallibly).
+    pub(crate) fn new(x: ArrayView2<f64>, y: ArrayView2<f64>, scale: f64) -> Result<SeriesPair> {
         let (m, d) = y.dim();
-        let x = x.iter().copied().collect();
-        let mut y_t = Vec::with_capacity(m * d);
+        let mut xs = try_with_capacity(x.len(), "a copy of x")?;
+        xs.extend(x.iter().map(|&v| v * scale));
+        let x = xs;
+        let mut y_t = try_with_capacity(m * d, "a copy of y")?;
         for k in 0..d {
-            y_t.extend(y.column(k).iter().copied());
+            y_t.extend(y.column(k).iter().map(|&v| v * scale));
         }
         let rev_stride = m + 2 * SKEW_PAD;
-        let mut y_rev = vec![0.0; d * rev_stride];
+        let mut y_rev = try_vec(d * rev_stride, 0.0, "a reversed copy of y")?;
         for k in 0..d {
             let row = &mut y_rev[k * rev_stride + SKEW_PAD..k * rev_stride + SKEW_PAD + m];
             row.copy_from_slice(&y_t[k * m..(k + 1) * m]);
             row.reverse();
         }
-        SeriesPair {
+        Ok(SeriesPair {
             x,
             y_t,
             y_rev,
             rev_stride,
             d,
             m,
-        }
+        })
     }
 
     /// Number of features per frame.

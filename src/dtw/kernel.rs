@@ -10,6 +10,8 @@
 use ndarray::ArrayView2;
 
 use super::distance::{row_distances, SeriesPair};
+use super::max_run::PackedCode;
+use crate::control::{try_vec, try_with_capacity, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 
@@ -39,8 +41,8 @@ pub(crate) struct RowSpan {
 
 /// A step rule's recurrence: rolling cost rows plus the per-cell traceback code.
 pub(crate) trait Recurrence {
-    /// Traceback information stored for every window cell.
-    type Code: Copy + Default;
+    /// Traceback information stored for every window cell (an unsigned integer; all-zero is its default).
+    type Code: PackedCode;
     /// Which sub-state of a cell the traceback is in (`()` for rules with one state per cell).
     type Selector: Copy;
 
@@ -86,25 +88,32 @@ pub(crate) struct Solution {
     pub distance: f64,
 }
 
-/// Runs `rec` over `window`; `None` if no path reaches the end cell.
+/// Runs `rec` over `window` on the inputs multiplied by `scale` (cost and distance are those of the scaled
+/// inputs); `None` if no path reaches the end cell.
 ///
-/// Inputs must already be validated (same `d`, finite, window of shape `n × m`).
+/// Inputs must already be validated (same `d`, finite, window of shape `n × m`) and the memory budget
+/// checked; every buffer is allocated fallibly, and `control`'s cancel flag is read between strips.
 pub(crate) fn run<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
+    scale: f64,
     window: &Window,
     rec: &mut R,
+    control: &RunControl,
 ) -> Result<Option<Solution>> {
-    let pair = SeriesPair::new(x, y);
+    let pair = SeriesPair::new(x, y, scale)?;
     let n = window.n_rows();
-    let mut offsets = Vec::with_capacity(n + 1);
+    let mut offsets = try_with_capacity(n + 1, "the traceback's row offsets")?;
     offsets.push(0usize);
     for i in 0..n {
         let (lo, hi) = window.row(i);
         offsets.push(offsets[i] + hi - lo + 1);
     }
-    let mut codes = code_buffer::<R::Code>(offsets[n]);
-    fill_rows(&pair, window, &offsets, &mut codes, rec);
+    let mut codes = code_buffer::<R::Code>(offsets[n])?;
+    let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
+    fill_rows(
+        &pair, window, &offsets, &mut codes, &mut delta, rec, control,
+    )?;
     let cost = rec.end_cost();
     if !cost.is_finite() {
         return Ok(None);
@@ -127,15 +136,16 @@ fn fill_rows<R: Recurrence>(
     window: &Window,
     offsets: &[usize],
     codes: &mut [R::Code],
+    delta: &mut [f64],
     rec: &mut R,
-) {
+    control: &RunControl,
+) -> Result<()> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        unsafe { fill_rows_avx2(pair, window, offsets, codes, rec) };
-        return;
+        return unsafe { fill_rows_avx2(pair, window, offsets, codes, delta, rec, control) };
     }
-    fill_rows_generic(pair, window, offsets, codes, rec);
+    fill_rows_generic(pair, window, offsets, codes, delta, rec, control)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -145,23 +155,31 @@ unsafe fn fill_rows_avx2<R: Recurrence>(
     window: &Window,
     offsets: &[usize],
     codes: &mut [R::Code],
+    delta: &mut [f64],
     rec: &mut R,
-) {
-    fill_rows_generic(pair, window, offsets, codes, rec);
+    control: &RunControl,
+) -> Result<()> {
+    fill_rows_generic(pair, window, offsets, codes, delta, rec, control)
 }
 
+/// The strip loop; the cancel flag is read before every strip (one relaxed atomic load per
+/// [`Recurrence::STRIP`] rows).
 #[inline(always)]
 fn fill_rows_generic<R: Recurrence>(
     pair: &SeriesPair,
     window: &Window,
     offsets: &[usize],
     codes: &mut [R::Code],
+    delta: &mut [f64],
     rec: &mut R,
-) {
+    control: &RunControl,
+) -> Result<()> {
     let n = window.n_rows();
-    let mut delta = vec![0.0; window.n_cols()];
     let mut spans = Vec::with_capacity(R::STRIP);
     for first in (0..n).step_by(R::STRIP) {
+        if control.cancelled() {
+            return Err(StylewarpError::Interrupted);
+        }
         let last = (first + R::STRIP).min(n) - 1;
         spans.clear();
         spans.extend((first..=last).map(|i| {
@@ -176,10 +194,11 @@ fn fill_rows_generic<R: Recurrence>(
         rec.strip(
             &spans,
             pair,
-            &mut delta,
+            delta,
             &mut codes[offsets[first]..offsets[last + 1]],
         );
     }
+    Ok(())
 }
 
 /// Follows the codes from `(n−1, m−1)` back to `(0, 0)`.
@@ -191,7 +210,7 @@ fn trace_back<R: Recurrence>(
 ) -> Result<Vec<(usize, usize)>> {
     let (mut i, mut j) = (window.n_rows() - 1, window.n_cols() - 1);
     let mut selector = rec.end_selector();
-    let mut path = Vec::with_capacity(window.n_rows() + window.n_cols());
+    let mut path = try_with_capacity(window.n_rows() + window.n_cols(), "the warping path")?;
     path.push((i, j));
     while (i, j) != (0, 0) {
         let code = codes[offsets[i] + j - window.row(i).0];
@@ -216,18 +235,31 @@ fn trace_back<R: Recurrence>(
     Ok(path)
 }
 
-/// A buffer of `len` default codes. On Linux a large buffer is first advised to be backed by transparent
-/// huge pages: every code is written exactly once, and faulting tens of megabytes in one 4 KiB page at a
-/// time costs about a quarter of a full-matrix run.
-fn code_buffer<C: Copy + Default>(len: usize) -> Vec<C> {
-    let mut codes: Vec<C> = Vec::with_capacity(len);
+/// A buffer of `len` zero codes, allocated fallibly and zeroed lazily by the system (`alloc_zeroed` of a
+/// large block maps fresh zero pages), so the pages are faulted in by the strips that write them, which read
+/// the cancel flag, rather than by an uninterruptible fill of the whole buffer up front. On Linux a large
+/// buffer is also advised to be backed by transparent huge pages: every code is written exactly once, and
+/// faulting tens of megabytes in one 4 KiB page at a time costs about a quarter of a full-matrix run.
+fn code_buffer<C: PackedCode>(len: usize) -> Result<Vec<C>> {
+    let refused = || StylewarpError::OutOfMemory {
+        what: "the traceback codes".to_string(),
+        needed: len.saturating_mul(std::mem::size_of::<C>()),
+    };
+    let layout = std::alloc::Layout::array::<C>(len).map_err(|_| refused())?;
+    if layout.size() == 0 {
+        return Ok(Vec::new());
+    }
+    // SAFETY: the layout has a non-zero size (checked above).
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<C>();
+    if ptr.is_null() {
+        return Err(refused());
+    }
     #[cfg(target_os = "linux")]
-    advise_huge_pages(
-        codes.as_mut_ptr().cast::<u8>(),
-        len * std::mem::size_of::<C>(),
-    );
-    codes.resize(len, C::default());
-    codes
+    advise_huge_pages(ptr.cast::<u8>(), layout.size());
+    // SAFETY: `ptr` was allocated by the global allocator with the layout of `len` values of `C` (so
+    // capacity `len`), and all-zero bytes are a valid `C` (`PackedCode`'s contract), so all `len` are
+    // initialised.
+    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
 }
 
 /// Asks the kernel to back the whole 2 MiB pages inside `bytes` bytes from `start` with huge pages.

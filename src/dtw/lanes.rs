@@ -23,7 +23,15 @@ const SPREAD: [u32; 16] = {
 };
 
 /// Operations on four `f64` lanes.
-pub(crate) trait Simd: Copy {
+///
+/// # Safety
+/// An `unsafe trait`: its methods are safe to call, so an implementation promises that they are sound
+/// **wherever code generic over the backend may be instantiated with it**. [`Portable`] is sound anywhere.
+/// [`Avx2`]'s methods execute AVX2 instructions, so its implementation relies on the one crate-internal
+/// rule that `Avx2` is only named as a type argument inside `#[target_feature(enable = "avx2")]` functions
+/// that are called only after `is_x86_feature_detected!("avx2")` (`SlopeRows::strip_avx2`, the only such
+/// use); any new use must keep that rule, which is why implementing the trait requires `unsafe`.
+pub(crate) unsafe trait Simd: Copy {
     /// Four `f64` lanes.
     type V: Copy;
     /// One comparison result per lane.
@@ -70,7 +78,8 @@ pub(crate) trait Simd: Copy {
 #[derive(Clone, Copy)]
 pub(crate) struct Portable;
 
-impl Simd for Portable {
+// SAFETY: plain array arithmetic, sound on every target.
+unsafe impl Simd for Portable {
     type V = [f64; LANES];
     type M = [bool; LANES];
     #[inline(always)]
@@ -149,7 +158,9 @@ mod avx2 {
     use super::{Avx2, Simd, LANES};
     use std::arch::x86_64::*;
 
-    impl Simd for Avx2 {
+    // SAFETY: see the trait's contract: `Avx2` is only instantiated inside AVX2-enabled functions called
+    // after run-time detection.
+    unsafe impl Simd for Avx2 {
         type V = __m256d;
         type M = __m256d;
         #[inline(always)]

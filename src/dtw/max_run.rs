@@ -19,8 +19,9 @@
 //! states (`0` = D, `r` = H_r; the entry of a V_1 step leaving it), `b` = argmin over its non-H states
 //! (`0` = D, `r` = V_r; the entry of an H_1 step) and one bit saying which of the two is the overall argmin
 //! (the entry of a diagonal step). Packed, that is `2·⌈log2(L+1)⌉ + 1` bits: **one byte per window cell for
-//! L ≤ 7**, two bytes for L ≤ 127, four beyond (limits are clamped to `m − 1` and `n − 1`, which changes
-//! nothing).
+//! L ≤ 7**, two bytes for L ≤ 127, four for L ≤ 32 767 and eight beyond (up to 53 bits). Limits are first
+//! clamped to what the window allows (a row's width − 1, a column's height − 1), which changes nothing, so a
+//! huge `max_run` inside a band still gets one-byte codes.
 //!
 //! # Row passes
 //! `D` and the `V` states depend only on the previous row, and `H_r(i, j) = δ(i,j) + (δ(i,j−1) + (… +
@@ -39,34 +40,41 @@
 use std::marker::PhantomData;
 
 use super::kernel::{Recurrence, RowSpan, Step};
+use crate::control::{try_vec, try_with_capacity};
 use crate::window::Window;
+use crate::Result;
 
 /// An unsigned integer that holds one packed traceback code.
-pub(crate) trait PackedCode: Copy + Default {
+///
+/// # Safety
+/// All-zero bytes must be a valid value of the type, equal to its `Default` (the traceback buffer is
+/// allocated zeroed, see `kernel::code_buffer`).
+pub(crate) unsafe trait PackedCode: Copy + Default {
     /// Number of bits available.
     const BITS: u32;
     /// Packs a value that fits in `BITS` bits.
-    fn pack(value: u32) -> Self;
+    fn pack(value: u64) -> Self;
     /// The packed value.
-    fn unpack(self) -> u32;
+    fn unpack(self) -> u64;
 }
 
 macro_rules! packed_code {
     ($($t:ty),*) => {$(
-        impl PackedCode for $t {
+        // SAFETY: an unsigned integer; all-zero bytes are 0, its default.
+        unsafe impl PackedCode for $t {
             const BITS: u32 = <$t>::BITS;
             #[inline(always)]
-            fn pack(value: u32) -> Self {
+            fn pack(value: u64) -> Self {
                 value as $t
             }
             #[inline(always)]
-            fn unpack(self) -> u32 {
-                self as u32
+            fn unpack(self) -> u64 {
+                self as u64
             }
         }
     )*};
 }
-packed_code!(u8, u16, u32);
+packed_code!(u8, u16, u32, u64);
 
 /// Bits needed to store the values `0..=max`.
 pub(crate) fn bits_for(max: usize) -> u32 {
@@ -83,9 +91,9 @@ pub(crate) enum Selector {
     /// The argmin over D and V states (left by a horizontal step).
     NonHorizontal,
     /// State H_r (r ≥ 1).
-    Horizontal(u32),
+    Horizontal(u64),
     /// State V_r (r ≥ 1).
-    Vertical(u32),
+    Vertical(u64),
 }
 
 /// Front padding (inf or 0) of the row-local scratch rows, so shifted reads `t − k` never go below index 0.
@@ -138,9 +146,13 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
 }
 
 impl<C: PackedCode> MaxRunRows<C> {
-    /// Rows for limits already clamped to `m − 1` (horizontal) and `n − 1` (vertical); `C` must hold
-    /// [`MaxRunRows::code_bits`] bits.
-    pub(crate) fn new(horizontal: Vec<usize>, vertical: Vec<usize>, window: &Window) -> Self {
+    /// Rows for limits already clamped to the window (see `clamp_limits` in `dtw/mod.rs`); `C` must hold
+    /// [`MaxRunRows::code_bits`] bits. Allocated fallibly, [`MaxRunRows::row_bytes`] bytes.
+    pub(crate) fn new(
+        horizontal: Vec<usize>,
+        vertical: Vec<usize>,
+        window: &Window,
+    ) -> Result<Self> {
         let cap = Self::capacity(window);
         let h_max = horizontal.iter().copied().max().unwrap_or(0);
         let v_max = vertical.iter().copied().max().unwrap_or(0);
@@ -148,9 +160,14 @@ impl<C: PackedCode> MaxRunRows<C> {
         debug_assert!(bits_a + bits_b < C::BITS);
         let v_rows = v_max.div_ceil(BLOCK) * BLOCK;
         let inf = f64::INFINITY;
-        MaxRunRows {
+        let row =
+            |len: usize, value: f64| try_vec(len, value, "a rolling row of the max_run states");
+        let states = cap.saturating_mul(v_rows);
+        let mut limits = try_with_capacity(vertical.len(), "the vertical run limits")?;
+        limits.extend(vertical.iter().map(|&l| l as f64));
+        Ok(MaxRunRows {
             horizontal,
-            vertical: vertical.iter().map(|&l| l as f64).collect(),
+            vertical: limits,
             cap,
             width: 0,
             bits_a,
@@ -158,20 +175,32 @@ impl<C: PackedCode> MaxRunRows<C> {
             v_rows,
             scale_b: (1u64 << bits_a) as f64,
             scale_flag: (1u64 << (bits_a + bits_b)) as f64,
-            prev_all: vec![inf; cap + 1],
-            cur_all: vec![inf; cap + 1],
-            prev_non_v: vec![inf; cap],
-            cur_non_v: vec![inf; cap],
-            prev_v: vec![inf; cap * v_rows],
-            cur_v: vec![inf; cap * v_rows],
-            delta: vec![0.0; PAD + cap],
-            non_h: vec![inf; PAD + cap],
-            arg_b: vec![0.0; cap],
-            non_v: vec![inf; cap],
-            arg_a: vec![0.0; cap],
-            h_base: [vec![inf; PAD + cap], vec![inf; PAD + cap]],
+            prev_all: row(cap + 1, inf)?,
+            cur_all: row(cap + 1, inf)?,
+            prev_non_v: row(cap, inf)?,
+            cur_non_v: row(cap, inf)?,
+            prev_v: row(states, inf)?,
+            cur_v: row(states, inf)?,
+            delta: row(PAD + cap, 0.0)?,
+            non_h: row(PAD + cap, inf)?,
+            arg_b: row(cap, 0.0)?,
+            non_v: row(cap, inf)?,
+            arg_a: row(cap, 0.0)?,
+            h_base: [row(PAD + cap, inf)?, row(PAD + cap, inf)?],
             _code: PhantomData,
-        }
+        })
+    }
+
+    /// Bytes [`MaxRunRows::new`] allocates for a window and the largest (clamped) vertical limit `v_max`,
+    /// saturated at `usize::MAX`.
+    pub(crate) fn row_bytes(window: &Window, v_max: usize) -> usize {
+        let cap = Self::capacity(window);
+        let v_rows = v_max.div_ceil(BLOCK).saturating_mul(BLOCK);
+        let per_entry = v_rows.saturating_mul(2).saturating_add(12);
+        cap.saturating_mul(per_entry)
+            .saturating_add(8 * PAD + 16)
+            .saturating_add(window.n_cols())
+            .saturating_mul(8)
     }
 
     /// Entries of a rolling row: row `i` reads row `i − 1` over columns `lo[i−1] ..= hi[i]`.
@@ -325,7 +354,7 @@ impl<C: PackedCode> MaxRunRows<C> {
                 all[t] = if overall_is_non_h { nh } else { best };
                 non_v_out[t] = best;
                 let flag = if overall_is_non_h { scale_flag } else { 0.0 };
-                codes[t] = C::pack((a + arg_b[t] * scale_b + flag) as u32);
+                codes[t] = C::pack((a + arg_b[t] * scale_b + flag) as u64);
             } else {
                 non_v[t] = best;
                 arg_a[t] = a;

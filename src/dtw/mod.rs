@@ -22,13 +22,13 @@
 //!
 //! let x = array![[0.0], [1.0], [2.0], [3.0]];
 //! let y = array![[0.0], [0.0], [0.0], [1.0], [2.0], [3.0]];
-//! let classic = dtw(x.view(), y.view(), &Window::full(4, 6), &StepRule::Symmetric).unwrap();
+//! let classic = dtw(x.view(), y.view(), &Window::full(4, 6).unwrap(), &StepRule::Symmetric).unwrap();
 //! assert_eq!(classic.cost, 0.0);
 //! assert_eq!(classic.path[..3], [(0, 0), (0, 1), (0, 2)]);
 //!
 //! // At most one hold in a row: the two extra zeros must be absorbed elsewhere.
 //! let rule = StepRule::MaxRun(RunLimits::uniform(1, 4, 6));
-//! let limited = dtw(x.view(), y.view(), &Window::full(4, 6), &rule).unwrap();
+//! let limited = dtw(x.view(), y.view(), &Window::full(4, 6).unwrap(), &rule).unwrap();
 //! assert!(limited.cost > 0.0);
 //! ```
 
@@ -43,6 +43,7 @@ use ndarray::ArrayView2;
 
 pub use rule::{RunLimits, SlopeMode, StepRule};
 
+use crate::control::{sat_mul, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 use kernel::{run, Solution};
@@ -87,12 +88,34 @@ impl Alignment {
 ///
 /// Errors: empty or non-finite input, differing feature dimensions, a window that is not `n × m`, a slope
 /// weight that is not a finite number ≥ 1, run limits of the wrong length, and [`StylewarpError::Infeasible`]
-/// when the `max_run` limits admit no path inside the window (the message says what to change).
+/// when the `max_run` limits admit no path inside the window (the message says what to change). Runs under
+/// [`RunControl::default`] (1 GiB budget): a window whose traceback does not fit is
+/// [`StylewarpError::MemoryLimit`]; see [`dtw_with`].
 pub fn dtw(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     window: &Window,
     rule: &StepRule,
+) -> Result<Alignment> {
+    dtw_with(x, y, window, rule, &RunControl::default())
+}
+
+/// [`dtw`] under a memory budget and a cancel flag (see [`crate::control`]).
+///
+/// Before allocating, the bytes of the traceback codes (one per window cell: 1 byte for the one-state rules
+/// and `max_run ≤ 7`, 2, 4 or 8 beyond), the rolling rows and the copies of the inputs are estimated; above
+/// `control.memory_limit` the call returns [`StylewarpError::MemoryLimit`] at once. The cancel flag is read
+/// between strips of rows ([`StylewarpError::Interrupted`]).
+///
+/// Inputs whose magnitudes would overflow (or underflow) the squared distances or the accumulated cost are
+/// scaled by a power of two before the programme and the cost rescaled after it (exact for normal numbers);
+/// a cost beyond the f64 range is [`StylewarpError::Overflow`], never inf or NaN.
+pub fn dtw_with(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    control: &RunControl,
 ) -> Result<Alignment> {
     check_series(x, "x")?;
     check_series(y, "y")?;
@@ -110,38 +133,147 @@ pub fn dtw(
         )));
     }
     rule.validate(n, m)?;
+    control.check()?;
+    let scale = overflow_scale(x, y);
+    let guard = |code_bytes: usize, row_bytes: usize| {
+        control.reserve(
+            common_bytes(window, d, code_bytes).saturating_add(row_bytes),
+            || {
+                format!(
+                    "exact DTW over {n} × {m} frames ({} window cells)",
+                    window.n_cells()
+                )
+            },
+        )
+    };
+    let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
     let solution = match rule {
-        StepRule::Symmetric => run(x, y, window, &mut SlopeRows::new(Symmetric, m))?,
+        StepRule::Symmetric => {
+            guard(1, slope_rows)?;
+            run(
+                x,
+                y,
+                scale,
+                window,
+                &mut SlopeRows::new(Symmetric, m)?,
+                control,
+            )?
+        }
         StepRule::SlopeWeight {
             k,
             mode: SlopeMode::Local,
-        } => run(x, y, window, &mut SlopeRows::new(LocalSlope { k: *k }, m))?,
+        } => {
+            guard(1, slope_rows)?;
+            let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
+            run(x, y, scale, window, &mut rows, control)?
+        }
         StepRule::SlopeWeight {
             k,
             mode: SlopeMode::Accumulated,
-        } => run(
-            x,
-            y,
-            window,
-            &mut SlopeRows::new(AccumulatedSlope { k: *k }, m),
-        )?,
-        StepRule::MaxRun(limits) => run_max_run(x, y, window, limits)?,
+        } => {
+            guard(1, slope_rows)?;
+            let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
+            run(x, y, scale, window, &mut rows, control)?
+        }
+        StepRule::MaxRun(limits) => run_max_run(x, y, scale, window, limits, control, guard)?,
     };
     match solution {
         Some(Solution {
             path,
             cost,
             distance,
-        }) => Ok(Alignment {
-            path,
-            cost,
-            distance,
-        }),
+        }) => rescale(
+            Alignment {
+                path,
+                cost,
+                distance,
+            },
+            scale,
+        ),
         None => Err(infeasible(window, rule)),
     }
 }
 
-/// Classic DTW over the full matrix: `dtw(x, y, &Window::full(n, m), &StepRule::Symmetric)`.
+/// The power of two by which the inputs are multiplied before the programme: 1 unless their largest
+/// magnitude is above 2^400 (squared distances and sums of them would overflow) or below 2^−400 (squares
+/// would underflow), in which case it brings the largest magnitude to about 2^400 or 2^−400. Scaling by a
+/// power of two is exact for normal numbers, so paths and (rescaled) costs are those of exact arithmetic.
+pub(crate) fn overflow_scale(x: ArrayView2<f64>, y: ArrayView2<f64>) -> f64 {
+    const BOUND: i32 = 400;
+    let max_abs = x
+        .iter()
+        .chain(y.iter())
+        .fold(0.0f64, |acc, v| if v.abs() > acc { v.abs() } else { acc });
+    if max_abs == 0.0 || !max_abs.is_finite() {
+        return 1.0;
+    }
+    let exponent = max_abs.log2().floor() as i32;
+    if exponent > BOUND {
+        2f64.powi(BOUND - exponent)
+    } else if exponent < -BOUND {
+        2f64.powi(-BOUND - exponent)
+    } else {
+        1.0
+    }
+}
+
+/// Runs `align` on `x` and `y` multiplied by their [`overflow_scale`] (on the inputs themselves when it is 1)
+/// and undoes the scaling on the result: the multi-level aligners' guard against overflow in their own
+/// arithmetic (coarsening, compensation) as well as in the programmes.
+pub(crate) fn with_scaled_inputs(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    align: impl FnOnce(ArrayView2<f64>, ArrayView2<f64>) -> Result<Alignment>,
+) -> Result<Alignment> {
+    let scale = overflow_scale(x, y);
+    if scale == 1.0 {
+        return align(x, y);
+    }
+    let (xs, ys) = (x.mapv(|v| v * scale), y.mapv(|v| v * scale));
+    rescale(align(xs.view(), ys.view())?, scale)
+}
+
+/// Undoes [`overflow_scale`] on the cost and distance of `alignment`; a result beyond the f64 range is
+/// [`StylewarpError::Overflow`].
+pub(crate) fn rescale(mut alignment: Alignment, scale: f64) -> Result<Alignment> {
+    if scale != 1.0 {
+        alignment.cost /= scale;
+        alignment.distance /= scale;
+    }
+    if !(alignment.cost.is_finite() && alignment.distance.is_finite()) {
+        return Err(StylewarpError::Overflow(format!(
+            "the alignment cost ({:e} × 2^{}) is beyond the largest f64 (1.8e308); divide both series by a \
+             common factor (e.g. their largest magnitude) before aligning",
+            alignment.cost * scale,
+            -(scale.log2() as i64)
+        )));
+    }
+    Ok(alignment)
+}
+
+/// Bytes of everything a programme allocates besides the recurrence's rolling rows: the copies of the
+/// inputs, the row offsets, one code of `code_bytes` per window cell, the path and a row of distances.
+fn common_bytes(window: &Window, d: usize, code_bytes: usize) -> usize {
+    let (n, m) = (window.n_rows(), window.n_cols());
+    let series = sat_mul(
+        8,
+        n.saturating_add(m.saturating_mul(2))
+            .saturating_add(32)
+            .saturating_mul(d),
+    );
+    let cells = window
+        .lo()
+        .iter()
+        .zip(window.hi())
+        .fold(0usize, |acc, (l, h)| acc.saturating_add(h - l + 1));
+    series
+        .saturating_add(sat_mul(8, n.saturating_add(1)))
+        .saturating_add(sat_mul(cells, code_bytes))
+        .saturating_add(sat_mul(16, n.saturating_add(m)))
+        .saturating_add(sat_mul(8, m))
+}
+
+/// Classic DTW over the full matrix: `dtw(x, y, &Window::full(n, m)?, &StepRule::Symmetric)`.
 ///
 /// ```
 /// use ndarray::array;
@@ -154,7 +286,7 @@ pub fn dtw_full(x: ArrayView2<f64>, y: ArrayView2<f64>) -> Result<Alignment> {
     dtw(
         x,
         y,
-        &Window::full(x.nrows(), y.nrows()),
+        &Window::full(x.nrows(), y.nrows())?,
         &StepRule::Symmetric,
     )
 }
@@ -195,47 +327,113 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
     }
 }
 
-/// The `max_run` programme with the narrowest code type that holds its traceback codes.
+/// The `max_run` programme with the narrowest code type that holds its traceback codes; `guard(code bytes,
+/// rolling-row bytes)` checks the memory budget before anything is allocated.
 fn run_max_run(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
+    scale: f64,
     window: &Window,
     limits: &RunLimits,
+    control: &RunControl,
+    guard: impl Fn(usize, usize) -> Result<()>,
 ) -> Result<Option<Solution>> {
-    let (n, m) = (window.n_rows(), window.n_cols());
-    // A run inside a row has at most m − 1 steps, inside a column n − 1: clamping changes nothing.
-    let horizontal: Vec<usize> = limits.horizontal.iter().map(|&l| l.min(m - 1)).collect();
-    let vertical: Vec<usize> = limits.vertical.iter().map(|&l| l.min(n - 1)).collect();
+    let (horizontal, vertical) = clamp_limits(window, limits);
     let h_max = horizontal.iter().copied().max().unwrap_or(0);
     let v_max = vertical.iter().copied().max().unwrap_or(0);
-    match MaxRunRows::<u8>::code_bits(h_max, v_max) {
-        0..=8 => run(
-            x,
-            y,
-            window,
-            &mut MaxRunRows::<u8>::new(horizontal, vertical, window),
+    let bits = MaxRunRows::<u8>::code_bits(h_max, v_max);
+    let code_bytes = code_width(bits).ok_or_else(|| StylewarpError::InvalidParameter {
+        name: "max_run",
+        reason: format!(
+            "runs of {h_max} columns and {v_max} rows inside this window need {bits}-bit traceback codes, \
+             more than the 53 the engine supports; use a smaller max_run or a narrower window"
         ),
-        9..=16 => run(
+    })?;
+    guard(code_bytes, MaxRunRows::<u8>::row_bytes(window, v_max))?;
+    match code_bytes {
+        1 => run(
             x,
             y,
+            scale,
             window,
-            &mut MaxRunRows::<u16>::new(horizontal, vertical, window),
+            &mut MaxRunRows::<u8>::new(horizontal, vertical, window)?,
+            control,
+        ),
+        2 => run(
+            x,
+            y,
+            scale,
+            window,
+            &mut MaxRunRows::<u16>::new(horizontal, vertical, window)?,
+            control,
+        ),
+        4 => run(
+            x,
+            y,
+            scale,
+            window,
+            &mut MaxRunRows::<u32>::new(horizontal, vertical, window)?,
+            control,
         ),
         _ => run(
             x,
             y,
+            scale,
             window,
-            &mut MaxRunRows::<u32>::new(horizontal, vertical, window),
+            &mut MaxRunRows::<u64>::new(horizontal, vertical, window)?,
+            control,
         ),
     }
+}
+
+/// Bytes of a packed traceback code of `bits` bits (1, 2, 4 or 8); `None` beyond 53 bits (codes are
+/// assembled exactly in f64 arithmetic).
+pub(crate) fn code_width(bits: u32) -> Option<usize> {
+    match bits {
+        0..=8 => Some(1),
+        9..=16 => Some(2),
+        17..=32 => Some(4),
+        33..=53 => Some(8),
+        _ => None,
+    }
+}
+
+/// The run limits clamped to what the window allows, which changes no result: a horizontal run inside row
+/// `i` has at most `hi[i] − lo[i]` steps, a vertical run inside column `j` at most (rows of the window that
+/// contain `j`) − 1 steps (a monotone window's rows containing `j` are consecutive).
+fn clamp_limits(window: &Window, limits: &RunLimits) -> (Vec<usize>, Vec<usize>) {
+    let (n, m) = (window.n_rows(), window.n_cols());
+    let (lo, hi) = (window.lo(), window.hi());
+    let horizontal = (0..n)
+        .map(|i| limits.horizontal[i].min(hi[i] - lo[i]))
+        .collect();
+    // first[j] = the first row whose range reaches column j (hi ≥ j), last = the last row starting at or
+    // before j (lo ≤ j); both are non-decreasing in j.
+    let (mut first, mut last) = (0usize, 0usize);
+    let vertical = (0..m)
+        .map(|j| {
+            while hi[first] < j {
+                first += 1;
+            }
+            while last + 1 < n && lo[last + 1] <= j {
+                last += 1;
+            }
+            limits.vertical[j].min(last - first)
+        })
+        .collect();
+    (horizontal, vertical)
 }
 
 /// Explains why no path fits (only `max_run` rules can be infeasible inside a valid window).
 fn infeasible(window: &Window, rule: &StepRule) -> StylewarpError {
     let (n, m) = (window.n_rows(), window.n_cols());
     let StepRule::MaxRun(limits) = rule else {
-        return StylewarpError::Infeasible(format!(
-            "no path reaches cell ({}, {}) inside the window",
+        // A valid window always holds a path under the one-state rules: an infinite end cost is an overflow
+        // (the accumulated slope weight compounds along runs of non-diagonal steps).
+        return StylewarpError::Overflow(format!(
+            "the accumulated cost of every path to cell ({}, {}) exceeds the largest f64 (1.8e308); with the \
+             accumulated slope weighting k^(run length) compounds: use slope_weight_mode=\"local\", a smaller \
+             slope_weight, or a band",
             n - 1,
             m - 1
         ));

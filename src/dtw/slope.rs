@@ -14,6 +14,8 @@ use super::kernel::{Recurrence, RowSpan, Step};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::Avx2;
 use super::lanes::{Portable, Simd, LANES};
+use crate::control::try_vec;
+use crate::Result;
 
 /// Direction code bits stored per cell (0 = diagonal); the horizontal bit overrides the vertical one.
 const VERTICAL: u8 = 1;
@@ -267,7 +269,7 @@ impl<W: Weighting> SlopeRows<W> {
         }
         let inner_hi = inner_hi.max(inner_lo);
         {
-            let above = self.prev[base - 1 + OFF];
+            let above = self.prev[base + OFF - 1];
             let first =
                 |v: usize, x: f64| S::from_array([if v == 0 { x } else { inf }, inf, inf, inf]);
             let upper = std::array::from_fn(|v| first(v, above));
@@ -356,15 +358,15 @@ impl<W: Weighting> SlopeRows<W> {
         self.strip_with::<Avx2>(spans, pair, codes);
     }
 
-    /// Rows for problems with `m` columns.
-    pub(crate) fn new(weighting: W, m: usize) -> Self {
-        SlopeRows {
+    /// Rows for problems with `m` columns (allocated fallibly; at most `8·(3m + 64)` bytes).
+    pub(crate) fn new(weighting: W, m: usize) -> Result<Self> {
+        Ok(SlopeRows {
             weighting,
-            prev: vec![f64::INFINITY; m + 2 * OFF],
-            cur: vec![f64::INFINITY; m + 2 * OFF],
-            scratch: vec![0; m + STRIP_ROWS],
+            prev: try_vec(m + 2 * OFF, f64::INFINITY, "a rolling cost row")?,
+            cur: try_vec(m + 2 * OFF, f64::INFINITY, "a rolling cost row")?,
+            scratch: try_vec(m + STRIP_ROWS, 0, "a strip of traceback codes")?,
             xl: Vec::new(),
-        }
+        })
     }
 }
 

@@ -123,7 +123,7 @@ fn check_path(a: &Alignment, window: &Window) {
 
 fn random_window(rng: &mut Rng, n: usize, m: usize) -> Window {
     if rng.below(3) == 0 {
-        return Window::full(n, m);
+        return Window::full(n, m).unwrap();
     }
     let r = Window::min_connected_band(n, m) + rng.below(3);
     Window::band(n, m, r).unwrap()
@@ -217,7 +217,7 @@ fn per_row_and_column_limits_are_respected() {
             horizontal: (0..n).map(|_| rng.below(4)).collect(),
             vertical: (0..m).map(|_| rng.below(4)).collect(),
         };
-        let window = Window::full(n, m);
+        let window = Window::full(n, m).unwrap();
         let got = dtw(
             x.view(),
             y.view(),
@@ -287,7 +287,7 @@ fn infeasible_max_run_explains_the_ratio() {
     let err = dtw(
         x.view(),
         y.view(),
-        &Window::full(3, 10),
+        &Window::full(3, 10).unwrap(),
         &StepRule::MaxRun(RunLimits::uniform(2, 3, 10)),
     )
     .unwrap_err()
@@ -296,7 +296,7 @@ fn infeasible_max_run_explains_the_ratio() {
     assert!(dtw(
         x.view(),
         y.view(),
-        &Window::full(3, 10),
+        &Window::full(3, 10).unwrap(),
         &StepRule::MaxRun(RunLimits::uniform(3, 3, 10))
     )
     .is_ok());
@@ -306,7 +306,7 @@ fn infeasible_max_run_explains_the_ratio() {
 fn bad_inputs_are_named() {
     let x = Array2::<f64>::zeros((3, 2));
     let mut y = Array2::<f64>::zeros((4, 2));
-    let w = Window::full(3, 4);
+    let w = Window::full(3, 4).unwrap();
     let empty = Array2::<f64>::zeros((0, 2));
     assert!(matches!(
         dtw(empty.view(), y.view(), &w, &StepRule::Symmetric),
@@ -321,7 +321,7 @@ fn bad_inputs_are_named() {
         dtw(
             x.view(),
             y.view(),
-            &Window::full(3, 5),
+            &Window::full(3, 5).unwrap(),
             &StepRule::Symmetric
         ),
         Err(StylewarpError::ShapeMismatch(_))
@@ -461,4 +461,253 @@ fn long_and_mixed_run_limits_are_exact() {
         }
     }
     assert!(feasible > 100, "{feasible}");
+}
+
+#[test]
+fn a_full_matrix_beyond_the_memory_limit_is_refused_at_once() {
+    // 200 000 × 200 000 classic DTW: 40 GB of traceback codes. Refused before any allocation, in well under a
+    // second (the window itself is 3.2 MB).
+    let x = Array2::<f64>::zeros((200_000, 3));
+    let window = Window::full(200_000, 200_000).unwrap();
+    let start = std::time::Instant::now();
+    let err = dtw(x.view(), x.view(), &window, &StepRule::Symmetric).unwrap_err();
+    assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
+    let StylewarpError::MemoryLimit { needed, limit, .. } = &err else {
+        panic!("{err}")
+    };
+    assert_eq!(*limit, crate::control::DEFAULT_MEMORY_LIMIT);
+    // At least one byte per cell.
+    assert!(*needed >= 200_000 * 200_000, "{needed}");
+    let message = err.to_string();
+    for needle in [
+        "37.",
+        "GiB",
+        "band=",
+        "fastdtw",
+        "adaptive_dtw",
+        "memory_limit",
+        "1.0 GiB",
+    ] {
+        assert!(message.contains(needle), "{needle:?} not in {message}");
+    }
+    // The max_run and slope rules are guarded too.
+    for rule in [
+        StepRule::MaxRun(RunLimits::uniform(2, 200_000, 200_000)),
+        StepRule::SlopeWeight {
+            k: 2.0,
+            mode: SlopeMode::Local,
+        },
+    ] {
+        assert!(matches!(
+            dtw(x.view(), x.view(), &window, &rule),
+            Err(StylewarpError::MemoryLimit { .. })
+        ));
+    }
+}
+
+#[test]
+fn the_memory_limit_is_settable_per_call() {
+    let mut rng = Rng(77);
+    let (x, y) = (rng.series(300, 2), rng.series(200, 2));
+    let window = Window::full(300, 200).unwrap();
+    // 60 000 one-byte codes plus rows and copies: about 80 KB.
+    let small = RunControl::default().memory_limit(50_000);
+    let err = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &small).unwrap_err();
+    assert!(
+        matches!(err, StylewarpError::MemoryLimit { limit: 50_000, .. }),
+        "{err}"
+    );
+    let enough = RunControl::default().memory_limit(200_000);
+    let a = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &enough).unwrap();
+    let want = naive(&x, &y, &window, &StepRule::Symmetric);
+    assert!((a.cost - want).abs() <= 1e-9 * want);
+    // A band of radius 5 fits the small budget.
+    let band = Window::band(300, 200, 5).unwrap();
+    let b = dtw_with(x.view(), y.view(), &band, &StepRule::Symmetric, &small).unwrap();
+    assert!((b.cost - naive(&x, &y, &band, &StepRule::Symmetric)).abs() <= 1e-9 * b.cost);
+}
+
+#[test]
+fn a_set_cancel_flag_interrupts() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let mut rng = Rng(5);
+    let (x, y) = (rng.series(50, 2), rng.series(40, 2));
+    let window = Window::full(50, 40).unwrap();
+    let flag = AtomicBool::new(true);
+    let control = RunControl::default().cancel(&flag);
+    for rule in [
+        StepRule::Symmetric,
+        StepRule::MaxRun(RunLimits::uniform(2, 50, 40)),
+    ] {
+        assert_eq!(
+            dtw_with(x.view(), y.view(), &window, &rule, &control),
+            Err(StylewarpError::Interrupted)
+        );
+    }
+    flag.store(false, Ordering::Relaxed);
+    assert!(dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &control).is_ok());
+    // Set from another thread while a large programme runs: it stops within a strip of rows.
+    let (x, y) = (rng.series(4000, 3), rng.series(4000, 3));
+    let window = Window::full(4000, 4000).unwrap();
+    let start = std::time::Instant::now();
+    let (result, stopped) = std::thread::scope(|s| {
+        s.spawn(|| {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            flag.store(true, Ordering::Relaxed);
+        });
+        let r = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &control);
+        (r, start.elapsed())
+    });
+    // A debug build needs seconds for the whole matrix; the flag is seen within a few rows of it.
+    if let Err(e) = result {
+        assert_eq!(e, StylewarpError::Interrupted);
+        assert!(stopped.as_secs_f64() < 0.2, "{stopped:?}");
+    }
+}
+
+#[test]
+fn huge_max_run_at_32769_frames_equals_classic_dtw() {
+    // max_run ≥ n is no constraint: the optimum is classic DTW's. Past 32 768 frames the unclamped limit
+    // needed 33-bit codes (an "internal traceback error"); clamped to the band's width it needs a byte.
+    for n in [32_767, 32_768, 32_769] {
+        let mut rng = Rng(n as u64);
+        let (x, y) = (rng.series(n, 1), rng.series(n, 1));
+        let window = Window::band(n, n, 2).unwrap();
+        let classic = dtw(x.view(), y.view(), &window, &StepRule::Symmetric).unwrap();
+        let limited = dtw(
+            x.view(),
+            y.view(),
+            &window,
+            &StepRule::MaxRun(RunLimits::uniform(1_000_000, n, n)),
+        )
+        .unwrap();
+        assert!(
+            (limited.cost - classic.cost).abs() <= 1e-9 * classic.cost,
+            "n={n}: {} vs {}",
+            limited.cost,
+            classic.cost
+        );
+        check_path(&limited, &window);
+    }
+    // Full windows whose clamped limits need 2- and 4-byte codes, against the naive classic DP.
+    for (n, m) in [(3, 300), (300, 260)] {
+        let mut rng = Rng((n * m) as u64);
+        let (x, y) = (rng.series(n, 2), rng.series(m, 2));
+        let window = Window::full(n, m).unwrap();
+        let rule = StepRule::MaxRun(RunLimits::uniform(usize::MAX, n, m));
+        let a = dtw(x.view(), y.view(), &window, &rule).unwrap();
+        let want = naive(&x, &y, &window, &StepRule::Symmetric);
+        assert!((a.cost - want).abs() <= 1e-9 * want, "{n}x{m}");
+        check_path(&a, &window);
+    }
+}
+
+#[test]
+fn every_code_width_gives_the_same_programme() {
+    // The 8-byte codes (33 to 53 bits) only arise for runs past 65 535 frames both ways; the same packing
+    // on a small problem must give the one-byte programme's exact result.
+    assert_eq!(
+        [8, 9, 16, 17, 32, 33, 53, 54].map(code_width),
+        [
+            Some(1),
+            Some(2),
+            Some(2),
+            Some(4),
+            Some(4),
+            Some(8),
+            Some(8),
+            None
+        ]
+    );
+    let mut rng = Rng(99);
+    let (x, y) = (rng.series(30, 2), rng.series(41, 2));
+    let window = Window::band(30, 41, 4).unwrap();
+    let limits = RunLimits::uniform(2, 30, 41);
+    let (h, v) = clamp_limits(&window, &limits);
+    let control = RunControl::default();
+    let mut narrow = MaxRunRows::<u8>::new(h.clone(), v.clone(), &window).unwrap();
+    let mut wide = MaxRunRows::<u64>::new(h, v, &window).unwrap();
+    let a = run(x.view(), y.view(), 1.0, &window, &mut narrow, &control)
+        .unwrap()
+        .unwrap();
+    let b = run(x.view(), y.view(), 1.0, &window, &mut wide, &control)
+        .unwrap()
+        .unwrap();
+    assert_eq!((a.path, a.cost), (b.path, b.cost));
+}
+
+#[test]
+#[allow(clippy::needless_range_loop)] // rows and columns indexed the plain way, as the definition reads
+fn clamped_vertical_limits_follow_the_column_heights() {
+    let mut rng = Rng(3);
+    for _ in 0..200 {
+        let (n, m) = (1 + rng.below(12), 1 + rng.below(12));
+        let window = random_window(&mut rng, n, m);
+        let (h, v) = clamp_limits(&window, &RunLimits::uniform(usize::MAX, n, m));
+        for i in 0..n {
+            let (lo, hi) = window.row(i);
+            assert_eq!(h[i], hi - lo);
+        }
+        for j in 0..m {
+            let height = (0..n).filter(|&i| window.contains(i, j)).count();
+            assert_eq!(v[j], height - 1, "{window:?} column {j}");
+        }
+    }
+}
+
+#[test]
+fn magnitudes_that_overflow_inside_are_computed_exactly() {
+    let mut rng = Rng(11);
+    let (x, y) = (rng.series(60, 3), rng.series(45, 3));
+    let window = Window::band(60, 45, 6).unwrap();
+    for rule in [
+        StepRule::Symmetric,
+        StepRule::MaxRun(RunLimits::uniform(2, 60, 45)),
+        StepRule::SlopeWeight {
+            k: 1.5,
+            mode: SlopeMode::Local,
+        },
+    ] {
+        let want = dtw(x.view(), y.view(), &window, &rule).unwrap();
+        for factor in [1e160, 1e300, 1e-200, 1e-310] {
+            let (xs, ys) = (x.mapv(|v| v * factor), y.mapv(|v| v * factor));
+            let got = dtw(xs.view(), ys.view(), &window, &rule).unwrap();
+            assert_eq!(got.path, want.path, "{factor:e} {rule:?}");
+            let rel = (got.cost / factor - want.cost).abs() / want.cost;
+            assert!(
+                rel < 1e-12,
+                "{factor:e} {rule:?}: {} vs {}",
+                got.cost,
+                want.cost
+            );
+        }
+    }
+    // A cost beyond the f64 range is named, not returned as inf.
+    let x = ndarray::array![[1.7e308], [-1.7e308], [1.7e308]];
+    let y = ndarray::array![[-1.7e308], [1.7e308]];
+    let err = dtw(
+        x.view(),
+        y.view(),
+        &Window::full(3, 2).unwrap(),
+        &StepRule::Symmetric,
+    )
+    .unwrap_err();
+    assert!(matches!(err, StylewarpError::Overflow(_)), "{err}");
+    assert!(err.to_string().contains("largest f64"), "{err}");
+}
+
+#[test]
+fn an_accumulated_weight_that_overflows_is_named() {
+    // 3 frames against 2000: every path holds ~1997 times, and k = 10 compounds to 10^1997.
+    let (x, y) = (Array2::<f64>::ones((3, 1)), Array2::<f64>::zeros((2000, 1)));
+    let rule = StepRule::SlopeWeight {
+        k: 10.0,
+        mode: SlopeMode::Accumulated,
+    };
+    let err = dtw(x.view(), y.view(), &Window::full(3, 2000).unwrap(), &rule).unwrap_err();
+    assert!(matches!(err, StylewarpError::Overflow(_)), "{err}");
+    assert!(
+        err.to_string().contains("slope_weight_mode=\"local\""),
+        "{err}"
+    );
 }

@@ -47,6 +47,9 @@ pub(crate) fn log_scale(s: f64, w: f64) -> f64 {
 #[inline]
 pub fn exp_map(r: DVec3) -> DQuat {
     let theta = r.length();
+    if theta.is_infinite() && r.is_finite() {
+        return exp_map_huge(r);
+    }
     let half = 0.5 * theta;
     let (sin_half, cos_half) = half.sin_cos();
     let scale = if theta < EXP_SERIES_BELOW {
@@ -60,9 +63,48 @@ pub fn exp_map(r: DVec3) -> DQuat {
     DQuat::from_xyzw(v.x, v.y, v.z, cos_half)
 }
 
+/// [`exp_map`] of a finite rotation vector whose length overflows f64 (components near 1e154 or more): the
+/// length is taken of `r / max|r_k|` and the half angle formed as `(max|r_k| / 2) · |r / max|r_k||`, which
+/// stays finite; `sin_cos` reduces the (exactly represented) half angle modulo 2π.
+#[cold]
+fn exp_map_huge(r: DVec3) -> DQuat {
+    let s = r.abs().max_element();
+    let u = r / s;
+    let len = u.length();
+    let half = (0.5 * s) * len;
+    let (sin_half, cos_half) = half.sin_cos();
+    let v = u * (sin_half / len);
+    DQuat::from_xyzw(v.x, v.y, v.z, cos_half)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn huge_rotation_vectors_give_unit_quaternions() {
+        for r in [
+            DVec3::new(1e300, 0.0, 0.0),
+            DVec3::new(1e300, -1e300, 3e299),
+            DVec3::splat(f64::MAX),
+        ] {
+            let q = exp_map(r);
+            assert!(
+                q.is_finite() && (q.length() - 1.0).abs() < 1e-12,
+                "{r}: {q}"
+            );
+            // The axis is kept: the vector part is parallel to r.
+            let v = DVec3::new(q.x, q.y, q.z);
+            assert!(
+                v.cross(r / r.abs().max_element()).length() < 1e-12,
+                "{r}: {q}"
+            );
+        }
+        // Along x the angle is exactly 1e300 rad: the half angle's sine and cosine (libm reduces modulo 2π).
+        let q = exp_map(DVec3::new(1e300, 0.0, 0.0));
+        let (s, c) = (5e299f64).sin_cos();
+        assert!((q.x - s).abs() < 1e-15 && (q.w - c).abs() < 1e-15, "{q}");
+    }
 
     #[test]
     fn log_of_identity_is_zero() {

@@ -7,7 +7,8 @@ use super::levels::{dtw_relaxing_runs, is_base_case, refinement_levels, solve, L
 use super::projection::{expand_cross, path_ranges};
 use super::slope_limits::slope_run_limits;
 use super::validate_pair;
-use crate::dtw::{Alignment, SlopeMode, StepRule};
+use crate::control::RunControl;
+use crate::dtw::{with_scaled_inputs, Alignment, SlopeMode, StepRule};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 
@@ -85,8 +86,14 @@ impl LevelRules for Schedule {
         }
     }
 
-    fn refine(&self, level: usize, coarse_path: &[(usize, usize)], n: usize, m: usize) -> StepRule {
-        match *self {
+    fn refine(
+        &self,
+        level: usize,
+        coarse_path: &[(usize, usize)],
+        n: usize,
+        m: usize,
+    ) -> Result<StepRule> {
+        Ok(match *self {
             Schedule::PaperSlopeWeight {
                 k0,
                 increment,
@@ -96,14 +103,18 @@ impl LevelRules for Schedule {
                 mode,
             },
             Schedule::SlopeAdaptiveRuns { max_run } => {
-                StepRule::MaxRun(slope_run_limits(coarse_path, n, m, max_run))
+                StepRule::MaxRun(slope_run_limits(coarse_path, n, m, max_run)?)
             }
-        }
+        })
     }
 }
 
 /// The largest accepted [`AdaptiveParams::compensation_sigma`] (frames); wider smoothing is a constant offset.
 pub const MAX_COMPENSATION_SIGMA: f64 = 1e6;
+
+/// The largest accepted [`AdaptiveParams::compensation_passes`]: each pass costs about one finest-level
+/// refinement, and the estimate has converged after a handful (the default is 2).
+pub const MAX_COMPENSATION_PASSES: usize = 100;
 
 /// Parameters of [`adaptive_dtw`], built with chained setters from [`AdaptiveParams::default`].
 ///
@@ -125,7 +136,8 @@ pub struct AdaptiveParams {
     pub radius: usize,
     /// Step rule per level. Default [`Schedule::runs`]`(2)`.
     pub schedule: Schedule,
-    /// Style-compensation passes after the multi-level pass (0 disables compensation). Default 2.
+    /// Style-compensation passes after the multi-level pass (0 disables compensation), at most
+    /// [`MAX_COMPENSATION_PASSES`]. Default 2.
     pub compensation_passes: usize,
     /// Width in frames of the Gaussian that extracts the slow offset during compensation. Default 8.0.
     pub compensation_sigma: f64,
@@ -170,6 +182,16 @@ impl AdaptiveParams {
     /// Checks every parameter; the error names the bad one and what is allowed.
     pub fn validate(&self) -> Result<()> {
         self.schedule.validate()?;
+        if self.compensation_passes > MAX_COMPENSATION_PASSES {
+            return Err(StylewarpError::InvalidParameter {
+                name: "compensation_passes",
+                reason: format!(
+                    "must be at most {MAX_COMPENSATION_PASSES} (each pass re-aligns the finest level; 2 is the \
+                     default), got {}",
+                    self.compensation_passes
+                ),
+            });
+        }
         // The Gaussian's support is 4σ frames each side: bound σ so that it stays a sane allocation.
         if !(self.compensation_sigma > 0.0 && self.compensation_sigma <= MAX_COMPENSATION_SIGMA) {
             return Err(StylewarpError::InvalidParameter {
@@ -218,18 +240,33 @@ pub fn adaptive_dtw(
     y: ArrayView2<f64>,
     params: &AdaptiveParams,
 ) -> Result<Alignment> {
+    adaptive_dtw_with(x, y, params, &RunControl::default())
+}
+
+/// [`adaptive_dtw`] under a memory budget (per programme) and a cancel flag (also read between compensation
+/// passes), see [`crate::control`]. Inputs whose magnitudes would overflow inside are scaled by a power of
+/// two first (see [`crate::dtw::dtw_with`]).
+pub fn adaptive_dtw_with(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    params: &AdaptiveParams,
+    control: &RunControl,
+) -> Result<Alignment> {
     validate_pair(x, y)?;
     params.validate()?;
-    let mut alignment = solve(x, y, params.radius, &params.schedule)?;
-    if params.compensation_passes == 0 {
-        return Ok(alignment);
-    }
-    for _ in 0..params.compensation_passes {
-        let compensated = compensate(x, y, &alignment.path, params.compensation_sigma);
-        alignment = refine_finest(x, compensated.view(), &alignment.path, params)?;
-    }
-    alignment.distance = path_distance(x, y, &alignment.path);
-    Ok(alignment)
+    with_scaled_inputs(x, y, |x, y| {
+        let mut alignment = solve(x, y, params.radius, &params.schedule, control)?;
+        if params.compensation_passes == 0 {
+            return Ok(alignment);
+        }
+        for _ in 0..params.compensation_passes {
+            control.check()?;
+            let compensated = compensate(x, y, &alignment.path, params.compensation_sigma)?;
+            alignment = refine_finest(x, compensated.view(), &alignment.path, params, control)?;
+        }
+        alignment.distance = path_distance(x, y, &alignment.path);
+        Ok(alignment)
+    })
 }
 
 /// One refinement at full resolution inside `previous` grown by the radius along each axis, under the
@@ -239,20 +276,21 @@ fn refine_finest(
     y: ArrayView2<f64>,
     previous: &[(usize, usize)],
     params: &AdaptiveParams,
+    control: &RunControl,
 ) -> Result<Alignment> {
     let (n, m) = (x.nrows(), y.nrows());
     let schedule = &params.schedule;
     if is_base_case(n, m, params.radius) {
-        return dtw_relaxing_runs(x, y, &Window::full(n, m), schedule.base(n, m));
+        return dtw_relaxing_runs(x, y, &Window::full(n, m)?, schedule.base(n, m), control);
     }
-    let window = expand_cross(&path_ranges(previous, n), params.radius, m)?;
+    let window = expand_cross(&path_ranges(previous, n)?, params.radius, m)?;
     let rule = schedule.refine(
         refinement_levels(n, m, params.radius),
         &halve_path(previous),
         n,
         m,
-    );
-    dtw_relaxing_runs(x, y, &window, rule)
+    )?;
+    dtw_relaxing_runs(x, y, &window, rule, control)
 }
 
 /// A path of the `⌈n/2⌉ × ⌈m/2⌉` problem from a path of the `n × m` one: indices halved, repeats dropped.
@@ -308,7 +346,7 @@ mod tests {
             }
         );
         assert_eq!(
-            s.refine(2, &[], 3, 3),
+            s.refine(2, &[], 3, 3).unwrap(),
             StepRule::SlopeWeight {
                 k: 2.5,
                 mode: SlopeMode::Local

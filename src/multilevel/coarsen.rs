@@ -21,7 +21,8 @@ pub fn coarsen(x: ArrayView2<f64>) -> Array2<f64> {
             let second = x.row(2 * i + 1);
             row.iter_mut()
                 .zip(first.iter().zip(second))
-                .for_each(|(o, (a, b))| *o = 0.5 * (a + b));
+                // Halves first: `0.5 · (a + b)` would overflow for |a|, |b| near the f64 maximum.
+                .for_each(|(o, (a, b))| *o = 0.5 * a + 0.5 * b);
         } else {
             row.assign(&first);
         }

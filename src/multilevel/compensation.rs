@@ -12,6 +12,9 @@
 
 use ndarray::{Array1, Array2, ArrayView2, Axis};
 
+use super::adaptive::MAX_COMPENSATION_SIGMA;
+use crate::{Result, StylewarpError};
+
 /// Gains are clipped to this range: a style does not scale a motion by more than a factor of two.
 pub const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
 
@@ -28,16 +31,31 @@ pub const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
 /// let x = Array2::from_shape_fn((50, 1), |(i, _)| (i as f64 * 0.3).sin());
 /// let y = x.mapv(|v| 1.5 * v + 0.2);
 /// let path: Vec<(usize, usize)> = (0..50).map(|i| (i, i)).collect();
-/// let yc = compensate(x.view(), y.view(), &path, 8.0);
+/// let yc = compensate(x.view(), y.view(), &path, 8.0).unwrap();
 /// assert!((&yc - &x).iter().all(|d| d.abs() < 0.05));
 /// ```
+///
+/// Errors: a path cell outside `x` × `y`, differing feature counts, or a `sigma` that
+/// [`gaussian_smooth`] refuses.
 pub fn compensate(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     path: &[(usize, usize)],
     sigma: f64,
-) -> Array2<f64> {
+) -> Result<Array2<f64>> {
     let (m, d) = y.dim();
+    if x.ncols() != d {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "x has {} features per frame but y has {d}",
+            x.ncols()
+        )));
+    }
+    if let Some(&(i, j)) = path.iter().find(|&&(i, j)| i >= x.nrows() || j >= m) {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "path cell ({i}, {j}) lies outside the {} × {m} matrix",
+            x.nrows()
+        )));
+    }
     let mut matched = Array2::<f64>::zeros((m, d));
     let mut count = vec![0usize; m];
     for &(i, j) in path {
@@ -64,22 +82,43 @@ pub fn compensate(
         let residual: Vec<f64> = (0..m)
             .map(|j| y[[j, c]] - gains[c] * matched[[j, c]])
             .collect();
-        let offset = gaussian_smooth(&residual, sigma);
+        let offset = gaussian_smooth(&residual, sigma)?;
         for j in 0..m {
             out[[j, c]] = (y[[j, c]] - offset[j]) / gains[c];
         }
     }
-    out
+    Ok(out)
 }
 
 /// Gaussian smoothing with `scipy.ndimage.gaussian_filter1d(v, sigma, mode="nearest", truncate=4.0)`
 /// semantics: kernel radius `⌊4σ + 0.5⌋`, normalised weights, edges extended with the end values. An empty
-/// `v` gives an empty result.
-pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
+/// `v` gives an empty result, and `sigma = 0` (the limit of an ever narrower Gaussian) returns `v` unchanged.
+///
+/// Errors: [`StylewarpError::InvalidParameter`] for a `sigma` that is negative, NaN or above
+/// [`MAX_COMPENSATION_SIGMA`] (the kernel's support would not be a sane allocation).
+///
+/// ```
+/// use stylewarp::multilevel::gaussian_smooth;
+/// assert_eq!(gaussian_smooth(&[1.0, 5.0], 0.0).unwrap(), vec![1.0, 5.0]);
+/// assert!(gaussian_smooth(&[1.0], 1e300).is_err());
+/// ```
+pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Result<Vec<f64>> {
+    if !(0.0..=MAX_COMPENSATION_SIGMA).contains(&sigma) {
+        return Err(StylewarpError::InvalidParameter {
+            name: "sigma",
+            reason: format!(
+                "the Gaussian's width must be a number of frames in [0, {MAX_COMPENSATION_SIGMA}], got {sigma}"
+            ),
+        });
+    }
     if v.is_empty() {
-        return Vec::new();
+        return Ok(Vec::new());
     }
     let radius = (4.0 * sigma + 0.5) as usize;
+    if radius == 0 {
+        // One tap of weight 1 (also what keeps σ² from underflowing to 0 in the weights below).
+        return Ok(v.to_vec());
+    }
     let weights: Vec<f64> = (0..=2 * radius)
         .map(|k| {
             let t = k as f64 - radius as f64;
@@ -112,7 +151,7 @@ pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Vec<f64> {
     for (t, o) in out.iter_mut().enumerate().skip(done) {
         *o = weights.iter().zip(&padded[t..]).map(|(w, p)| w * p).sum();
     }
-    out
+    Ok(out)
 }
 
 /// Output frames per register block in [`gaussian_smooth`]: enough independent sums to hide the add latency.
@@ -144,7 +183,7 @@ mod tests {
         ];
         for (sigma, expected) in cases {
             let input = &v[..expected.len()];
-            let got = gaussian_smooth(input, sigma);
+            let got = gaussian_smooth(input, sigma).unwrap();
             for (g, e) in got.iter().zip(expected) {
                 assert!((g - e).abs() < 1e-7, "sigma={sigma}: {got:?}");
             }
@@ -153,7 +192,7 @@ mod tests {
 
     #[test]
     fn empty_input_smooths_to_empty() {
-        assert!(gaussian_smooth(&[], 2.0).is_empty());
+        assert!(gaussian_smooth(&[], 2.0).unwrap().is_empty());
     }
 
     #[test]
@@ -170,7 +209,7 @@ mod tests {
             }
         });
         let path: Vec<(usize, usize)> = (0..40).map(|i| (i, i)).collect();
-        let yc = compensate(x.view(), y.view(), &path, 4.0);
+        let yc = compensate(x.view(), y.view(), &path, 4.0).unwrap();
         // Gain 5 clipped to 2: the compensated column is 2.5 × x (the residual 3·x is fast, barely smoothed away).
         let ratio = yc[[10, 0]] / x[[10, 0]];
         assert!(ratio > 2.0 && ratio < 3.0, "{ratio}");

@@ -4,7 +4,8 @@ use ndarray::ArrayView2;
 
 use super::levels::{solve, LevelRules};
 use super::validate_pair;
-use crate::dtw::{Alignment, StepRule};
+use crate::control::RunControl;
+use crate::dtw::{with_scaled_inputs, Alignment, StepRule};
 use crate::Result;
 
 /// Classic DTW at every level.
@@ -14,8 +15,8 @@ impl LevelRules for SymmetricEverywhere {
     fn base(&self, _: usize, _: usize) -> StepRule {
         StepRule::Symmetric
     }
-    fn refine(&self, _: usize, _: &[(usize, usize)], _: usize, _: usize) -> StepRule {
-        StepRule::Symmetric
+    fn refine(&self, _: usize, _: &[(usize, usize)], _: usize, _: usize) -> Result<StepRule> {
+        Ok(StepRule::Symmetric)
     }
 }
 
@@ -41,6 +42,19 @@ impl LevelRules for SymmetricEverywhere {
 /// assert!(fast.cost <= 1.05 * exact.cost);
 /// ```
 pub fn fastdtw(x: ArrayView2<f64>, y: ArrayView2<f64>, radius: usize) -> Result<Alignment> {
+    fastdtw_with(x, y, radius, &RunControl::default())
+}
+
+/// [`fastdtw`] under a memory budget (per level) and a cancel flag, see [`crate::control`]. Inputs whose
+/// magnitudes would overflow inside are scaled by a power of two first (see [`crate::dtw::dtw_with`]).
+pub fn fastdtw_with(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    radius: usize,
+    control: &RunControl,
+) -> Result<Alignment> {
     validate_pair(x, y)?;
-    solve(x, y, radius, &SymmetricEverywhere)
+    with_scaled_inputs(x, y, |x, y| {
+        solve(x, y, radius, &SymmetricEverywhere, control)
+    })
 }

@@ -6,7 +6,8 @@ use ndarray::{Array2, ArrayView2};
 
 use super::coarsen::coarsen;
 use super::projection::{expand, project_path};
-use crate::dtw::{dtw, Alignment, RunLimits, StepRule};
+use crate::control::RunControl;
+use crate::dtw::{dtw_with, Alignment, RunLimits, StepRule};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 
@@ -16,7 +17,13 @@ pub(crate) trait LevelRules {
     fn base(&self, n: usize, m: usize) -> StepRule;
     /// The rule of the refinement at `level` (1 = the first level finer than the coarsest), of size `n × m`,
     /// given the path found at the level below.
-    fn refine(&self, level: usize, coarse_path: &[(usize, usize)], n: usize, m: usize) -> StepRule;
+    fn refine(
+        &self,
+        level: usize,
+        coarse_path: &[(usize, usize)],
+        n: usize,
+        m: usize,
+    ) -> Result<StepRule>;
 }
 
 /// Whether a level of `n × m` frames is a base case: either series has at most `radius + 2` frames.
@@ -38,16 +45,19 @@ pub(crate) fn refinement_levels(mut n: usize, mut m: usize, radius: usize) -> us
 /// Runs the recursion over already validated inputs; returns the finest level's alignment.
 ///
 /// Memory: the coarsened copies of both series (less than one extra copy in total) and, at any time, one
-/// level's window and traceback, which are O(n · radius).
+/// level's window and traceback, which are O(n · radius); every level's programme is checked against
+/// `control`'s budget, and its cancel flag is read between levels (and inside each level's programme).
 pub(crate) fn solve(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     radius: usize,
     rules: &impl LevelRules,
+    control: &RunControl,
 ) -> Result<Alignment> {
     // coarse[k] holds the series after k + 1 halvings.
     let mut coarse: Vec<(Array2<f64>, Array2<f64>)> = Vec::new();
     for _ in 0..refinement_levels(x.nrows(), y.nrows(), radius) {
+        control.check()?;
         let next = match coarse.last() {
             Some((cx, cy)) => (coarsen(cx.view()), coarsen(cy.view())),
             None => (coarsen(x), coarsen(y)),
@@ -60,12 +70,13 @@ pub(crate) fn solve(
     let levels = views.len() - 1;
     let (bx, by) = views[levels];
     let (bn, bm) = (bx.nrows(), by.nrows());
-    let mut alignment = dtw(bx, by, &Window::full(bn, bm), &rules.base(bn, bm))?;
+    let mut alignment = dtw_with(bx, by, &Window::full(bn, bm)?, &rules.base(bn, bm), control)?;
     for (level, &(fx, fy)) in views[..levels].iter().rev().enumerate() {
+        control.check()?;
         let (n, m) = (fx.nrows(), fy.nrows());
-        let window = expand(&project_path(&alignment.path, n, m), radius, m)?;
-        let rule = rules.refine(level + 1, &alignment.path, n, m);
-        alignment = dtw_relaxing_runs(fx, fy, &window, rule)?;
+        let window = expand(&project_path(&alignment.path, n, m)?, radius, m)?;
+        let rule = rules.refine(level + 1, &alignment.path, n, m)?;
+        alignment = dtw_relaxing_runs(fx, fy, &window, rule, control)?;
     }
     Ok(alignment)
 }
@@ -79,10 +90,11 @@ pub(crate) fn dtw_relaxing_runs(
     y: ArrayView2<f64>,
     window: &Window,
     mut rule: StepRule,
+    control: &RunControl,
 ) -> Result<Alignment> {
     let (n, m) = (window.n_rows(), window.n_cols());
     loop {
-        match (dtw(x, y, window, &rule), rule) {
+        match (dtw_with(x, y, window, &rule, control), rule) {
             (Err(StylewarpError::Infeasible(reason)), StepRule::MaxRun(limits)) => {
                 let unconstrained = limits.horizontal.iter().all(|&l| l >= m - 1)
                     && limits.vertical.iter().all(|&l| l >= n - 1);
@@ -122,13 +134,14 @@ mod tests {
         // 3 rows against 12 columns needs runs of at least 3 per row; limits of 1 are relaxed to 2, then 4.
         let x = Array2::from_shape_fn((3, 1), |(i, _)| i as f64);
         let y = Array2::from_shape_fn((12, 1), |(j, _)| j as f64 / 5.0);
-        let window = Window::full(3, 12);
+        let window = Window::full(3, 12).unwrap();
         let strict = StepRule::MaxRun(RunLimits::uniform(1, 3, 12));
         assert!(matches!(
-            dtw(x.view(), y.view(), &window, &strict),
+            crate::dtw(x.view(), y.view(), &window, &strict),
             Err(StylewarpError::Infeasible(_))
         ));
-        let a = dtw_relaxing_runs(x.view(), y.view(), &window, strict).unwrap();
+        let a =
+            dtw_relaxing_runs(x.view(), y.view(), &window, strict, &RunControl::default()).unwrap();
         assert_eq!(a.path.first(), Some(&(0, 0)));
         assert_eq!(a.path.last(), Some(&(2, 11)));
     }

@@ -22,10 +22,13 @@ mod slope_limits;
 
 use ndarray::ArrayView2;
 
-pub use adaptive::{adaptive_dtw, AdaptiveParams, Schedule, MAX_COMPENSATION_SIGMA};
+pub use adaptive::{
+    adaptive_dtw, adaptive_dtw_with, AdaptiveParams, Schedule, MAX_COMPENSATION_PASSES,
+    MAX_COMPENSATION_SIGMA,
+};
 pub use coarsen::coarsen;
 pub use compensation::{compensate, gaussian_smooth, GAIN_RANGE};
-pub use fastdtw::fastdtw;
+pub use fastdtw::{fastdtw, fastdtw_with};
 pub use projection::{expand, expand_cross, path_ranges, project_path, Ranges};
 pub use slope_limits::{slope_run_limits, SLOPE_SPAN};
 

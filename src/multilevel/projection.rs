@@ -45,13 +45,31 @@ impl Ranges {
 
 /// The cells of `path` itself as per-row ranges over `n` rows (each row's first and last path column).
 ///
-/// The path must be a warping path of an `n`-row problem (it visits every row).
-pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
+/// Errors: [`StylewarpError::InvalidWindow`] when a cell lies beyond row `n − 1` or a row holds no cell
+/// (the path must be a warping path of an `n`-row problem, which visits every row).
+///
+/// ```
+/// use stylewarp::multilevel::path_ranges;
+/// assert_eq!(path_ranges(&[(0, 0), (0, 1), (1, 2)], 2).unwrap().hi, vec![1, 2]);
+/// assert!(path_ranges(&[(0, 0), (5, 1)], 2).is_err());
+/// ```
+pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Result<Ranges> {
     let mut ranges = Ranges::unmarked(n);
     for &(i, j) in path {
+        if i >= n {
+            return Err(StylewarpError::InvalidWindow(format!(
+                "path cell ({i}, {j}) lies beyond the last row {}; give a path of the {n}-row problem",
+                n.saturating_sub(1)
+            )));
+        }
         ranges.mark(i, j);
     }
-    ranges
+    if let Some(row) = (0..n).find(|&i| ranges.lo[i] > ranges.hi[i]) {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "the path has no cell in row {row}; a warping path visits every row"
+        )));
+    }
+    Ok(ranges)
 }
 
 /// Projects a coarse warping path onto the `n × m` fine matrix (the coarse matrix is `⌈n/2⌉ × ⌈m/2⌉`): each
@@ -61,10 +79,19 @@ pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Ranges {
 /// ```
 /// use stylewarp::multilevel::project_path;
 /// // Coarse 2 × 2 diagonal path onto a 3 × 4 matrix (odd number of rows: the last block is one row high).
-/// let r = project_path(&[(0, 0), (1, 1)], 3, 4);
+/// let r = project_path(&[(0, 0), (1, 1)], 3, 4).unwrap();
 /// assert_eq!((r.lo, r.hi), (vec![0, 0, 1], vec![1, 2, 3]));
+/// assert!(project_path(&[(0, 0), (2, 1)], 3, 4).is_err()); // row 2 is beyond the 2 coarse rows
 /// ```
-pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
+///
+/// Errors: [`StylewarpError::InvalidWindow`] when a cell lies outside the `⌈n/2⌉ × ⌈m/2⌉` coarse matrix.
+pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Result<Ranges> {
+    let (nc, mc) = (n.div_ceil(2), m.div_ceil(2));
+    if let Some(&(i, j)) = coarse.iter().find(|&&(i, j)| i >= nc || j >= mc) {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "coarse path cell ({i}, {j}) lies outside the {nc} × {mc} coarse matrix of a {n} × {m} problem"
+        )));
+    }
     let mut ranges = Ranges::unmarked(n);
     let mut previous: Option<(usize, usize)> = None;
     for &(i, j) in coarse {
@@ -83,7 +110,7 @@ pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
         }
         previous = Some((i, j));
     }
-    ranges
+    Ok(ranges)
 }
 
 /// Grows `ranges` (over `m` columns) by `radius` cells in every direction, including diagonally, and returns
@@ -96,7 +123,7 @@ pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Ranges {
 /// ```
 /// use stylewarp::multilevel::{expand, path_ranges};
 /// let path = [(0, 0), (1, 1), (2, 2), (3, 3)];
-/// let w = expand(&path_ranges(&path, 4), 1, 4).unwrap();
+/// let w = expand(&path_ranges(&path, 4).unwrap(), 1, 4).unwrap();
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 0, 1][..], &[2, 3, 3, 3][..]));
 /// ```
 pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
@@ -120,7 +147,7 @@ pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
 /// ```
 /// use stylewarp::multilevel::{expand_cross, path_ranges};
 /// let path = [(0, 0), (1, 1), (2, 2), (3, 3), (4, 4)];
-/// let w = expand_cross(&path_ranges(&path, 5), 1, 5).unwrap();
+/// let w = expand_cross(&path_ranges(&path, 5).unwrap(), 1, 5).unwrap();
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 1, 2, 3][..], &[1, 2, 3, 4, 4][..]));
 /// ```
 pub fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
@@ -240,7 +267,7 @@ mod tests {
         ] {
             let (nc, mc) = (n.div_ceil(2), m.div_ceil(2));
             let coarse = some_path(nc, mc, seed);
-            let ranges = project_path(&coarse, n, m);
+            let ranges = project_path(&coarse, n, m).unwrap();
             let cells = marked_cells(&coarse, n, m);
             for (i, row) in cells.iter().enumerate() {
                 for (j, &marked) in row.iter().enumerate() {
@@ -268,7 +295,7 @@ mod tests {
             (12, 7, 6, 30),
         ] {
             let coarse = some_path(n.div_ceil(2), m.div_ceil(2), seed);
-            let window = expand(&project_path(&coarse, n, m), radius, m).unwrap();
+            let window = expand(&project_path(&coarse, n, m).unwrap(), radius, m).unwrap();
             let dilated = dilate(&marked_cells(&coarse, n, m), radius);
             assert_window_is(&window, &dilated, &format!("n={n} m={m} r={radius}"));
         }
@@ -283,7 +310,7 @@ mod tests {
             (9, 9, 1, 20),
         ] {
             let path = some_path(n, m, seed);
-            let window = expand_cross(&path_ranges(&path, n), radius, m).unwrap();
+            let window = expand_cross(&path_ranges(&path, n).unwrap(), radius, m).unwrap();
             let mut cells = vec![vec![false; m]; n];
             for &(i, j) in &path {
                 for r in i.saturating_sub(radius)..(i + radius + 1).min(n) {
@@ -307,7 +334,7 @@ mod tests {
             let err = grown.unwrap_err().to_string();
             assert!(err.contains("3 lower but 2 upper bounds"), "{err}");
         }
-        let path = path_ranges(&[(0, 0), (1, 0)], 2);
+        let path = path_ranges(&[(0, 0), (1, 0)], 2).unwrap();
         assert!(expand(&path, 1, 0)
             .unwrap_err()
             .to_string()
@@ -315,11 +342,31 @@ mod tests {
     }
 
     #[test]
+    fn out_of_range_cells_are_errors_not_panics() {
+        let err = path_ranges(&[(0, 0), (7, 1)], 3).unwrap_err().to_string();
+        assert!(
+            err.contains("(7, 1)") && err.contains("last row 2"),
+            "{err}"
+        );
+        let err = path_ranges(&[(0, 0), (2, 1)], 3).unwrap_err().to_string();
+        assert!(err.contains("no cell in row 1"), "{err}");
+        // 5 × 4 fine matrix: the coarse one is 3 × 2.
+        for cell in [(3, 0), (0, 2), (usize::MAX, 0)] {
+            let err = project_path(&[(0, 0), cell], 5, 4).unwrap_err().to_string();
+            assert!(err.contains("outside the 3 × 2 coarse matrix"), "{err}");
+            let err = crate::multilevel::slope_run_limits(&[(0, 0), cell], 5, 4, 2)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("outside the 3 × 2 coarse matrix"), "{err}");
+        }
+    }
+
+    #[test]
     fn window_from_a_fine_path_contains_the_path() {
         let path = some_path(20, 11, 9);
-        let window = expand(&path_ranges(&path, 20), 2, 11).unwrap();
+        let window = expand(&path_ranges(&path, 20).unwrap(), 2, 11).unwrap();
         assert!(path.iter().all(|&(i, j)| window.contains(i, j)));
-        let exact = expand(&path_ranges(&path, 20), 0, 11).unwrap();
+        let exact = expand(&path_ranges(&path, 20).unwrap(), 0, 11).unwrap();
         assert_eq!(exact.n_cells(), path.len());
     }
 }

@@ -17,6 +17,7 @@
 //! path cells in each coarse column). Runs stay ≤ `max_run` wherever the local tempo ratio is ≤ `max_run + 1`.
 
 use crate::dtw::RunLimits;
+use crate::{Result, StylewarpError};
 
 /// Half-width, in coarse rows, of the span over which the local slope is measured.
 pub const SLOPE_SPAN: usize = 4;
@@ -34,23 +35,31 @@ pub const SLOPE_SPAN: usize = 4;
 /// use stylewarp::multilevel::slope_run_limits;
 /// // A coarse path that advances 4 columns per row: every row may hold for ⌈4⌉ − 1 = 3 steps.
 /// let coarse: Vec<(usize, usize)> = (0..3).flat_map(|i| (4 * i..4 * i + 4).map(move |j| (i, j))).collect();
-/// let limits = slope_run_limits(&coarse, 6, 24, 2);
+/// let limits = slope_run_limits(&coarse, 6, 24, 2).unwrap();
 /// assert_eq!(limits.horizontal, vec![3; 6]);
 /// assert_eq!(limits.vertical, vec![2; 24]);
+/// assert!(slope_run_limits(&[(0, 0), (3, 0)], 6, 24, 2).is_err()); // coarse row 3 of 3
 /// ```
+///
+/// Errors: [`StylewarpError::InvalidWindow`] when a cell lies outside the `⌈n/2⌉ × ⌈m/2⌉` coarse matrix.
 pub fn slope_run_limits(
     coarse: &[(usize, usize)],
     n: usize,
     m: usize,
     max_run: usize,
-) -> RunLimits {
+) -> Result<RunLimits> {
     let (nc, mc) = (n.div_ceil(2), m.div_ceil(2));
+    if let Some(&(i, j)) = coarse.iter().find(|&&(i, j)| i >= nc || j >= mc) {
+        return Err(StylewarpError::InvalidWindow(format!(
+            "coarse path cell ({i}, {j}) lies outside the {nc} × {mc} coarse matrix of a {n} × {m} problem"
+        )));
+    }
     let rows = coarse_limits(coarse.iter().map(|&(i, j)| (i, j)), nc, max_run);
     let cols = coarse_limits(coarse.iter().map(|&(i, j)| (j, i)), mc, max_run);
-    RunLimits {
+    Ok(RunLimits {
         horizontal: (0..n).map(|i| rows[i / 2]).collect(),
         vertical: (0..m).map(|j| cols[j / 2]).collect(),
-    }
+    })
 }
 
 /// Limits per coarse "row" for cells given as `(row, column)` over `len` rows; see the [module docs](self).
@@ -95,11 +104,14 @@ mod tests {
         coarse.extend((2..8).map(|j| (2, j)));
         coarse.extend([(3, 8), (3, 9), (4, 10), (4, 11)]);
         // SPAN = 4 covers all rows: every slope is (10.5 − 0) / 4 = 2.625 -> ceil − 1 = 2.
-        let limits = slope_run_limits(&coarse, 9, 24, 1);
+        let limits = slope_run_limits(&coarse, 9, 24, 1).unwrap();
         assert_eq!(limits.horizontal, vec![2; 9]);
         // Columns: tm over columns is flat inside row 2, so the vertical slope stays below 1.
         assert_eq!(limits.vertical, vec![1; 24]);
-        assert_eq!(slope_run_limits(&coarse, 9, 24, 4).horizontal, vec![4; 9]);
+        assert_eq!(
+            slope_run_limits(&coarse, 9, 24, 4).unwrap().horizontal,
+            vec![4; 9]
+        );
     }
 
     #[test]
@@ -112,7 +124,7 @@ mod tests {
             coarse.extend((j..j + width).map(|c| (i, c)));
             j += width;
         }
-        let limits = slope_run_limits(&coarse, 40, 2 * j, 2);
+        let limits = slope_run_limits(&coarse, 40, 2 * j, 2).unwrap();
         assert!(
             limits.horizontal.iter().all(|&l| l == 2),
             "{:?}",
@@ -122,7 +134,7 @@ mod tests {
 
     #[test]
     fn single_coarse_row_has_zero_slope() {
-        let limits = slope_run_limits(&[(0, 0), (0, 1)], 1, 4, 2);
+        let limits = slope_run_limits(&[(0, 0), (0, 1)], 1, 4, 2).unwrap();
         assert_eq!(limits.horizontal, vec![2]);
         assert_eq!(limits.vertical, vec![2; 4]);
     }

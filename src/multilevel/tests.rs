@@ -35,7 +35,7 @@ fn adaptive_runs_equal_exact_max_run_when_the_window_covers_the_matrix() {
     let params = AdaptiveParams::default().radius(20).compensation_passes(0);
     let adaptive = adaptive_dtw(x.view(), y.view(), &params).unwrap();
     let coarse = fastdtw(coarsen(x.view()).view(), coarsen(y.view()).view(), 20).unwrap();
-    let limits = slope_run_limits(&coarse.path, 25, 23, 2);
+    let limits = slope_run_limits(&coarse.path, 25, 23, 2).unwrap();
     assert!(
         limits
             .horizontal
@@ -47,7 +47,7 @@ fn adaptive_runs_equal_exact_max_run_when_the_window_covers_the_matrix() {
     let exact = dtw(
         x.view(),
         y.view(),
-        &Window::full(25, 23),
+        &Window::full(25, 23).unwrap(),
         &StepRule::MaxRun(RunLimits::uniform(2, 25, 23)),
     );
     assert!((adaptive.cost - exact.unwrap().cost).abs() < 1e-9);
@@ -60,7 +60,7 @@ fn adaptive_stays_feasible_on_steep_tempo() {
     assert!(dtw(
         x.view(),
         y.view(),
-        &Window::full(200, 40),
+        &Window::full(200, 40).unwrap(),
         &StepRule::MaxRun(RunLimits::uniform(2, 200, 40))
     )
     .is_err());
@@ -96,7 +96,88 @@ fn the_largest_radius_means_the_whole_matrix() {
     let params = AdaptiveParams::default().radius(usize::MAX);
     assert!(adaptive_dtw(x.view(), y.view(), &params).is_ok());
     let path: Vec<(usize, usize)> = (0..5).map(|i| (i, i)).collect();
-    let grown = expand(&path_ranges(&path, 5), usize::MAX, 5).unwrap();
-    let crossed = expand_cross(&path_ranges(&path, 5), usize::MAX, 5).unwrap();
+    let grown = expand(&path_ranges(&path, 5).unwrap(), usize::MAX, 5).unwrap();
+    let crossed = expand_cross(&path_ranges(&path, 5).unwrap(), usize::MAX, 5).unwrap();
     assert_eq!((grown.n_cells(), crossed.n_cells()), (25, 25));
+}
+
+#[test]
+fn multilevel_aligners_scale_overflowing_magnitudes() {
+    let (x, y) = (smooth(90, 2, 4, 1.0), smooth(70, 2, 5, 1.3));
+    let params = AdaptiveParams::default().radius(3);
+    let fast = fastdtw(x.view(), y.view(), 2).unwrap();
+    let adaptive = adaptive_dtw(x.view(), y.view(), &params).unwrap();
+    for factor in [1e160, 1e300] {
+        let (xs, ys) = (x.mapv(|v| v * factor), y.mapv(|v| v * factor));
+        let f = fastdtw(xs.view(), ys.view(), 2).unwrap();
+        assert_eq!(f.path, fast.path);
+        assert!((f.cost / factor - fast.cost).abs() < 1e-12 * fast.cost);
+        let a = adaptive_dtw(xs.view(), ys.view(), &params).unwrap();
+        assert_eq!(a.path, adaptive.path);
+        assert!((a.distance / factor - adaptive.distance).abs() < 1e-12 * adaptive.distance);
+    }
+    // ±1.7e308: coarsening no longer overflows (it reported non-finite input); the cost itself exceeds
+    // f64, which is named.
+    let big = Array2::from_shape_fn(
+        (40, 1),
+        |(i, _)| if i % 2 == 0 { 1.7e308 } else { -1.7e308 },
+    );
+    let err = fastdtw(big.view(), big.slice(ndarray::s![1.., ..]), 1).unwrap_err();
+    assert!(matches!(err, StylewarpError::Overflow(_)), "{err}");
+    assert_eq!(
+        coarsen(ndarray::array![[1.7e308], [1.7e308]].view()),
+        ndarray::array![[1.7e308]]
+    );
+}
+
+#[test]
+fn compensation_passes_are_bounded() {
+    let x = smooth(20, 1, 1, 1.0);
+    let bad = AdaptiveParams::default().compensation_passes(MAX_COMPENSATION_PASSES + 1);
+    let err = adaptive_dtw(x.view(), x.view(), &bad)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("compensation_passes") && err.contains("at most 100"),
+        "{err}"
+    );
+    let ok = AdaptiveParams::default().compensation_passes(MAX_COMPENSATION_PASSES);
+    assert!(adaptive_dtw(x.view(), x.view(), &ok).is_ok());
+}
+
+#[test]
+fn a_cancel_flag_stops_every_multilevel_call() {
+    use crate::batch::{align_batch_with, Method};
+    use crate::control::RunControl;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let (x, y) = (smooth(300, 2, 1, 1.0), smooth(280, 2, 2, 1.1));
+    let flag = AtomicBool::new(true);
+    let control = RunControl::default().cancel(&flag);
+    let interrupted = Err(StylewarpError::Interrupted);
+    assert_eq!(fastdtw_with(x.view(), y.view(), 2, &control), interrupted);
+    let params = AdaptiveParams::default();
+    assert_eq!(
+        adaptive_dtw_with(x.view(), y.view(), &params, &control),
+        interrupted
+    );
+    let pairs = vec![(x.view(), y.view()); 4];
+    for threads in [Some(1), Some(2)] {
+        let out = align_batch_with(&pairs, &Method::FastDtw { radius: 1 }, threads, &control);
+        assert_eq!(out, Err(StylewarpError::Interrupted));
+    }
+    // Set while the compensation passes run (100 of them): the call stops early.
+    flag.store(false, Ordering::Relaxed);
+    let many = AdaptiveParams::default().compensation_passes(MAX_COMPENSATION_PASSES);
+    let (x, y) = (smooth(3000, 2, 1, 1.0), smooth(2800, 2, 2, 1.1));
+    let start = std::time::Instant::now();
+    let (result, stopped) = std::thread::scope(|s| {
+        s.spawn(|| {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            flag.store(true, Ordering::Relaxed);
+        });
+        let r = adaptive_dtw_with(x.view(), y.view(), &many, &control);
+        (r, start.elapsed())
+    });
+    assert_eq!(result, interrupted);
+    assert!(stopped.as_secs_f64() < 0.5, "{stopped:?}");
 }

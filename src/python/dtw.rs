@@ -5,6 +5,8 @@ use pyo3::prelude::*;
 
 use super::args::{dtw_rule, slope_mode, to_tuple, PyAlignment};
 use super::errors::to_py;
+use super::interrupt::interruptible;
+use crate::control::{RunControl, DEFAULT_MEMORY_LIMIT};
 use crate::{StylewarpError, Window};
 
 /// The window from the keyword arguments: a band, explicit ranges, or the full matrix.
@@ -46,7 +48,7 @@ fn build_window(
             }
             Window::from_ranges(lo, hi, m)
         }
-        (None, None, None) => Ok(Window::full(n, m)),
+        (None, None, None) => Window::full(n, m),
         (None, _, _) => Err(StylewarpError::InvalidWindow(
             "give both lo and hi of window=(lo, hi)".to_string(),
         )),
@@ -55,7 +57,7 @@ fn build_window(
 
 /// Windowed DTW of `x` (n × d) and `y` (m × d); returns `(path, cost, distance)`.
 #[pyfunction]
-#[pyo3(signature = (x, y, *, band=None, lo=None, hi=None, max_run=None, slope_weight=None, slope_weight_mode="local"))]
+#[pyo3(signature = (x, y, *, band=None, lo=None, hi=None, max_run=None, slope_weight=None, slope_weight_mode="local", memory_limit=None))]
 #[allow(clippy::too_many_arguments)]
 fn dtw<'py>(
     py: Python<'py>,
@@ -67,6 +69,7 @@ fn dtw<'py>(
     max_run: Option<usize>,
     slope_weight: Option<f64>,
     slope_weight_mode: &str,
+    memory_limit: Option<usize>,
 ) -> PyResult<PyAlignment<'py>> {
     let (xv, yv) = (x.as_array(), y.as_array());
     let (n, m) = (xv.nrows(), yv.nrows());
@@ -80,9 +83,12 @@ fn dtw<'py>(
         .and_then(|mode| dtw_rule(max_run, slope_weight, mode))
         .map_err(to_py)?
         .for_size(n, m);
-    let alignment = py
-        .detach(|| crate::dtw(xv, yv, &window, &rule))
-        .map_err(to_py)?;
+    let limit = memory_limit.unwrap_or(DEFAULT_MEMORY_LIMIT);
+    let alignment = interruptible(py, |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        crate::dtw_with(xv, yv, &window, &rule, &control)
+    })?
+    .map_err(to_py)?;
     Ok(to_tuple(py, alignment))
 }
 

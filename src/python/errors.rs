@@ -1,7 +1,7 @@
 //! Maps [`crate::StylewarpError`] variant by variant to Python exceptions, all subclasses of `ValueError`.
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 
 use crate::StylewarpError as CoreError;
@@ -49,7 +49,11 @@ pub(crate) fn to_py(err: CoreError) -> PyErr {
         | CoreError::ShapeMismatch(_)
         | CoreError::InvalidParameter { .. }
         | CoreError::InvalidWindow(_)
-        | CoreError::InvalidQuaternion { .. } => InvalidInputError::new_err(message),
+        | CoreError::InvalidQuaternion { .. }
+        | CoreError::MemoryLimit { .. }
+        | CoreError::OutOfMemory { .. }
+        | CoreError::Overflow(_) => InvalidInputError::new_err(message),
+        CoreError::Interrupted => PyKeyboardInterrupt::new_err(message),
         CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
         CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
         // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is complete.

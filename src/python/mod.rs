@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod args;
 mod dtw;
 mod errors;
+mod interrupt;
 mod linearize;
 mod multilevel;
 mod table;

@@ -10,7 +10,9 @@ use pyo3::types::PyType;
 
 use super::args::{count, dtw_rule, slope_mode, to_tuple, AdaptiveArgs, PyAlignment};
 use super::errors::to_py;
-use crate::batch::{align_batch as core_batch, Method};
+use super::interrupt::interruptible;
+use crate::batch::{align_batch_with as core_batch, Method};
+use crate::control::{RunControl, DEFAULT_MEMORY_LIMIT};
 use crate::StylewarpError;
 
 /// FastDTW of `x` (n × d) and `y` (m × d) with the given radius; returns `(path, cost, distance)`.
@@ -24,9 +26,10 @@ fn fastdtw<'py>(
 ) -> PyResult<PyAlignment<'py>> {
     let radius = count(radius, "radius").map_err(to_py)?;
     let (xv, yv) = (x.as_array(), y.as_array());
-    let alignment = py
-        .detach(|| crate::fastdtw(xv, yv, radius))
-        .map_err(to_py)?;
+    let alignment = interruptible(py, |cancel| {
+        crate::fastdtw_with(xv, yv, radius, &RunControl::default().cancel(cancel))
+    })?
+    .map_err(to_py)?;
     Ok(to_tuple(py, alignment))
 }
 
@@ -61,9 +64,10 @@ fn adaptive_dtw<'py>(
     .params()
     .map_err(to_py)?;
     let (xv, yv) = (x.as_array(), y.as_array());
-    let alignment = py
-        .detach(|| crate::adaptive_dtw(xv, yv, &params))
-        .map_err(to_py)?;
+    let alignment = interruptible(py, |cancel| {
+        crate::adaptive_dtw_with(xv, yv, &params, &RunControl::default().cancel(cancel))
+    })?
+    .map_err(to_py)?;
     Ok(to_tuple(py, alignment))
 }
 
@@ -74,7 +78,7 @@ fn adaptive_dtw<'py>(
 #[pyfunction]
 #[pyo3(signature = (xs, ys, method="adaptive", threads=None, *, radius=None, band=None, schedule="runs",
     max_run=None, slope_weight=None, slope_increment=1.0, slope_weight_mode=None, compensation_passes=2,
-    compensation_sigma=8.0))]
+    compensation_sigma=8.0, memory_limit=None))]
 #[allow(clippy::too_many_arguments)]
 fn align_batch<'py>(
     py: Python<'py>,
@@ -91,6 +95,7 @@ fn align_batch<'py>(
     slope_weight_mode: Option<&str>,
     compensation_passes: i64,
     compensation_sigma: f64,
+    memory_limit: Option<usize>,
 ) -> PyResult<Vec<PyAlignment<'py>>> {
     let method = BatchArgs {
         radius,
@@ -121,9 +126,12 @@ fn align_batch<'py>(
         .zip(&ys)
         .map(|(x, y)| (x.as_array(), y.as_array()))
         .collect();
-    let results = py
-        .detach(|| core_batch(&pairs, &method, threads))
-        .map_err(to_py)?;
+    let limit = memory_limit.unwrap_or(DEFAULT_MEMORY_LIMIT);
+    let results = interruptible(py, |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        core_batch(&pairs, &method, threads, &control)
+    })?
+    .map_err(to_py)?;
     results
         .into_iter()
         .enumerate()

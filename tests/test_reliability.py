@@ -1,0 +1,169 @@
+"""Reliability of the aligners (issue 10): the memory guard, allocation failures, Ctrl-C and overflow."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import stylewarp
+
+
+def _child(code: str) -> subprocess.Popen[str]:
+    """A Python child running ``code`` with this interpreter (and so this stylewarp)."""
+    return subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def test_a_full_matrix_beyond_the_memory_limit_is_refused_at_once() -> None:
+    x = np.zeros((200_000, 3))
+    start = time.perf_counter()
+    with pytest.raises(stylewarp.InvalidInputError) as info:
+        stylewarp.dtw(x, x)
+    assert time.perf_counter() - start < 1.0
+    message = str(info.value)
+    for needle in ("37.3 GiB", "memory limit of 1.0 GiB", "band=", "fastdtw", "adaptive_dtw", "memory_limit"):
+        assert needle in message, message
+    with pytest.raises(stylewarp.InvalidInputError, match="pair 0: .*memory limit"):
+        stylewarp.align_batch([x], [x], "dtw")
+
+
+def test_the_memory_limit_is_settable_per_call() -> None:
+    t = np.linspace(0, 6, 300)
+    x, y = np.sin(t), np.sin(t**1.1)
+    with pytest.raises(stylewarp.InvalidInputError, match="above the memory limit of 10.0 KiB"):
+        stylewarp.dtw(x, y, memory_limit=10_240)
+    a = stylewarp.dtw(x, y, memory_limit=10**6)
+    assert a.cost == pytest.approx(stylewarp.dtw(x, y).cost)
+    assert len(stylewarp.align_batch([x], [y], "dtw", memory_limit=10**6)) == 1
+    with pytest.raises(stylewarp.InvalidInputError, match="memory_limit"):
+        stylewarp.dtw(x, y, memory_limit=-1)
+
+
+def test_an_allocation_refused_by_the_system_is_an_error_not_an_abort() -> None:
+    # Under a 3 GB address-space limit, a 60 000² full DTW (3.6 GB of codes) within a raised budget: the
+    # allocation fails, and the process gets a StylewarpError instead of dying with SIGABRT.
+    child = _child(
+        """
+        import resource
+        resource.setrlimit(resource.RLIMIT_AS, (3 * 10**9, 3 * 10**9))
+        import numpy as np, stylewarp
+        x = np.zeros((60_000, 3))
+        try:
+            stylewarp.dtw(x, x, memory_limit=10**11)
+        except stylewarp.StylewarpError as exc:
+            print(type(exc).__name__, exc)
+        """
+    )
+    out, err = child.communicate(timeout=60)
+    assert child.returncode == 0, (child.returncode, err)
+    assert out.startswith("InvalidInputError the system could not allocate"), out
+    assert "band=" in out
+
+
+def test_ctrl_c_interrupts_a_long_dtw_quickly() -> None:
+    # 50 000² classic DTW takes tens of seconds; SIGINT after 1 s must end it with KeyboardInterrupt at once.
+    child = _child(
+        """
+        import sys, time
+        import numpy as np, stylewarp
+        rng = np.random.default_rng(0)
+        x, y = rng.standard_normal((50_000, 3)), rng.standard_normal((50_000, 3))
+        print("ready", flush=True)
+        try:
+            stylewarp.dtw(x, y, memory_limit=4 * 10**9)
+        except KeyboardInterrupt:
+            print("interrupted", time.perf_counter(), flush=True)
+            sys.exit(3)
+        print("finished", flush=True)
+        """
+    )
+    assert child.stdout is not None
+    assert child.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    child.send_signal(signal.SIGINT)
+    sent = time.perf_counter()
+    out, err = child.communicate(timeout=30)
+    latency = time.perf_counter() - sent
+    assert child.returncode == 3, (out, err)
+    assert out.startswith("interrupted"), out
+    # The interrupt itself is seen within 0.2 s (a 50 ms poll and one strip of rows); the process' exit
+    # (freeing 2.5 GB) adds a little.
+    assert float(out.split()[1]) - sent < 0.2 + 0.05, out
+    assert latency < 1.0, latency
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        "stylewarp.align_batch([x] * 4, [y] * 4, 'dtw', threads=2, memory_limit=2 * 10**9)",
+        "stylewarp.adaptive_dtw(x[:20000], y[:20000], compensation_passes=100)",
+    ],
+)
+def test_ctrl_c_interrupts_batches_and_compensation(call: str) -> None:
+    child = _child(
+        f"""
+        import sys, time
+        import numpy as np, stylewarp
+        rng = np.random.default_rng(0)
+        x, y = rng.standard_normal((30_000, 3)), rng.standard_normal((30_000, 3))
+        print("ready", flush=True)
+        try:
+            {call}
+        except KeyboardInterrupt:
+            print("interrupted", time.perf_counter(), flush=True)
+            sys.exit(3)
+        """
+    )
+    assert child.stdout is not None
+    assert child.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    child.send_signal(signal.SIGINT)
+    sent = time.perf_counter()
+    out, err = child.communicate(timeout=30)
+    assert child.returncode == 3, (out, err)
+    assert float(out.split()[1]) - sent < 0.25, out
+
+
+def test_compensation_passes_are_bounded() -> None:
+    x = np.sin(np.linspace(0, 6, 50))
+    with pytest.raises(stylewarp.InvalidInputError, match="at most 100"):
+        stylewarp.adaptive_dtw(x, x, compensation_passes=101)
+
+
+def test_magnitudes_that_overflow_inside_are_scaled_or_named() -> None:
+    t = np.linspace(0, 6, 200)
+    x, y = np.sin(t), np.sin(t**1.1)
+    for align in (stylewarp.dtw, stylewarp.fastdtw, stylewarp.adaptive_dtw):
+        want = align(x, y)
+        got = align(x * 1e160, y * 1e160)
+        np.testing.assert_array_equal(got.path, want.path)
+        assert got.cost / 1e160 == pytest.approx(want.cost, rel=1e-12)
+    big = np.where(np.arange(40) % 2 == 0, 1.7e308, -1.7e308)
+    with pytest.raises(stylewarp.InvalidInputError, match="overflow"):
+        stylewarp.fastdtw(big, big[1:])
+
+
+def test_huge_rotation_vectors_delinearize_to_unit_quaternions() -> None:
+    features = np.array([[1e300, -1e300, 3e299]])
+    q = stylewarp.delinearize(features, np.array([[0.0, 0.0, 0.0, 1.0]]))
+    assert np.isfinite(q).all()
+    assert np.linalg.norm(q, axis=-1) == pytest.approx(1.0)
+
+
+def test_max_run_past_32768_frames_equals_classic_dtw() -> None:
+    n = 32_769
+    rng = np.random.default_rng(1)
+    x, y = rng.standard_normal(n), rng.standard_normal(n)
+    classic = stylewarp.dtw(x, y, band=2)
+    limited = stylewarp.dtw(x, y, band=2, max_run=10**6)
+    assert limited.cost == pytest.approx(classic.cost, rel=1e-12)
