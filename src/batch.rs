@@ -3,6 +3,7 @@
 use ndarray::ArrayView2;
 use rayon::prelude::*;
 
+use crate::control::RunControl;
 use crate::dtw::Alignment;
 use crate::method::Method;
 use crate::{Result, StylewarpError};
@@ -30,7 +31,34 @@ pub fn align_batch(
     method: &Method,
     threads: Option<usize>,
 ) -> Result<Vec<Result<Alignment>>> {
-    let align = |&(x, y): &(ArrayView2<f64>, ArrayView2<f64>)| method.align(x, y);
+    align_batch_with(pairs, method, threads, &RunControl::default())
+}
+
+/// [`align_batch`] under a memory budget (per pair; pairs running in parallel each get it) and a cancel
+/// flag (see [`crate::control`]). Once the flag is set the call returns `Err(Interrupted)` as a whole
+/// (pairs not started are skipped, running ones stop within a strip of rows).
+pub fn align_batch_with(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    method: &Method,
+    threads: Option<usize>,
+    control: &RunControl,
+) -> Result<Vec<Result<Alignment>>> {
+    let results = batch_results(pairs, method, threads, control)?;
+    control.check()?;
+    Ok(results)
+}
+
+/// Every pair's result, in order; a pair not started before the cancel flag was set is `Err(Interrupted)`.
+fn batch_results(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    method: &Method,
+    threads: Option<usize>,
+    control: &RunControl,
+) -> Result<Vec<Result<Alignment>>> {
+    let align = |&(x, y): &(ArrayView2<f64>, ArrayView2<f64>)| {
+        control.check()?;
+        method.align_with(x, y, control)
+    };
     match threads {
         Some(0) => Err(StylewarpError::InvalidParameter {
             name: "threads",

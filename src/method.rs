@@ -5,8 +5,9 @@
 
 use ndarray::ArrayView2;
 
-use crate::dtw::{dtw, Alignment, RunLimits, SlopeMode, StepRule};
-use crate::multilevel::{adaptive_dtw, fastdtw, validate_pair, AdaptiveParams};
+use crate::control::RunControl;
+use crate::dtw::{dtw_with, Alignment, RunLimits, SlopeMode, StepRule};
+use crate::multilevel::{adaptive_dtw_with, fastdtw_with, validate_pair, AdaptiveParams};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 
@@ -87,7 +88,7 @@ impl DtwParams {
     pub fn window(&self, n: usize, m: usize) -> Result<Window> {
         match self.band {
             Some(radius) => Window::band(n, m, radius),
-            None => Ok(Window::full(n, m)),
+            None => Window::full(n, m),
         }
     }
 }
@@ -155,17 +156,33 @@ impl Method {
         }
     }
 
-    /// Aligns one pair.
+    /// Aligns one pair under [`RunControl::default`] (the default memory budget, no cancel flag).
     pub fn align(&self, x: ArrayView2<f64>, y: ArrayView2<f64>) -> Result<Alignment> {
+        self.align_with(x, y, &RunControl::default())
+    }
+
+    /// Aligns one pair under a memory budget and a cancel flag (see [`crate::control`]).
+    pub fn align_with(
+        &self,
+        x: ArrayView2<f64>,
+        y: ArrayView2<f64>,
+        control: &RunControl,
+    ) -> Result<Alignment> {
         self.validate()?;
         match self {
             Method::Dtw(params) => {
                 validate_pair(x, y)?;
                 let (n, m) = (x.nrows(), y.nrows());
-                dtw(x, y, &params.window(n, m)?, &params.rule.for_size(n, m))
+                dtw_with(
+                    x,
+                    y,
+                    &params.window(n, m)?,
+                    &params.rule.for_size(n, m),
+                    control,
+                )
             }
-            Method::FastDtw(params) => fastdtw(x, y, params.radius),
-            Method::Adaptive(params) => adaptive_dtw(x, y, params),
+            Method::FastDtw(params) => fastdtw_with(x, y, params.radius, control),
+            Method::Adaptive(params) => adaptive_dtw_with(x, y, params, control),
         }
     }
 }

@@ -95,17 +95,21 @@ EXPECTED_CLASSES = {
     "NotConverged": stylewarp.NotConvergedError,
     "MalformedFile": stylewarp.MalformedFileError,
     "Infeasible": stylewarp.InfeasibleAlignmentError,
+    "MemoryLimit": stylewarp.InvalidInputError,
+    "OutOfMemory": stylewarp.InvalidInputError,
+    "Overflow": stylewarp.InvalidInputError,
+    "Interrupted": KeyboardInterrupt,  # Ctrl-C: the cancelled computation raises what Python's handler does
 }
 
 
 def test_every_core_error_maps_to_its_python_class():
     samples = dict(_core._sample_errors())
-    assert set(EXPECTED_CLASSES) <= set(samples)
+    assert set(EXPECTED_CLASSES) == set(samples)
     for variant, error in samples.items():
-        assert type(error) is EXPECTED_CLASSES.get(variant, type(error)), variant
-        assert isinstance(error, stylewarp.StylewarpError) and isinstance(error, ValueError)
-    for cls in EXPECTED_CLASSES.values():
-        assert cls.__module__ == "stylewarp"
+        assert type(error) is EXPECTED_CLASSES[variant], variant
+        if variant != "Interrupted":
+            assert isinstance(error, stylewarp.StylewarpError) and isinstance(error, ValueError)
+            assert type(error).__module__ == "stylewarp"
 
 
 def _bad_calls(tmp_path: Path):

@@ -53,7 +53,7 @@ class Dtw:
     def to_dict(self) -> dict[str, Any]: ...
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Dtw: ...
-    def align(self, x: ArrayLike, y: ArrayLike) -> Alignment: ...
+    def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
 
 class FastDtw:
     """FastDTW with a search radius."""
@@ -67,7 +67,7 @@ class FastDtw:
     def to_dict(self) -> dict[str, Any]: ...
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FastDtw: ...
-    def align(self, x: ArrayLike, y: ArrayLike) -> Alignment: ...
+    def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
 
 class Adaptive:
     """Adaptive DTW: multi-level, per-level step rule, style compensation."""
@@ -112,7 +112,7 @@ class Adaptive:
     def to_dict(self) -> dict[str, Any]: ...
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Adaptive: ...
-    def align(self, x: ArrayLike, y: ArrayLike) -> Alignment: ...
+    def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
 
 def as_method(value: Dtw | FastDtw | Adaptive | str) -> Dtw | FastDtw | Adaptive:
     """The method object of a method object (itself) or of a method name (with its defaults)."""
@@ -144,6 +144,7 @@ def dtw_window(
     lo: NDArray[np.int64],
     hi: NDArray[np.int64],
     method: Dtw,
+    memory_limit: int | None = None,
 ) -> Alignment:
     """DTW inside explicit per-row column ranges; use ``stylewarp.dtw(..., window=(lo, hi))``."""
 
@@ -152,6 +153,7 @@ def align_batch(
     ys: list[NDArray[np.float64]],
     method: Dtw | FastDtw | Adaptive | str,
     threads: int | None = None,
+    memory_limit: int | None = None,
 ) -> list[Alignment]:
     """Aligns every pair in parallel; use ``stylewarp.align_batch``."""
 

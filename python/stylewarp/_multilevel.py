@@ -91,6 +91,7 @@ def align_batch(
     ys: Sequence[Any],
     method: MethodLike = "adaptive",
     threads: int | None = None,
+    memory_limit: int | None = None,
 ) -> list[Alignment]:
     """Aligns ``xs[k]`` with ``ys[k]`` for every ``k``, in parallel across pairs (rayon, GIL released).
 
@@ -104,6 +105,8 @@ def align_batch(
     threads : int, optional
         ``None``: one thread per core; ``1``: serial; ``k``: a pool of ``k`` threads. The results are
         identical for any value.
+    memory_limit : int, optional
+        Bytes one pair's programme may allocate (default 1 GiB; pairs running in parallel each get it).
 
     Returns
     -------
@@ -142,4 +145,4 @@ def align_batch(
             series_y.append(as_series(y, "y"))
         except InvalidInputError as exc:
             raise InvalidInputError(f"pair {k}: {exc}") from None
-    return list(_core.align_batch(series_x, series_y, resolved, threads))
+    return list(_core.align_batch(series_x, series_y, resolved, threads, memory_limit))

@@ -6,7 +6,9 @@ use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use super::args::to_alignment;
-use super::methods::PyDtw;
+use super::interrupt::interruptible;
+use super::methods::{memory_budget, PyDtw};
+use crate::control::RunControl;
 use crate::{StylewarpError, Window};
 
 /// The window of explicit per-row column ranges `lo[i]..=hi[i]`.
@@ -44,6 +46,7 @@ fn explicit_window(
 /// DTW of `x` (n × d) and `y` (m × d) inside the window `lo[i]..=hi[i]`, under `method`'s step rule (its
 /// band must be unset); a `stylewarp.Alignment`. The GIL is released while the kernel runs.
 #[pyfunction]
+#[pyo3(signature = (x, y, lo, hi, method, memory_limit=None))]
 fn dtw_window<'py>(
     py: Python<'py>,
     x: PyReadonlyArray2<'py, f64>,
@@ -51,7 +54,9 @@ fn dtw_window<'py>(
     lo: PyReadonlyArray1<'py, i64>,
     hi: PyReadonlyArray1<'py, i64>,
     method: &Bound<'py, PyDtw>,
+    memory_limit: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let limit = memory_budget(memory_limit)?;
     let params = method.get().0;
     if params.band.is_some() {
         return Err(StylewarpError::InvalidParameter {
@@ -70,7 +75,10 @@ fn dtw_window<'py>(
     }
     let window = explicit_window(n, m, lo, hi)?;
     let rule = params.rule.for_size(n, m);
-    let alignment = py.detach(|| crate::dtw(xv, yv, &window, &rule))?;
+    let alignment = interruptible(py, |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        crate::dtw_with(xv, yv, &window, &rule, &control)
+    })??;
     to_alignment(py, alignment)
 }
 

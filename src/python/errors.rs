@@ -2,7 +2,7 @@
 //! `stylewarp.StylewarpError` (itself a `ValueError`), through `impl From<StylewarpError> for PyErr`.
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
@@ -49,7 +49,11 @@ impl From<CoreError> for PyErr {
             | CoreError::ShapeMismatch(_)
             | CoreError::InvalidParameter { .. }
             | CoreError::InvalidWindow(_)
-            | CoreError::InvalidQuaternion { .. } => InvalidInputError::new_err(message),
+            | CoreError::InvalidQuaternion { .. }
+            | CoreError::MemoryLimit { .. }
+            | CoreError::OutOfMemory { .. }
+            | CoreError::Overflow(_) => InvalidInputError::new_err(message),
+            CoreError::Interrupted => PyKeyboardInterrupt::new_err(message),
             CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
             CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
             // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is
@@ -111,6 +115,23 @@ fn _sample_errors(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             },
         ),
         ("Infeasible", CoreError::Infeasible("sample".into())),
+        (
+            "MemoryLimit",
+            CoreError::MemoryLimit {
+                what: "sample".into(),
+                needed: 2,
+                limit: 1,
+            },
+        ),
+        (
+            "OutOfMemory",
+            CoreError::OutOfMemory {
+                what: "sample".into(),
+                needed: 2,
+            },
+        ),
+        ("Overflow", CoreError::Overflow("sample".into())),
+        ("Interrupted", CoreError::Interrupted),
     ];
     let items = samples
         .into_iter()

@@ -10,6 +10,8 @@ use super::args::{
     opt_choice, opt_count, opt_real, series, short_repr, slope_mode, slope_mode_name, to_alignment,
     SLOPE_MODES,
 };
+use super::interrupt::interruptible;
+use crate::control::{RunControl, DEFAULT_MEMORY_LIMIT};
 use crate::method::{DtwParams, DtwRule, FastDtwParams, Method};
 use crate::multilevel::{AdaptiveParams, Schedule};
 use crate::{SlopeMode, StylewarpError};
@@ -54,17 +56,30 @@ const ADAPTIVE_PAPER_PARAMETERS: &[&str] = &[
     "compensation_sigma",
 ];
 
-/// Aligns `x` and `y` (any array-likes) with `method`, the GIL released; a `stylewarp.Alignment`.
+/// Aligns `x` and `y` (any array-likes) with `method` under a memory budget (bytes; `None`: the default),
+/// the GIL released and Ctrl-C honoured; a `stylewarp.Alignment`.
 fn align_with<'py>(
     method: &Method,
     x: &Bound<'py, PyAny>,
     y: &Bound<'py, PyAny>,
+    memory_limit: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let py = x.py();
+    let limit = memory_budget(memory_limit)?;
     let (xs, ys) = (series(x, "x")?, series(y, "y")?);
     let (xv, yv) = (xs.as_array(), ys.as_array());
-    let alignment = py.detach(|| method.align(xv, yv))?;
+    let alignment = interruptible(py, |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        method.align_with(xv, yv, &control)
+    })??;
     to_alignment(py, alignment)
+}
+
+/// The memory budget of a call: `memory_limit` in bytes, or [`DEFAULT_MEMORY_LIMIT`].
+pub(crate) fn memory_budget(
+    memory_limit: Option<&Bound<'_, PyAny>>,
+) -> Result<usize, StylewarpError> {
+    Ok(opt_count(memory_limit, "memory_limit")?.unwrap_or(DEFAULT_MEMORY_LIMIT))
 }
 
 /// The keys of `data` other than `"method"`, refusing those not in `allowed` and a `"method"` other than
@@ -231,13 +246,17 @@ impl PyDtw {
         )?)
     }
 
-    /// Aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`. The GIL is released while it runs.
+    /// `align(x, y, *, memory_limit=None)`: aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`.
+    /// `memory_limit` bounds the bytes the programme may allocate (default 1 GiB); above it the call fails
+    /// at once, naming the size. The GIL is released while it runs, and Ctrl-C stops it.
+    #[pyo3(signature = (x, y, *, memory_limit=None))]
     fn align<'py>(
         &self,
         x: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
+        memory_limit: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        align_with(&Method::Dtw(self.0), x, y)
+        align_with(&Method::Dtw(self.0), x, y, memory_limit)
     }
 
     fn __repr__(&self) -> String {
@@ -320,13 +339,17 @@ impl PyFastDtw {
         Ok(Self::build(item(data, "radius")?.as_ref())?)
     }
 
-    /// Aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`. The GIL is released while it runs.
+    /// `align(x, y, *, memory_limit=None)`: aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`.
+    /// `memory_limit` bounds the bytes the programme may allocate (default 1 GiB); above it the call fails
+    /// at once, naming the size. The GIL is released while it runs, and Ctrl-C stops it.
+    #[pyo3(signature = (x, y, *, memory_limit=None))]
     fn align<'py>(
         &self,
         x: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
+        memory_limit: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        align_with(&Method::FastDtw(self.0), x, y)
+        align_with(&Method::FastDtw(self.0), x, y, memory_limit)
     }
 
     fn __repr__(&self) -> String {
@@ -575,13 +598,17 @@ impl PyAdaptive {
         }
     }
 
-    /// Aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`. The GIL is released while it runs.
+    /// `align(x, y, *, memory_limit=None)`: aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`.
+    /// `memory_limit` bounds the bytes the programme may allocate (default 1 GiB); above it the call fails
+    /// at once, naming the size. The GIL is released while it runs, and Ctrl-C stops it.
+    #[pyo3(signature = (x, y, *, memory_limit=None))]
     fn align<'py>(
         &self,
         x: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
+        memory_limit: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        align_with(&Method::Adaptive(self.0), x, y)
+        align_with(&Method::Adaptive(self.0), x, y, memory_limit)
     }
 
     fn __repr__(&self) -> String {

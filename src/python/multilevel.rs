@@ -7,21 +7,25 @@ use pyo3::prelude::*;
 use pyo3::types::PyType;
 
 use super::args::{opt_count, to_alignment};
-use super::methods::extract_method;
-use crate::batch::align_batch as core_batch;
+use super::interrupt::interruptible;
+use super::methods::{extract_method, memory_budget};
+use crate::batch::align_batch_with as core_batch;
+use crate::control::RunControl;
 use crate::StylewarpError;
 
 /// Aligns `xs[k]` with `ys[k]` for every k with `method` (a method object or name), in parallel; a list of
 /// `stylewarp.Alignment`. An error names the first bad pair.
 #[pyfunction]
-#[pyo3(signature = (xs, ys, method, threads=None))]
+#[pyo3(signature = (xs, ys, method, threads=None, memory_limit=None))]
 fn align_batch<'py>(
     py: Python<'py>,
     xs: Vec<PyReadonlyArray2<'py, f64>>,
     ys: Vec<PyReadonlyArray2<'py, f64>>,
     method: &Bound<'py, PyAny>,
     threads: Option<&Bound<'py, PyAny>>,
+    memory_limit: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    let limit = memory_budget(memory_limit)?;
     let method = extract_method(method)?;
     method.validate()?;
     if xs.len() != ys.len() {
@@ -38,7 +42,10 @@ fn align_batch<'py>(
         .zip(&ys)
         .map(|(x, y)| (x.as_array(), y.as_array()))
         .collect();
-    let results = py.detach(|| core_batch(&pairs, &method, threads))?;
+    let results = interruptible(py, |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        core_batch(&pairs, &method, threads, &control)
+    })??;
     results
         .into_iter()
         .enumerate()
