@@ -1,0 +1,126 @@
+"""Velocity features for aligning takes of one gesture in different styles (issue 11).
+
+Styles change *where* a body goes (posture offsets, amplitude, shape) more than *when* it starts and stops
+moving. Aligning velocities rather than poses makes the path follow the onsets, peaks and stops of the motion:
+a pose offset between the takes vanishes under the derivative, and idle stretches of both takes (velocity ≈ 0)
+match each other at almost no cost whatever their lengths.
+
+* :func:`gaussian_velocity`: the Gaussian-derivative velocity of any ``(n, d)`` series, scaled to unit mean
+  spread (the root-mean-square norm of a frame's velocity vector is 1), so that a take's overall speed, which
+  depends on its tempo, does not enter the distance.
+* :func:`position_velocity_features`: the velocities of the joints' world positions relative to the hips
+  (forward kinematics, :mod:`stylewarp.kinematics`), in the take's mean heading frame.
+* :func:`coordinate_velocity_features`: the velocities of eigenposture coordinates (or any coordinates).
+* :func:`joint_speed` and :func:`active_span`: where a take moves, to treat idle lead-in and lead-out
+  separately (:mod:`stylewarp._smoothing`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+__all__ = [
+    "DEFAULT_VELOCITY_SIGMA",
+    "active_span",
+    "coordinate_velocity_features",
+    "gaussian_velocity",
+    "hip_relative_positions",
+    "joint_speed",
+    "position_velocity_features",
+]
+
+#: Standard deviation, in frames, of the Gaussian derivative (about 67 ms at 30 fps).
+DEFAULT_VELOCITY_SIGMA = 2.0
+
+
+def _hips_index(names: list[str]) -> int:
+    """The hips joint: the first joint whose name contains "hips" (case-insensitive), else the root."""
+    for j, name in enumerate(names):
+        if "hips" in name.lower():
+            return j
+    return 0
+
+
+def hip_relative_positions(motion: Any, heading: bool = True) -> np.ndarray:
+    """World positions of a :class:`stylewarp.Motion`'s joints minus the hips' position, ``(n, J, 3)``.
+
+    With ``heading`` (default), the result is rotated about the vertical (world Y, BVH's up axis) so that the
+    take's *mean* facing direction (the hips' local +Z axis projected on the ground, averaged over the take)
+    points along +Z: two takes recorded facing different ways become comparable, while the body's own turns
+    during the take are kept. One constant rotation per take, so velocities are not distorted.
+    """
+    from stylewarp._quaternion import rotate
+    from stylewarp.kinematics import forward_kinematics
+
+    pos, rot = forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
+    h = _hips_index(list(motion.joint_names))
+    rel = pos - pos[:, h : h + 1]
+    if heading:
+        forward = rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0)
+        yaw = float(np.arctan2(forward[0], forward[2]))
+        if np.hypot(forward[0], forward[2]) > 1e-9:
+            c, s = np.cos(-yaw), np.sin(-yaw)
+            x, z = rel[..., 0].copy(), rel[..., 2].copy()
+            rel[..., 0] = c * x + s * z
+            rel[..., 2] = -s * x + c * z
+    return rel
+
+
+def gaussian_velocity(series: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, normalize: bool = True) -> np.ndarray:
+    """Gaussian-derivative velocity of an ``(n, d)`` series (per frame; ``mode="nearest"`` at the ends),
+    scaled to unit mean spread when ``normalize``: divided by ``sqrt(mean_t ‖v_t‖²)``.
+
+    ``sigma`` is in frames; ``sigma=0`` is the central difference (``numpy.gradient``). A series that does not
+    move at all is returned as zeros.
+    """
+    x = np.asarray(series, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2 or x.shape[0] < 2:
+        raise ValueError(f"series must be (n >= 2, d); got shape {np.shape(series)}")
+    if not sigma >= 0:
+        raise ValueError(f"sigma must be >= 0 frames; got {sigma}")
+    v = gaussian_filter1d(x, sigma, axis=0, order=1, mode="nearest") if sigma > 0 else np.gradient(x, axis=0)
+    if normalize:
+        spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
+        v = v / spread if spread > 0 else np.zeros_like(v)
+    return v
+
+
+def position_velocity_features(
+    motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, heading: bool = True
+) -> np.ndarray:
+    """``(n, 3J)`` velocity features of a take: :func:`gaussian_velocity` of its hip-relative joint positions
+    (:func:`hip_relative_positions`), unit mean spread."""
+    rel = hip_relative_positions(motion, heading=heading)
+    return gaussian_velocity(rel.reshape(len(rel), -1), sigma)
+
+
+def coordinate_velocity_features(coords: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.ndarray:
+    """``(n, r)`` velocity features of eigenposture coordinates (e.g. ``EigenpostureBasis.transform(take)``):
+    :func:`gaussian_velocity`, unit mean spread."""
+    return gaussian_velocity(coords, sigma)
+
+
+def joint_speed(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.ndarray:
+    """Mean speed of the joints relative to the hips per frame, ``(n,)``, in the skeleton's length units per
+    frame (norm of the Gaussian-derivative velocity of each joint, averaged over joints)."""
+    rel = hip_relative_positions(motion, heading=False)
+    v = gaussian_filter1d(rel, sigma, axis=0, order=1, mode="nearest") if sigma > 0 else np.gradient(rel, axis=0)
+    return np.linalg.norm(v, axis=2).mean(axis=1)
+
+
+def active_span(speed: Any, share: float = 0.1, percentile: float = 95.0) -> tuple[int, int]:
+    """``(first, last)`` frame where a take moves: the first and last frame whose speed reaches ``share`` of its
+    ``percentile``-th percentile. Frames before ``first`` and after ``last`` are the idle lead-in and lead-out.
+    A take that never reaches the threshold is active throughout."""
+    s = np.asarray(speed, dtype=np.float64)
+    if s.ndim != 1 or s.size == 0:
+        raise ValueError("speed must be a non-empty 1-D array")
+    above = np.flatnonzero(s >= share * np.percentile(s, percentile))
+    if above.size == 0:
+        return 0, s.size - 1
+    return int(above[0]), int(above[-1])
