@@ -13,7 +13,11 @@ For every real take of ../shared/mocap/bandai (or --data DIR) and every (family,
 3. both projected with the eigenposture basis of the original take (r = 4, body-mass weights, plain PCA scores
    as ``stylewarp.align`` uses by default; ``--components``, ``--whiten``);
 4. every method aligns (original, other); the error is, per frame j of the other take, |mean matched i − τ(j)|,
-   averaged and converted to milliseconds at the take's frame rate.
+   averaged and converted to milliseconds at the take's frame rate. Methods that return a time map instead of a
+   path (the velocity pipeline of issue 11, which aligns Motions, not coordinates: the other take is rebuilt as
+   a Motion from the changed rotations and the lerped translations) are scored on the inverse of their map,
+   ``i(j)`` such that ``τ̂(i(j)) = j``; "dtw, map" scores classic DTW's own ``time_map_from_path`` the same
+   way, for a like-for-like comparison.
 
 Reported per method: mean error (ms) and its ratio to classic DTW's, the error per family, the longest hold/skip
 run (p50/p90 over pairs), the distance excess over exact DTW (plain sum of Euclidean pose distances along the
@@ -129,6 +133,31 @@ def peer_methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
     return peers
 
 
+def map_error_ms(time_map: np.ndarray, tau: np.ndarray, fps: float) -> float:
+    """Mean over frames j of the other take of |i(j) − τ(j)| in ms, where i(j) inverts the estimated map
+    (reference frame i → other frame τ̂(i)); flat stretches of τ̂ are broken by a negligible ramp."""
+    n = len(time_map)
+    xp = np.maximum.accumulate(np.asarray(time_map, dtype=np.float64)) + 1e-9 * np.arange(n)
+    inverse = np.interp(np.arange(len(tau)), xp, np.arange(n, dtype=np.float64))
+    return float(np.mean(np.abs(inverse - tau)) * 1000.0 / fps)
+
+
+def map_methods() -> dict[str, Callable]:
+    """Methods scored on a time map, each as ``(reference Motion, other Motion, x, y) -> τ̂ (n,)``."""
+    from stylewarp._velocity import velocity_time_map
+    from stylewarp.warp import time_map_from_path
+
+    return {
+        "dtw, map": lambda ref, other, x, y: time_map_from_path(stylewarp.dtw(x, y).path, len(x), len(y)),
+        "velocity + refine (candidate)": lambda ref, other, x, y: velocity_time_map(
+            ref, other, reference_coords=x, other_coords=y
+        ).time_map,
+        "velocity only (pos-vel, map σ 6)": lambda ref, other, x, y: velocity_time_map(
+            ref, other, refine_passes=0, map_sigma=6.0
+        ).time_map,
+    }
+
+
 def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
     """Every method of the comparison, classic DTW first (the reference of the ratios and the excess)."""
     ours = {
@@ -146,7 +175,8 @@ def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
 def evaluate(files, seeds, ratios, gain, noise, noise_frames, only=None, n_components=4, whiten=False):
     """Runs every method on every known-warp pair; returns {method: list of per-pair records}."""
     table = {name: fn for name, fn in methods().items() if only is None or name in only or name == "dtw (classic)"}
-    records: dict[str, list[dict]] = {name: [] for name in table}
+    by_map = {name: fn for name, fn in map_methods().items() if only is None or name in only}
+    records: dict[str, list[dict]] = {name: [] for name in [*table, *by_map]}
     for file_index, path in enumerate(files):
         take = stylewarp.read_bvh(path)
         basis = stylewarp.EigenpostureBasis.fit(take, n_components=n_components, whiten=whiten)
@@ -160,6 +190,25 @@ def evaluate(files, seeds, ratios, gain, noise, noise_frames, only=None, n_compo
                         rng, slerp_resample(take.quaternions, tau), basis.means_, gain, noise, noise_frames
                     )
                     y = basis.transform(other_q)
+                    if by_map:
+                        positions = np.stack(
+                            [np.interp(tau, np.arange(len(take)), c) for c in take.positions.reshape(len(take), -1).T],
+                            axis=1,
+                        ).reshape(len(tau), *take.positions.shape[1:])
+                        other = take.with_quaternions(other_q, positions=positions)
+                    for name, fn in by_map.items():
+                        start = time.perf_counter()
+                        tm = fn(take, other, x, y)
+                        seconds = time.perf_counter() - start
+                        records[name].append(
+                            {
+                                "family": family,
+                                "error_ms": map_error_ms(tm, tau, take.fps),
+                                "longest_run": None,
+                                "excess": None,
+                                "seconds": seconds,
+                            }
+                        )
                     exact = None
                     for name, fn in table.items():
                         start = time.perf_counter()
@@ -188,7 +237,8 @@ def summarize(records, markdown: bool) -> str:
     for name, recs in records.items():
         err = np.array([r["error_ms"] for r in recs])
         fam = np.array([r["family"] for r in recs])
-        runs = np.array([r["longest_run"] for r in recs])
+        runs = np.array([r["longest_run"] for r in recs if r["longest_run"] is not None])
+        excess = [r["excess"] for r in recs if r["excess"] is not None]
         rows.append(
             [
                 name,
@@ -196,9 +246,9 @@ def summarize(records, markdown: bool) -> str:
                 f"{err.mean() / base:.3f}",
                 f"{err[fam == 'smooth'].mean():.1f}",
                 f"{err[fam == 'hold'].mean():.1f}",
-                f"{np.median(runs):.0f}",
-                f"{np.percentile(runs, 90):.0f}",
-                f"{100 * np.mean([r['excess'] for r in recs]):.1f}",
+                f"{np.median(runs):.0f}" if runs.size else "—",
+                f"{np.percentile(runs, 90):.0f}" if runs.size else "—",
+                f"{100 * np.mean(excess):.1f}" if excess else "—",
                 f"{1000 * np.mean([r['seconds'] for r in recs]):.2f}",
             ]
         )

@@ -69,6 +69,12 @@ class Pair:
     other: Take
     basis: Any
 
+    def coords(self, take: Take) -> np.ndarray:
+        """Eigenposture coordinates of a take in the reference's basis, cached."""
+        if "coords" not in take.cache:
+            take.cache["coords"] = self.basis.transform(take.motion)
+        return take.cache["coords"]
+
     def features(self, take: Take, kind: str, sigma: float) -> np.ndarray:
         """Velocity features of a take, cached per (kind, sigma)."""
         key = (kind, sigma)
@@ -144,14 +150,16 @@ def _velocity(features: str = "positions", velocity_sigma: float = 2.0, **params
             basis=pair.basis,
             reference_features=pair.features(pair.reference, features, velocity_sigma),
             other_features=pair.features(pair.other, features, velocity_sigma),
+            reference_coords=pair.coords(pair.reference),
+            other_coords=pair.coords(pair.other),
             **params,
         ).time_map
 
     return run
 
 
-#: The chosen candidate (see README): hip-relative position velocities, σ 2; DTW; map smoothed σ 8; free rests.
-CANDIDATE = "pos-vel, smooth 8, free rests"
+#: The chosen candidate (README): velocity DTW, 3 compensated refinements, map σ 4, free rests (DEFAULT_PARAMS).
+CANDIDATE = "velocity + refine (candidate)"
 
 
 def methods(sensitivity: bool = False) -> dict[str, Method]:
@@ -162,21 +170,31 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
         "fastdtw (align, radius 1)": _align("fastdtw"),
         "max_run=2": _align("dtw", max_run=2),
         "adaptive (current default)": _align("adaptive"),
-        "eig-vel, raw": _velocity("eigenpostures", map_sigma=0.0, ends="fixed"),
-        "eig-vel, smooth 8": _velocity("eigenpostures", ends="fixed"),
-        "eig-vel, smooth 8, free rests": _velocity("eigenpostures"),
-        "pos-vel, raw": _velocity(map_sigma=0.0, ends="fixed"),
-        "pos-vel, smooth 8": _velocity(ends="fixed"),
+        "eig-vel, raw": _velocity("eigenpostures", refine_passes=0, map_sigma=0.0, ends="fixed"),
+        "eig-vel, smooth 6, free rests": _velocity("eigenpostures", refine_passes=0, map_sigma=6.0),
+        "pos-vel, raw": _velocity(refine_passes=0, map_sigma=0.0, ends="fixed"),
+        "pos-vel, smooth 6": _velocity(refine_passes=0, map_sigma=6.0, ends="fixed"),
+        "pos-vel, smooth 6, free rests": _velocity(refine_passes=0, map_sigma=6.0),
         CANDIDATE: _velocity(),
     }
     if sensitivity:
-        for s in (4.0, 12.0):
-            table[f"{CANDIDATE} [map σ {s:g}]"] = _velocity(map_sigma=s)
-        for s in (1.0, 3.0):
-            table[f"{CANDIDATE} [vel σ {s:g}]"] = _velocity(velocity_sigma=s)
-        for r in (0.05, 0.2):
-            table[f"{CANDIDATE} [rest {r:g}]"] = _velocity(rest_share=r)
-        table[f"{CANDIDATE} [rests stretched]"] = _velocity(rest_tempo=None)
+        variants = {
+            "map σ 3": {"map_sigma": 3.0},
+            "map σ 6": {"map_sigma": 6.0},
+            "map σ 8": {"map_sigma": 8.0},
+            "vel σ 1": {"velocity_sigma": 1.0},
+            "vel σ 3": {"velocity_sigma": 3.0},
+            "2 passes": {"refine_passes": 2},
+            "radius 10": {"refine_radius": 10},
+            "radius 30": {"refine_radius": 30},
+            "no run limit": {"max_run": None},
+            "rest 0.05": {"rest_share": 0.05},
+            "rest 0.2": {"rest_share": 0.2},
+            "rests stretched": {"rest_tempo": None},
+            "fixed ends": {"ends": "fixed"},
+        }
+        for label, params in variants.items():
+            table[f"candidate [{label}]"] = _velocity(**params)
     return table
 
 

@@ -1,18 +1,27 @@
-"""The velocity pipeline (issue 11 prototype): velocity features, classic DTW, smoothed time map, free rests.
+"""The velocity pipeline (issue 11 prototype): velocity DTW, a compensated refinement, smoothed map, free rests.
 
 :func:`velocity_time_map` is the whole candidate default of :func:`stylewarp.align`, from two takes to the
 time map that warps the other take onto the reference timeline:
 
-1. features per take (:mod:`stylewarp.features`): the Gaussian-derivative velocity (``velocity_sigma``
-   frames) of the hip-relative joint positions (``features="positions"``) or of the eigenposture coordinates
-   (``features="eigenpostures"``), scaled to unit mean spread;
-2. with ``ends="rest"``: the active span of each take (:func:`stylewarp.features.active_span` of the mean
-   joint speed at ``rest_share`` of its 95th percentile); only the active spans are aligned, the idle lead-in
-   and lead-out map linearly onto each other (:func:`stylewarp._smoothing.span_time_map`). ``ends="fixed"``
-   aligns the whole takes;
-3. classic DTW (:func:`stylewarp.dtw`) on the features;
-4. the path's time map (:func:`stylewarp.warp.time_map_from_path`) smoothed by a Gaussian of ``map_sigma``
-   reference frames and made monotone (:func:`stylewarp._smoothing.smooth_time_map`).
+1. **Velocity features** per take (:mod:`stylewarp.features`): the Gaussian-derivative velocity
+   (``velocity_sigma`` frames) of the hip-relative joint positions (``features="positions"``) or of the
+   eigenposture coordinates (``features="eigenpostures"``), scaled to unit mean spread.
+2. **Free rests** (``ends="rest"``): the active span of each take (:func:`stylewarp.features.active_span` of
+   the mean joint speed at ``rest_share`` of its 95th percentile). Only the active spans are aligned; the idle
+   lead-in and lead-out play at tempo 1 and are skipped or held where the two takes idle for different
+   lengths (:func:`stylewarp._smoothing.span_time_map`). ``ends="fixed"`` aligns the whole takes.
+3. **Velocity path**: classic DTW (:func:`stylewarp.dtw`) on the velocity features of the spans. Velocities
+   ignore the posture offsets and amplitude changes of a style, so this path follows the onsets, peaks and
+   stops of the motion.
+4. **Compensated refinement** (``refine_passes`` times, 0 disables it): along the current path, the other
+   take's eigenposture coordinates get a per-coordinate gain and a slow offset (:func:`compensate_style`,
+   the same model as :func:`stylewarp.adaptive_dtw`'s style compensation) removed, and the coordinates are
+   re-aligned by exact DTW with ``max_run`` inside the current path grown by ``refine_radius`` frames
+   (:func:`path_window`). Velocities alone are vague where one take pauses and the other does not (both have
+   no clear velocity to match); the compensated poses pin those stretches down.
+5. **Smoothing**: the path's time map (:func:`stylewarp.warp.time_map_from_path`) smoothed by a Gaussian of
+   ``map_sigma`` reference frames (point-reflected at the ends) and made monotone
+   (:func:`stylewarp._smoothing.smooth_time_map`), so that the warped take has no jumps or freezes.
 """
 
 from __future__ import annotations
@@ -22,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from stylewarp._smoothing import DEFAULT_MAP_SIGMA, smooth_time_map, span_time_map
+from stylewarp._smoothing import span_time_map
 from stylewarp.features import (
     DEFAULT_VELOCITY_SIGMA,
     active_span,
@@ -31,10 +40,30 @@ from stylewarp.features import (
     position_velocity_features,
 )
 
-__all__ = ["DEFAULT_REST_SHARE", "VelocityMap", "velocity_features", "velocity_time_map"]
+__all__ = [
+    "DEFAULT_PARAMS",
+    "VelocityMap",
+    "compensate_style",
+    "path_window",
+    "velocity_features",
+    "velocity_time_map",
+]
+
+#: The candidate default's parameters, written down once (issue 11 §2; README "Phase-event evaluation").
+DEFAULT_PARAMS: dict[str, Any] = {
+    "features": "positions",
+    "velocity_sigma": 2.0,  # frames: Gaussian derivative of the hip-relative joint positions
+    "rest_share": 0.1,  # a take rests below 10 % of the 95th percentile of its mean joint speed
+    "rest_tempo": 1.0,  # idle lead-in / lead-out play in real time, skipped or held
+    "refine_passes": 3,  # compensated refinements of the velocity path
+    "refine_radius": 20,  # frames around the current path
+    "max_run": 3,  # holds / skips of the refinement's path (relaxed if infeasible in the window)
+    "compensation_sigma": 8.0,  # frames: the slow offset of the style compensation
+    "map_sigma": 4.0,  # reference frames: smoothing of the time map
+}
 
 #: A take rests where its mean joint speed is below this share of its 95th percentile.
-DEFAULT_REST_SHARE = 0.1
+DEFAULT_REST_SHARE = DEFAULT_PARAMS["rest_share"]
 
 
 @dataclass
@@ -48,7 +77,7 @@ class VelocityMap:
             their last frames when ``ends="rest"``).
         raw_time_map: ``(n,)`` the same before smoothing (rests mapped linearly).
         reference_span, other_span: ``(first, last)`` frames that were aligned.
-        cost: the DTW cost on the features.
+        cost: the DTW cost of the velocity path (step 3) on the features.
     """
 
     time_map: np.ndarray
@@ -57,6 +86,57 @@ class VelocityMap:
     reference_span: tuple[int, int]
     other_span: tuple[int, int]
     cost: float
+
+
+def compensate_style(x: Any, y: Any, path: Any, sigma: float = 8.0) -> np.ndarray:
+    """``y`` with the style's gain and slow offset against ``x`` removed, given a path between them.
+
+    Each frame ``j`` of ``y`` gets ``x̄(j)``, the mean of the ``x`` frames the path matches to it. Per
+    coordinate ``k`` the gain ``g_k = Σ_j y_jk x̄_jk / Σ_j x̄_jk²`` (least squares, clipped to [0.5, 2]) and the
+    offset ``o_k(j)`` = the residual ``y_jk − g_k x̄_jk`` smoothed by a Gaussian of ``sigma`` frames
+    (``mode="nearest"``) are estimated, and ``(y − o) / g`` is returned, ``(m, d)``.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    p = np.asarray(path, dtype=np.int64)
+    sums = np.zeros_like(y)
+    counts = np.zeros(len(y))
+    np.add.at(sums, p[:, 1], x[p[:, 0]])
+    np.add.at(counts, p[:, 1], 1.0)
+    if np.any(counts == 0):
+        raise ValueError("the path must visit every frame of y")
+    xb = sums / counts[:, None]
+    gain = np.clip((y * xb).sum(axis=0) / np.maximum((xb * xb).sum(axis=0), 1e-300), 0.5, 2.0)
+    offset = gaussian_filter1d(y - gain * xb, sigma, axis=0, mode="nearest") if sigma > 0 else y - gain * xb
+    return (y - offset) / gain
+
+
+def path_window(path: Any, n: int, m: int, radius: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``, ``(n,)`` int64 each: for every row ``i``, the columns the path visits there grown by
+    ``radius`` on each side and clipped to ``[0, m - 1]`` (a window for :func:`stylewarp.dtw`: monotone,
+    connected, covering both corners)."""
+    p = np.asarray(path, dtype=np.int64)
+    lo = np.full(n, m, dtype=np.int64)
+    hi = np.full(n, -1, dtype=np.int64)
+    np.minimum.at(lo, p[:, 0], p[:, 1])
+    np.maximum.at(hi, p[:, 0], p[:, 1])
+    return np.maximum(lo - radius, 0), np.minimum(hi + radius, m - 1)
+
+
+def _refine(x: np.ndarray, y: np.ndarray, path: np.ndarray, radius: int, max_run: int | None, sigma: float):
+    """One compensated refinement: the new path of ``x`` against the compensated ``y`` near ``path``."""
+    import stylewarp
+
+    yc = compensate_style(x, y, path, sigma)
+    window = path_window(path, len(x), len(y), radius)
+    if max_run:
+        try:
+            return stylewarp.dtw(x, yc, window=window, max_run=max_run).path
+        except stylewarp.InfeasibleAlignmentError:
+            pass
+    return stylewarp.dtw(x, yc, window=window).path
 
 
 def velocity_features(
@@ -77,31 +157,49 @@ def velocity_features(
 def velocity_time_map(
     reference: Any,
     other: Any,
-    features: str = "positions",
-    velocity_sigma: float = DEFAULT_VELOCITY_SIGMA,
-    map_sigma: float = DEFAULT_MAP_SIGMA,
+    features: str = DEFAULT_PARAMS["features"],
+    velocity_sigma: float = DEFAULT_PARAMS["velocity_sigma"],
+    map_sigma: float = DEFAULT_PARAMS["map_sigma"],
     ends: str = "rest",
-    rest_share: float = DEFAULT_REST_SHARE,
-    rest_tempo: float | None = 1.0,
+    rest_share: float = DEFAULT_PARAMS["rest_share"],
+    rest_tempo: float | None = DEFAULT_PARAMS["rest_tempo"],
+    refine_passes: int = DEFAULT_PARAMS["refine_passes"],
+    refine_radius: int = DEFAULT_PARAMS["refine_radius"],
+    max_run: int | None = DEFAULT_PARAMS["max_run"],
+    compensation_sigma: float = DEFAULT_PARAMS["compensation_sigma"],
     basis: Any = None,
     reference_features: np.ndarray | None = None,
     other_features: np.ndarray | None = None,
+    reference_coords: np.ndarray | None = None,
+    other_coords: np.ndarray | None = None,
 ) -> VelocityMap:
     """Aligns ``other`` to ``reference`` (two :class:`stylewarp.Motion` takes of one skeleton) with the
-    velocity pipeline (module docs) and returns the smoothed time map.
+    velocity pipeline (module docs; defaults in :data:`DEFAULT_PARAMS`) and returns the smoothed time map.
 
-    ``rest_tempo``: how the idle lead-in and lead-out map (:func:`stylewarp._smoothing.span_time_map`):
-    played in real time, skipped or held (1.0, default), or stretched onto each other (``None``).
-    ``reference_features`` / ``other_features``: precomputed :func:`velocity_features` (e.g. the reference's,
-    shared by many pairs).
+    Args:
+        reference, other: the two takes (same skeleton, same frame rate).
+        features, velocity_sigma: the velocity features of step 1.
+        map_sigma: smoothing of the time map, reference frames (0 keeps the path's own map).
+        ends, rest_share, rest_tempo: free rests (step 2; see :func:`stylewarp._smoothing.span_time_map`).
+        refine_passes, refine_radius, max_run, compensation_sigma: the compensated refinement (step 4).
+        basis: the :class:`stylewarp.EigenpostureBasis` of the refinement (and of ``"eigenpostures"``
+            features); default: fitted on the reference with 4 components, plain scores, as ``align`` does.
+        reference_features, other_features: precomputed :func:`velocity_features` (e.g. the reference's,
+            shared by many pairs); reference_coords, other_coords: precomputed ``basis.transform`` of the
+            takes.
     """
     import stylewarp
     from stylewarp.warp import time_map_from_path
 
-    fx = reference_features if reference_features is not None else velocity_features(
-        reference, features, velocity_sigma, basis
-    )
-    fy = other_features if other_features is not None else velocity_features(other, features, velocity_sigma, basis)
+    need_coords = refine_passes > 0 and (reference_coords is None or other_coords is None)
+    if basis is None and (need_coords or features == "eigenpostures"):
+        basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4, whiten=False)
+    fx = reference_features
+    if fx is None:
+        fx = velocity_features(reference, features, velocity_sigma, basis)
+    fy = other_features
+    if fy is None:
+        fy = velocity_features(other, features, velocity_sigma, basis)
     n, m = len(fx), len(fy)
     if ends == "rest":
         ra = active_span(joint_speed(reference), rest_share)
@@ -110,9 +208,15 @@ def velocity_time_map(
         ra, oa = (0, n - 1), (0, m - 1)
     else:
         raise ValueError(f"unknown ends {ends!r}; use 'rest' or 'fixed'")
-    alignment = stylewarp.dtw(fx[ra[0] : ra[1] + 1], fy[oa[0] : oa[1] + 1])
-    raw_core = time_map_from_path(alignment.path) + oa[0]
+    rs, os_ = slice(ra[0], ra[1] + 1), slice(oa[0], oa[1] + 1)
+    alignment = stylewarp.dtw(fx[rs], fy[os_])
+    path = alignment.path
+    if refine_passes > 0:
+        x = basis.transform(reference) if reference_coords is None else reference_coords
+        y = basis.transform(other) if other_coords is None else other_coords
+        for _ in range(refine_passes):
+            path = _refine(x[rs], y[os_], path, refine_radius, max_run, compensation_sigma)
+    raw_core = time_map_from_path(path) + oa[0]
     time_map = span_time_map(raw_core, ra, n, m, map_sigma, rest_tempo)
     raw = span_time_map(raw_core, ra, n, m, 0.0, rest_tempo)
-    path = alignment.path + np.array([ra[0], oa[0]])
-    return VelocityMap(time_map, path, raw, ra, oa, float(alignment.cost))
+    return VelocityMap(time_map, path + np.array([ra[0], oa[0]]), raw, ra, oa, float(alignment.cost))
