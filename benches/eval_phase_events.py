@@ -47,6 +47,7 @@ PUBLIC_GESTURES = ("wave-right-hand", "raise-up-left-hand", "raise-up-right-hand
 REFERENCE_STYLE = "normal_001"
 FRAMES_MOVING_SHARE = 0.15
 FROZEN_TEMPO = 0.2
+RESIDUALS = False  # set by --residuals
 
 
 @dataclass
@@ -199,8 +200,19 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
 
 
 # ---------------------------------------------------------------------------------------------- scoring
-def score(pair: Pair, tau: np.ndarray) -> dict[str, float]:
-    """Event error (ms), largest tempo while moving and frozen share for one time map."""
+def residual_energy(pair: Pair, tau: np.ndarray) -> float:
+    """The rotation-based residual that ``compare_styles`` reports: mean squared weighted-feature difference
+    per frame between the other take warped at ``tau`` and the reference (sum over substructures)."""
+    warped = stylewarp.warp_motion(pair.other.motion, tau, frame_time=float(pair.reference.motion.frame_time))
+    if "weighted" not in pair.reference.cache:
+        pair.reference.cache["weighted"] = pair.basis.weighted_features(pair.reference.motion)
+    diff = pair.basis.weighted_features(warped) - pair.reference.cache["weighted"]
+    return float(sum(pair.basis.energy_by_group(diff).values()))
+
+
+def score(pair: Pair, tau: np.ndarray, residuals: bool = False) -> dict[str, float]:
+    """Event error (ms), largest tempo while moving and frozen share for one time map (and, with
+    ``residuals``, the residual energy of the warped take)."""
     ref, other = pair.reference, pair.other
     n, m = len(ref.motion), len(other.motion)
     tau = np.asarray(tau, dtype=np.float64)
@@ -216,10 +228,13 @@ def score(pair: Pair, tau: np.ndarray) -> dict[str, float]:
         frozen = float(np.mean(tempo[moving] < FROZEN_TEMPO))
     else:
         max_tempo, frozen = 0.0, 0.0
-    return {"error_ms": error_ms, "max_tempo": max_tempo, "frozen": frozen}
+    out = {"error_ms": error_ms, "max_tempo": max_tempo, "frozen": frozen}
+    if residuals:
+        out["residual"] = residual_energy(pair, tau)
+    return out
 
 
-def evaluate(data: str, gestures, only=None, sensitivity=False, pad=0):
+def evaluate(data: str, gestures, only=None, sensitivity=False, pad=0, residuals=False):
     """{gesture: {method: [record per pair]}}, the lines of dropped takes, and seconds per method."""
     table = {k: f for k, f in methods(sensitivity).items() if only is None or k in only or k == "dtw (classic)"}
     results: dict[str, dict[str, list[dict]]] = {}
@@ -242,7 +257,7 @@ def evaluate(data: str, gestures, only=None, sensitivity=False, pad=0):
                     results[gesture][name].append({"failed": str(exc), "take": other.name})
                     continue
                 seconds[name] += time.perf_counter() - start
-                rec = score(pair, tau)
+                rec = score(pair, tau, residuals)
                 rec["control"] = other.name.startswith(REFERENCE_STYLE.split("_")[0] + "_")
                 rec["take"] = other.name
                 results[gesture][name].append(rec)
@@ -253,10 +268,10 @@ def _row(name: str, recs: list[dict], base: float) -> list[str]:
     failed = sum("failed" in r for r in recs)
     recs = [r for r in recs if "failed" not in r]
     if not recs:
-        return [name, "—", "—", "—", "—", "—", str(failed)]
+        return [name, "—", "—", "—", "—", "—", str(failed)] + (["—"] if RESIDUALS else [])
     err = np.array([r["error_ms"] for r in recs])
     ctrl = np.array([r["error_ms"] for r in recs if r["control"]])
-    return [
+    cells = [
         name,
         f"{err.mean():.1f}",
         f"{err.mean() / base:.2f}",
@@ -265,6 +280,9 @@ def _row(name: str, recs: list[dict], base: float) -> list[str]:
         f"{100 * np.mean([r['frozen'] for r in recs]):.1f}",
         str(failed),
     ]
+    if "residual" in recs[0]:
+        cells.append(f"{np.mean([r['residual'] for r in recs]):.4f}")
+    return cells
 
 
 def _format(header: list[str], rows: list[list[str]], markdown: bool) -> str:
@@ -281,6 +299,8 @@ def _format(header: list[str], rows: list[list[str]], markdown: bool) -> str:
 def summarize(results, markdown: bool) -> str:
     """One table per gesture and one over all pairs; ratios are to classic DTW on the same pairs."""
     header = ["method", "event error ms", "× DTW", "control ms", "p90 max tempo", "frozen %", "failed"]
+    if RESIDUALS:
+        header.append("residual rad²")
     out = []
     names = list(next(iter(results.values())))
     pooled: dict[str, list[dict]] = {k: [] for k in names}
@@ -306,10 +326,16 @@ def main() -> None:
     parser.add_argument("--sensitivity", action="store_true", help="also the candidate with its parameters varied")
     parser.add_argument("--pad-idle", type=int, default=0, metavar="N",
                         help="stress test: give every other take an idle lead-in and lead-out of 0..N held frames")
+    parser.add_argument("--residuals", action="store_true",
+                        help="also the rotation-based residual energy of the warped take (as compare_styles reports)")
     parser.add_argument("--per-pair", action="store_true", help="print every pair's error per method")
     parser.add_argument("--markdown", action="store_true", help="print markdown tables")
     args = parser.parse_args()
-    results, dropped, seconds = evaluate(args.data, args.gestures, args.only, args.sensitivity, args.pad_idle)
+    global RESIDUALS
+    RESIDUALS = args.residuals
+    results, dropped, seconds = evaluate(
+        args.data, args.gestures, args.only, args.sensitivity, args.pad_idle, args.residuals
+    )
     for line in dropped:
         print(line)
     if not dropped:
