@@ -159,7 +159,7 @@ def _velocity(features: str = "positions", velocity_sigma: float = 2.0, **params
     return run
 
 
-#: The chosen candidate (README): velocity DTW, 3 compensated refinements, map σ 4, free rests (DEFAULT_PARAMS).
+#: The chosen candidate (README): velocity DTW, 4 compensated refinements, map σ 3, free rests (DEFAULT_PARAMS).
 CANDIDATE = "velocity + refine (candidate)"
 
 
@@ -180,12 +180,15 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
     }
     if sensitivity:
         variants = {
-            "map σ 3": {"map_sigma": 3.0},
+            "map σ 2": {"map_sigma": 2.0},
+            "map σ 4": {"map_sigma": 4.0},
             "map σ 6": {"map_sigma": 6.0},
             "map σ 8": {"map_sigma": 8.0},
             "vel σ 1": {"velocity_sigma": 1.0},
             "vel σ 3": {"velocity_sigma": 3.0},
+            "0 passes": {"refine_passes": 0},
             "2 passes": {"refine_passes": 2},
+            "6 passes": {"refine_passes": 6},
             "radius 10": {"refine_radius": 10},
             "radius 30": {"refine_radius": 30},
             "no run limit": {"max_run": None},
@@ -193,6 +196,7 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
             "rest 0.2": {"rest_share": 0.2},
             "rests stretched": {"rest_tempo": None},
             "fixed ends": {"ends": "fixed"},
+            "eigenposture velocities": {"features": "eigenpostures"},
         }
         for label, params in variants.items():
             table[f"candidate [{label}]"] = _velocity(**params)

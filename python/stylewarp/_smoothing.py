@@ -20,8 +20,9 @@ from scipy.ndimage import gaussian_filter1d
 
 __all__ = ["DEFAULT_MAP_SIGMA", "smooth_time_map", "span_time_map"]
 
-#: Standard deviation, in reference frames, of the time-map smoothing (about 0.13 s at 30 fps).
-DEFAULT_MAP_SIGMA = 4.0
+#: Standard deviation, in reference frames, of the time-map smoothing (0.1 s at 30 fps, the scale of
+#: ``workflows.TEMPO_SIGMA``).
+DEFAULT_MAP_SIGMA = 3.0
 
 
 def smooth_time_map(time_map: Any, sigma: float = DEFAULT_MAP_SIGMA, m: int | None = None) -> np.ndarray:

@@ -55,11 +55,11 @@ DEFAULT_PARAMS: dict[str, Any] = {
     "velocity_sigma": 2.0,  # frames: Gaussian derivative of the hip-relative joint positions
     "rest_share": 0.1,  # a take rests below 10 % of the 95th percentile of its mean joint speed
     "rest_tempo": 1.0,  # idle lead-in / lead-out play in real time, skipped or held
-    "refine_passes": 3,  # compensated refinements of the velocity path
+    "refine_passes": 4,  # compensated refinements of the velocity path
     "refine_radius": 20,  # frames around the current path
     "max_run": 3,  # holds / skips of the refinement's path (relaxed if infeasible in the window)
     "compensation_sigma": 8.0,  # frames: the slow offset of the style compensation
-    "map_sigma": 4.0,  # reference frames: smoothing of the time map
+    "map_sigma": 3.0,  # reference frames: smoothing of the time map (0.1 s at 30 fps)
 }
 
 #: A take rests where its mean joint speed is below this share of its 95th percentile.
