@@ -44,7 +44,7 @@ import phase_events as pe  # noqa: E402
 
 DEFAULT_DATA = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "mocap", "bandai")
 PUBLIC_GESTURES = ("wave-right-hand", "raise-up-left-hand", "raise-up-right-hand")
-REFERENCE_STYLE = "normal_001"
+REFERENCE_STYLE = "normal_001"  # --reference changes it (a robustness check, not the issue's protocol)
 FRAMES_MOVING_SHARE = 0.15
 FROZEN_TEMPO = 0.2
 RESIDUALS = False  # set by --residuals
@@ -323,6 +323,8 @@ def summarize(results, markdown: bool) -> str:
 
 
 def main() -> None:
+    """Command line: run the evaluation and print the tables."""
+    global RESIDUALS, REFERENCE_STYLE
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default=DEFAULT_DATA, help="folder of BVH takes (default: ../shared/mocap/bandai)")
     parser.add_argument("--gestures", nargs="+", default=list(PUBLIC_GESTURES), help="gesture names to evaluate")
@@ -330,13 +332,15 @@ def main() -> None:
     parser.add_argument("--sensitivity", action="store_true", help="also the candidate with its parameters varied")
     parser.add_argument("--pad-idle", type=int, default=0, metavar="N",
                         help="stress test: give every other take an idle lead-in and lead-out of 0..N held frames")
+    parser.add_argument("--reference", default=REFERENCE_STYLE,
+                        help="style_take of the reference (default normal_001, the issue's protocol)")
     parser.add_argument("--residuals", action="store_true",
                         help="also the rotation-based residual energy of the warped take (as compare_styles reports)")
     parser.add_argument("--per-pair", action="store_true", help="print every pair's error per method")
     parser.add_argument("--markdown", action="store_true", help="print markdown tables")
     args = parser.parse_args()
-    global RESIDUALS
     RESIDUALS = args.residuals
+    REFERENCE_STYLE = args.reference
     results, dropped, seconds = evaluate(
         args.data, args.gestures, args.only, args.sensitivity, args.pad_idle, args.residuals
     )
