@@ -209,3 +209,18 @@ def test_path_window_grows_the_path():
     path = np.array([[0, 0], [1, 1], [1, 2], [2, 3], [3, 3]])
     lo, hi = path_window(path, 4, 6, 1)
     assert lo.tolist() == [0, 0, 2, 2] and hi.tolist() == [1, 3, 4, 4]
+
+
+def test_idle_lead_in_and_lead_out_are_free(wave_pair):
+    # the warped copy with 25 held frames before it and 12 after it: the events still map within a frame.
+    take, copy = wave_pair
+    idx = np.concatenate([np.zeros(25, int), np.arange(len(copy)), np.full(12, len(copy) - 1)])
+    padded = copy.with_quaternions(copy.quaternions[idx], positions=copy.positions[idx])
+    kind = pe.scalar_kind(take, "wave-right-hand")
+    ref_events = pe.phase_events(pe.gesture_scalar(take, kind))
+    padded_events = pe.phase_events(pe.gesture_scalar(padded, kind))
+    np.testing.assert_allclose(padded_events, pe.phase_events(pe.gesture_scalar(copy, kind)) + 25, atol=1e-6)
+    result = velocity_time_map(take, padded)
+    mapped = np.interp(ref_events, np.arange(len(take)), result.time_map)
+    assert np.max(np.abs(mapped - padded_events)) < 1.0
+    assert result.other_span[0] >= 20  # the held lead-in is recognised as rest
