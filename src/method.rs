@@ -142,7 +142,10 @@ impl Method {
             "adaptive" => Ok(Method::Adaptive(AdaptiveParams::default())),
             other => Err(StylewarpError::InvalidParameter {
                 name: "method",
-                reason: format!("must be \"adaptive\", \"fastdtw\" or \"dtw\", got {other:?}"),
+                reason: format!(
+                    "must be \"velocity\" (stylewarp.align's default, on motions), \"adaptive\", \"fastdtw\" \
+                     or \"dtw\", got {other:?}"
+                ),
             }),
         }
     }
@@ -184,5 +187,115 @@ impl Method {
             Method::FastDtw(params) => fastdtw_with(x, y, params.radius, control),
             Method::Adaptive(params) => adaptive_dtw_with(x, y, params, control),
         }
+    }
+}
+
+/// Which per-frame series the [`VelocityParams`] method differentiates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum VelocityFeatures {
+    /// Joint positions relative to the hips, from forward kinematics, in the take's mean facing direction
+    /// (the default).
+    #[default]
+    Positions,
+    /// The eigenposture coordinates of the take.
+    Eigenpostures,
+}
+
+/// The largest accepted refinement passes of [`VelocityParams`] (each pass is one windowed DTW).
+pub const MAX_REFINE_PASSES: usize = 100;
+/// The largest accepted Gaussian width in frames of [`VelocityParams`] (wider is a constant).
+pub const MAX_SIGMA_FRAMES: f64 = 1e4;
+
+/// Parameters of the velocity method, the default of the Python `align`: classic DTW on Gaussian-derivative
+/// velocities of the takes (joint positions by default), restricted to the spans where both takes move
+/// (idle lead-in and lead-out play in real time), refined by style-compensated run-limited DTW near that
+/// path, with the resulting time map smoothed. The pipeline runs in the Python package (it needs forward
+/// kinematics); its parameters and defaults live here. The defaults were chosen on the phase-event
+/// evaluation of real style pairs (`benches/eval_phase_events.py`; numbers in the README).
+///
+/// ```
+/// use stylewarp::method::VelocityParams;
+/// let params = VelocityParams::default();
+/// assert_eq!((params.velocity_sigma, params.map_sigma, params.refine_passes), (2.0, 3.0, 4));
+/// assert!(params.validate().is_ok());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VelocityParams {
+    /// What is differentiated. Default [`VelocityFeatures::Positions`].
+    pub features: VelocityFeatures,
+    /// Standard deviation in frames of the Gaussian derivative. Default 2.
+    pub velocity_sigma: f64,
+    /// A take rests where its mean joint speed is below this share of its 95th percentile; only the span
+    /// between its first and last moving frame is aligned. `None` aligns the whole takes. Default 0.1.
+    pub rest_share: Option<f64>,
+    /// Style-compensated refinements of the velocity path. Default 4.
+    pub refine_passes: usize,
+    /// Window of each refinement: the current path grown by this many frames. Default 20.
+    pub refine_radius: usize,
+    /// Run limit of the refinements (relaxed where it admits no path in the window); `None` for none.
+    /// Default 3.
+    pub max_run: Option<usize>,
+    /// Width in frames of the slow offset of the style compensation. Default 8.
+    pub compensation_sigma: f64,
+    /// Standard deviation in reference frames of the smoothing of the time map (0: none). Default 3.
+    pub map_sigma: f64,
+}
+
+impl Default for VelocityParams {
+    fn default() -> Self {
+        VelocityParams {
+            features: VelocityFeatures::Positions,
+            velocity_sigma: 2.0,
+            rest_share: Some(0.1),
+            refine_passes: 4,
+            refine_radius: 20,
+            max_run: Some(3),
+            compensation_sigma: 8.0,
+            map_sigma: 3.0,
+        }
+    }
+}
+
+impl VelocityParams {
+    /// Checks every parameter; the error names the bad one and what is allowed.
+    pub fn validate(&self) -> Result<()> {
+        let sigma = |name: &'static str, value: f64, zero_ok: bool| {
+            let low_ok = if zero_ok { value >= 0.0 } else { value > 0.0 };
+            if low_ok && value <= MAX_SIGMA_FRAMES {
+                Ok(())
+            } else {
+                Err(StylewarpError::InvalidParameter {
+                    name,
+                    reason: format!(
+                        "must be a number of frames in {}0, {MAX_SIGMA_FRAMES}], got {value}",
+                        if zero_ok { "[" } else { "(" }
+                    ),
+                })
+            }
+        };
+        sigma("velocity_sigma", self.velocity_sigma, true)?;
+        sigma("compensation_sigma", self.compensation_sigma, false)?;
+        sigma("map_sigma", self.map_sigma, true)?;
+        if let Some(share) = self.rest_share {
+            if !(share > 0.0 && share < 1.0) {
+                return Err(StylewarpError::InvalidParameter {
+                    name: "rest_share",
+                    reason: format!("must be a fraction in (0, 1) (or None to align whole takes), got {share}"),
+                });
+            }
+        }
+        if self.refine_passes > MAX_REFINE_PASSES {
+            return Err(StylewarpError::InvalidParameter {
+                name: "refine_passes",
+                reason: format!("must be at most {MAX_REFINE_PASSES}, got {}", self.refine_passes),
+            });
+        }
+        if self.max_run == Some(0) {
+            return Err(StylewarpError::InvalidParameter {
+                name: "max_run",
+                reason: "must be at least 1 (or None for no run limit)".into(),
+            });
+        }
+        Ok(())
     }
 }

@@ -18,7 +18,13 @@ DATA = Path(__file__).parent / "data" / "bandai"
 WAVE = DATA / "dataset-2_wave-right-hand_normal_001.bvh"
 WAVE_2 = DATA / "dataset-2_wave-right-hand_normal_002.bvh"
 
-DEFAULT_METHODS = [stylewarp.Dtw(), stylewarp.FastDtw(), stylewarp.Adaptive(), stylewarp.Adaptive.paper()]
+DEFAULT_METHODS = [
+    stylewarp.Velocity(),
+    stylewarp.Dtw(),
+    stylewarp.FastDtw(),
+    stylewarp.Adaptive(),
+    stylewarp.Adaptive.paper(),
+]
 SET_METHODS = [
     stylewarp.Dtw(band=7),
     stylewarp.Dtw(max_run=3),
@@ -26,6 +32,8 @@ SET_METHODS = [
     stylewarp.FastDtw(radius=12),
     stylewarp.Adaptive(radius=4, max_run=3, compensation_passes=0, compensation_sigma=3.5),
     stylewarp.Adaptive.paper(k0=2.0, increment=0.5, mode="local", radius=6),
+    stylewarp.Velocity(features="eigenpostures", rest_share=False, max_run=False, map_sigma=0.0),
+    stylewarp.Velocity(velocity_sigma=1.5, rest_share=0.2, refine_passes=0, refine_radius=5, compensation_sigma=4.0),
 ]
 
 
@@ -49,7 +57,12 @@ def test_methods_compare_by_their_parameters():
 
 
 def test_method_names_mean_their_defaults():
-    for name, cls in (("dtw", stylewarp.Dtw), ("fastdtw", stylewarp.FastDtw), ("adaptive", stylewarp.Adaptive)):
+    for name, cls in (
+        ("velocity", stylewarp.Velocity),
+        ("dtw", stylewarp.Dtw),
+        ("fastdtw", stylewarp.FastDtw),
+        ("adaptive", stylewarp.Adaptive),
+    ):
         assert _core.as_method(name) == cls()
         assert cls().name == name
 
@@ -77,6 +90,12 @@ def test_a_method_aligns_like_its_sugar_function():
         ({"method": "adaptive", "schedule": "fast"}, "schedule"),
         ({"method": "sakoe"}, "method"),
         ({"radius": 3}, "method"),
+        ({"method": "velocity", "radius": 3}, 'has no parameter "radius"'),
+        ({"method": "velocity", "rest_share": 1.5}, "rest_share"),
+        ({"method": "velocity", "max_run": 0}, "max_run"),
+        ({"method": "velocity", "refine_passes": 101}, "refine_passes"),
+        ({"method": "velocity", "features": "angles"}, "features"),
+        ({"method": "velocity", "map_sigma": -1.0}, "map_sigma"),
     ],
 )
 def test_bad_method_dicts_are_refused(data, match):
@@ -242,3 +261,44 @@ def test_rotation_order_takes_a_name_or_an_index():
     name = motion.joint_names[3]
     assert motion.rotation_order(name) == motion.rotation_order(3) != ""
     assert motion.rotation_order(-1) == motion.rotation_order(motion.n_joints - 1)
+
+
+def test_the_velocity_method_gives_a_valid_path_and_a_smooth_monotone_time_map():
+    reference, other = (
+        stylewarp.read_bvh(WAVE),
+        stylewarp.read_bvh(DATA / "dataset-2_wave-right-hand_exhausted_001.bvh"),
+    )
+    result = stylewarp.align(reference, other)
+    assert result.method == stylewarp.Velocity()
+    path, n, m = result.path, len(reference), len(other)
+    assert tuple(path[0]) == (0, 0) and tuple(path[-1]) == (n - 1, m - 1)
+    steps = np.diff(path, axis=0)
+    assert np.all((steps >= 0) & (steps <= 1)) and np.all(steps.sum(axis=1) >= 1)
+    tau = result.time_map
+    assert tau.shape == (n,) and np.all(np.diff(tau) >= 0) and tau[0] >= 0 and tau[-1] <= m - 1
+    np.testing.assert_array_equal(tau, result.alignment.time_map())  # one time map
+    np.testing.assert_allclose(
+        result.distance,
+        np.linalg.norm(result.reference_coords[path[:, 0]] - result.other_coords[path[:, 1]], axis=1).sum(),
+    )
+    assert len(result.warped) == n
+
+
+def test_the_velocity_method_recovers_a_known_warp_of_a_real_take():
+    from stylewarp.warp import warp_motion
+
+    reference = stylewarp.read_bvh(WAVE)
+    n = len(reference)
+    m = int(n * 1.3)
+    s = np.linspace(0, 1, m)
+    tau = (n - 1) * (0.7 * s + 0.3 * s**2)  # other(j) = reference(tau(j)), slerped
+    other = warp_motion(reference, tau)
+    expected = np.interp(np.arange(n), tau, np.arange(m))  # the reference frame i is other frame tau⁻¹(i)
+    error = np.abs(stylewarp.align(reference, other).time_map - expected)
+    assert error.mean() < 0.5 and error.max() < 1.0, (error.mean(), error.max())
+
+
+def test_the_parallel_engine_names_what_velocity_needs():
+    x = np.zeros((5, 2))
+    with pytest.raises(stylewarp.InvalidInputError, match="Velocity runs on motions"):
+        stylewarp.align_batch([x], [x], stylewarp.Velocity())

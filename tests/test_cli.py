@@ -47,6 +47,8 @@ def test_align_writes_the_warped_take_figures_and_json(tmp_path):
         "align",
         bye("normal"),
         bye("old"),
+        "--method",
+        "adaptive",
         "--radius",
         "8",
         "--max-run",

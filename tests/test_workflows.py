@@ -318,7 +318,7 @@ def test_compare_styles_reports_every_take(bye_normal):
     comparison = stylewarp.compare_styles(bye_normal, takes, threads=2)
     assert list(comparison.alignments) == [p.stem for p in takes]
     report = json.loads(comparison.to_json())
-    assert report["reference"]["frames"] == 111 and report["method"]["method"] == "adaptive"
+    assert report["reference"]["frames"] == 111 and report["method"]["method"] == "velocity"
     basis = comparison.basis
     groups = np.asarray(basis.groups_)
     for row, take in zip(report["takes"], takes):

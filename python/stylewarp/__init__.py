@@ -14,6 +14,7 @@ from stylewarp._core import (
     MalformedFileError,
     NotConvergedError,
     StylewarpError,
+    Velocity,
     delinearize,
     method_from_dict,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "NotConvergedError",
     "StyleComparison",
     "StylewarpError",
+    "Velocity",
     "adaptive_dtw",
     "align",
     "align_batch",

@@ -22,11 +22,14 @@ class Alignment:
         The dynamic programme's objective at the end cell (includes slope weights when they are used).
     distance : float
         The plain sum of Euclidean frame distances along the path (equals ``cost`` for unweighted rules).
+
+    A method that smooths its timing (``stylewarp.Velocity``) gives its own time map, which
+    :meth:`time_map` then returns instead of the path's.
     """
 
-    __slots__ = ("_path", "_cost", "_distance", "_statistics")
+    __slots__ = ("_path", "_cost", "_distance", "_statistics", "_time_map")
 
-    def __init__(self, path: np.ndarray, cost: float, distance: float) -> None:
+    def __init__(self, path: np.ndarray, cost: float, distance: float, time_map: np.ndarray | None = None) -> None:
         path = np.asarray(path, dtype=np.int64)
         if path.ndim != 2 or path.shape[1] != 2 or path.shape[0] == 0:
             raise InvalidInputError(f"path must be a non-empty (K, 2) array of frame pairs, got shape {path.shape}")
@@ -35,6 +38,14 @@ class Alignment:
         self._cost = float(cost)
         self._distance = float(distance)
         self._statistics: dict[str, Any] | None = None
+        self._time_map = None
+        if time_map is not None:
+            tau = np.array(time_map, dtype=np.float64)
+            n, m = self.n_frames
+            if tau.shape != (n,) or not np.all(np.isfinite(tau)) or tau.min() < 0 or tau.max() > m - 1:
+                raise InvalidInputError(f"time_map must be {n} finite fractional frames in [0, {m - 1}]")
+            tau.setflags(write=False)
+            self._time_map = tau
 
     @property
     def path(self) -> np.ndarray:
@@ -86,7 +97,9 @@ class Alignment:
     def time_map(self) -> np.ndarray:
         """For each frame ``i`` of ``x``, the matched fractional frame of ``y`` (float64, length n): the map a
         warped motion uses (:func:`stylewarp.warp.time_map_from_path`). Monotone, strictly increasing except
-        where the path begins or ends with a hold."""
+        where the path begins or ends with a hold. A method that smooths its timing gives its own map."""
+        if self._time_map is not None:
+            return self._time_map.copy()
         n, m = self.n_frames
         return _core.time_map(self._path, n, m)
 

@@ -114,10 +114,10 @@ class Adaptive:
     def from_dict(cls, data: dict[str, Any]) -> Adaptive: ...
     def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
 
-def as_method(value: Dtw | FastDtw | Adaptive | str) -> Dtw | FastDtw | Adaptive:
+def as_method(value: Velocity | Dtw | FastDtw | Adaptive | str) -> Velocity | Dtw | FastDtw | Adaptive:
     """The method object of a method object (itself) or of a method name (with its defaults)."""
 
-def method_from_dict(data: dict[str, Any]) -> Dtw | FastDtw | Adaptive:
+def method_from_dict(data: dict[str, Any]) -> Velocity | Dtw | FastDtw | Adaptive:
     """The method object a method's ``to_dict()`` describes."""
 
 def linearize(
@@ -162,3 +162,42 @@ def time_map(path: NDArray[np.int64], n: int, m: int) -> NDArray[np.float64]:
 
 def path_statistics(path: NDArray[np.int64]) -> dict[str, Any]:
     """Step counts and longest holds and skips of a warping path."""
+
+class Velocity:
+    """DTW on motion velocities with free rests, compensated refinement and a smoothed time map."""
+
+    parameters: ClassVar[list[str]]
+    def __init__(
+        self,
+        *,
+        features: str | None = None,
+        velocity_sigma: float | None = None,
+        rest_share: float | bool | None = None,
+        refine_passes: int | None = None,
+        refine_radius: int | None = None,
+        max_run: int | bool | None = None,
+        compensation_sigma: float | None = None,
+        map_sigma: float | None = None,
+    ) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def features(self) -> str: ...
+    @property
+    def velocity_sigma(self) -> float: ...
+    @property
+    def rest_share(self) -> float | None: ...
+    @property
+    def refine_passes(self) -> int: ...
+    @property
+    def refine_radius(self) -> int: ...
+    @property
+    def max_run(self) -> int | None: ...
+    @property
+    def compensation_sigma(self) -> float: ...
+    @property
+    def map_sigma(self) -> float: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Velocity: ...
+    def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...

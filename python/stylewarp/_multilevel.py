@@ -9,10 +9,10 @@ from typing import Any, Union
 from stylewarp import _core
 from stylewarp._alignment import Alignment
 from stylewarp._arguments import as_series
-from stylewarp._core import Adaptive, Dtw, FastDtw, InvalidInputError
+from stylewarp._core import Adaptive, Dtw, FastDtw, InvalidInputError, Velocity
 
 #: A method object, or the name of a method with its default parameters.
-MethodLike = Union[Dtw, FastDtw, Adaptive, str]
+MethodLike = Union[Velocity, Dtw, FastDtw, Adaptive, str]
 
 
 def fastdtw(x: Any, y: Any, radius: int | None = None) -> Alignment:

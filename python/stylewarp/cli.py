@@ -63,7 +63,7 @@ _non_negative_int = _int_at_least(0, "a whole number >= 0")
 
 
 #: The method names of ``--method`` (the default first).
-_METHOD_NAMES = ("adaptive", "fastdtw", "dtw")
+_METHOD_NAMES = ("velocity", "adaptive", "fastdtw", "dtw")
 #: The options that set a method parameter, by parameter name; the method object refuses those it lacks.
 _METHOD_OPTIONS = ("radius", "max_run", "band")
 
@@ -71,14 +71,16 @@ _METHOD_OPTIONS = ("radius", "max_run", "band")
 def _add_method_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("alignment")
     group.add_argument(
-        "--method", choices=_METHOD_NAMES, default="adaptive", help="alignment method (default: %(default)s)"
+        "--method", choices=_METHOD_NAMES, default="velocity", help="alignment method (default: %(default)s)"
     )
     group.add_argument(
         "--radius",
         type=_non_negative_int,
         help="window growth per level of adaptive / fastdtw (default: the method's)",
     )
-    group.add_argument("--max-run", type=_positive_int, help="most consecutive holds or skips, for adaptive or dtw")
+    group.add_argument(
+        "--max-run", type=_positive_int, help="most consecutive holds or skips, for velocity, adaptive or dtw"
+    )
     group.add_argument("--band", type=_non_negative_int, help="slanted band half-width in frames, for dtw")
     group.add_argument(
         "--components",
@@ -95,9 +97,9 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
 
 def _method(args: argparse.Namespace) -> Any:
     """The method object the options describe; an option the method does not take is a usage error."""
-    from stylewarp import Adaptive, Dtw, FastDtw, StylewarpError, method_from_dict
+    from stylewarp import Adaptive, Dtw, FastDtw, StylewarpError, Velocity, method_from_dict
 
-    classes: dict[str, Any] = {"adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}
+    classes: dict[str, Any] = {"velocity": Velocity, "adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}
     parameters = classes[args.method].parameters
     given = {name: getattr(args, name) for name in _METHOD_OPTIONS if getattr(args, name) is not None}
     for name in given:

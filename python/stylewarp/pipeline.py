@@ -89,6 +89,16 @@ def _on_reference_rate(reference: Any, other: Any) -> tuple[Any, str | None]:
     return resampled, note
 
 
+def _align_pair(method: Any, reference: Any, other: Any, basis: EigenpostureBasis, x: Any, y: Any) -> Any:
+    """The alignment of two takes whose coordinates are ``x``, ``y``: the velocity method works on the takes
+    themselves (forward kinematics), every other method on the coordinates."""
+    if method.name == "velocity":
+        from stylewarp._velocity import velocity_alignment
+
+        return velocity_alignment(method, reference, other, basis, x, y)
+    return method.align(x, y)
+
+
 def _emit(result: MotionAlignment) -> MotionAlignment:
     for line in result.warnings:
         warnings.warn(line, AlignmentWarning, stacklevel=3)
@@ -98,7 +108,7 @@ def _emit(result: MotionAlignment) -> MotionAlignment:
 def align(
     reference: Any,
     other: Any,
-    method: MethodLike = "adaptive",
+    method: MethodLike = "velocity",
     n_components: int = 4,
     basis: EigenpostureBasis | None = None,
     whiten: bool = False,
@@ -107,9 +117,11 @@ def align(
 
     Args:
         reference, other: :class:`stylewarp.Motion` takes or paths of BVH files, with the same joints.
-        method: a method object (``stylewarp.Adaptive()``, the default with its default parameters;
-            ``stylewarp.FastDtw(radius=10)``, ``stylewarp.Dtw(max_run=2)``, ``stylewarp.Adaptive.paper()``)
-            or the name of one (``"adaptive"``, ``"fastdtw"``, ``"dtw"``).
+        method: a method object (``stylewarp.Velocity()``, the default with its default parameters: it
+            follows the timing of real style pairs best, see the README's phase-event evaluation;
+            ``stylewarp.Adaptive()``, ``stylewarp.FastDtw(radius=10)``, ``stylewarp.Dtw(max_run=2)``,
+            ``stylewarp.Adaptive.paper()``) or the name of one (``"velocity"``, ``"adaptive"``, ``"fastdtw"``,
+            ``"dtw"``).
         n_components: ``r``, eigenpostures of the basis fitted on the reference (ignored when ``basis``
             is given).
         basis: a basis to reuse (e.g. fitted once for many takes); it must have the reference's joints.
@@ -131,8 +143,8 @@ def align(
         >>> result = stylewarp.align(data + "normal_001.bvh", data + "tired_001.bvh")
         >>> len(result.warped) == len(result.reference)
         True
-        >>> result.longest_run <= 2
-        True
+        >>> result.method.name, result.duration_ratio > 1.8
+        ('velocity', True)
     """
     method = _core.as_method(method)
     reference = load_motion(reference, "reference")
@@ -145,7 +157,7 @@ def align(
         reference_features = _check_basis(basis)._weighted_features(reference)
     x = basis._project(reference_features)
     y = basis.transform(other)
-    alignment = method.align(x, y)
+    alignment = _align_pair(method, reference, other, basis, x, y)
     result = MotionAlignment(reference, other, alignment, basis, method, x, y, reference_features)
     if note:
         result._notes.append(note)
@@ -178,7 +190,7 @@ def _name_takes(takes: Any) -> list[tuple[str, Any]]:
 def compare_styles(
     reference: Any,
     takes: Any,
-    method: MethodLike = "adaptive",
+    method: MethodLike = "velocity",
     n_components: int = 4,
     whiten: bool = False,
     threads: int | None = None,
@@ -229,7 +241,11 @@ def compare_styles(
     try:
         for start in range(0, total, chunk):
             part = ys[start : start + chunk]
-            results.extend(align_batch([x] * len(part), part, method=method, threads=threads))
+            if method.name == "velocity":  # per pair (about 5 ms each), on the takes themselves
+                takes = [take for _, take in named[start : start + chunk]]
+                results.extend(_align_pair(method, reference, t, basis, x, y) for t, y in zip(takes, part))
+            else:
+                results.extend(align_batch([x] * len(part), part, method=method, threads=threads))
             bar.update(len(results), named[min(len(results), total) - 1][0])
             if report is not None:
                 report(len(results), total)

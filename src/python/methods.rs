@@ -12,7 +12,7 @@ use super::args::{
 };
 use super::interrupt::interruptible;
 use crate::control::{RunControl, DEFAULT_MEMORY_LIMIT};
-use crate::method::{DtwParams, DtwRule, FastDtwParams, Method};
+use crate::method::{DtwParams, DtwRule, FastDtwParams, Method, VelocityFeatures, VelocityParams};
 use crate::multilevel::{AdaptiveParams, Schedule};
 use crate::{SlopeMode, StylewarpError};
 
@@ -54,6 +54,18 @@ const ADAPTIVE_PAPER_PARAMETERS: &[&str] = &[
     "mode",
     "compensation_passes",
     "compensation_sigma",
+];
+
+/// The parameters of `Velocity`.
+const VELOCITY_PARAMETERS: &[&str] = &[
+    "features",
+    "velocity_sigma",
+    "rest_share",
+    "refine_passes",
+    "refine_radius",
+    "max_run",
+    "compensation_sigma",
+    "map_sigma",
 ];
 
 /// Aligns `x` and `y` (any array-likes) with `method` under a memory budget (bytes; `None`: the default),
@@ -637,6 +649,249 @@ impl PyAdaptive {
     }
 }
 
+/// The velocity method (`stylewarp.Velocity`), the default of `stylewarp.align`: DTW on motion velocities,
+/// free rests, style-compensated refinement and a smoothed time map. Its pipeline runs in Python
+/// (`stylewarp._velocity`); its parameters and defaults are [`VelocityParams`].
+#[pyclass(frozen, eq, module = "stylewarp", name = "Velocity")]
+#[derive(Clone, PartialEq)]
+pub(crate) struct PyVelocity(pub(crate) VelocityParams);
+
+/// Whether a Python argument was given as something other than `None`.
+fn is_given(value: Option<&Bound<'_, PyAny>>) -> bool {
+    value.is_some_and(|v| !v.is_none())
+}
+
+impl PyVelocity {
+    /// The method from its optional arguments; `rest_share` and `max_run` also take `False` for "none"
+    /// (`None` keeps the default).
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        features: Option<&Bound<'_, PyAny>>,
+        velocity_sigma: Option<&Bound<'_, PyAny>>,
+        rest_share: Option<&Bound<'_, PyAny>>,
+        refine_passes: Option<&Bound<'_, PyAny>>,
+        refine_radius: Option<&Bound<'_, PyAny>>,
+        max_run: Option<&Bound<'_, PyAny>>,
+        compensation_sigma: Option<&Bound<'_, PyAny>>,
+        map_sigma: Option<&Bound<'_, PyAny>>,
+    ) -> Result<Self, StylewarpError> {
+        let mut p = VelocityParams::default();
+        if let Some(f) = opt_choice(features, "features", &["positions", "eigenpostures"])? {
+            p.features = if f == "positions" {
+                VelocityFeatures::Positions
+            } else {
+                VelocityFeatures::Eigenpostures
+            };
+        }
+        let is_false = |v: Option<&Bound<'_, PyAny>>| {
+            v.is_some_and(|v| v.is_instance_of::<pyo3::types::PyBool>() && !v.is_truthy().unwrap_or(true))
+        };
+        if is_false(rest_share) {
+            p.rest_share = None;
+        } else if is_given(rest_share) {
+            p.rest_share = opt_real(rest_share, "rest_share")?;
+        }
+        if is_false(max_run) {
+            p.max_run = None;
+        } else if is_given(max_run) {
+            p.max_run = opt_count(max_run, "max_run")?;
+        }
+        if let Some(v) = opt_real(velocity_sigma, "velocity_sigma")? {
+            p.velocity_sigma = v;
+        }
+        if let Some(v) = opt_count(refine_passes, "refine_passes")? {
+            p.refine_passes = v;
+        }
+        if let Some(v) = opt_count(refine_radius, "refine_radius")? {
+            p.refine_radius = v;
+        }
+        if let Some(v) = opt_real(compensation_sigma, "compensation_sigma")? {
+            p.compensation_sigma = v;
+        }
+        if let Some(v) = opt_real(map_sigma, "map_sigma")? {
+            p.map_sigma = v;
+        }
+        p.validate()?;
+        Ok(PyVelocity(p))
+    }
+}
+
+#[pymethods]
+impl PyVelocity {
+    /// `Velocity(*, features=None, velocity_sigma=None, rest_share=None, refine_passes=None,
+    /// refine_radius=None, max_run=None, compensation_sigma=None, map_sigma=None)`: the default method of
+    /// `stylewarp.align`. (1) Velocities: the Gaussian derivative (`velocity_sigma` frames) of each take's
+    /// joint positions relative to the hips (`features="positions"`, from forward kinematics) or of its
+    /// eigenposture coordinates (`"eigenpostures"`), scaled to unit mean spread. (2) Free rests: only the
+    /// spans where each take moves (mean joint speed above `rest_share` of its 95th percentile; `False`
+    /// aligns whole takes) are aligned, the idle lead-in and lead-out play in real time. (3) Classic DTW on
+    /// the velocities. (4) `refine_passes` refinements: the style's gain and slow offset
+    /// (`compensation_sigma` frames) are removed from the other take's eigenposture coordinates along the
+    /// path, and DTW with at most `max_run` holds or skips (`False`: no limit; relaxed where it admits no
+    /// path) runs inside the path grown by `refine_radius` frames. (5) The time map is smoothed by a
+    /// Gaussian of `map_sigma` reference frames and kept monotone. `None` keeps a parameter's default (see
+    /// `repr(Velocity())`).
+    #[new]
+    #[pyo3(signature = (*, features=None, velocity_sigma=None, rest_share=None, refine_passes=None,
+        refine_radius=None, max_run=None, compensation_sigma=None, map_sigma=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        features: Option<&Bound<'_, PyAny>>,
+        velocity_sigma: Option<&Bound<'_, PyAny>>,
+        rest_share: Option<&Bound<'_, PyAny>>,
+        refine_passes: Option<&Bound<'_, PyAny>>,
+        refine_radius: Option<&Bound<'_, PyAny>>,
+        max_run: Option<&Bound<'_, PyAny>>,
+        compensation_sigma: Option<&Bound<'_, PyAny>>,
+        map_sigma: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        Ok(Self::build(
+            features,
+            velocity_sigma,
+            rest_share,
+            refine_passes,
+            refine_radius,
+            max_run,
+            compensation_sigma,
+            map_sigma,
+        )?)
+    }
+
+    /// The names of the parameters (the keys of `to_dict` besides `"method"`).
+    #[classattr]
+    fn parameters() -> Vec<&'static str> {
+        VELOCITY_PARAMETERS.to_vec()
+    }
+
+    /// `"velocity"`.
+    #[getter]
+    fn name(&self) -> &'static str {
+        "velocity"
+    }
+
+    /// `"positions"` or `"eigenpostures"`.
+    #[getter]
+    fn features(&self) -> &'static str {
+        match self.0.features {
+            VelocityFeatures::Positions => "positions",
+            VelocityFeatures::Eigenpostures => "eigenpostures",
+        }
+    }
+
+    /// Gaussian-derivative width in frames.
+    #[getter]
+    fn velocity_sigma(&self) -> f64 {
+        self.0.velocity_sigma
+    }
+
+    /// The rest threshold (share of the 95th-percentile speed), or `None` when whole takes are aligned.
+    #[getter]
+    fn rest_share(&self) -> Option<f64> {
+        self.0.rest_share
+    }
+
+    /// Style-compensated refinement passes.
+    #[getter]
+    fn refine_passes(&self) -> usize {
+        self.0.refine_passes
+    }
+
+    /// Window growth of each refinement, frames.
+    #[getter]
+    fn refine_radius(&self) -> usize {
+        self.0.refine_radius
+    }
+
+    /// The refinements' run limit, or `None`.
+    #[getter]
+    fn max_run(&self) -> Option<usize> {
+        self.0.max_run
+    }
+
+    /// Width in frames of the compensation's slow offset.
+    #[getter]
+    fn compensation_sigma(&self) -> f64 {
+        self.0.compensation_sigma
+    }
+
+    /// Smoothing of the time map, reference frames.
+    #[getter]
+    fn map_sigma(&self) -> f64 {
+        self.0.map_sigma
+    }
+
+    /// The parameters as a dict (``"method": "velocity"`` and every parameter; `False` for "none").
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("method", "velocity")?;
+        d.set_item("features", self.features())?;
+        d.set_item("velocity_sigma", self.0.velocity_sigma)?;
+        match self.0.rest_share {
+            Some(share) => d.set_item("rest_share", share)?,
+            None => d.set_item("rest_share", false)?,
+        }
+        d.set_item("refine_passes", self.0.refine_passes)?;
+        d.set_item("refine_radius", self.0.refine_radius)?;
+        match self.0.max_run {
+            Some(l) => d.set_item("max_run", l)?,
+            None => d.set_item("max_run", false)?,
+        }
+        d.set_item("compensation_sigma", self.0.compensation_sigma)?;
+        d.set_item("map_sigma", self.0.map_sigma)?;
+        Ok(d)
+    }
+
+    /// The method that :meth:`to_dict` describes.
+    #[classmethod]
+    fn from_dict(_cls: &Bound<'_, PyType>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        check_keys(data, "velocity", VELOCITY_PARAMETERS)?;
+        Ok(Self::build(
+            item(data, "features")?.as_ref(),
+            item(data, "velocity_sigma")?.as_ref(),
+            item(data, "rest_share")?.as_ref(),
+            item(data, "refine_passes")?.as_ref(),
+            item(data, "refine_radius")?.as_ref(),
+            item(data, "max_run")?.as_ref(),
+            item(data, "compensation_sigma")?.as_ref(),
+            item(data, "map_sigma")?.as_ref(),
+        )?)
+    }
+
+    /// `align(x, y, *, memory_limit=None)`: the method on two series (one frame per row): velocities of the
+    /// series themselves, rests where they barely change, refinement on the series; a `stylewarp.Alignment`
+    /// whose `time_map()` is the smoothed map. On two takes, `stylewarp.align` uses joint positions.
+    #[pyo3(signature = (x, y, *, memory_limit=None))]
+    fn align<'py>(
+        slf: &Bound<'py, Self>,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        memory_limit: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        memory_budget(memory_limit)?;
+        slf.py()
+            .import("stylewarp._velocity")?
+            .getattr("align_series")?
+            .call1((slf, x, y, memory_limit))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.0;
+        let none_or = |v: Option<String>| v.unwrap_or_else(|| "False".into());
+        format!(
+            "Velocity(features='{}', velocity_sigma={}, rest_share={}, refine_passes={}, refine_radius={}, \
+             max_run={}, compensation_sigma={}, map_sigma={})",
+            self.features(),
+            float_repr(p.velocity_sigma),
+            none_or(p.rest_share.map(float_repr)),
+            p.refine_passes,
+            p.refine_radius,
+            none_or(p.max_run.map(|l| l.to_string())),
+            float_repr(p.compensation_sigma),
+            float_repr(p.map_sigma)
+        )
+    }
+}
+
 /// The core method of a method object or a method name (`"adaptive"`, `"fastdtw"`, `"dtw"`, each with its
 /// defaults).
 pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
@@ -648,6 +903,15 @@ pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
     }
     if let Ok(m) = value.cast::<PyAdaptive>() {
         return Ok(Method::Adaptive(m.get().0));
+    }
+    if value.cast::<PyVelocity>().is_ok() {
+        return Err(StylewarpError::InvalidParameter {
+            name: "method",
+            reason: "Velocity runs on motions (stylewarp.align, stylewarp.compare_styles) or one pair at a time \
+                     (Velocity().align(x, y)), not in the parallel engine"
+                .into(),
+        }
+        .into());
     }
     if let Ok(name) = value.cast::<PyString>() {
         return Ok(Method::named(&name.to_cow()?)?);
@@ -675,8 +939,13 @@ pub(crate) fn method_object<'py>(py: Python<'py>, method: Method) -> PyResult<Bo
 /// `as_method(value)`: the method object of a method object (itself) or of a method name (its defaults).
 #[pyfunction]
 fn as_method<'py>(value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    if value.cast::<PyString>().is_err() && extract_method(value).is_ok() {
+    if value.cast::<PyVelocity>().is_ok()
+        || (value.cast::<PyString>().is_err() && extract_method(value).is_ok())
+    {
         return Ok(value.clone());
+    }
+    if value.extract::<String>().ok().as_deref() == Some("velocity") {
+        return Ok(Bound::new(value.py(), PyVelocity(VelocityParams::default()))?.into_any());
     }
     method_object(value.py(), extract_method(value)?)
 }
@@ -692,12 +961,13 @@ fn method_from_dict<'py>(data: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny
         Some("dtw") => py.get_type::<PyDtw>(),
         Some("fastdtw") => py.get_type::<PyFastDtw>(),
         Some("adaptive") => py.get_type::<PyAdaptive>(),
+        Some("velocity") => py.get_type::<PyVelocity>(),
         _ => {
             return Err(StylewarpError::InvalidParameter {
                 name: "method",
                 reason: format!(
-                    "a method dict names its method as \"adaptive\", \"fastdtw\" or \"dtw\" under the key \
-                     \"method\"; got {}",
+                    "a method dict names its method as \"velocity\", \"adaptive\", \"fastdtw\" or \"dtw\" \
+                     under the key \"method\"; got {}",
                     short_repr(data.as_any())
                 ),
             }
@@ -712,6 +982,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDtw>()?;
     m.add_class::<PyFastDtw>()?;
     m.add_class::<PyAdaptive>()?;
+    m.add_class::<PyVelocity>()?;
     m.add_function(wrap_pyfunction!(as_method, m)?)?;
     m.add_function(wrap_pyfunction!(method_from_dict, m)?)?;
     Ok(())
