@@ -2,7 +2,7 @@
 //!
 //! Every aligner has a `*_with` form that takes a [`RunControl`] ([`crate::dtw::dtw_with`],
 //! [`crate::multilevel::fastdtw_with`], [`crate::multilevel::adaptive_dtw_with`],
-//! [`crate::batch::align_batch_with`], [`crate::batch::Method::align_with`]); the plain forms use
+//! [`crate::batch::align_batch_with`], [`crate::Method::align_with`]); the plain forms use
 //! [`RunControl::default`]: a budget of [`DEFAULT_MEMORY_LIMIT`] (1 GiB) and no cancel flag.
 //!
 //! * **Memory.** Before allocating the buffers of one dynamic programme (the traceback codes, one per window

@@ -8,6 +8,7 @@
 //! PyO3 bindings that the `stylewarp` Python package is built on.
 
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
 pub mod batch;
 pub mod control;

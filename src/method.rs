@@ -40,7 +40,7 @@ impl DtwRule {
     }
 }
 
-/// Parameters of exact windowed DTW ([`crate::dtw`]): the window and the step rule.
+/// Parameters of exact windowed DTW ([`fn@crate::dtw`]): the window and the step rule.
 ///
 /// The default is classic DTW over the full matrix.
 ///
@@ -93,7 +93,7 @@ impl DtwParams {
     }
 }
 
-/// Parameters of [`fastdtw`]: the search radius (default 1, as in Salvador & Chan's reference code).
+/// Parameters of [`crate::fastdtw`]: the search radius (default 1, as in Salvador & Chan's reference code).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FastDtwParams {
     /// Search radius around the projected path at every level.
@@ -111,9 +111,9 @@ impl Default for FastDtwParams {
 pub enum Method {
     /// Exact windowed DTW.
     Dtw(DtwParams),
-    /// [`fastdtw`].
+    /// [`crate::fastdtw`].
     FastDtw(FastDtwParams),
-    /// [`adaptive_dtw`].
+    /// [`crate::adaptive_dtw`].
     Adaptive(AdaptiveParams),
 }
 
@@ -280,14 +280,19 @@ impl VelocityParams {
             if !(share > 0.0 && share < 1.0) {
                 return Err(StylewarpError::InvalidParameter {
                     name: "rest_share",
-                    reason: format!("must be a fraction in (0, 1) (or None to align whole takes), got {share}"),
+                    reason: format!(
+                        "must be a fraction in (0, 1) (or None to align whole takes), got {share}"
+                    ),
                 });
             }
         }
         if self.refine_passes > MAX_REFINE_PASSES {
             return Err(StylewarpError::InvalidParameter {
                 name: "refine_passes",
-                reason: format!("must be at most {MAX_REFINE_PASSES}, got {}", self.refine_passes),
+                reason: format!(
+                    "must be at most {MAX_REFINE_PASSES}, got {}",
+                    self.refine_passes
+                ),
             });
         }
         if self.max_run == Some(0) {

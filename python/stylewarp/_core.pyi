@@ -151,7 +151,7 @@ def dtw_window(
 def align_batch(
     xs: list[NDArray[np.float64]],
     ys: list[NDArray[np.float64]],
-    method: Dtw | FastDtw | Adaptive | str,
+    method: Velocity | Dtw | FastDtw | Adaptive | str,
     threads: int | None = None,
     memory_limit: int | None = None,
 ) -> list[Alignment]:

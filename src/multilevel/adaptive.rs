@@ -27,8 +27,8 @@ pub enum Schedule {
         mode: SlopeMode,
     },
     /// The default: classic DTW at the coarsest level, then at each finer level the exact `max_run` rule with
-    /// per-row and per-column limits derived from the coarse path's mean slope over ±[`super::SLOPE_SPAN`]
-    /// coarse rows ([`super::slope_run_limits`]): runs stay ≤ `max_run` wherever the local tempo ratio is
+    /// per-row and per-column limits derived from the coarse path's mean slope over ±4
+    /// coarse rows : runs stay ≤ `max_run` wherever the local tempo ratio is
     /// ≤ `max_run + 1` and are allowed just as long as needed where the tempo is steeper, so the problem stays
     /// feasible.
     SlopeAdaptiveRuns {
@@ -212,9 +212,9 @@ impl AdaptiveParams {
 ///    `params.schedule` (see [`Schedule`]); if a run-limited refinement admits no path inside its window (rare:
 ///    the window is narrower than the tempo needs), its limits are doubled until one fits.
 /// 2. **Compensation** (`params.compensation_passes` times): `y` is compensated towards `x` along the current
-///    path (per-feature gain and slow offset, [`super::compensate`]) and `x` is re-aligned with the compensated
+///    path (per-feature gain and slow offset) and `x` is re-aligned with the compensated
 ///    series. For speed, a pass does not redo the hierarchy: it refines at the finest level inside the previous
-///    path grown by `radius` frames along each axis ([`super::expand_cross`]), under the finest level's rule of
+///    path grown by `radius` frames along each axis, under the finest level's rule of
 ///    the schedule, derived from the previous path
 ///    (coarsened by halving its indices) — the slope-adaptive limits, or the paper's finest weight.
 ///

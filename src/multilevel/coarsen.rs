@@ -12,7 +12,7 @@ use ndarray::{Array2, ArrayView2, Axis};
 /// let x = array![[0.0, 1.0], [2.0, 3.0], [10.0, 20.0]];
 /// assert_eq!(coarsen(x.view()), array![[1.0, 2.0], [10.0, 20.0]]);
 /// ```
-pub fn coarsen(x: ArrayView2<f64>) -> Array2<f64> {
+pub(crate) fn coarsen(x: ArrayView2<f64>) -> Array2<f64> {
     let (n, d) = x.dim();
     let mut out = Array2::zeros((n.div_ceil(2), d));
     for (i, mut row) in out.axis_iter_mut(Axis(0)).enumerate() {

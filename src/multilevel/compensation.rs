@@ -16,7 +16,7 @@ use super::adaptive::MAX_COMPENSATION_SIGMA;
 use crate::{Result, StylewarpError};
 
 /// Gains are clipped to this range: a style does not scale a motion by more than a factor of two.
-pub const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
+pub(crate) const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
 
 /// `y` compensated towards `x` along `path` (a warping path of `x` × `y`).
 ///
@@ -37,7 +37,7 @@ pub const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
 ///
 /// Errors: a path cell outside `x` × `y`, differing feature counts, or a `sigma` that
 /// [`gaussian_smooth`] refuses.
-pub fn compensate(
+pub(crate) fn compensate(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     path: &[(usize, usize)],
@@ -102,7 +102,7 @@ pub fn compensate(
 /// assert_eq!(gaussian_smooth(&[1.0, 5.0], 0.0).unwrap(), vec![1.0, 5.0]);
 /// assert!(gaussian_smooth(&[1.0], 1e300).is_err());
 /// ```
-pub fn gaussian_smooth(v: &[f64], sigma: f64) -> Result<Vec<f64>> {
+pub(crate) fn gaussian_smooth(v: &[f64], sigma: f64) -> Result<Vec<f64>> {
     if !(0.0..=MAX_COMPENSATION_SIGMA).contains(&sigma) {
         return Err(StylewarpError::InvalidParameter {
             name: "sigma",

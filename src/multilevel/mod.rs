@@ -1,11 +1,11 @@
 //! Multi-level alignment: FastDTW and the paper's Adaptive DTW, built from small pieces.
 //!
-//! * [`coarsen`] — halving a series (pairs averaged, odd tail kept);
-//! * [`project_path`], [`path_ranges`], [`expand`], [`expand_cross`] — from a coarse path to the next level's
-//!   window (Salvador & Chan's block projection with diagonal connectors, grown by the radius);
-//! * [`slope_run_limits`] — per-row/per-column run limits from a coarse path's mean slope over ±[`SLOPE_SPAN`]
-//!   coarse rows;
-//! * [`compensate`] — per-feature gain and slow-offset compensation of one take towards the other along a path;
+//! * coarsening — halving a series (pairs averaged, odd tail kept);
+//! * projection — from a coarse path to the next level's window (Salvador & Chan's block projection with
+//!   diagonal connectors, grown by the radius);
+//! * slope-derived run limits — per-row/per-column run limits from a coarse path's mean slope over ±4 coarse
+//!   rows;
+//! * compensation — per-feature gain and slow-offset compensation of one take towards the other along a path;
 //! * [`fastdtw`] and [`adaptive_dtw`] — the recursions themselves, every level refined by the exact windowed
 //!   engine of [`mod@crate::dtw`].
 //!
@@ -26,11 +26,14 @@ pub use adaptive::{
     adaptive_dtw, adaptive_dtw_with, AdaptiveParams, Schedule, MAX_COMPENSATION_PASSES,
     MAX_COMPENSATION_SIGMA,
 };
-pub use coarsen::coarsen;
-pub use compensation::{compensate, gaussian_smooth, GAIN_RANGE};
 pub use fastdtw::{fastdtw, fastdtw_with};
-pub use projection::{expand, expand_cross, path_ranges, project_path, Ranges};
-pub use slope_limits::{slope_run_limits, SLOPE_SPAN};
+// The building blocks, for the crate's own tests (the recursions use them through their modules).
+#[cfg(test)]
+pub(crate) use coarsen::coarsen;
+#[cfg(test)]
+pub(crate) use projection::{expand, expand_cross, path_ranges};
+#[cfg(test)]
+pub(crate) use slope_limits::slope_run_limits;
 
 use crate::{Result, StylewarpError};
 

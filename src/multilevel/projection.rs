@@ -15,7 +15,7 @@ use crate::{Result, StylewarpError};
 
 /// Inclusive column ranges `lo[i]..=hi[i]`, one per row, of a monotone connected set of cells.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Ranges {
+pub(crate) struct Ranges {
     /// First marked column of each row.
     pub lo: Vec<usize>,
     /// Last marked column of each row (inclusive).
@@ -37,8 +37,9 @@ impl Ranges {
         self.hi[i] = self.hi[i].max(j);
     }
 
-    /// Whether cell `(i, j)` is marked.
-    pub fn contains(&self, i: usize, j: usize) -> bool {
+    /// Whether cell `(i, j)` is marked (for the tests).
+    #[cfg(test)]
+    pub(crate) fn contains(&self, i: usize, j: usize) -> bool {
         i < self.lo.len() && self.lo[i] <= j && j <= self.hi[i]
     }
 }
@@ -53,7 +54,7 @@ impl Ranges {
 /// assert_eq!(path_ranges(&[(0, 0), (0, 1), (1, 2)], 2).unwrap().hi, vec![1, 2]);
 /// assert!(path_ranges(&[(0, 0), (5, 1)], 2).is_err());
 /// ```
-pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Result<Ranges> {
+pub(crate) fn path_ranges(path: &[(usize, usize)], n: usize) -> Result<Ranges> {
     let mut ranges = Ranges::unmarked(n);
     for &(i, j) in path {
         if i >= n {
@@ -85,7 +86,7 @@ pub fn path_ranges(path: &[(usize, usize)], n: usize) -> Result<Ranges> {
 /// ```
 ///
 /// Errors: [`StylewarpError::InvalidWindow`] when a cell lies outside the `⌈n/2⌉ × ⌈m/2⌉` coarse matrix.
-pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Result<Ranges> {
+pub(crate) fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Result<Ranges> {
     let (nc, mc) = (n.div_ceil(2), m.div_ceil(2));
     if let Some(&(i, j)) = coarse.iter().find(|&&(i, j)| i >= nc || j >= mc) {
         return Err(StylewarpError::InvalidWindow(format!(
@@ -126,7 +127,7 @@ pub fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Result<Ran
 /// let w = expand(&path_ranges(&path, 4).unwrap(), 1, 4).unwrap();
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 0, 1][..], &[2, 3, 3, 3][..]));
 /// ```
-pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
+pub(crate) fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
     grow(
         ranges,
         m,
@@ -150,7 +151,7 @@ pub fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
 /// let w = expand_cross(&path_ranges(&path, 5).unwrap(), 1, 5).unwrap();
 /// assert_eq!((w.lo(), w.hi()), (&[0, 0, 1, 2, 3][..], &[1, 2, 3, 4, 4][..]));
 /// ```
-pub fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
+pub(crate) fn expand_cross(ranges: &Ranges, radius: usize, m: usize) -> Result<Window> {
     grow(
         ranges,
         m,

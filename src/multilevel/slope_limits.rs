@@ -20,7 +20,7 @@ use crate::dtw::RunLimits;
 use crate::{Result, StylewarpError};
 
 /// Half-width, in coarse rows, of the span over which the local slope is measured.
-pub const SLOPE_SPAN: usize = 4;
+pub(crate) const SLOPE_SPAN: usize = 4;
 
 /// Fine-level run limits (over `n × m`) from a path of the half-resolution `⌈n/2⌉ × ⌈m/2⌉` problem.
 ///
@@ -42,7 +42,7 @@ pub const SLOPE_SPAN: usize = 4;
 /// ```
 ///
 /// Errors: [`StylewarpError::InvalidWindow`] when a cell lies outside the `⌈n/2⌉ × ⌈m/2⌉` coarse matrix.
-pub fn slope_run_limits(
+pub(crate) fn slope_run_limits(
     coarse: &[(usize, usize)],
     n: usize,
     m: usize,

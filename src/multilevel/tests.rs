@@ -148,8 +148,8 @@ fn compensation_passes_are_bounded() {
 #[test]
 fn a_cancel_flag_stops_every_multilevel_call() {
     use crate::batch::align_batch_with;
-    use crate::method::{FastDtwParams, Method};
     use crate::control::RunControl;
+    use crate::method::{FastDtwParams, Method};
     use std::sync::atomic::{AtomicBool, Ordering};
     let (x, y) = (smooth(300, 2, 1, 1.0), smooth(280, 2, 2, 1.1));
     let flag = AtomicBool::new(true);
@@ -163,7 +163,12 @@ fn a_cancel_flag_stops_every_multilevel_call() {
     );
     let pairs = vec![(x.view(), y.view()); 4];
     for threads in [Some(1), Some(2)] {
-        let out = align_batch_with(&pairs, &Method::FastDtw(FastDtwParams { radius: 1 }), threads, &control);
+        let out = align_batch_with(
+            &pairs,
+            &Method::FastDtw(FastDtwParams { radius: 1 }),
+            threads,
+            &control,
+        );
         assert_eq!(out, Err(StylewarpError::Interrupted));
     }
     // Set while the compensation passes run (100 of them): the call stops early.

@@ -684,7 +684,9 @@ impl PyVelocity {
             };
         }
         let is_false = |v: Option<&Bound<'_, PyAny>>| {
-            v.is_some_and(|v| v.is_instance_of::<pyo3::types::PyBool>() && !v.is_truthy().unwrap_or(true))
+            v.is_some_and(|v| {
+                v.is_instance_of::<pyo3::types::PyBool>() && !v.is_truthy().unwrap_or(true)
+            })
         };
         if is_false(rest_share) {
             p.rest_share = None;
