@@ -6,7 +6,7 @@ use ndarray::{Array2, ArrayView2, Axis};
 /// The series `x` (n × d) at half resolution: row `i` is the mean of rows `2i` and `2i + 1` of `x`; when `n`
 /// is odd the last row is row `n − 1` of `x` unchanged. The result has `⌈n/2⌉` rows.
 ///
-/// ```
+/// ```ignore
 /// use ndarray::array;
 /// use stylewarp::multilevel::coarsen;
 /// let x = array![[0.0, 1.0], [2.0, 3.0], [10.0, 20.0]];

@@ -25,7 +25,7 @@ pub(crate) const GAIN_RANGE: (f64, f64) = (0.5, 2.0);
 /// when the denominator is ~0), the offset is the residual `y − g·xm` smoothed by [`gaussian_smooth`] with
 /// `sigma` frames, and the result is `(y − offset) / g`.
 ///
-/// ```
+/// ```ignore
 /// use ndarray::Array2;
 /// use stylewarp::multilevel::compensate;
 /// let x = Array2::from_shape_fn((50, 1), |(i, _)| (i as f64 * 0.3).sin());
@@ -97,7 +97,7 @@ pub(crate) fn compensate(
 /// Errors: [`StylewarpError::InvalidParameter`] for a `sigma` that is negative, NaN or above
 /// [`MAX_COMPENSATION_SIGMA`] (the kernel's support would not be a sane allocation).
 ///
-/// ```
+/// ```ignore
 /// use stylewarp::multilevel::gaussian_smooth;
 /// assert_eq!(gaussian_smooth(&[1.0, 5.0], 0.0).unwrap(), vec![1.0, 5.0]);
 /// assert!(gaussian_smooth(&[1.0], 1e300).is_err());

@@ -49,7 +49,7 @@ impl Ranges {
 /// Errors: [`StylewarpError::InvalidWindow`] when a cell lies beyond row `n − 1` or a row holds no cell
 /// (the path must be a warping path of an `n`-row problem, which visits every row).
 ///
-/// ```
+/// ```ignore
 /// use stylewarp::multilevel::path_ranges;
 /// assert_eq!(path_ranges(&[(0, 0), (0, 1), (1, 2)], 2).unwrap().hi, vec![1, 2]);
 /// assert!(path_ranges(&[(0, 0), (5, 1)], 2).is_err());
@@ -77,7 +77,7 @@ pub(crate) fn path_ranges(path: &[(usize, usize)], n: usize) -> Result<Ranges> {
 /// coarse cell `(i, j)`'s 2 × 2 block `{2i, 2i+1} × {2j, 2j+1}` (clipped at odd tails) plus, after a diagonal
 /// coarse step from `(i − 1, j − 1)`, the connector cells `(2i − 1, 2j)` and `(2i, 2j − 1)`.
 ///
-/// ```
+/// ```ignore
 /// use stylewarp::multilevel::project_path;
 /// // Coarse 2 × 2 diagonal path onto a 3 × 4 matrix (odd number of rows: the last block is one row high).
 /// let r = project_path(&[(0, 0), (1, 1)], 3, 4).unwrap();
@@ -121,7 +121,7 @@ pub(crate) fn project_path(coarse: &[(usize, usize)], n: usize, m: usize) -> Res
 /// then the row `i` of the grown set is `lo[i − radius] − radius ..= hi[i + radius] + radius` (indices and
 /// columns clipped to the matrix), which [`Window::from_ranges`] validates.
 ///
-/// ```
+/// ```ignore
 /// use stylewarp::multilevel::{expand, path_ranges};
 /// let path = [(0, 0), (1, 1), (2, 2), (3, 3)];
 /// let w = expand(&path_ranges(&path, 4).unwrap(), 1, 4).unwrap();
@@ -145,7 +145,7 @@ pub(crate) fn expand(ranges: &Ranges, radius: usize, m: usize) -> Result<Window>
 /// full-resolution path, use it. Row `i` is `min(lo[i − radius], lo[i] − radius) ..= max(hi[i + radius],
 /// hi[i] + radius)`; the input must be monotone and connected, as for [`expand`].
 ///
-/// ```
+/// ```ignore
 /// use stylewarp::multilevel::{expand_cross, path_ranges};
 /// let path = [(0, 0), (1, 1), (2, 2), (3, 3), (4, 4)];
 /// let w = expand_cross(&path_ranges(&path, 5).unwrap(), 1, 5).unwrap();

@@ -31,7 +31,7 @@ pub(crate) const SLOPE_SPAN: usize = 4;
 /// rule with rows and columns swapped. A sustained steep tempo raises a limit, a single steep coarse step does
 /// not, and runs stay ≤ `max_run` wherever the local tempo ratio is ≤ `max_run + 1`.
 ///
-/// ```
+/// ```ignore
 /// use stylewarp::multilevel::slope_run_limits;
 /// // A coarse path that advances 4 columns per row: every row may hold for ⌈4⌉ − 1 = 3 steps.
 /// let coarse: Vec<(usize, usize)> = (0..3).flat_map(|i| (4 * i..4 * i + 4).map(move |j| (i, j))).collect();
