@@ -1,40 +1,112 @@
-"""Benchmark: stylewarp.read_bvh of a generated 7000-frame, 63-joint BVH file against numpy.loadtxt of just
-its MOTION numbers (which does no hierarchy parsing, validation or Euler conversion).
+"""Benchmark of BVH input and output, each against numpy's text I/O of the same numbers in the same run.
 
-Run: ``python benches/bench_io.py``.
+- ``write_bvh`` (header in Python; quaternion → Euler and shortest round-trip formatting of the MOTION
+  block in Rust; atomic write) against ``numpy.savetxt`` of a table with the same number of values, both in
+  numpy's default format (``%.18e``, round-trip precision like ours) and in ``%.10g`` (the old writer's),
+  on the 1901-frame dance-short take of ``../shared/mocap/bandai`` and on a 7000-frame tiling of it; and on a
+  generated 7000-frame, 63-joint motion. Also the old writer's path (scipy ``as_euler`` + ``savetxt``).
+- ``read_bvh`` of the generated file against ``numpy.loadtxt`` of just its MOTION numbers (which does no
+  hierarchy parsing, validation or Euler conversion).
+
+Timings are the best of ``--repeats`` rounds, the contenders interleaved in each round, so that the ratios are
+same-run ratios even on a loaded machine. Run: ``python benches/bench_io.py [--repeats 7]``.
 """
 
+from __future__ import annotations
+
+import argparse
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
-from _timing import best_time
 from scipy.spatial.transform import Rotation
 
 import stylewarp
 
+MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap" / "bandai"
+if not MOCAP.is_dir():
+    MOCAP = Path("/work/shared/mocap/bandai")
 N_FRAMES, N_JOINTS = 7000, 63
 
 
+def interleaved_best(contenders: dict, repeats: int) -> dict[str, float]:
+    """Best wall time in seconds of each zero-argument callable, calling them in turn in every round."""
+    best = dict.fromkeys(contenders, float("inf"))
+    for _ in range(repeats):
+        for name, fn in contenders.items():
+            start = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return best
+
+
+def legacy_write(motion: stylewarp.Motion, path: Path) -> None:
+    """The previous writer's MOTION path: scipy ``as_euler`` per rotation order and ``savetxt('%.10g')``."""
+    columns = []
+    for j, channels in enumerate(motion.channels):
+        rot = [c for c in channels if c.endswith("rotation")]
+        angles = Rotation.from_quat(motion.quaternions[:, j]).as_euler("".join(c[0] for c in rot), degrees=True)
+        for c in channels:
+            columns.append(angles[:, rot.index(c)] if c in rot else motion.positions[:, j, "XYZ".index(c[0])])
+    np.savetxt(path, np.column_stack(columns), fmt="%.10g", delimiter=" ")
+
+
+def compare_write(label: str, motion: stylewarp.Motion, folder: Path, repeats: int) -> None:
+    n_values = len(motion) * sum(len(c) for c in motion.channels)
+    table = np.random.default_rng(0).normal(scale=100.0, size=(len(motion), n_values // len(motion)))
+    out, txt = folder / "out.bvh", folder / "out.txt"
+    times = interleaved_best({
+        "write_bvh": lambda: stylewarp.write_bvh(motion, out),
+        "savetxt %.18e": lambda: np.savetxt(txt, table),
+        "savetxt %.10g": lambda: np.savetxt(txt, table, fmt="%.10g"),
+        "old writer": lambda: legacy_write(motion, txt),
+    }, repeats)
+    ours = times["write_bvh"]
+    print(f"{label}: {len(motion)} frames x {motion.n_joints} joints = {n_values} values, "
+          f"{out.stat().st_size / 1e6:.1f} MB")
+    for name, seconds in times.items():
+        ratio = "" if name == "write_bvh" else f"  -> write_bvh is {seconds / ours:.1f}x faster"
+        print(f"  {name:14s} {seconds * 1e3:8.1f} ms{ratio}")
+
+
 def main() -> None:
-    rng = np.random.default_rng(0)
-    q = Rotation.from_rotvec(rng.normal(scale=0.5, size=(N_FRAMES * N_JOINTS, 3))).as_quat()
-    parents = np.concatenate([[-1], rng.integers(0, np.arange(1, N_JOINTS))])
-    motion = stylewarp.Motion.from_arrays(
-        q.reshape(N_FRAMES, N_JOINTS, 4), parents=parents, offsets=rng.normal(size=(N_JOINTS, 3)),
-        positions=rng.normal(size=(N_FRAMES, 3)),
-    )
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    repeats = parser.parse_args().repeats
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "big.bvh"
-        t_write = best_time(stylewarp.write_bvh, motion, path)
+        folder = Path(tmp)
+        dance = sorted(MOCAP.glob("*dance-short*.bvh"))
+        if dance:
+            take = stylewarp.read_bvh(dance[0])
+            compare_write(f"{dance[0].name}", take, folder, repeats)
+            tiles = -(-N_FRAMES // len(take))
+            index = np.tile(np.arange(len(take)), tiles)[:N_FRAMES]
+            tiled = take.with_quaternions(take.quaternions[index], take.positions[index])
+            compare_write("dance-short tiled", tiled, folder, repeats)
+        else:
+            print(f"no dance-short take in {MOCAP}: skipping the real-take comparison")
+
+        rng = np.random.default_rng(0)
+        q = Rotation.from_rotvec(rng.normal(scale=0.5, size=(N_FRAMES * N_JOINTS, 3))).as_quat()
+        parents = np.concatenate([[-1], rng.integers(0, np.arange(1, N_JOINTS))])
+        motion = stylewarp.Motion.from_arrays(
+            q.reshape(N_FRAMES, N_JOINTS, 4), parents=parents, offsets=rng.normal(size=(N_JOINTS, 3)),
+            positions=rng.normal(size=(N_FRAMES, 3)),
+        )
+        compare_write("generated", motion, folder, repeats)
+
+        path = folder / "big.bvh"
+        stylewarp.write_bvh(motion, path)
         lines = path.read_text().splitlines()
         skip = next(i for i, line in enumerate(lines) if line.startswith("Frame Time")) + 1
-        t_read = best_time(stylewarp.read_bvh, path)
-        t_loadtxt = best_time(np.loadtxt, path, np.float64, "#", None, None, skip)
-        size = path.stat().st_size
-    print(f"{N_FRAMES} frames x {N_JOINTS} joints ({len(lines) - skip} data lines, {size} bytes)")
-    print(f"read_bvh {t_read * 1e3:.1f} ms, numpy.loadtxt of the numbers {t_loadtxt * 1e3:.1f} ms, "
-          f"speed-up {t_loadtxt / t_read:.1f}x; write_bvh {t_write * 1e3:.1f} ms")
+        times = interleaved_best({
+            "read_bvh": lambda: stylewarp.read_bvh(path),
+            "loadtxt": lambda: np.loadtxt(path, np.float64, "#", None, None, skip),
+        }, max(3, repeats // 2))
+        print(f"read of the generated file ({path.stat().st_size / 1e6:.1f} MB): read_bvh "
+              f"{times['read_bvh'] * 1e3:.1f} ms, numpy.loadtxt of the numbers {times['loadtxt'] * 1e3:.1f} ms, "
+              f"speed-up {times['loadtxt'] / times['read_bvh']:.1f}x")
 
 
 if __name__ == "__main__":

@@ -68,6 +68,17 @@ pub enum StylewarpError {
         /// What is wrong there.
         problem: String,
     },
+    /// A value that a file's layout cannot hold, e.g. a rotation about an axis a BVH joint has no rotation
+    /// channel for, beyond the writer's tolerance.
+    #[error("joint '{joint}', frame {frame}: {problem}")]
+    Unrepresentable {
+        /// The joint's name.
+        joint: String,
+        /// The first frame that cannot be written.
+        frame: usize,
+        /// What cannot be held, by how much, and the tolerance.
+        problem: String,
+    },
     /// The window and step rule admit no warping path at all.
     #[error("no warping path fits: {0}")]
     Infeasible(String),

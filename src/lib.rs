@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod batch;
+pub mod bvh_motion;
 pub mod dtw;
 pub mod error;
 pub mod euler;

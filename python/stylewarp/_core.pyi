@@ -56,6 +56,35 @@ def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> N
     degrees=True)``. The GIL is released.
     """
 
+DEFAULT_ROTATION_TOLERANCE_DEG: float
+DEFAULT_POSITION_TOLERANCE: float
+
+def quaternions_to_intrinsic_euler(
+    quaternions: NDArray[np.float64], order: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Nearest intrinsic Euler angles in degrees (m, len(order)) of quaternions (m, 4), and per quaternion
+    the residual in degrees (m,), 0 when ``order`` (0 to 3 distinct upper-case axes) can represent it.
+
+    The inverse of ``intrinsic_euler_to_quaternions``. The GIL is released.
+    """
+
+def format_motion_block(
+    quaternions: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    offsets: NDArray[np.float64],
+    joint_order: list[int],
+    names: list[str],
+    channels: list[list[str]],
+    rotation_tolerance: float,
+    position_tolerance: float,
+) -> tuple[bytes, float]:
+    """The MOTION data lines of a BVH file, and the largest rotation (degrees) dropped to write them.
+
+    Joints are written in ``joint_order``; numbers shortest-round-trip. ``InvalidInputError`` names the joint
+    and frame of a rotation or translation the channels cannot hold within the tolerances. The GIL is
+    released.
+    """
+
 def dtw(
     x: NDArray[np.float64],
     y: NDArray[np.float64],

@@ -4,24 +4,33 @@ Rotation channels in any order are intrinsic Euler angles in degrees (a ``Zrotat
 joint is ``Rotation.from_euler("ZXY", angles, degrees=True)``); position channels may sit on any joint and
 any subset of axes; End Sites are kept; tabs, CRLF and odd whitespace are accepted. The hierarchy is parsed
 in Python, the MOTION block by the Rust core in parallel (``_core.parse_number_table``). Malformed files raise
-:class:`stylewarp.MalformedFileError` (a ValueError) naming the file, the line and the problem.
+:class:`stylewarp.MalformedFileError` (a ValueError) naming the file, the line and the problem. Writing
+(:func:`write_bvh`) is the inverse: the header in Python, the MOTION block converted and formatted in Rust
+(``_core.format_motion_block``), written atomically.
 """
 
 from __future__ import annotations
 
-import io
 import os
 from collections import defaultdict
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from stylewarp._core import MalformedFileError, intrinsic_euler_to_quaternions, parse_number_table
+from stylewarp._atomic import check_output_path, write_atomically
+from stylewarp._core import (
+    DEFAULT_POSITION_TOLERANCE,
+    DEFAULT_ROTATION_TOLERANCE_DEG,
+    InvalidInputError,
+    MalformedFileError,
+    format_motion_block,
+    intrinsic_euler_to_quaternions,
+    parse_number_table,
+)
 from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS, Motion
 
 _CHANNEL_NAMES = {name.lower(): name for name in POSITION_CHANNELS + ROTATION_CHANNELS}
-#: Largest deviation (degrees, or length units) tolerated on a component the file has no channel for.
-_WRITE_TOLERANCE = 1e-6
+#: Rotation residual (degrees) that is rounding, not projection: a representable rotation is never refused.
+_ROUNDING_DEG = 1e-9
 
 
 class _Node:
@@ -253,79 +262,142 @@ def _channels_to_pose(
     return quaternions, positions
 
 
-def _euler_angles(q: np.ndarray, order: str, names: list[str]) -> np.ndarray:
-    """``(n, k, len(order))`` intrinsic Euler angles in degrees of ``(n, k, 4)`` quaternions."""
-    n, k, _ = q.shape
-    rot = Rotation.from_quat(q.reshape(-1, 4))
-    missing = "".join(a for a in "XYZ" if a not in order)
-    angles = rot.as_euler(order + missing, degrees=True)
-    if not missing:
-        return angles.reshape(n, k, 3)
-    extra = np.abs(angles[:, len(order):]).max(axis=0) if angles.size else np.zeros(0)
-    if np.any(extra > _WRITE_TOLERANCE):
-        raise ValueError(
-            f"joints {names} have only the rotation channel(s) {order} but rotate about {missing} too: "
-            "they cannot be written without losing rotation"
+def _number(value: float) -> str:
+    """The shortest text that reads back as the same float (``repr``), without a trailing ``.0``."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _check_name(name: str, j: int) -> None:
+    """A joint name the reader gives back unchanged: non-empty, single spaces between words."""
+    if not name or " ".join(name.split()) != name:
+        raise InvalidInputError(
+            f"joint {j} is named {name!r}: a BVH joint name cannot be empty or hold line breaks, tabs or "
+            "runs of spaces (readers split names into words), so it would not read back unchanged"
         )
-    return angles[:, : len(order)].reshape(n, k, len(order))
 
 
-def write_bvh(motion: Motion, path: str | os.PathLike) -> None:
-    """Writes `motion` as a BVH file, each joint with its own channels and rotation order.
+def _hierarchy(motion: Motion) -> tuple[str, list[int]]:
+    """The HIERARCHY section's text and the joints in file (depth-first) order, without recursion.
 
-    Raises ValueError if a rotation or translation the channel layout cannot hold would be lost (e.g. a joint
-    with no rotation channels that does not stay at the identity).
+    End Sites go where the motion's ``end_sites`` order puts them: each one as early in its joint's block as
+    that order allows (so a file's End Site before a JOINT stays before it).
     """
     names = motion.joint_names
-    channels = list(motion.channels)
-    n_frames = len(motion)
-    by_order, starts = _rotation_columns(channels)
-    table = np.zeros((n_frames, sum(len(c) for c in channels)))
-    for order, members in by_order.items():
-        joints = [j for j, _ in members]
-        if not order:
-            angle = Rotation.from_quat(motion.quaternions[:, joints].reshape(-1, 4)).magnitude()
-            if angle.size and angle.max() > np.radians(_WRITE_TOLERANCE):
-                bad = [names[j] for j in joints]
-                raise ValueError(f"joints {bad} have no rotation channels but are rotated")
-            continue
-        angles = _euler_angles(motion.quaternions[:, joints], order, [names[j] for j in joints])
-        for m, (_, cols) in enumerate(members):
-            table[:, cols] = angles[:, m]
-    for j, joint_channels in enumerate(channels):
-        for axis, name in enumerate(POSITION_CHANNELS):
-            values = motion.positions[:, j, axis]
-            if name in joint_channels:
-                table[:, starts[j] + joint_channels.index(name)] = values
-            elif np.abs(values - motion.offsets[j, axis]).max() > _WRITE_TOLERANCE:
-                raise ValueError(f"joint {names[j]!r} moves along {name[0]} but has no {name} channel")
-
     children: dict[int, list[int]] = defaultdict(list)
     for j, p in enumerate(motion.parents):
         children[int(p)].append(j)
-    sites: dict[int, list[np.ndarray]] = defaultdict(list)
-    for parent, offset in motion.end_sites:
-        sites[parent].append(offset)
-    out = io.StringIO()
-    out.write("HIERARCHY\n")
+    sites = [(int(p), offset) for p, offset in motion.end_sites]
+    sites_of: dict[int, list[int]] = defaultdict(list)
+    for k, (parent, _) in enumerate(sites):
+        sites_of[parent].append(k)
+    emitted = [False] * len(sites)
+    next_site = 0
+    lines = ["HIERARCHY"]
+    order: list[int] = []
 
-    def fmt(values) -> str:
-        return " ".join(f"{v:.10g}" for v in values)
+    def offset_line(pad: str, offset) -> None:
+        lines.append(f"{pad}OFFSET {' '.join(_number(v) for v in offset)}")
 
-    def write_joint(j: int, depth: int) -> None:
+    def emit_due_sites(joint: int, pad: str) -> None:
+        nonlocal next_site
+        while next_site < len(sites) and (emitted[next_site] or sites[next_site][0] == joint):
+            if not emitted[next_site]:
+                emitted[next_site] = True
+                lines.extend([f"{pad}End Site", f"{pad}{{"])
+                offset_line(pad + "\t", sites[next_site][1])
+                lines.append(f"{pad}}}")
+            next_site += 1
+
+    def close(joint: int, depth: int) -> None:
+        pad = "\t" * (depth + 1)
+        emit_due_sites(joint, pad)
+        for k in sites_of[joint]:  # any that the order could not place earlier
+            if not emitted[k]:
+                emitted[k] = True
+                lines.extend([f"{pad}End Site", f"{pad}{{"])
+                offset_line(pad + "\t", sites[k][1])
+                lines.append(f"{pad}}}")
+        lines.append("\t" * depth + "}")
+
+    # Each stack entry: (joint, depth, index of the next child to open).
+    stack: list[list[int]] = []
+    for root in reversed(children[-1]):
+        stack.append([root, 0, -1])
+    while stack:
+        entry = stack[-1]
+        joint, depth, next_child = entry
         pad = "\t" * depth
-        out.write(f"{pad}{'ROOT' if motion.parents[j] < 0 else 'JOINT'} {names[j]}\n{pad}{{\n")
-        out.write(f"{pad}\tOFFSET {fmt(motion.offsets[j])}\n")
-        out.write(f"{pad}\tCHANNELS {len(channels[j])}{''.join(' ' + c for c in channels[j])}\n")
-        for child in children[j]:
-            write_joint(child, depth + 1)
-        for offset in sites[j]:
-            out.write(f"{pad}\tEnd Site\n{pad}\t{{\n{pad}\t\tOFFSET {fmt(offset)}\n{pad}\t}}\n")
-        out.write(f"{pad}}}\n")
+        if next_child < 0:
+            order.append(joint)
+            name = names[joint]
+            _check_name(name, joint)
+            keyword = "ROOT" if motion.parents[joint] < 0 else "JOINT"
+            # A name whose last word is "{" must share the line with the opening brace to read back.
+            if name.split()[-1] == "{":
+                lines.append(f"{pad}{keyword} {name} {{")
+            else:
+                lines.extend([f"{pad}{keyword} {name}", f"{pad}{{"])
+            offset_line(pad + "\t", motion.offsets[joint])
+            channels = motion.channels[joint]
+            lines.append(f"{pad}\tCHANNELS {len(channels)}{''.join(' ' + c for c in channels)}")
+            entry[2] = next_child = 0
+        kids = children[joint]
+        if next_child < len(kids):
+            emit_due_sites(joint, pad + "\t")
+            entry[2] += 1
+            stack.append([kids[next_child], depth + 1, -1])
+        else:
+            close(joint, depth)
+            stack.pop()
+    return "\n".join(lines) + "\n", order
 
-    for root in children[-1]:
-        write_joint(root, 0)
-    out.write(f"MOTION\nFrames: {n_frames}\nFrame Time: {motion.frame_time:.10g}\n")
-    np.savetxt(out, table, fmt="%.10g", delimiter=" ")
-    with open(path, "w", newline="\n") as handle:
-        handle.write(out.getvalue())
+
+def write_bvh(
+    motion: Motion, path: str | os.PathLike, *, rotation_tolerance: float = DEFAULT_ROTATION_TOLERANCE_DEG
+) -> float:
+    """Writes `motion` as a BVH file, each joint with its own channels and rotation order; returns the largest
+    rotation (degrees) that had to be dropped to fit a joint's rotation channels (0.0 when none).
+
+    The MOTION block is converted and formatted by the Rust core (in parallel, the GIL released): rotations
+    become intrinsic Euler angles in each joint's channel order, and every number is printed in the shortest
+    form that reads back as the same float (so ``read_bvh`` gives back the same positions, offsets and frame
+    time exactly, and rotations within rounding, ≲ 1e-12°).
+
+    Joints with fewer than three rotation channels: a rotation the channels can represent is written exactly
+    (e.g. ``Xrotation Zrotation`` with the second angle beyond ±90°). One they cannot represent exactly — a
+    warped or slerped rotation between two representable ones leaves the two-axis manifold by about
+    Δα·Δβ/8 (radians) for the steps Δα, Δβ between the bracketing frames — is replaced by the nearest
+    representable rotation (closed form, exact nearest in geodesic angle) if that is within
+    `rotation_tolerance` degrees; this is what lets a warp of such a skeleton be written (the CLI's
+    ``align --out`` included). Beyond it :class:`stylewarp.InvalidInputError` names the joint, the first such
+    frame and the distance. The default, ``stylewarp._core.DEFAULT_ROTATION_TOLERANCE_DEG`` = 5°: warps of the
+    60 real Bandai Namco style pairs cut to two-channel joints needed at most 2.07° (90th percentile 0.32°),
+    while a visible rotation about a missing axis (data meant for another layout) is still refused. Pass
+    ``rotation_tolerance=0`` to refuse any projection beyond rounding (1e-9°). The return value says how much
+    was dropped. Translations are never projected: a joint component without a position channel must equal
+    its OFFSET (to 1e-9 relative).
+
+    Joints are written depth-first (the order ``read_bvh`` gives back; a motion read from a file is already
+    in it); End Sites keep their order; the header is written without recursion, so any nesting depth the
+    reader accepts is written. The file is written atomically: into a temporary file in the same folder that
+    then replaces `path`, so a failure never leaves a truncated file nor destroys the previous one.
+
+    Raises :class:`stylewarp.InvalidInputError` for what the BVH format or the channel layout cannot hold
+    (a joint name that would not read back, no frames, no channels at all, a rotation or translation beyond
+    the tolerances), ``IsADirectoryError`` if `path` is a directory, ``FileNotFoundError`` if its folder does
+    not exist.
+    """
+    tolerance = float(rotation_tolerance)
+    if not tolerance >= 0:
+        raise InvalidInputError(f"rotation_tolerance must be zero or positive degrees; got {rotation_tolerance}")
+    target = check_output_path(path)
+    header, order = _hierarchy(motion)
+    n_frames = len(motion)
+    body, residual = format_motion_block(
+        motion.quaternions, motion.positions, motion.offsets, order, motion.joint_names,
+        [list(c) for c in motion.channels], max(tolerance, _ROUNDING_DEG), DEFAULT_POSITION_TOLERANCE,
+    )
+    header += f"MOTION\nFrames: {n_frames}\nFrame Time: {_number(motion.frame_time)}\n"
+    write_atomically(target, (header.encode("utf-8"), body))
+    return residual

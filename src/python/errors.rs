@@ -49,7 +49,8 @@ pub(crate) fn to_py(err: CoreError) -> PyErr {
         | CoreError::ShapeMismatch(_)
         | CoreError::InvalidParameter { .. }
         | CoreError::InvalidWindow(_)
-        | CoreError::InvalidQuaternion { .. } => InvalidInputError::new_err(message),
+        | CoreError::InvalidQuaternion { .. }
+        | CoreError::Unrepresentable { .. } => InvalidInputError::new_err(message),
         CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
         CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
         // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is complete.

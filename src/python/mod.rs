@@ -4,6 +4,7 @@
 use pyo3::prelude::*;
 
 mod args;
+mod bvh;
 mod dtw;
 mod errors;
 mod linearize;
@@ -18,6 +19,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     table::register(m)?;
     dtw::register(m)?;
     multilevel::register(m)?;
+    bvh::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,121 @@
+//! Bindings of the BVH writer: [`crate::bvh_motion::format_motion_block`] (the MOTION data lines) and
+//! [`crate::euler::quaternions_to_intrinsic_euler`].
+
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArray3};
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+
+use super::errors::to_py;
+use crate::bvh_motion::{self, Channel, JointLayout, WriteOptions};
+use crate::{euler, StylewarpError};
+
+/// The MOTION data lines of a BVH file as bytes, and the largest rotation dropped to write them (degrees).
+///
+/// `quaternions` (n, J, 4) scalar last, `positions` (n, J, 3) and `offsets` (J, 3) are indexed by joint;
+/// `names` and `channels` (BVH channel names, file order) too. `joint_order` lists the joint indices in the
+/// file's (depth-first) order. Rotations a joint's rotation channels cannot represent are replaced by the
+/// nearest representable one if within `rotation_tolerance` degrees; translation components without a
+/// channel must equal the offset within `position_tolerance` × max(1, |offset|). Numbers are printed
+/// shortest-round-trip. The GIL is released; errors are InvalidInputError naming the joint and frame.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (quaternions, positions, offsets, joint_order, names, channels, rotation_tolerance, position_tolerance))]
+fn format_motion_block<'py>(
+    py: Python<'py>,
+    quaternions: PyReadonlyArray3<'py, f64>,
+    positions: PyReadonlyArray3<'py, f64>,
+    offsets: PyReadonlyArray2<'py, f64>,
+    joint_order: Vec<usize>,
+    names: Vec<String>,
+    channels: Vec<Vec<String>>,
+    rotation_tolerance: f64,
+    position_tolerance: f64,
+) -> PyResult<(Bound<'py, PyBytes>, f64)> {
+    if names.len() != channels.len() {
+        return Err(to_py(StylewarpError::ShapeMismatch(format!(
+            "{} joint names but {} channel lists",
+            names.len(),
+            channels.len()
+        ))));
+    }
+    let joints = joint_order
+        .iter()
+        .map(|&index| {
+            let (name, names_of) = names.get(index).zip(channels.get(index)).ok_or_else(|| {
+                StylewarpError::ShapeMismatch(format!(
+                    "joint_order holds {index} but there are {} joints",
+                    names.len()
+                ))
+            })?;
+            let parsed = names_of
+                .iter()
+                .map(|c| {
+                    Channel::parse(c).ok_or_else(|| StylewarpError::InvalidParameter {
+                        name: "channels",
+                        reason: format!("joint {name:?}: unknown channel name {c:?}"),
+                    })
+                })
+                .collect::<crate::Result<Vec<_>>>()?;
+            Ok(JointLayout {
+                index,
+                name: name.clone(),
+                channels: parsed,
+            })
+        })
+        .collect::<crate::Result<Vec<_>>>()
+        .map_err(to_py)?;
+    let options = WriteOptions {
+        rotation_tolerance_deg: rotation_tolerance,
+        position_tolerance,
+    };
+    let (q, p, o) = (
+        quaternions.as_array(),
+        positions.as_array(),
+        offsets.as_array(),
+    );
+    let block = py
+        .detach(|| bvh_motion::format_motion_block(q, p, o, &joints, &options))
+        .map_err(to_py)?;
+    let bytes = PyBytes::new_with(py, block.len(), |buffer| {
+        let mut at = 0;
+        for chunk in block.chunks() {
+            buffer[at..at + chunk.len()].copy_from_slice(chunk);
+            at += chunk.len();
+        }
+        Ok(())
+    })?;
+    Ok((bytes, block.max_rotation_residual_deg))
+}
+
+/// Angles (m, k) and residuals (m,), as returned to Python.
+type EulerArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// Nearest intrinsic Euler angles in degrees (m, len(order)) of quaternions (m, 4) (scalar last) and the
+/// residual per quaternion in degrees (m,): 0 when the order (0 to 3 distinct upper-case axes, e.g. "ZXY"
+/// or "XZ") can represent the rotation. The inverse of `intrinsic_euler_to_quaternions`. The GIL is released.
+#[pyfunction]
+fn quaternions_to_intrinsic_euler<'py>(
+    py: Python<'py>,
+    quaternions: PyReadonlyArray2<'py, f64>,
+    order: &str,
+) -> PyResult<EulerArrays<'py>> {
+    let q = quaternions.as_array();
+    let (angles, residual) = py
+        .detach(|| euler::quaternions_to_intrinsic_euler(q, order))
+        .map_err(to_py)?;
+    Ok((angles.into_pyarray(py), residual.into_pyarray(py)))
+}
+
+/// Adds the functions and the writer's default tolerances to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add(
+        "DEFAULT_ROTATION_TOLERANCE_DEG",
+        bvh_motion::DEFAULT_ROTATION_TOLERANCE_DEG,
+    )?;
+    m.add(
+        "DEFAULT_POSITION_TOLERANCE",
+        bvh_motion::DEFAULT_POSITION_TOLERANCE,
+    )?;
+    m.add_function(wrap_pyfunction!(format_motion_block, m)?)?;
+    m.add_function(wrap_pyfunction!(quaternions_to_intrinsic_euler, m)?)
+}
