@@ -390,8 +390,11 @@ def test_motions_the_format_cannot_hold_are_refused(tmp_path):
     moved = Motion(["r"], [-1], [[0, 0, 0]], single.quaternions, [[[0, 0, 0]], [[0, 0, 1e-3]]], [("Xposition",)])
     with pytest.raises(InvalidInputError, match=r"joint 'r', frame 1: .*no Zposition channel"):
         stylewarp.write_bvh(moved, tmp_path / "moved.bvh")
-    with pytest.raises(InvalidInputError, match="rotation_tolerance"):
-        stylewarp.write_bvh(single, tmp_path / "x.bvh", rotation_tolerance=-1)
+    for bad in (-1, float("nan"), "five", None):
+        with pytest.raises(InvalidInputError, match="rotation_tolerance"):
+            stylewarp.write_bvh(single, tmp_path / "x.bvh", rotation_tolerance=bad)
+    with pytest.raises(InvalidInputError, match="writes a stylewarp.Motion"):
+        stylewarp.write_bvh(single.quaternions, tmp_path / "x.bvh")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -388,9 +388,14 @@ def write_bvh(
     the tolerances), ``IsADirectoryError`` if `path` is a directory, ``FileNotFoundError`` if its folder does
     not exist.
     """
-    tolerance = float(rotation_tolerance)
+    if not isinstance(motion, Motion):
+        raise InvalidInputError(f"write_bvh writes a stylewarp.Motion; got {type(motion).__name__}")
+    try:
+        tolerance = float(rotation_tolerance)
+    except (TypeError, ValueError):
+        tolerance = float("nan")
     if not tolerance >= 0:
-        raise InvalidInputError(f"rotation_tolerance must be zero or positive degrees; got {rotation_tolerance}")
+        raise InvalidInputError(f"rotation_tolerance must be zero or positive degrees; got {rotation_tolerance!r}")
     target = check_output_path(path)
     header, order = _hierarchy(motion)
     n_frames = len(motion)
