@@ -367,7 +367,17 @@ def test_end_sites_before_child_joints_keep_their_place(tmp_path):
     assert_same_motion(stylewarp.read_bvh(tmp_path / "sites.bvh"), motion)
 
 
-@pytest.mark.parametrize("name", ["", "two  spaces", "tab\there", "line\nbreak", " leading", "trailing ", "nbsp\xa0x"])
+def test_end_sites_in_an_order_no_file_can_have_stay_with_their_joints(tmp_path):
+    single = np.tile([0.0, 0, 0, 1], (1, 3, 1))
+    motion = Motion(["r", "a", "b"], [-1, 0, 0], np.zeros((3, 3)), single, np.zeros((1, 3, 3)),
+                    [("Xrotation",)] * 3, end_sites=[(2, [0, 0, 2]), (1, [0, 0, 1])])
+    stylewarp.write_bvh(motion, tmp_path / "sites.bvh")
+    back = stylewarp.read_bvh(tmp_path / "sites.bvh")
+    assert sorted((p, tuple(o)) for p, o in back.end_sites) == [(1, (0, 0, 1)), (2, (0, 0, 2))]
+
+
+@pytest.mark.parametrize("name", ["", "two  spaces", "tab\there", "line\nbreak", " leading", "trailing ", "nbsp\xa0x",
+                                  "surrogate\udc80"])
 def test_names_that_would_not_read_back_are_refused(name, tmp_path):
     motion = Motion.from_arrays(np.tile([0.0, 0, 0, 1], (1, 2, 1)), joint_names=["root", name])
     with pytest.raises(InvalidInputError, match="joint 1 is named"):

@@ -270,6 +270,10 @@ def _number(value: float) -> str:
 
 def _check_name(name: str, j: int) -> None:
     """A joint name the reader gives back unchanged: non-empty, single spaces between words."""
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise InvalidInputError(f"joint {j} is named {name!r}, which has no UTF-8 encoding") from None
     if not name or " ".join(name.split()) != name:
         raise InvalidInputError(
             f"joint {j} is named {name!r}: a BVH joint name cannot be empty or hold line breaks, tabs or "
@@ -379,7 +383,8 @@ def write_bvh(
     its OFFSET (to 1e-9 relative).
 
     Joints are written depth-first (the order ``read_bvh`` gives back; a motion read from a file is already
-    in it); End Sites keep their order; the header is written without recursion, so any nesting depth the
+    in it); End Sites keep their order whenever it fits the depth-first layout (always for a motion read from
+    a file; otherwise each stays with its joint); the header is written without recursion, so any nesting depth the
     reader accepts is written. The file is written atomically: into a temporary file in the same folder that
     then replaces `path`, so a failure never leaves a truncated file nor destroys the previous one.
 
