@@ -355,11 +355,21 @@ impl Data<'_> {
         frames: std::ops::Range<usize>,
         n_values: usize,
     ) -> Result<(Vec<u8>, f64)> {
-        let mut out = Vec::with_capacity(frames.len() * n_values * 20);
+        // A line never exceeds MAX_NUMBER_LEN + 1 bytes per value; reserving that per frame (fallibly) means
+        // no push below reallocates, so running out of memory is an error, never an abort.
+        let max_line = n_values.saturating_mul(MAX_NUMBER_LEN + 1);
+        let mut out: Vec<u8> = Vec::new();
         let mut buffer = zmij::Buffer::new();
         let mut max_residual = 0.0f64;
         let tolerance = self.options.rotation_tolerance_deg;
         for frame in frames {
+            out.try_reserve(max_line)
+                .map_err(|_| StylewarpError::InvalidParameter {
+                    name: "quaternions",
+                    reason: format!(
+                        "formatting frame {frame} needs {max_line} more bytes of memory than are available"
+                    ),
+                })?;
             let mut first = true;
             for (plan, joint) in self.plans.iter().zip(self.joints) {
                 let base = frame * self.n_joints + joint.index;
@@ -467,6 +477,9 @@ fn axis_of(index: usize) -> Axis {
     [Axis::X, Axis::Y, Axis::Z][index]
 }
 
+/// The longest text [`push_number`] writes: `-1.7976931348623157e+308` (zmij's longest f64 output).
+const MAX_NUMBER_LEN: usize = 24;
+
 /// Appends the shortest round-trip decimal form of the finite `value`, without a trailing `.0`.
 fn push_number(out: &mut Vec<u8>, buffer: &mut zmij::Buffer, value: f64) {
     let text = buffer.format_finite(value).as_bytes();
@@ -550,6 +563,21 @@ mod tests {
             }
         }
         assert!(!text(&block).contains(".0 ") && text(&block).contains("1.7976931348623157e+308"));
+        let longest = text(&block)
+            .split_ascii_whitespace()
+            .map(str::len)
+            .max()
+            .unwrap();
+        assert!(longest <= MAX_NUMBER_LEN);
+        let mut buffer = zmij::Buffer::new();
+        for v in [
+            -1.7976931348623157e308,
+            -2.2250738585072014e-308,
+            -5e-324,
+            -1.2345678901234567e-100,
+        ] {
+            assert!(buffer.format_finite(v).len() <= MAX_NUMBER_LEN, "{v:e}");
+        }
     }
 
     #[test]
