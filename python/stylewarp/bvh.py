@@ -303,14 +303,17 @@ def _hierarchy(motion: Motion) -> tuple[str, list[int]]:
     def offset_line(pad: str, offset) -> None:
         lines.append(f"{pad}OFFSET {' '.join(_number(v) for v in offset)}")
 
+    def site(k: int, pad: str) -> None:
+        emitted[k] = True
+        lines.extend([f"{pad}End Site", f"{pad}{{"])
+        offset_line(pad + "\t", sites[k][1])
+        lines.append(f"{pad}}}")
+
     def emit_due_sites(joint: int, pad: str) -> None:
         nonlocal next_site
         while next_site < len(sites) and (emitted[next_site] or sites[next_site][0] == joint):
             if not emitted[next_site]:
-                emitted[next_site] = True
-                lines.extend([f"{pad}End Site", f"{pad}{{"])
-                offset_line(pad + "\t", sites[next_site][1])
-                lines.append(f"{pad}}}")
+                site(next_site, pad)
             next_site += 1
 
     def close(joint: int, depth: int) -> None:
@@ -318,10 +321,7 @@ def _hierarchy(motion: Motion) -> tuple[str, list[int]]:
         emit_due_sites(joint, pad)
         for k in sites_of[joint]:  # any that the order could not place earlier
             if not emitted[k]:
-                emitted[k] = True
-                lines.extend([f"{pad}End Site", f"{pad}{{"])
-                offset_line(pad + "\t", sites[k][1])
-                lines.append(f"{pad}}}")
+                site(k, pad)
         lines.append("\t" * depth + "}")
 
     # Each stack entry: (joint, depth, index of the next child to open).
@@ -384,8 +384,8 @@ def write_bvh(
 
     Joints are written depth-first (the order ``read_bvh`` gives back; a motion read from a file is already
     in it); End Sites keep their order whenever it fits the depth-first layout (always for a motion read from
-    a file; otherwise each stays with its joint); the header is written without recursion, so any nesting depth the
-    reader accepts is written. The file is written atomically: into a temporary file in the same folder that
+    a file; otherwise each stays with its joint); the header is written without recursion, so any nesting
+    depth the reader accepts is written. The file is written atomically: into a temporary file in the same folder that
     then replaces `path`, so a failure never leaves a truncated file nor destroys the previous one.
 
     Raises :class:`stylewarp.InvalidInputError` for what the BVH format or the channel layout cannot hold
