@@ -11,6 +11,7 @@
 #![warn(unreachable_pub)]
 
 pub mod batch;
+pub mod bvh_motion;
 pub mod control;
 pub mod dtw;
 pub mod error;

@@ -117,6 +117,7 @@ EXPECTED_CLASSES = {
     "MemoryLimit": stylewarp.InvalidInputError,
     "OutOfMemory": stylewarp.InvalidInputError,
     "Overflow": stylewarp.InvalidInputError,
+    "Unrepresentable": stylewarp.InvalidInputError,
     "Interrupted": KeyboardInterrupt,  # Ctrl-C: the cancelled computation raises what Python's handler does
 }
 

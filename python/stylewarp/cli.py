@@ -183,11 +183,14 @@ def _summary_line(result: Any) -> str:
     )
 
 
-def _write_json(path: Path, data: Any) -> None:
-    from stylewarp._files import atomic_output
+def _write_text(path: Path, text: str) -> None:
+    from stylewarp._atomic import write_atomically
 
-    with atomic_output(path, "w", encoding="utf-8") as handle:
-        handle.write(json.dumps(data, indent=2) + "\n")
+    write_atomically(path, [text.encode("utf-8")])
+
+
+def _write_json(path: Path, data: Any) -> None:
+    _write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -322,12 +325,9 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     written: list[str] = []
 
     def save(name: str, what: str, write: Any) -> None:
-        from stylewarp._files import atomic_output
-
         target = out_dir / name
         if name.endswith((".md", ".json")):
-            with atomic_output(target, "w", encoding="utf-8") as handle:
-                handle.write(write())
+            _write_text(target, write())
         else:
             write(target)
         written.append(_wrote(target, what, existed.get(target, False)))

@@ -13,6 +13,7 @@ it with the Agg renderer when ``path`` is given (the format follows the file's e
 
 from __future__ import annotations
 
+import io
 import os
 from typing import Any
 
@@ -52,12 +53,13 @@ def _finish(fig: Any, path: str | os.PathLike[str] | None) -> Any:
     if path is not None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-        from stylewarp._files import atomic_output
+        from stylewarp._atomic import write_atomically
 
         image_format = figure_format(path)
         FigureCanvasAgg(fig)
-        with atomic_output(path, "wb") as handle:
-            fig.savefig(handle, format=image_format, dpi=120)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=image_format, dpi=120)
+        write_atomically(path, [buffer.getvalue()])
     return fig
 
 

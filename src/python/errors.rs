@@ -52,7 +52,8 @@ impl From<CoreError> for PyErr {
             | CoreError::InvalidQuaternion { .. }
             | CoreError::MemoryLimit { .. }
             | CoreError::OutOfMemory { .. }
-            | CoreError::Overflow(_) => InvalidInputError::new_err(message),
+            | CoreError::Overflow(_)
+            | CoreError::Unrepresentable { .. } => InvalidInputError::new_err(message),
             CoreError::Interrupted => PyKeyboardInterrupt::new_err(message),
             CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
             CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
@@ -132,6 +133,14 @@ fn _sample_errors(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
         ),
         ("Overflow", CoreError::Overflow("sample".into())),
         ("Interrupted", CoreError::Interrupted),
+        (
+            "Unrepresentable",
+            CoreError::Unrepresentable {
+                joint: "sample".into(),
+                frame: 0,
+                problem: "sample".into(),
+            },
+        ),
     ];
     let items = samples
         .into_iter()
