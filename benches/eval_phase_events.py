@@ -129,8 +129,10 @@ Method = Callable[[Pair], np.ndarray]
 
 
 def _align(method: str, **params: Any) -> Method:
+    aligner = stylewarp.method_from_dict({"method": method, **params})
+
     def run(pair: Pair) -> np.ndarray:
-        result = stylewarp.align(pair.reference.motion, pair.other.motion, method=method, basis=pair.basis, **params)
+        result = stylewarp.align(pair.reference.motion, pair.other.motion, method=aligner, basis=pair.basis)
         return result.time_map
 
     return run
@@ -170,7 +172,8 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
         "linear stretch": _linear,
         "fastdtw (align, radius 1)": _align("fastdtw"),
         "max_run=2": _align("dtw", max_run=2),
-        "adaptive (current default)": _align("adaptive"),
+        "adaptive": _align("adaptive"),
+        "velocity (align's default, stylewarp.Velocity())": _align("velocity"),
         "eig-vel, raw": _velocity("eigenpostures", refine_passes=0, map_sigma=0.0, ends="fixed"),
         "eig-vel, smooth 6, free rests": _velocity("eigenpostures", refine_passes=0, map_sigma=6.0),
         "pos-vel, raw": _velocity(refine_passes=0, map_sigma=0.0, ends="fixed"),

@@ -303,3 +303,14 @@ def test_the_parallel_engine_names_what_velocity_needs():
     x = np.zeros((5, 2))
     with pytest.raises(stylewarp.InvalidInputError, match="Velocity runs on motions"):
         stylewarp.align_batch([x], [x], stylewarp.Velocity())
+
+
+def test_a_resource_bomb_is_refused_before_allocating(tmp_path):
+    # 2000 zero-channel joints × 20 000 frames: 119 KB of text that would need gigabytes as a Motion
+    lines = ["HIERARCHY", "ROOT r", "{", "OFFSET 0 0 0", "CHANNELS 1 Xrotation"]
+    lines += [f"JOINT j{k}\n{{\nOFFSET 0 0 0\nCHANNELS 0\n}}" for k in range(2000)]
+    lines += ["}", "MOTION", "Frames: 20000", "Frame Time: 0.033333"] + ["0"] * 20000
+    bomb = tmp_path / "bomb.bvh"
+    bomb.write_text("\n".join(lines) + "\n")
+    with pytest.raises(stylewarp.MalformedFileError, match="joint-frames"):
+        stylewarp.read_bvh(bomb)

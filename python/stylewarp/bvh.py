@@ -48,6 +48,9 @@ class _Node:
 
 #: The most frames a BVH file may declare (``Frames:``); larger counts are refused before anything is read.
 MAX_FRAMES = 100_000_000
+#: The most joint-frames (frames × joints) a BVH file may hold: a Motion keeps 7 float64 per joint and frame, so
+#: this bounds its arrays at about 1.1 GB. Larger files are refused before anything is allocated.
+MAX_JOINT_FRAMES = 20_000_000
 
 
 def read_bvh(path: str | os.PathLike) -> Motion:
@@ -185,6 +188,12 @@ def parse_bvh(text: str) -> Motion:
             raise _fail(node.line, f"joint {node.name!r} has no CHANNELS line")
 
     n_frames, frame_time, data_start, position = _motion_header(text, position, line_no)
+    if n_frames * len(joints) > MAX_JOINT_FRAMES:
+        raise _fail(
+            motion_line,
+            f"{n_frames} frames × {len(joints)} joints exceed the limit of {MAX_JOINT_FRAMES} joint-frames a BVH "
+            "file may hold (about 1.1 GB of rotations and translations); split the take",
+        )
     layout = [nodes[k].channels or () for k in joints]  # every joint has its CHANNELS (checked above)
     n_channels = sum(len(c) for c in layout)
     table = parse_number_table(text[position:], data_start, n_frames, n_channels)
