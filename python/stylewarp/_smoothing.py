@@ -18,11 +18,13 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from stylewarp._core import InvalidInputError, Velocity
+
 __all__ = ["DEFAULT_MAP_SIGMA", "smooth_time_map", "span_time_map"]
 
-#: Standard deviation, in reference frames, of the time-map smoothing (0.1 s at 30 fps, the scale of
-#: ``workflows.TEMPO_SIGMA``).
-DEFAULT_MAP_SIGMA = 3.0
+#: Standard deviation, in reference frames, of the time-map smoothing: ``stylewarp.Velocity()``'s (the Rust
+#: default).
+DEFAULT_MAP_SIGMA: float = Velocity().map_sigma
 
 
 def smooth_time_map(time_map: Any, sigma: float = DEFAULT_MAP_SIGMA, m: int | None = None) -> np.ndarray:
@@ -36,9 +38,9 @@ def smooth_time_map(time_map: Any, sigma: float = DEFAULT_MAP_SIGMA, m: int | No
     """
     tau = np.asarray(time_map, dtype=np.float64)
     if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
-        raise ValueError("time_map must be a non-empty 1-D array of finite fractional frames")
+        raise InvalidInputError("time_map must be a non-empty 1-D array of finite fractional frames")
     if not sigma >= 0:
-        raise ValueError(f"sigma must be >= 0 frames; got {sigma}")
+        raise InvalidInputError(f"sigma must be >= 0 frames; got {sigma}")
     out = tau.copy()
     if sigma > 0 and tau.size > 1:
         pad = int(np.ceil(4.0 * sigma)) + 1
@@ -77,9 +79,9 @@ def span_time_map(
     a, b = int(reference_span[0]), int(reference_span[1])
     core = smooth_time_map(active_map, sigma, m)
     if core.size != b - a + 1:
-        raise ValueError(f"active_map has {core.size} frames; the reference span {a}..{b} has {b - a + 1}")
+        raise InvalidInputError(f"active_map has {core.size} frames; the reference span {a}..{b} has {b - a + 1}")
     if rest_tempo is not None and not rest_tempo >= 0:
-        raise ValueError(f"rest_tempo must be >= 0 or None; got {rest_tempo}")
+        raise InvalidInputError(f"rest_tempo must be >= 0 or None; got {rest_tempo}")
     tau = np.empty(n)
     tau[a : b + 1] = core
     if rest_tempo is None:

@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from stylewarp._core import InvalidInputError, Velocity
+
 __all__ = [
     "DEFAULT_VELOCITY_SIGMA",
     "active_span",
@@ -32,8 +34,8 @@ __all__ = [
     "position_velocity_features",
 ]
 
-#: Standard deviation, in frames, of the Gaussian derivative (about 67 ms at 30 fps).
-DEFAULT_VELOCITY_SIGMA = 2.0
+#: Standard deviation, in frames, of the Gaussian derivative: ``stylewarp.Velocity()``'s (the Rust default).
+DEFAULT_VELOCITY_SIGMA: float = Velocity().velocity_sigma
 
 
 def _hips_index(names: list[str]) -> int:
@@ -80,9 +82,9 @@ def gaussian_velocity(series: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, normal
     if x.ndim == 1:
         x = x[:, None]
     if x.ndim != 2 or x.shape[0] < 2:
-        raise ValueError(f"series must be (n >= 2, d); got shape {np.shape(series)}")
+        raise InvalidInputError(f"series must be (n >= 2, d); got shape {np.shape(series)}")
     if not sigma >= 0:
-        raise ValueError(f"sigma must be >= 0 frames; got {sigma}")
+        raise InvalidInputError(f"sigma must be >= 0 frames; got {sigma}")
     v = gaussian_filter1d(x, sigma, axis=0, order=1, mode="nearest") if sigma > 0 else np.gradient(x, axis=0)
     if normalize:
         spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
@@ -119,7 +121,7 @@ def active_span(speed: Any, share: float = 0.1, percentile: float = 95.0) -> tup
     A take that never reaches the threshold is active throughout."""
     s = np.asarray(speed, dtype=np.float64)
     if s.ndim != 1 or s.size == 0:
-        raise ValueError("speed must be a non-empty 1-D array")
+        raise InvalidInputError("speed must be a non-empty 1-D array")
     above = np.flatnonzero(s >= share * np.percentile(s, percentile))
     if above.size == 0:
         return 0, s.size - 1
