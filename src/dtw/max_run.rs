@@ -52,20 +52,21 @@ use crate::Result;
 pub(crate) unsafe trait PackedCode: Copy + Default {
     /// Number of bits available.
     const BITS: u32;
-    /// Packs a value that fits in `BITS` bits.
-    fn pack(value: u64) -> Self;
+    /// Packs a value that fits in `BITS` bits, given as an exactly representable integer in f64.
+    fn pack(value: f64) -> Self;
     /// The packed value.
     fn unpack(self) -> u64;
 }
 
 macro_rules! packed_code {
-    ($($t:ty),*) => {$(
+    ($($t:ty, $via:ty);*) => {$(
         // SAFETY: an unsigned integer; all-zero bytes are 0, its default.
         unsafe impl PackedCode for $t {
             const BITS: u32 = <$t>::BITS;
             #[inline(always)]
-            fn pack(value: u64) -> Self {
-                value as $t
+            fn pack(value: f64) -> Self {
+                // Through u32 for the narrow codes: the conversion the row loop vectorises.
+                value as $via as $t
             }
             #[inline(always)]
             fn unpack(self) -> u64 {
@@ -74,7 +75,7 @@ macro_rules! packed_code {
         }
     )*};
 }
-packed_code!(u8, u16, u32, u64);
+packed_code!(u8, u32; u16, u32; u32, u32; u64, u64);
 
 /// Bits needed to store the values `0..=max`.
 pub(crate) fn bits_for(max: usize) -> u32 {
@@ -354,7 +355,7 @@ impl<C: PackedCode> MaxRunRows<C> {
                 all[t] = if overall_is_non_h { nh } else { best };
                 non_v_out[t] = best;
                 let flag = if overall_is_non_h { scale_flag } else { 0.0 };
-                codes[t] = C::pack((a + arg_b[t] * scale_b + flag) as u64);
+                codes[t] = C::pack(a + arg_b[t] * scale_b + flag);
             } else {
                 non_v[t] = best;
                 arg_a[t] = a;
