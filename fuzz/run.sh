@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Long fuzzing campaign of the number-table parser (nightly + cargo-fuzz: `cargo install cargo-fuzz`).
+# Usage: fuzz/run.sh [RUNS]   (default 1 000 000 executions; the corpus is kept in fuzz/corpus/number_table).
+set -euo pipefail
+cd "$(dirname "$0")"
+runs="${1:-1000000}"
+mkdir -p corpus/number_table
+# Seeds: small valid tables (rows, columns, first line as the first three bytes).
+printf '\x02\x03\x01 1 2 3\n4 5 6\n' > corpus/number_table/seed-valid
+printf '\x01\x02\x07 1e308 -0\r\n' > corpus/number_table/seed-crlf
+printf '\x02\x02\x01 1 2\n3 nan\n' > corpus/number_table/seed-nan
+cargo +nightly fuzz run number_table corpus/number_table -- -runs="$runs" -max_len=4096 -rss_limit_mb=2048
