@@ -106,10 +106,12 @@ def test_ctrl_c_interrupts_a_long_dtw_quickly() -> None:
     "call",
     [
         "stylewarp.align_batch([x] * 4, [y] * 4, 'dtw', threads=2, memory_limit=2 * 10**9)",
-        "stylewarp.adaptive_dtw(x[:20000], y[:20000], compensation_passes=100)",
+        "stylewarp.adaptive_dtw(x, y, compensation_passes=100)",
     ],
 )
 def test_ctrl_c_interrupts_batches_and_compensation(call: str) -> None:
+    # The call is repeated until the signal comes, so that it is always interrupted mid-call however fast
+    # the machine.
     child = _child(
         f"""
         import sys, time
@@ -118,7 +120,8 @@ def test_ctrl_c_interrupts_batches_and_compensation(call: str) -> None:
         x, y = rng.standard_normal((30_000, 3)), rng.standard_normal((30_000, 3))
         print("ready", flush=True)
         try:
-            {call}
+            while True:
+                {call}
         except KeyboardInterrupt:
             print("interrupted", time.perf_counter(), flush=True)
             sys.exit(3)

@@ -13,7 +13,9 @@
 //! The programme keeps rolling cost rows only and one traceback code per window cell, stored row after row;
 //! it never allocates an n × m f64 matrix. For the full 7000 × 7000 matrix with its path: 49 MB of direction
 //! bytes (symmetric, slope rules and `max_run ≤ 7`) plus about 0.8 MB (1.2 MB for `max_run ≤ 4`) of rows and
-//! copies of the inputs — about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes.
+//! copies of the inputs — about 50 MB peak. A band of radius r needs about n·(2r + 1) bytes. The estimate is
+//! checked against a memory budget before anything is allocated ([`dtw_with`], [`crate::control`]; 1 GiB by
+//! default), and the buffers are allocated fallibly.
 //!
 //! # Example
 //! ```
