@@ -46,12 +46,12 @@ pub enum Method {
         /// The step rule.
         rule: DtwRule,
     },
-    /// [`fastdtw`] with the given radius.
+    /// [`crate::fastdtw`] with the given radius.
     FastDtw {
         /// Search radius.
         radius: usize,
     },
-    /// [`adaptive_dtw`] with the given parameters.
+    /// [`crate::adaptive_dtw`] with the given parameters.
     Adaptive(AdaptiveParams),
 }
 

@@ -58,7 +58,7 @@ pub enum StepRule {
         mode: SlopeMode,
     },
     /// Symmetric costs, but no more than the given number of consecutive horizontal or vertical steps;
-    /// solved exactly by a state-augmented programme (see [`crate::dtw`]).
+    /// solved exactly by a state-augmented programme (see [`mod@crate::dtw`]).
     MaxRun(RunLimits),
 }
 
