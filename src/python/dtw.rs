@@ -84,7 +84,7 @@ fn dtw<'py>(
         .map_err(to_py)?
         .for_size(n, m);
     let limit = memory_limit.unwrap_or(DEFAULT_MEMORY_LIMIT);
-    let alignment = interruptible(py, |cancel| {
+    let alignment = interruptible(py, window.n_cells(), |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
         crate::dtw_with(xv, yv, &window, &rule, &control)
     })?

@@ -12,17 +12,25 @@ use pyo3::prelude::*;
 /// How often the calling thread checks for signals while the work runs.
 const POLL: Duration = Duration::from_millis(50);
 
-/// Runs `work(cancel)` with the GIL released, interruptible by signals; see the [module docs](self).
+/// Work below this many DP cells (a few milliseconds) runs on the calling thread with the GIL released and
+/// without signal checks: a worker thread would cost more than the work (a spawn is tens of microseconds).
+pub(crate) const INTERRUPTIBLE_CELLS: usize = 1 << 21;
+
+/// Runs `work(cancel)` with the GIL released, interruptible by signals when `cells` (an estimate of the
+/// DP cells the work computes) reaches [`INTERRUPTIBLE_CELLS`]; see the [module docs](self).
 ///
 /// Returns `Err` with the signal handler's exception (e.g. `KeyboardInterrupt`) if one was raised while the
 /// work ran (whatever the work returned after being cancelled), otherwise the work's result. A panic in the
 /// work is resumed on the calling thread (PyO3 turns it into `PanicException`).
-pub(crate) fn interruptible<T, F>(py: Python<'_>, work: F) -> PyResult<T>
+pub(crate) fn interruptible<T, F>(py: Python<'_>, cells: usize, work: F) -> PyResult<T>
 where
     T: Send,
     F: FnOnce(&AtomicBool) -> T + Send,
 {
     let cancel = AtomicBool::new(false);
+    if cells < INTERRUPTIBLE_CELLS {
+        return Ok(py.detach(|| work(&cancel)));
+    }
     let done = (Mutex::new(false), Condvar::new());
     std::thread::scope(|scope| {
         let worker = scope.spawn(|| {

@@ -26,7 +26,8 @@ fn fastdtw<'py>(
 ) -> PyResult<PyAlignment<'py>> {
     let radius = count(radius, "radius").map_err(to_py)?;
     let (xv, yv) = (x.as_array(), y.as_array());
-    let alignment = interruptible(py, |cancel| {
+    let cells = multilevel_cells(xv.nrows(), yv.nrows(), radius, 1);
+    let alignment = interruptible(py, cells, |cancel| {
         crate::fastdtw_with(xv, yv, radius, &RunControl::default().cancel(cancel))
     })?
     .map_err(to_py)?;
@@ -64,7 +65,13 @@ fn adaptive_dtw<'py>(
     .params()
     .map_err(to_py)?;
     let (xv, yv) = (x.as_array(), y.as_array());
-    let alignment = interruptible(py, |cancel| {
+    let cells = multilevel_cells(
+        xv.nrows(),
+        yv.nrows(),
+        params.radius,
+        params.compensation_passes + 1,
+    );
+    let alignment = interruptible(py, cells, |cancel| {
         crate::adaptive_dtw_with(xv, yv, &params, &RunControl::default().cancel(cancel))
     })?
     .map_err(to_py)?;
@@ -127,7 +134,8 @@ fn align_batch<'py>(
         .map(|(x, y)| (x.as_array(), y.as_array()))
         .collect();
     let limit = memory_limit.unwrap_or(DEFAULT_MEMORY_LIMIT);
-    let results = interruptible(py, |cancel| {
+    // One worker for the whole batch: always interruptible.
+    let results = interruptible(py, usize::MAX, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
         core_batch(&pairs, &method, threads, &control)
     })?
@@ -140,6 +148,15 @@ fn align_batch<'py>(
             Err(err) => Err(with_pair_index(py, k, err)),
         })
         .collect()
+}
+
+/// A rough count of the DP cells of a multi-level alignment (`passes` finest-level refinements of a window
+/// about `4·(radius + 1)` cells wide, the coarser levels adding as much again), for [`interruptible`].
+fn multilevel_cells(n: usize, m: usize, radius: usize, passes: usize) -> usize {
+    n.saturating_add(m)
+        .saturating_mul(radius.saturating_add(1))
+        .saturating_mul(8)
+        .saturating_mul(passes)
 }
 
 /// The error of pair `k`, as the same exception class with the pair index in front of the message.
