@@ -75,7 +75,8 @@ fn dtw_window<'py>(
     }
     let window = explicit_window(n, m, lo, hi)?;
     let rule = params.rule.for_size(n, m);
-    let alignment = interruptible(py, |cancel| {
+    let cells = window.n_cells();
+    let alignment = interruptible(py, cells, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
         crate::dtw_with(xv, yv, &window, &rule, &control)
     })??;

@@ -80,11 +80,32 @@ fn align_with<'py>(
     let limit = memory_budget(memory_limit)?;
     let (xs, ys) = (series(x, "x")?, series(y, "y")?);
     let (xv, yv) = (xs.as_array(), ys.as_array());
-    let alignment = interruptible(py, |cancel| {
+    let cells = estimated_cells(method, xv.nrows(), yv.nrows());
+    let alignment = interruptible(py, cells, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
         method.align_with(xv, yv, &control)
     })??;
     to_alignment(py, alignment)
+}
+
+/// A rough count of the DP cells `method` computes on an `n × m` pair (for [`interruptible`], which runs
+/// small calls inline): the window of exact DTW; for the multi-level methods, each finest-level pass over a
+/// window about `4·(radius + 1)` cells wide, the coarser levels adding as much again.
+pub(crate) fn estimated_cells(method: &Method, n: usize, m: usize) -> usize {
+    let multilevel = |radius: usize, passes: usize| {
+        n.saturating_add(m)
+            .saturating_mul(radius.saturating_add(1))
+            .saturating_mul(8)
+            .saturating_mul(passes)
+    };
+    match method {
+        Method::Dtw(p) => match p.band {
+            Some(b) => n.saturating_mul(b.saturating_mul(2).saturating_add(1)),
+            None => n.saturating_mul(m),
+        },
+        Method::FastDtw(p) => multilevel(p.radius, 1),
+        Method::Adaptive(p) => multilevel(p.radius, 1 + p.compensation_passes),
+    }
 }
 
 /// The memory budget of a call: `memory_limit` in bytes, or [`DEFAULT_MEMORY_LIMIT`].

@@ -42,7 +42,8 @@ fn align_batch<'py>(
         .zip(&ys)
         .map(|(x, y)| (x.as_array(), y.as_array()))
         .collect();
-    let results = interruptible(py, |cancel| {
+    // One worker for the whole batch: always interruptible.
+    let results = interruptible(py, usize::MAX, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
         core_batch(&pairs, &method, threads, &control)
     })??;
