@@ -149,7 +149,7 @@ def map_methods() -> dict[str, Callable]:
 
     return {
         "dtw, map": lambda ref, other, x, y: time_map_from_path(stylewarp.dtw(x, y).path, len(x), len(y)),
-        "velocity + refine (candidate)": lambda ref, other, x, y: velocity_time_map(
+        "velocity (the default)": lambda ref, other, x, y: velocity_time_map(
             ref, other, reference_coords=x, other_coords=y
         ).time_map,
         "velocity only (pos-vel, map σ 6)": lambda ref, other, x, y: velocity_time_map(
@@ -167,7 +167,7 @@ def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
         "fastdtw r10": lambda x, y: stylewarp.fastdtw(x, y, radius=10).path,
         "adaptive (paper)": lambda x, y: stylewarp.Adaptive.paper().align(x, y).path,
         "adaptive, no compensation": lambda x, y: stylewarp.adaptive_dtw(x, y, compensation_passes=0).path,
-        "adaptive (default)": lambda x, y: stylewarp.adaptive_dtw(x, y).path,
+        "adaptive": lambda x, y: stylewarp.adaptive_dtw(x, y).path,
     }
     return {**ours, **peer_methods()}
 
