@@ -51,7 +51,10 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _run_limit(method: Any) -> int | None:
-    """The run limit a method imposes on the finest path (``None`` when it imposes none)."""
+    """The run limit a method imposes on the finest path (``None`` when it imposes none; the velocity
+    method's limit is relaxed wherever it admits no path, and its map is smoothed, so it is no hard limit)."""
+    if method.name == "velocity":
+        return None
     limit = getattr(method, "max_run", None)
     return int(limit) if isinstance(limit, (int, np.integer)) else None
 
