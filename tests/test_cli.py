@@ -36,7 +36,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, code: int, *fragmen
 
 
 def test_help_everywhere():
-    for args in ([], ["align"], ["compare"], ["demo"]):
+    for args in ([], ["align"], ["view"], ["compare"], ["demo"]):
         proc = run(*args, "--help")
         assert proc.returncode == 0 and "usage: stylewarp" in proc.stdout
 
@@ -117,6 +117,7 @@ def test_demo_runs_on_the_shipped_takes(tmp_path):
     out = tmp_path / "demo-out"
     assert len(json.loads((out / "report.json").read_text())["takes"]) == 3
     assert (out / "tired_fig3.png").read_bytes()[:8] == PNG
+    assert (out / "report.html").read_text().startswith("<!DOCTYPE html>")
 
 
 def test_missing_file_is_a_data_error(tmp_path):

@@ -137,12 +137,23 @@ def _build_parser() -> argparse.ArgumentParser:
     out.add_argument("--poses", metavar="FIG.png", help="write the paper's Fig. 4 (poses at equal time steps)")
     out.add_argument("--json", metavar="RESULT.json", help="write the result (statistics, path, time map)")
 
+    view = commands.add_parser(
+        "view",
+        help="align one take to a reference and write an HTML page that animates them",
+        description="Align OTHER to REF and write one self-contained HTML page (no network): the reference, "
+        "OTHER in its own timing and OTHER warped, animated in sync, with the tempo curve and the path.",
+    )
+    view.add_argument("reference", metavar="REF", help="reference take (BVH)")
+    view.add_argument("other", metavar="OTHER", help="take to align (BVH, same skeleton)")
+    _add_method_options(view)
+    view.add_argument("--out", metavar="VIEW.html", required=True, help="the HTML page to write")
+
     compare = commands.add_parser(
         "compare",
         help="align several takes to a reference and write a report, figures and warped takes",
         description="Align every TAKE to REF on one basis (in parallel) and write DIR/report.md, "
-        "DIR/report.json, DIR/tempo.png, and per take DIR/<take>_fig3.png, DIR/<take>_poses.png and "
-        "DIR/<take>_warped.bvh.",
+        "DIR/report.json, DIR/report.html (animated viewer), DIR/tempo.png, and per take DIR/<take>_fig3.png, "
+        "DIR/<take>_poses.png and DIR/<take>_warped.bvh.",
     )
     _add_compare_arguments(compare, takes=True)
 
@@ -273,6 +284,21 @@ def _cmd_align(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from stylewarp import align
+
+    method = _method(args)
+    out = Path(args.out)
+    existed = _check_outputs([("--out", out, "html")], [args.reference, args.other])
+    result = align(args.reference, args.other, method=method, n_components=args.components, whiten=args.whiten)
+    result.to_html(out, names=(Path(args.reference).stem, Path(args.other).stem))
+    print(f"aligned {args.other} ({len(result.other)} frames) to {args.reference} ({len(result.reference)} frames)")
+    print(_summary_line(result))
+    print(_wrote(out, "viewer", existed[out]))
+    _print_warnings(result.warnings)
+    return 0
+
+
 def _print_warnings(lines: Sequence[str], prefix: str = "") -> None:
     for line in lines:
         print(f"{_PROG}: warning: {prefix}{line}", file=sys.stderr)
@@ -305,7 +331,8 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
         raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
     names = list(takes) if isinstance(takes, dict) else [Path(t).stem for t in takes]
     stems = _safe_names(names)
-    planned = [("report.md", "report"), ("report.json", "report"), ("tempo.png", "tempo curves")]
+    planned = [("report.md", "report"), ("report.json", "report"), ("report.html", "viewer")]
+    planned.append(("tempo.png", "tempo curves"))
     for stem in stems:
         planned += [(f"{stem}_fig3.png", "Fig. 3"), (f"{stem}_poses.png", "Fig. 4"), (f"{stem}_warped.bvh", "warped")]
     inputs = [reference, *(takes.values() if isinstance(takes, dict) else takes)]
@@ -334,6 +361,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
 
     save("report.md", "report", comparison.to_markdown)
     save("report.json", "report", lambda: comparison.to_json() + "\n")
+    save("report.html", "viewer", comparison.to_html)
     save("tempo.png", "tempo curves", comparison.plot)
     bar = ProgressBar(len(comparison.alignments), "writing", enabled=not args.quiet and len(takes) > 1)
     for k, ((name, result), stem) in enumerate(zip(comparison.alignments.items(), stems)):
@@ -387,7 +415,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-_COMMANDS = {"align": _cmd_align, "compare": _cmd_compare, "demo": _cmd_demo}
+_COMMANDS = {"align": _cmd_align, "view": _cmd_view, "compare": _cmd_compare, "demo": _cmd_demo}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

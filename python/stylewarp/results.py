@@ -286,6 +286,17 @@ class MotionAlignment:
 
         return plot_alignment(self, path=path, component=component)
 
+    def to_html(self, path: str | os.PathLike[str] | None = None, names: tuple[str, str] | None = None) -> str:
+        """A self-contained HTML page that animates the reference, the other take and the warped take in
+        sync, with the tempo curve and the path (:func:`stylewarp.viewer.alignment_html`); written
+        atomically to ``path`` if given. ``names``: the two takes' names on the page. Returns the page."""
+        from stylewarp.viewer import alignment_html, write_html
+
+        page = alignment_html(self, names=names)
+        if path is not None:
+            write_html(path, page)
+        return page
+
     def plot_poses(self, path: str | os.PathLike[str] | None = None, n_poses: int = 6) -> Any:
         """The paper's Fig. 4 for this pair (:func:`stylewarp.plots.plot_poses`), saved if ``path`` is
         given."""
@@ -439,6 +450,17 @@ class StyleComparison:
             shares = " | ".join(f"{row['residual_shares'][g]:.1%}" for g in SUBSTRUCTURES)
             lines.append(f"| {row['take']} | {row['residual_energy']:.4g} | {shares} |")
         return "\n".join(lines) + "\n"
+
+    def to_html(self, path: str | os.PathLike[str] | None = None) -> str:
+        """A self-contained HTML page with one animated row per take (reference, take, take warped, tempo and
+        path) and the timing table beside them (:func:`stylewarp.viewer.comparison_html`); written atomically
+        to ``path`` if given. Returns the page."""
+        from stylewarp.viewer import comparison_html, write_html
+
+        page = comparison_html(self)
+        if path is not None:
+            write_html(path, page)
+        return page
 
     def plot(self, path: str | os.PathLike[str] | None = None) -> Any:
         """Tempo curves of every take on the reference timeline (:func:`stylewarp.plots.plot_tempo`)."""
