@@ -3,6 +3,7 @@ real headless chromium (skipped, with the reason, where chromium is not installe
 
 from __future__ import annotations
 
+import base64
 import importlib.resources
 import io
 import json
@@ -88,6 +89,30 @@ def test_page_is_self_contained_and_accessible(pair):
     for label in ('aria-label="Playback"', '<label for="scrub">', 'lang="en"'):
         assert label in page
     assert re.search(r"#0072B2", page) and re.search(r"#D55E00", page)  # Okabe-Ito blue and vermillion
+
+
+def test_names_cannot_break_out_of_the_page(pair):
+    page = pair.to_html(names=("<b>ref</b>", "</script><script>alert(1)</script> @DATA@"))
+    assert "<script>alert(1)" not in page and "<b>ref</b>" not in page
+    data = embedded(page)
+    assert data["reference"]["name"] == "<b>ref</b>"
+    assert data["rows"][0]["name"] == "</script><script>alert(1)</script> @DATA@"
+    assert page.count('id="stylewarp-data"') == 1
+
+
+def test_distance_matrix_image_is_the_distance_matrix(comparison):
+    """The embedded PNG, decoded with Pillow, is darkest (cividis: dark = near) where scipy's distance matrix
+    of the two takes' coordinates is smallest, with reference frame 0 at the bottom."""
+    from PIL import Image
+    from scipy.spatial.distance import cdist
+
+    pair = comparison.alignments["old"]  # 111 x 141 frames: one pixel per cell (the image is capped at 200)
+    data = embedded(pair.to_html())
+    image = np.asarray(Image.open(io.BytesIO(base64.b64decode(data["rows"][0]["matrix"]))).convert("RGB"))
+    distances = cdist(pair.reference_coords, pair.other_coords)
+    assert image.shape == (*distances.shape, 3)
+    brightness = image.astype(float).sum(axis=-1)[::-1]
+    assert np.corrcoef(brightness.ravel(), distances.ravel())[0, 1] > 0.99
 
 
 def test_a_300_frame_pair_stays_under_2_mb(tmp_path):
@@ -224,6 +249,13 @@ def test_page_plays_and_steps_in_headless_chromium(page_kind, pair, comparison, 
             shots[frame] = _image(png)
         browser.press(" ")
         assert browser.evaluate(f"{viewer}.playing") is True
+        browser.evaluate("document.getElementById('play').focus()")
+        browser.press(" ")  # space on the focused play button toggles once, not twice
+        assert browser.evaluate(f"{viewer}.playing") is False
+        browser.press(" ")
+        start = browser.evaluate(f"{viewer}.frame")
+        browser.evaluate("new Promise(done => setTimeout(done, 400))")
+        assert browser.evaluate(f"{viewer}.frame") != start  # it plays in real time
         browser.press("ArrowUp")
         assert browser.evaluate(f"{viewer}.speed") == 2
         errors = browser.console_errors()

@@ -27,6 +27,7 @@ import html
 import json
 import math
 import os
+import re
 import struct
 import zlib
 from collections.abc import Mapping
@@ -172,14 +173,11 @@ def _data(reference: Any, reference_name: str, groups: Any, rows: Mapping[str, A
 
 
 def _page(title: str, data: dict[str, Any], table: str = "") -> str:
-    payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    # no "<" inside the script element at all (no "</script>", no "<!--"): JSON's \u003c instead
+    payload = json.dumps(data, separators=(",", ":")).replace("<", "\\u003c")
     side = f'<aside aria-label="Report table">{table}</aside>' if table else ""
-    return (
-        _TEMPLATE.replace("@TITLE@", html.escape(title))
-        .replace("@TABLE@", side)
-        .replace("@DATA@", payload)
-        .replace("@SCRIPT@", _SCRIPT)
-    )
+    parts = {"TITLE": html.escape(title), "TABLE": side, "DATA": payload, "SCRIPT": _SCRIPT}
+    return re.sub(r"@(TITLE|TABLE|DATA|SCRIPT)@", lambda m: parts[m.group(1)], _TEMPLATE)  # one pass
 
 
 def alignment_html(result: Any, title: str | None = None, names: tuple[str, str] | None = None) -> str:
