@@ -239,9 +239,9 @@ h1 { font-size: 18px; margin: 0 0 8px; }
 #layout { display: flex; flex-wrap: wrap; gap: 16px; align-items: flex-start; }
 .row { border-top: 1px solid #ccc; padding: 6px 0; }
 .row h2 { font-size: 15px; margin: 0 0 4px; }
-.skeletons, .plots { display: flex; flex-wrap: wrap; gap: 8px; }
-figure { margin: 0; }
-figcaption { font-size: 13px; }
+.skeletons, .plots { display: flex; flex-wrap: wrap; gap: 8px; align-items: flex-end; }
+figure { margin: 0; display: table; }
+figcaption { font-size: 13px; display: table-caption; caption-side: top; }
 canvas { border: 1px solid #ddd; display: block; }
 aside table { border-collapse: collapse; font-size: 13px; }
 aside th, aside td { border: 1px solid #bbb; padding: 2px 6px; text-align: right; }
@@ -274,6 +274,9 @@ _SCRIPT = r"""
 (function () {
   const D = JSON.parse(document.getElementById("stylewarp-data").textContent);
   const Q = D.quantum, P = D.parents, J = P.length, C = D.colors;
+  // a root with a single child is a placeholder carrying the translation (often on the floor): no bone to it
+  const children = P.map(function (_, j) { return P.filter(function (q) { return q === j; }).length; });
+  const drawn = P.map(function (q) { return q >= 0 && !(P[q] < 0 && children[q] === 1); });
   const ref = D.reference, dt = ref.frame_time;
   const SPEEDS = [0.25, 0.5, 1, 2];
   const W = 200, H = 260;
@@ -342,7 +345,8 @@ _SCRIPT = r"""
     sec.appendChild(pl);
     const tc = figure(pl, "tempo of " + r.name + " (take s per reference s)", null, 420, 150,
                       "Tempo curve of " + r.name + " over the reference time, with the playback cursor");
-    const mc = figure(pl, "path over the distance matrix", null, 170, 150,
+    const mc = figure(pl, "path over the distance matrix (reference \u2191, take \u2192, dark = alike)", null,
+                      170, 150,
                       "Warping path over the pose-distance matrix, reference frames upwards, " + r.name +
                       " frames to the right, with the playback cursor");
     const img = new Image();
@@ -366,7 +370,7 @@ _SCRIPT = r"""
     const uv = t.uv, b = f * J * 2;
     for (let j = 0; j < J; j++) {
       const q = P[j];
-      if (q < 0) continue;
+      if (!drawn[j]) continue;
       g.moveTo(x0 + uv[b + 2 * q] * scale, y0 - uv[b + 2 * q + 1] * scale);
       g.lineTo(x0 + uv[b + 2 * j] * scale, y0 - uv[b + 2 * j + 1] * scale);
     }
