@@ -142,10 +142,7 @@ impl Method {
             "adaptive" => Ok(Method::Adaptive(AdaptiveParams::default())),
             other => Err(StylewarpError::InvalidParameter {
                 name: "method",
-                reason: format!(
-                    "must be \"velocity\" (stylewarp.align's default, on motions), \"adaptive\", \"fastdtw\" \
-                     or \"dtw\", got {other:?}"
-                ),
+                reason: format!("must be \"adaptive\", \"fastdtw\" or \"dtw\", got {other:?}"),
             }),
         }
     }

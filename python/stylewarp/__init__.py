@@ -15,7 +15,6 @@ from stylewarp._core import (
     NotConvergedError,
     StylewarpError,
     Velocity,
-    delinearize,
     method_from_dict,
 )
 from stylewarp._core import __version__ as __version__
@@ -24,7 +23,7 @@ from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
-from stylewarp.linearization import linearize
+from stylewarp.linearization import delinearize, linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison

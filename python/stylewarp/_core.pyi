@@ -1,7 +1,7 @@
 """Type stubs of the Rust extension module `stylewarp._core` (its classes and errors are re-exported by
 `stylewarp`, whose module they name)."""
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -180,7 +180,7 @@ def dtw_window(
 def align_batch(
     xs: list[NDArray[np.float64]],
     ys: list[NDArray[np.float64]],
-    method: Velocity | Dtw | FastDtw | Adaptive | str,
+    method: Dtw | FastDtw | Adaptive | str,
     threads: int | None = None,
     memory_limit: int | None = None,
 ) -> list[Alignment]:
@@ -201,10 +201,10 @@ class Velocity:
         *,
         features: str | None = None,
         velocity_sigma: float | None = None,
-        rest_share: float | bool | None = None,
+        rest_share: float | Literal[False] | None = None,
         refine_passes: int | None = None,
         refine_radius: int | None = None,
-        max_run: int | bool | None = None,
+        max_run: int | Literal[False] | None = None,
         compensation_sigma: float | None = None,
         map_sigma: float | None = None,
     ) -> None: ...

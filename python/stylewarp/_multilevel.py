@@ -13,6 +13,8 @@ from stylewarp._core import Adaptive, Dtw, FastDtw, InvalidInputError, Velocity
 
 #: A method object, or the name of a method with its default parameters.
 MethodLike = Union[Velocity, Dtw, FastDtw, Adaptive, str]
+#: The methods the parallel Rust engine runs (every one but Velocity, whose pipeline needs the takes).
+BatchMethod = Union[Dtw, FastDtw, Adaptive, str]
 
 
 def fastdtw(x: Any, y: Any, radius: int | None = None) -> Alignment:
@@ -89,7 +91,7 @@ def adaptive_dtw(
 def align_batch(
     xs: Sequence[Any],
     ys: Sequence[Any],
-    method: MethodLike = "adaptive",
+    method: BatchMethod = "adaptive",
     threads: int | None = None,
     memory_limit: int | None = None,
 ) -> list[Alignment]:
@@ -127,7 +129,6 @@ def align_batch(
     >>> len(out)
     2
     """
-    resolved = _core.as_method(method)
     if isinstance(xs, (str, bytes)) or isinstance(ys, (str, bytes)):
         raise InvalidInputError("xs and ys must be sequences of series (one array per pair)")
     try:
@@ -145,4 +146,4 @@ def align_batch(
             series_y.append(as_series(y, "y"))
         except InvalidInputError as exc:
             raise InvalidInputError(f"pair {k}: {exc}") from None
-    return list(_core.align_batch(series_x, series_y, resolved, threads, memory_limit))
+    return list(_core.align_batch(series_x, series_y, method, threads, memory_limit))

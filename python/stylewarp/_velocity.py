@@ -1,6 +1,7 @@
-"""The velocity pipeline (issue 11 prototype): velocity DTW, a compensated refinement, smoothed map, free rests.
+"""The velocity pipeline of ``stylewarp.Velocity``, the default method of :func:`stylewarp.align`: velocity DTW,
+compensated refinements, a smoothed map, free rests.
 
-:func:`velocity_time_map` is the whole candidate default of :func:`stylewarp.align`, from two takes to the
+:func:`velocity_time_map` is the whole pipeline, from two takes to the
 time map that warps the other take onto the reference timeline:
 
 1. **Velocity features** per take (:mod:`stylewarp.features`): the Gaussian-derivative velocity
@@ -66,7 +67,7 @@ def _keywords(method: Any) -> dict[str, Any]:
         "velocity_sigma": method.velocity_sigma,
         "map_sigma": method.map_sigma,
         "ends": "rest" if method.rest_share is not None else "fixed",
-        "rest_share": method.rest_share if method.rest_share is not None else 0.1,
+        "rest_share": method.rest_share,  # unused with ends="fixed"
         "refine_passes": method.refine_passes,
         "refine_radius": method.refine_radius,
         "max_run": method.max_run,
@@ -116,7 +117,10 @@ def compensate_style(x: Any, y: Any, path: Any, sigma: float = 8.0) -> np.ndarra
     if np.any(counts == 0):
         raise InvalidInputError("the path must visit every frame of y")
     xb = sums / counts[:, None]
-    gain = np.clip((y * xb).sum(axis=0) / np.maximum((xb * xb).sum(axis=0), 1e-300), 0.5, 2.0)
+    energy = (xb * xb).sum(axis=0)
+    # As the Rust compensation does: a coordinate whose matched reference carries no energy keeps gain 1.
+    safe = energy > 1e-12 * max(float(energy.max()), 1e-300)
+    gain = np.where(safe, np.clip((y * xb).sum(axis=0) / np.where(safe, energy, 1.0), 0.5, 2.0), 1.0)
     offset = gaussian_filter1d(y - gain * xb, sigma, axis=0, mode="nearest") if sigma > 0 else y - gain * xb
     return (y - offset) / gain
 
@@ -133,18 +137,27 @@ def path_window(path: Any, n: int, m: int, radius: int) -> tuple[np.ndarray, np.
     return np.maximum(lo - radius, 0), np.minimum(hi + radius, m - 1)
 
 
-def _refine(x: np.ndarray, y: np.ndarray, path: np.ndarray, radius: int, max_run: int | None, sigma: float):
-    """One compensated refinement: the new path of ``x`` against the compensated ``y`` near ``path``."""
+def _refine(
+    x: np.ndarray,
+    y: np.ndarray,
+    path: np.ndarray,
+    radius: int,
+    max_run: int | None,
+    sigma: float,
+    memory_limit: int | None = None,
+) -> np.ndarray:
+    """One compensated refinement: the new path of ``x`` against the compensated ``y`` near ``path``, with at
+    most ``max_run`` holds or skips — the limit is dropped for the pass where it admits no path in the window."""
     import stylewarp
 
     yc = compensate_style(x, y, path, sigma)
     window = path_window(path, len(x), len(y), radius)
     if max_run:
         try:
-            return stylewarp.dtw(x, yc, window=window, max_run=max_run).path
+            return stylewarp.dtw(x, yc, window=window, max_run=max_run, memory_limit=memory_limit).path
         except stylewarp.InfeasibleAlignmentError:
             pass
-    return stylewarp.dtw(x, yc, window=window).path
+    return stylewarp.dtw(x, yc, window=window, memory_limit=memory_limit).path
 
 
 def velocity_features(
@@ -225,8 +238,8 @@ def velocity_time_map(
     if fy is None:
         fy = velocity_features(other, features, velocity_sigma, basis)
     if ends == "rest":
-        ra = active_span(joint_speed(reference), rest_share)
-        oa = active_span(joint_speed(other), rest_share)
+        ra = active_span(joint_speed(reference, velocity_sigma), rest_share)
+        oa = active_span(joint_speed(other, velocity_sigma), rest_share)
     elif ends == "fixed":
         ra, oa = (0, len(fx) - 1), (0, len(fy) - 1)
     else:
@@ -266,7 +279,7 @@ def _map_from_features(
     if refine_passes > 0:
         assert x is not None and y is not None
         for _ in range(refine_passes):
-            path = _refine(x[rs], y[os_], path, refine_radius, max_run, compensation_sigma)
+            path = _refine(x[rs], y[os_], path, refine_radius, max_run, compensation_sigma, memory_limit)
     raw_core = time_map_from_path(path) + oa[0]
     time_map = span_time_map(raw_core, ra, n, m, map_sigma, rest_tempo)
     raw = span_time_map(raw_core, ra, n, m, 0.0, rest_tempo)

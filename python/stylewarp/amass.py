@@ -67,7 +67,13 @@ def read_amass(path: str | os.PathLike) -> Motion:
         if missing or rate_key is None:
             raise MalformedFileError(f"{os.fspath(path)}: not an AMASS SMPL-H file, missing {missing} "
                              f"(keys present: {sorted(data.files)})")
-        poses, trans, rate = data["poses"], data["trans"], data[rate_key]
+        try:
+            poses, trans, rate = data["poses"], data["trans"], data[rate_key]
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:  # e.g. pickled object arrays
+            raise MalformedFileError(f"{os.fspath(path)}: an entry cannot be read ({err})") from None
+    for key, values in (("poses", poses), ("trans", trans), (rate_key, rate)):
+        if values.dtype.kind not in "biuf":
+            raise MalformedFileError(f"{os.fspath(path)}: '{key}' holds {values.dtype} values, not numbers")
     n_joints = len(SMPLH_JOINT_NAMES)
     if poses.ndim != 2 or poses.shape[1] != 3 * n_joints or poses.shape[0] == 0:
         raise MalformedFileError(f"{os.fspath(path)}: 'poses' must have shape (n_frames, {3 * n_joints}) (SMPL-H "

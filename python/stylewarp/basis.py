@@ -27,14 +27,16 @@ Decisions:
 
 from __future__ import annotations
 
+import io
 import os
+import zipfile
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from stylewarp import _core
-from stylewarp._core import InvalidInputError
+from stylewarp._core import InvalidInputError, MalformedFileError
 from stylewarp.skeleton import SUBSTRUCTURES, analyse_skeleton, check_joint_names, joint_weights
 
 __all__ = ["EigenpostureBasis"]
@@ -401,13 +403,25 @@ class EigenpostureBasis:
             "n_components": np.array(self.n_components_, dtype=np.int64),
             "whiten": np.array(self.whiten),
         }
-        with open(path, "wb") as handle:
-            np.savez(handle, **arrays)
+        from stylewarp._atomic import write_atomically
+
+        buffer = io.BytesIO()
+        np.savez(buffer, **arrays)
+        write_atomically(path, [buffer.getvalue()])
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> EigenpostureBasis:
         """Reads a basis written by :meth:`save` (``allow_pickle=False``)."""
-        with np.load(path, allow_pickle=False) as archive:
+        from stylewarp._files import check_input_file
+
+        check_input_file(path, "saved basis")
+        try:
+            archive = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:
+            raise MalformedFileError(f"{os.fspath(path)} is not a saved EigenpostureBasis ({err})") from None
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise MalformedFileError(f"{os.fspath(path)} is not a saved EigenpostureBasis (a single array)")
+        with archive:
             missing = [k for k in _SAVED_KEYS if k not in archive.files]
             if missing or str(archive["format"]) != _FORMAT:
                 raise InvalidInputError(

@@ -151,7 +151,7 @@ def _build_parser() -> argparse.ArgumentParser:
     compare = commands.add_parser(
         "compare",
         help="align several takes to a reference and write a report, figures and warped takes",
-        description="Align every TAKE to REF on one basis (in parallel) and write DIR/report.md, "
+        description="Align every TAKE to REF on one basis and write DIR/report.md, "
         "DIR/report.json, DIR/report.html (animated viewer), DIR/tempo.png, and per take DIR/<take>_fig3.png, "
         "DIR/<take>_poses.png and DIR/<take>_warped.bvh.",
     )
@@ -339,9 +339,10 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     existed: dict[Path, bool] = {}
     if out_dir.is_dir():
         existed = _check_outputs([("--out-dir", out_dir / name, "file") for name, _ in planned], inputs)
+    unique = names if len(set(names)) == len(names) else stems  # two files of one stem: the unique stems
     comparison = compare_styles(
         reference,
-        dict(takes) if isinstance(takes, dict) else list(takes),
+        dict(takes) if isinstance(takes, dict) else dict(zip(unique, takes)),
         method=method,
         n_components=args.components,
         whiten=args.whiten,

@@ -93,3 +93,23 @@ def linearize(q: Any, means: Any = None) -> tuple[np.ndarray, np.ndarray]:
         else:
             means = as_quaternion_array(means, what="means")
     return _core.linearize(quats, means)
+
+
+def delinearize(features: Any, means: Any) -> np.ndarray:
+    """Quaternions ``(n_frames, n_joints, 4)``, scalar last, from :func:`linearize`'s features ``(n_frames,
+    3 * n_joints)`` and means ``(n_joints, 4)`` (an array or a scipy ``Rotation``): ``q[:, j] = means[j] ·
+    exp(features[:, 3j:3j+3])``, the exact inverse of :func:`linearize` up to each quaternion's sign.
+
+    Raises ``InvalidInputError`` on non-numeric, complex, NaN or mismatched input. The GIL is released.
+    """
+    if _is_rotation(means):
+        means = np.asarray(means.as_quat(), dtype=np.float64).reshape(-1, 4)
+    converted = []
+    for name, value in (("features", features), ("means", means)):
+        if np.iscomplexobj(value):
+            raise InvalidInputError(f"{name} is complex; give real numbers")
+        try:
+            converted.append(np.asarray(value, dtype=np.float64))
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"{name} must be a numeric array: {exc}") from None
+    return _core.delinearize(converted[0], converted[1])

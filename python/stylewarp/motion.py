@@ -269,15 +269,15 @@ class Motion:
         return self.positions[:, 0]
 
     def rotation_order(self, joint: int | str) -> str:
-        """The rotation channel order of a joint (its index or its name) as an intrinsic scipy sequence, e.g.
-        ``"ZXY"`` ("" if it has no rotation channels)."""
+        """The rotation channel order of a joint (its name, or its index; negative indices count from the end, as
+        in Python) as an intrinsic scipy sequence, e.g. ``"ZXY"`` ("" if it has no rotation channels)."""
         if isinstance(joint, str):
             index = self.joint_index(joint)
         elif isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and abs(joint + 0.5) < self.n_joints:
             index = int(joint)
         else:
             raise InvalidInputError(
-                f"joint must be a joint name or an index in 0..{self.n_joints - 1}, got {joint!r}"
+                f"joint must be a joint name or an index in -{self.n_joints}..{self.n_joints - 1}, got {joint!r}"
             )
         return "".join(c[0] for c in self.channels[index] if c in ROTATION_CHANNELS)
 

@@ -1,12 +1,12 @@
 """What most users call: align two takes, or compare several styles with one reference.
 
 :func:`align` fits the eigenposture basis on the reference take (or reuses one), projects both takes, aligns
-the coordinates with a method object (Adaptive DTW by default) and returns a :class:`MotionAlignment`, which
-warps the other take onto the reference timeline when asked (:mod:`stylewarp.warp`). :func:`compare_styles`
-does it for many takes at once: one basis fitted on the reference, every take aligned in parallel by
-:func:`stylewarp.align_batch`, and a report of how each style differs from the reference in timing (duration,
-tempo, holds and skips) and in space (which body parts carry the remaining difference once the timing is
-removed).
+them with a method object (the velocity method by default) and returns a :class:`MotionAlignment`, which warps
+the other take onto the reference timeline when asked (:mod:`stylewarp.warp`). :func:`compare_styles` does it
+for many takes at once: one basis fitted on the reference, every take aligned (in parallel by
+:func:`stylewarp.align_batch` for Dtw, FastDtw and Adaptive; pair by pair for Velocity), and a report of how
+each style differs from the reference in timing (duration, tempo, holds and skips) and in space (which body
+parts carry the remaining difference once the timing is removed).
 
 Each take is linearized once per call: the reference's weighted features serve the basis, its coordinates and
 the residual energies; the other take's serve its coordinates; the warped take is linearized once, when its
@@ -19,13 +19,13 @@ import os
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
-from stylewarp._multilevel import MethodLike
+from stylewarp._multilevel import BatchMethod, MethodLike
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
 from stylewarp.skeleton import check_joint_names
@@ -196,7 +196,7 @@ def compare_styles(
     threads: int | None = None,
     progress: bool | Callable[[int, int], None] = False,
 ) -> StyleComparison:
-    """Aligns every take to one reference on one basis (in parallel) and reports how the styles differ.
+    """Aligns every take to one reference on one basis and reports how the styles differ.
 
     Args:
         reference: the reference :class:`stylewarp.Motion` or the path of a BVH file.
@@ -204,7 +204,8 @@ def compare_styles(
         method: a method object or its name (see :func:`align`).
         n_components: ``r``, eigenpostures of the basis fitted on the reference.
         whiten: whitened coordinates or plain PCA scores (the default); see :func:`align`.
-        threads: worker threads of :func:`stylewarp.align_batch` (default: all cores).
+        threads: worker threads of :func:`stylewarp.align_batch` (default: all cores); Dtw, FastDtw and
+            Adaptive only (Velocity aligns pair by pair).
         progress: ``True`` for a bar on stderr (when it is a terminal), or a callable ``(done, total)``; the
             takes are then aligned in chunks of a few per thread so that the progress can advance.
 
@@ -245,7 +246,8 @@ def compare_styles(
                 takes = [take for _, take in named[start : start + chunk]]
                 results.extend(_align_pair(method, reference, t, basis, x, y) for t, y in zip(takes, part))
             else:
-                results.extend(align_batch([x] * len(part), part, method=method, threads=threads))
+                batch_method = cast(BatchMethod, method)  # not Velocity (handled above)
+                results.extend(align_batch([x] * len(part), part, method=batch_method, threads=threads))
             bar.update(len(results), named[min(len(results), total) - 1][0])
             if report is not None:
                 report(len(results), total)

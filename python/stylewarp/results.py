@@ -109,12 +109,10 @@ def jsonable(value: Any) -> Any:
         return bool(value)
     if isinstance(value, np.integer):
         return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
     if isinstance(value, os.PathLike):
         return os.fspath(value)
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
     return value
 
 

@@ -94,10 +94,23 @@ def _block_mean(matrix: np.ndarray, side: int) -> np.ndarray:
     return np.asarray(sums / counts)
 
 
+def _distance_block_means(x: np.ndarray, y: np.ndarray, side: int) -> np.ndarray:
+    """:func:`_block_mean` of the Euclidean distance matrix of ``x`` (n, r) and ``y`` (m, r), computed one block
+    of rows of ``x`` at a time, so that memory stays O(m · n / side) however long the takes are."""
+    n = len(x)
+    starts = np.minimum((np.arange(min(n, side)) * n) // min(n, side), n - 1)
+    stops = np.append(starts[1:], n)
+    rows = []
+    for start, stop in zip(starts, stops):
+        diff = x[start:stop, None, :] - y[None, :, :]
+        block = np.sqrt(np.sum(diff * diff, axis=-1))
+        rows.append(_block_mean(block.mean(axis=0, keepdims=True), side)[0])
+    return np.stack(rows)
+
+
 def _matrix_png(reference_coords: np.ndarray, other_coords: np.ndarray) -> str:
     """Base64 PNG of the pose-distance matrix (reference frames upwards, other frames to the right), cividis."""
-    diff = reference_coords[:, None, :] - other_coords[None, :, :]
-    distances = _block_mean(np.sqrt(np.sum(diff * diff, axis=-1)), _MATRIX_SIDE)
+    distances = _distance_block_means(reference_coords, other_coords, _MATRIX_SIDE)
     low, high = float(distances.min()), float(distances.max())
     scaled = (distances - low) / (high - low) if high > low else np.zeros_like(distances)
     x = np.clip(scaled, 0.0, 1.0) * (len(_CIVIDIS) - 1)

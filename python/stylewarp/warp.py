@@ -56,7 +56,10 @@ def validate_path(path: Any, n: int | None = None, m: int | None = None) -> np.n
     arr = np.ascontiguousarray(arr, dtype=np.int64)
     n = int(arr[-1, 0]) + 1 if n is None else n
     m = int(arr[-1, 1]) + 1 if m is None else m
-    _core.time_map(arr, max(n, 0), max(m, 0))  # validates (the one check of a path, in Rust)
+    for name, value in (("n", n), ("m", m)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**63:
+            raise InvalidInputError(f"{name} must be a frame count (a whole number >= 0), got {value!r}")
+    _core.time_map(arr, int(n), int(m))  # validates (the one check of a path, in Rust)
     return arr
 
 

@@ -927,7 +927,9 @@ pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
     if let Ok(m) = value.cast::<PyAdaptive>() {
         return Ok(Method::Adaptive(m.get().0));
     }
-    if value.cast::<PyVelocity>().is_ok() {
+    if value.cast::<PyVelocity>().is_ok()
+        || value.extract::<String>().ok().as_deref() == Some("velocity")
+    {
         return Err(StylewarpError::InvalidParameter {
             name: "method",
             reason: "Velocity runs on motions (stylewarp.align, stylewarp.compare_styles) or one pair at a time \
@@ -942,8 +944,8 @@ pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
     Err(StylewarpError::InvalidParameter {
         name: "method",
         reason: format!(
-            "must be a method object (stylewarp.Adaptive(), stylewarp.FastDtw(), stylewarp.Dtw()) or one of \
-             \"adaptive\", \"fastdtw\", \"dtw\"; got {}",
+            "must be a method object (stylewarp.Velocity(), stylewarp.Adaptive(), stylewarp.FastDtw(), \
+             stylewarp.Dtw()) or one of \"velocity\", \"adaptive\", \"fastdtw\", \"dtw\"; got {}",
             short_repr(value)
         ),
     }
