@@ -24,6 +24,7 @@ from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
+from stylewarp.corpus import align_corpus
 from stylewarp.linearization import linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
@@ -49,6 +50,7 @@ __all__ = [
     "adaptive_dtw",
     "align",
     "align_batch",
+    "align_corpus",
     "compare_styles",
     "delinearize",
     "dtw",

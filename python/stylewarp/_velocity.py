@@ -180,6 +180,7 @@ def velocity_time_map(
     other_features: np.ndarray | None = None,
     reference_coords: np.ndarray | None = None,
     other_coords: np.ndarray | None = None,
+    reference_span: tuple[int, int] | None = None,
 ) -> VelocityMap:
     """Aligns ``other`` to ``reference`` (two :class:`stylewarp.Motion` takes of one skeleton) with the
     velocity pipeline (module docs) and returns the smoothed time map. A parameter left at ``None`` takes
@@ -195,7 +196,7 @@ def velocity_time_map(
             features); default: fitted on the reference with 4 components, plain scores, as ``align`` does.
         reference_features, other_features: precomputed :func:`velocity_features` (e.g. the reference's,
             shared by many pairs); reference_coords, other_coords: precomputed ``basis.transform`` of the
-            takes.
+            takes; reference_span: the reference's precomputed active span (``ends="rest"``).
     """
     import stylewarp
 
@@ -225,7 +226,7 @@ def velocity_time_map(
     if fy is None:
         fy = velocity_features(other, features, velocity_sigma, basis)
     if ends == "rest":
-        ra = active_span(joint_speed(reference), rest_share)
+        ra = active_span(joint_speed(reference), rest_share) if reference_span is None else reference_span
         oa = active_span(joint_speed(other), rest_share)
     elif ends == "fixed":
         ra, oa = (0, len(fx) - 1), (0, len(fy) - 1)
@@ -304,11 +305,27 @@ def _alignment(vm: VelocityMap, x: np.ndarray, y: np.ndarray) -> Any:
     return Alignment(path, vm.cost, distance, time_map=vm.time_map)
 
 
-def velocity_alignment(method: Any, reference: Any, other: Any, basis: Any, x: np.ndarray, y: np.ndarray) -> Any:
+def reference_precomputation(method: Any, reference: Any, basis: Any) -> dict[str, Any]:
+    """What :func:`velocity_alignment` computes from the reference alone (its velocity features and active
+    span), for many pairs with one reference: pass it as ``velocity_alignment(..., **precomputed)``; the
+    results are the same bits as without it."""
+    p = _keywords(method)
+    out: dict[str, Any] = {
+        "reference_features": velocity_features(reference, p["features"], p["velocity_sigma"], basis)
+    }
+    if p["ends"] == "rest":
+        out["reference_span"] = active_span(joint_speed(reference), p["rest_share"])
+    return out
+
+
+def velocity_alignment(
+    method: Any, reference: Any, other: Any, basis: Any, x: np.ndarray, y: np.ndarray, **precomputed: Any
+) -> Any:
     """``method`` (a ``stylewarp.Velocity``) on two takes whose eigenposture coordinates in ``basis`` are
-    ``x`` and ``y``: an :class:`stylewarp.Alignment` whose ``time_map()`` is the smoothed map."""
+    ``x`` and ``y``: an :class:`stylewarp.Alignment` whose ``time_map()`` is the smoothed map.
+    ``precomputed``: :func:`reference_precomputation` of the reference (optional)."""
     vm = velocity_time_map(
-        reference, other, **_keywords(method), basis=basis, reference_coords=x, other_coords=y
+        reference, other, **_keywords(method), basis=basis, reference_coords=x, other_coords=y, **precomputed
     )
     return _alignment(vm, x, y)
 

@@ -1,4 +1,5 @@
-"""The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, run the ``demo``.
+"""The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, align a ``corpus``
+into a table, run the ``demo``.
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
@@ -146,6 +147,24 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     _add_compare_arguments(compare, takes=True)
 
+    corpus = commands.add_parser(
+        "corpus",
+        help="align every take of a corpus to a reference into a Parquet table, with a summary per style",
+        description="Align every TAKE (files, folders of .bvh files or glob patterns) to REF on one basis and "
+        "write one row per take to --out (Parquet) and the time maps and paths beside it (<out>.maps.npz). "
+        "A take that fails is a row with its error. Rerunning with the same --out skips the takes already "
+        "done. Prints a summary per style (median duration ratio, tempo range, longest run, failures).",
+    )
+    corpus.add_argument("reference", metavar="REF", help="reference take (BVH)")
+    corpus.add_argument("takes", metavar="TAKE", nargs="+", help="takes: BVH files, folders or glob patterns")
+    corpus.add_argument("--out", metavar="TABLE.parquet", required=True, help="the table to write (Parquet)")
+    corpus.add_argument("--csv", action="store_true", help="also write the table as CSV (TABLE.csv)")
+    _add_method_options(corpus)
+    engine = corpus.add_mutually_exclusive_group()
+    engine.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
+    engine.add_argument("--workers", type=_positive_int, help="local worker processes (default: all cores)")
+    corpus.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+
     demo = commands.add_parser(
         "demo",
         help="compare the sample takes shipped with stylewarp (bye: normal vs angry, old, tired)",
@@ -161,6 +180,8 @@ def _add_compare_arguments(parser: argparse.ArgumentParser, takes: bool) -> None
         parser.add_argument("reference", metavar="REF", help="reference take (BVH)")
         parser.add_argument("takes", metavar="TAKE", nargs="+", help="takes to compare (BVH, same skeleton)")
         parser.add_argument("--out-dir", metavar="DIR", required=True, help="folder for the report and files")
+        parser.add_argument("--json", metavar="REPORT.json", help="also write the report (with time maps) here")
+        parser.add_argument("--csv", metavar="TABLE.csv", help="write the per-take table as CSV")
     else:
         parser.add_argument(
             "--out-dir",
@@ -310,8 +331,12 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
         planned += [(f"{stem}_fig3.png", "Fig. 3"), (f"{stem}_poses.png", "Fig. 4"), (f"{stem}_warped.bvh", "warped")]
     inputs = [reference, *(takes.values() if isinstance(takes, dict) else takes)]
     existed: dict[Path, bool] = {}
+    extra = [(option, Path(path)) for option, path in (("--json", getattr(args, "json", None)),
+                                                       ("--csv", getattr(args, "csv", None))) if path]
+    checked = [(option, path, "file") for option, path in extra]
     if out_dir.is_dir():
-        existed = _check_outputs([("--out-dir", out_dir / name, "file") for name, _ in planned], inputs)
+        checked += [("--out-dir", out_dir / name, "file") for name, _ in planned]
+    existed = _check_outputs(checked, inputs)
     comparison = compare_styles(
         reference,
         dict(takes) if isinstance(takes, dict) else list(takes),
@@ -335,6 +360,13 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     save("report.md", "report", comparison.to_markdown)
     save("report.json", "report", lambda: comparison.to_json() + "\n")
     save("tempo.png", "tempo curves", comparison.plot)
+    for option, path in extra:
+        if option == "--json":
+            _write_text(path, comparison.to_json() + "\n")
+            written.append(_wrote(path, "report", existed.get(path, False)))
+        else:
+            _write_text(path, comparison.to_csv())
+            written.append(_wrote(path, "table", existed.get(path, False)))
     bar = ProgressBar(len(comparison.alignments), "writing", enabled=not args.quiet and len(takes) > 1)
     for k, ((name, result), stem) in enumerate(zip(comparison.alignments.items(), stems)):
         save(f"{stem}_fig3.png", f"Fig. 3 of {name}", result.plot)
@@ -387,7 +419,82 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-_COMMANDS = {"align": _cmd_align, "compare": _cmd_compare, "demo": _cmd_demo}
+def _summary_table(summary: Any) -> list[str]:
+    """The per-style summary of ``stylewarp corpus`` as aligned text lines."""
+    header = ("style", "takes", "failed", "median ratio", "tempo range", "longest run")
+    lines = [header]
+    for row in summary.to_dict("records"):
+        ok = row["takes"] > row["failed"]
+        lines.append(
+            (
+                str(row["style"]),
+                str(row["takes"]),
+                str(row["failed"]),
+                f"{row['median_duration_ratio']:.3f}" if ok else "-",
+                f"{row['tempo_min']:.2f}-{row['tempo_max']:.2f}" if ok else "-",
+                str(row["longest_run"]) if ok else "-",
+            )
+        )
+    widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
+    return ["  ".join(cell.ljust(w) if k == 0 else cell.rjust(w) for k, (cell, w) in enumerate(zip(line, widths)))
+            for line in lines]
+
+
+def _cmd_corpus(args: argparse.Namespace) -> int:
+    from stylewarp.corpus import align_corpus, maps_path, style_summary
+
+    method = _method(args)
+    out = Path(args.out)
+    outputs = [("--out", out, "table"), ("--out", maps_path(out), "table")]
+    csv_path = out.with_suffix(".csv")
+    if args.csv:
+        outputs.append(("--csv", csv_path, "table"))
+    existed = _check_outputs(outputs, [args.reference, *args.takes])
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ImportError(
+                "--scheduler needs Dask: pip install 'stylewarp[dask]'"
+            ) from None
+        client = Client(args.scheduler)
+    try:
+        table = align_corpus(
+            args.reference,
+            args.takes,
+            method=method,
+            out=out,
+            client=client,
+            n_components=args.components,
+            whiten=args.whiten,
+            workers=args.workers,
+            progress=False if args.quiet else None,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    if args.csv:
+        _write_text(csv_path, table.to_csv(index=False))
+    failed = int(table["error"].notna().sum())
+    if not args.quiet:
+        print(
+            f"aligned {len(table) - failed} of {len(table)} takes to {args.reference} with "
+            f"{method.name} ({table.attrs['computed']} computed, {table.attrs['resumed']} from a previous run)"
+        )
+        for line in _summary_table(style_summary(table)):
+            print(line)
+        print(_wrote(out, f"table, {len(table)} rows", existed[out]))
+        print(_wrote(maps_path(out), "time maps and paths", existed[maps_path(out)]))
+        if args.csv:
+            print(_wrote(csv_path, "table as CSV", existed[csv_path]))
+    for name, error in zip(table["name"], table["error"]):
+        if isinstance(error, str):
+            print(f"{_PROG}: warning: {name}: failed: {error}", file=sys.stderr)
+    return 1 if failed == len(table) else 0  # some takes failing is data to report; all failing is an error
+
+
+_COMMANDS = {"align": _cmd_align, "compare": _cmd_compare, "corpus": _cmd_corpus, "demo": _cmd_demo}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

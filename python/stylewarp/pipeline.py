@@ -89,13 +89,16 @@ def _on_reference_rate(reference: Any, other: Any) -> tuple[Any, str | None]:
     return resampled, note
 
 
-def _align_pair(method: Any, reference: Any, other: Any, basis: EigenpostureBasis, x: Any, y: Any) -> Any:
+def _align_pair(
+    method: Any, reference: Any, other: Any, basis: EigenpostureBasis, x: Any, y: Any, **precomputed: Any
+) -> Any:
     """The alignment of two takes whose coordinates are ``x``, ``y``: the velocity method works on the takes
-    themselves (forward kinematics), every other method on the coordinates."""
+    themselves (forward kinematics), every other method on the coordinates. ``precomputed``: the velocity
+    method's :func:`stylewarp._velocity.reference_precomputation`, for many pairs with one reference."""
     if method.name == "velocity":
         from stylewarp._velocity import velocity_alignment
 
-        return velocity_alignment(method, reference, other, basis, x, y)
+        return velocity_alignment(method, reference, other, basis, x, y, **precomputed)
     return method.align(x, y)
 
 
@@ -219,12 +222,15 @@ def compare_styles(
     from stylewarp._progress import ProgressBar
 
     method = _core.as_method(method)
+    reference_path = os.fspath(reference) if _is_pathlike(reference) else None
     if _is_pathlike(reference):
         reference_name = Path(reference).stem
     else:
         reference_name = str(getattr(reference, "name", None) or "reference")
     reference = load_motion(reference, "reference")
-    named = [(name, load_motion(take, f"take {name!r}")) for name, take in _name_takes(takes)]
+    given = _name_takes(takes)
+    take_paths = {name: (os.fspath(take) if _is_pathlike(take) else None) for name, take in given}
+    named = [(name, load_motion(take, f"take {name!r}")) for name, take in given]
     for name, take in named:
         check_same_skeleton(reference, take, f"take {name!r}")
     resampled = [_on_reference_rate(reference, take) for _, take in named]
@@ -259,4 +265,4 @@ def compare_styles(
         for line in alignment.warnings:
             warnings.warn(f"take {name!r}: {line}", AlignmentWarning, stacklevel=2)
         alignments[name] = alignment
-    return StyleComparison(reference, reference_name, basis, alignments, method)
+    return StyleComparison(reference, reference_name, basis, alignments, method, reference_path, take_paths)

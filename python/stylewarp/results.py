@@ -343,8 +343,13 @@ class StyleComparison:
         basis: EigenpostureBasis,
         alignments: Mapping[str, MotionAlignment],
         method: Any,
+        reference_path: str | None = None,
+        take_paths: Mapping[str, str | None] | None = None,
     ) -> None:
-        """Stores the alignments (use :func:`stylewarp.compare_styles`)."""
+        """Stores the alignments (use :func:`stylewarp.compare_styles`); ``reference_path`` and
+        ``take_paths`` (``{name: path}``, ``None`` for a take given as a Motion) are the inputs' files."""
+        self.reference_path = reference_path
+        self.take_paths = dict(take_paths or {})
         self.reference = reference
         self.reference_name = reference_name
         self.basis = basis
@@ -361,6 +366,7 @@ class StyleComparison:
             out.append(
                 {
                     "take": name,
+                    "path": self.take_paths.get(name),
                     "frames": summary["other_frames"],
                     "duration_ratio": summary["duration_ratio"],
                     "cost": summary["cost"],
@@ -378,12 +384,18 @@ class StyleComparison:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        """The report as plain JSON types: reference, method, basis summary, one row per take and the tempo
-        curves (``tempo_curves[name]``, on the reference timeline)."""
+        """The report as plain JSON types: the stylewarp version, reference (name, path, ...), method
+        (``method.to_dict()``, read back by :func:`stylewarp.method_from_dict`), basis summary, one row per
+        take (with its input path), and per take the tempo curve and the time map (``tempo_curves[name]``,
+        ``time_maps[name]``, on the reference timeline)."""
+        from stylewarp import _core
+
         return jsonable(
             {
+                "stylewarp_version": _core.__version__,
                 "reference": {
                     "name": self.reference_name,
+                    "path": self.reference_path,
                     "frames": int(self.reference.quaternions.shape[0]),
                     "frame_time": float(self.reference.frame_time),
                     "joints": list(self.reference.joint_names),
@@ -393,8 +405,27 @@ class StyleComparison:
                 "explained_variance": self._explained_variance(),
                 "takes": self.rows(),
                 "tempo_curves": {name: a.tempo.tolist() for name, a in self.alignments.items()},
+                "time_maps": {name: a.time_map.tolist() for name, a in self.alignments.items()},
             }
         )
+
+    def to_csv(self) -> str:
+        """The per-take rows (:meth:`rows`) as CSV text: the residual shares as ``share_<body part>``
+        columns, the warnings joined by `` | ``."""
+        import csv
+        import io
+
+        buffer = io.StringIO()
+        writer = None
+        for row in self.rows():
+            flat = {k: v for k, v in row.items() if k not in ("residual_shares", "warnings")}
+            flat.update({f"share_{g}": row["residual_shares"][g] for g in SUBSTRUCTURES})
+            flat["warnings"] = " | ".join(row["warnings"])
+            if writer is None:
+                writer = csv.DictWriter(buffer, fieldnames=list(flat), lineterminator="\n")
+                writer.writeheader()
+            writer.writerow({k: "" if v is None else v for k, v in flat.items()})
+        return buffer.getvalue()
 
     def _explained_variance(self) -> float:
         return float(self.basis.explained_variance_ratio_[: self.basis.n_components_].sum())
