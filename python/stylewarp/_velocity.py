@@ -38,6 +38,7 @@ from stylewarp.features import (
     active_span,
     coordinate_velocity_features,
     joint_speed,
+    motion_kinematics,
     position_velocity_features,
 )
 
@@ -223,11 +224,17 @@ def velocity_time_map(
     if fx is None:
         fx = velocity_features(reference, features, velocity_sigma, basis)
     fy = other_features
+    # the other take's forward kinematics once, for its velocity features and its speed
+    need = (fy is None and features == "positions") or ends == "rest"
+    other_kinematics = motion_kinematics(other) if need else None
     if fy is None:
-        fy = velocity_features(other, features, velocity_sigma, basis)
+        if features == "positions":
+            fy = position_velocity_features(other, velocity_sigma, kinematics=other_kinematics)
+        else:
+            fy = velocity_features(other, features, velocity_sigma, basis)
     if ends == "rest":
         ra = active_span(joint_speed(reference), rest_share) if reference_span is None else reference_span
-        oa = active_span(joint_speed(other), rest_share)
+        oa = active_span(joint_speed(other, kinematics=other_kinematics), rest_share)
     elif ends == "fixed":
         ra, oa = (0, len(fx) - 1), (0, len(fy) - 1)
     else:

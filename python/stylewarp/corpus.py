@@ -266,12 +266,16 @@ def _chunks(items: list[tuple[int, Any]], size: int) -> list[list[tuple[int, Any
 
 
 def _local_engine(context: _Context, chunks: list[Any], workers: int) -> Iterator[list[Any]]:
-    """Chunk results as they finish, on ``workers`` local processes (in this process when 1)."""
+    """Chunk results as they finish, on ``workers`` local cores: this process and ``workers - 1`` worker
+    processes. This process aligns chunks itself while the workers start and between their results, so a
+    run is never slower than one core for the cost of starting processes."""
     if workers <= 1 or len(chunks) <= 1:
         for chunk in chunks:
             yield _run_chunk(context, chunk)
         return
+    import collections
     import multiprocessing
+    import threading
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     # Not "fork": a fork of a process whose Rust thread pool has started would wait forever for its threads.
@@ -282,21 +286,33 @@ def _local_engine(context: _Context, chunks: list[Any], workers: int) -> Iterato
         context_mp.set_forkserver_preload(["stylewarp.corpus"])
     else:
         context_mp = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=context_mp) as pool:
-        # at most two chunks per worker in flight: the rows stream, the corpus is never all in memory
+    queue = collections.deque(chunks)
+    helpers = workers - 1
+    with ProcessPoolExecutor(max_workers=helpers, mp_context=context_mp) as pool:
         pending: set[Any] = set()
-        queue = iter(chunks)
-        for chunk in queue:
-            pending.add(pool.submit(_run_chunk, context, chunk))
-            if len(pending) >= 2 * workers:
-                break
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
+
+        def top_up() -> None:  # at most two chunks per worker in flight: the corpus is never all in memory
+            while queue and len(pending) < 2 * helpers:
+                pending.add(pool.submit(_run_chunk, context, queue.popleft()))
+
+        # starting the workers blocks until the fork server has imported stylewarp: do it on a thread while
+        # this process aligns the first chunks
+        starter = threading.Thread(target=lambda: pool.submit(int).result(), daemon=True)
+        starter.start()
+        while queue and starter.is_alive():
+            yield _run_chunk(context, queue.popleft())
+        starter.join()
+        top_up()
+        while queue or pending:
+            finished = {future for future in pending if future.done()}
+            if not queue and not finished:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                pending.discard(future)
                 yield future.result()
-                for chunk in queue:
-                    pending.add(pool.submit(_run_chunk, context, chunk))
-                    break
+            top_up()
+            if queue:
+                yield _run_chunk(context, queue.popleft())
 
 
 def _dask_engine(context: _Context, chunks: list[Any], client: Any) -> Iterator[list[Any]]:
@@ -513,7 +529,9 @@ def align_corpus(
         out: write the table as Parquet to this path, the time maps and paths to :func:`maps_path` beside it,
             and every finished chunk to ``<out>.partial/`` as it finishes: a run started again with the same
             ``out`` (and the same reference, method and basis) skips the takes already done.
-        workers: local worker processes (default: all cores); ignored with ``client``.
+        workers: local cores to use (default: all): this process and ``workers - 1`` worker processes
+            (started from a fork server, so a script that calls this needs the usual
+            ``if __name__ == "__main__":`` guard on platforms without ``fork``); ignored with ``client``.
         chunk_size: takes per task (default: about four tasks per worker, at most 16 takes each).
         progress: a tqdm progress bar on stderr: ``None`` (default) when stderr is a terminal, ``True``, or
             ``False``.

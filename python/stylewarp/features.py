@@ -29,6 +29,7 @@ __all__ = [
     "gaussian_velocity",
     "hip_relative_positions",
     "joint_speed",
+    "motion_kinematics",
     "position_velocity_features",
 ]
 
@@ -44,18 +45,26 @@ def _hips_index(names: list[str]) -> int:
     return 0
 
 
-def hip_relative_positions(motion: Any, heading: bool = True) -> np.ndarray:
+def motion_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(positions, rotations)``: the world positions ``(n, J, 3)`` and rotations ``(n, J, 4)`` of a take's
+    joints (forward kinematics), to compute once and pass as ``kinematics=`` to the functions below."""
+    from stylewarp.kinematics import forward_kinematics
+
+    return forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
+
+
+def hip_relative_positions(motion: Any, heading: bool = True, kinematics: Any = None) -> np.ndarray:
     """World positions of a :class:`stylewarp.Motion`'s joints minus the hips' position, ``(n, J, 3)``.
 
     With ``heading`` (default), the result is rotated about the vertical (world Y, BVH's up axis) so that the
     take's *mean* facing direction (the hips' local +Z axis projected on the ground, averaged over the take)
     points along +Z: two takes recorded facing different ways become comparable, while the body's own turns
     during the take are kept. One constant rotation per take, so velocities are not distorted.
+    ``kinematics``: the take's :func:`motion_kinematics`, when already computed.
     """
     from stylewarp._quaternion import rotate
-    from stylewarp.kinematics import forward_kinematics
 
-    pos, rot = forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
+    pos, rot = motion_kinematics(motion) if kinematics is None else kinematics
     h = _hips_index(list(motion.joint_names))
     rel = pos - pos[:, h : h + 1]
     if heading:
@@ -91,11 +100,11 @@ def gaussian_velocity(series: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, normal
 
 
 def position_velocity_features(
-    motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, heading: bool = True
+    motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, heading: bool = True, kinematics: Any = None
 ) -> np.ndarray:
     """``(n, 3J)`` velocity features of a take: :func:`gaussian_velocity` of its hip-relative joint positions
-    (:func:`hip_relative_positions`), unit mean spread."""
-    rel = hip_relative_positions(motion, heading=heading)
+    (:func:`hip_relative_positions`; ``kinematics`` as there), unit mean spread."""
+    rel = hip_relative_positions(motion, heading=heading, kinematics=kinematics)
     return gaussian_velocity(rel.reshape(len(rel), -1), sigma)
 
 
@@ -105,10 +114,11 @@ def coordinate_velocity_features(coords: Any, sigma: float = DEFAULT_VELOCITY_SI
     return gaussian_velocity(coords, sigma)
 
 
-def joint_speed(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.ndarray:
+def joint_speed(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, kinematics: Any = None) -> np.ndarray:
     """Mean speed of the joints relative to the hips per frame, ``(n,)``, in the skeleton's length units per
-    frame (norm of the Gaussian-derivative velocity of each joint, averaged over joints)."""
-    rel = hip_relative_positions(motion, heading=False)
+    frame (norm of the Gaussian-derivative velocity of each joint, averaged over joints; ``kinematics`` as in
+    :func:`hip_relative_positions`)."""
+    rel = hip_relative_positions(motion, heading=False, kinematics=kinematics)
     v = gaussian_filter1d(rel, sigma, axis=0, order=1, mode="nearest") if sigma > 0 else np.gradient(rel, axis=0)
     return np.linalg.norm(v, axis=2).mean(axis=1)
 
