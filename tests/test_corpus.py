@@ -177,7 +177,19 @@ def test_dask_local_cluster_gives_the_local_table(local_table: tuple[object, Pat
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:
         table = stylewarp.align_corpus(REFERENCE, DATA, client=client, out=out, chunk_size=3, progress=False)
+        cli_out = tmp_path / "cli.parquet"
+        run = subprocess.run(
+            [sys.executable, "-m", "stylewarp.cli", "corpus", str(REFERENCE), *map(str, TAKES[:3]), "--out",
+             str(cli_out), "--scheduler", cluster.scheduler_address],
+            capture_output=True, text=True,
+        )
+        assert run.returncode == 0, run.stderr
+        assert "aligned 3 of 3 takes" in run.stdout
     pd.testing.assert_frame_equal(table, local_table[0])  # bit-identical, row order included
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(cli_out, dtype_backend="numpy_nullable"), local_table[0].iloc[0:3].reset_index(drop=True),
+        check_dtype=False,
+    )
     for k in range(len(table)):
         for a, b in zip(read_maps(out, k), read_maps(local_table[1], k)):
             np.testing.assert_array_equal(a, b)
