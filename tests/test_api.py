@@ -314,3 +314,16 @@ def test_a_resource_bomb_is_refused_before_allocating(tmp_path):
     bomb.write_text("\n".join(lines) + "\n")
     with pytest.raises(stylewarp.MalformedFileError, match="joint-frames"):
         stylewarp.read_bvh(bomb)
+
+
+def test_compare_styles_gives_each_take_the_alignment_align_gives_it():
+    reference = stylewarp.read_bvh(WAVE)
+    takes = {
+        "b": stylewarp.read_bvh(WAVE_2),
+        "c": stylewarp.read_bvh(DATA / "dataset-2_wave-right-hand_exhausted_001.bvh"),
+    }
+    comparison = stylewarp.compare_styles(reference, takes)
+    for name, take in takes.items():
+        alone = stylewarp.align(reference, take)
+        np.testing.assert_array_equal(comparison.alignments[name].time_map, alone.time_map)
+        np.testing.assert_array_equal(comparison.alignments[name].path, alone.path)

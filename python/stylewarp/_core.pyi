@@ -186,6 +186,11 @@ def align_batch(
 ) -> list[Alignment]:
     """Aligns every pair in parallel; use ``stylewarp.align_batch``."""
 
+def compensate(
+    x: NDArray[np.float64], y: NDArray[np.float64], path: NDArray[np.int64], sigma: float
+) -> NDArray[np.float64]:
+    """``y`` compensated towards ``x`` along ``path`` (per-feature gain and slow offset removed)."""
+
 def time_map(path: NDArray[np.int64], n: int, m: int) -> NDArray[np.float64]:
     """The monotone time map of a warping path of an n × m problem."""
 

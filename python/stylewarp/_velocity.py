@@ -99,31 +99,23 @@ class VelocityMap:
 
 
 def compensate_style(x: Any, y: Any, path: Any, sigma: float = 8.0) -> np.ndarray:
-    """``y`` with the style's gain and slow offset against ``x`` removed, given a path between them.
+    """``y`` with the style's gain and slow offset against ``x`` removed, given a path between them: the Rust
+    compensation that Adaptive DTW uses (one implementation).
 
     Each frame ``j`` of ``y`` gets ``x̄(j)``, the mean of the ``x`` frames the path matches to it. Per
-    coordinate ``k`` the gain ``g_k = Σ_j y_jk x̄_jk / Σ_j x̄_jk²`` (least squares, clipped to [0.5, 2]) and the
-    offset ``o_k(j)`` = the residual ``y_jk − g_k x̄_jk`` smoothed by a Gaussian of ``sigma`` frames
-    (``mode="nearest"``) are estimated, and ``(y − o) / g`` is returned, ``(m, d)``.
+    coordinate ``k`` the gain ``g_k = Σ_j y_jk x̄_jk / Σ_j x̄_jk²`` (least squares, clipped to [0.5, 2]; 1 where the
+    matched reference carries no energy) and the offset ``o_k(j)`` = the residual ``y_jk − g_k x̄_jk`` smoothed by
+    a Gaussian of ``sigma`` frames (as ``gaussian_filter1d(mode="nearest")``) are estimated, and ``(y − o) / g``
+    is returned, ``(m, d)``.
     """
-    from scipy.ndimage import gaussian_filter1d
+    from stylewarp import _core
 
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    p = np.asarray(path, dtype=np.int64)
-    sums = np.zeros_like(y)
-    counts = np.zeros(len(y))
-    np.add.at(sums, p[:, 1], x[p[:, 0]])
-    np.add.at(counts, p[:, 1], 1.0)
-    if np.any(counts == 0):
+    xs = np.ascontiguousarray(x, dtype=np.float64)
+    ys = np.ascontiguousarray(y, dtype=np.float64)
+    p = np.ascontiguousarray(path, dtype=np.int64)
+    if np.any(np.bincount(p[:, 1], minlength=len(ys)) == 0):
         raise InvalidInputError("the path must visit every frame of y")
-    xb = sums / counts[:, None]
-    energy = (xb * xb).sum(axis=0)
-    # As the Rust compensation does: a coordinate whose matched reference carries no energy keeps gain 1.
-    safe = energy > 1e-12 * max(float(energy.max()), 1e-300)
-    gain = np.where(safe, np.clip((y * xb).sum(axis=0) / np.where(safe, energy, 1.0), 0.5, 2.0), 1.0)
-    offset = gaussian_filter1d(y - gain * xb, sigma, axis=0, mode="nearest") if sigma > 0 else y - gain * xb
-    return (y - offset) / gain
+    return _core.compensate(xs, ys, p, float(sigma))
 
 
 def path_window(path: Any, n: int, m: int, radius: int) -> tuple[np.ndarray, np.ndarray]:

@@ -240,6 +240,11 @@ def compare_styles(
     x = basis._project(reference_features)
     ys = [basis.transform(take) for _, take in named]
 
+    precomputed: dict[str, Any] = {}
+    if method.name == "velocity":  # the reference's features and active span, once for all takes
+        from stylewarp._velocity import reference_precomputation
+
+        precomputed = reference_precomputation(method, reference, basis)
     total = len(named)
     bar = ProgressBar(total, "aligning", enabled=progress is True)
     report = progress if callable(progress) else None
@@ -250,7 +255,9 @@ def compare_styles(
             part = ys[start : start + chunk]
             if method.name == "velocity":  # per pair (about 5 ms each), on the takes themselves
                 takes = [take for _, take in named[start : start + chunk]]
-                results.extend(_align_pair(method, reference, t, basis, x, y) for t, y in zip(takes, part))
+                results.extend(
+                    _align_pair(method, reference, t, basis, x, y, **precomputed) for t, y in zip(takes, part)
+                )
             else:
                 batch_method = cast(BatchMethod, method)  # not Velocity (handled above)
                 results.extend(align_batch([x] * len(part), part, method=batch_method, threads=threads))

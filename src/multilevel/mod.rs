@@ -27,6 +27,8 @@ pub use adaptive::{
     MAX_COMPENSATION_SIGMA,
 };
 pub use fastdtw::{fastdtw, fastdtw_with};
+/// Style compensation along a path, shared by Adaptive DTW and (through the bindings) the velocity method.
+pub(crate) use compensation::compensate;
 // The building blocks, for the crate's own tests (the recursions use them through their modules).
 #[cfg(test)]
 pub(crate) use coarsen::coarsen;

@@ -1,6 +1,6 @@
 //! Bindings of [`crate::path`]: `_core.time_map(path, n, m)` and `_core.path_statistics(path)`.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -65,8 +65,26 @@ fn path_statistics<'py>(
     Ok(d)
 }
 
+/// `y` (m × d) compensated towards `x` (n × d) along `path`: the style's per-feature gain (clipped to [0.5, 2])
+/// and slow offset (a Gaussian of `sigma` frames) removed — the model of Adaptive DTW's compensation, used by
+/// the velocity method's refinements. The GIL is released.
+#[pyfunction]
+fn compensate<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray2<'py, f64>,
+    y: PyReadonlyArray2<'py, f64>,
+    path: PyReadonlyArray2<'py, i64>,
+    sigma: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let cells = cells(&path)?;
+    let (xv, yv) = (x.as_array(), y.as_array());
+    let out = py.detach(|| crate::multilevel::compensate(xv, yv, &cells, sigma))?;
+    Ok(out.into_pyarray(py))
+}
+
 /// Adds the path functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(compensate, m)?)?;
     m.add_function(wrap_pyfunction!(time_map, m)?)?;
     m.add_function(wrap_pyfunction!(path_statistics, m)?)
 }
