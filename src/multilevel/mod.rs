@@ -26,9 +26,9 @@ pub use adaptive::{
     adaptive_dtw, adaptive_dtw_with, AdaptiveParams, Schedule, MAX_COMPENSATION_PASSES,
     MAX_COMPENSATION_SIGMA,
 };
-pub use fastdtw::{fastdtw, fastdtw_with};
 /// Style compensation along a path, shared by Adaptive DTW and (through the bindings) the velocity method.
 pub(crate) use compensation::compensate;
+pub use fastdtw::{fastdtw, fastdtw_with};
 // The building blocks, for the crate's own tests (the recursions use them through their modules).
 #[cfg(test)]
 pub(crate) use coarsen::coarsen;
