@@ -41,6 +41,54 @@ pub fn validate_path(path: &[(usize, usize)], n: usize, m: usize) -> Result<()> 
     Ok(())
 }
 
+/// Which way a run of non-diagonal steps goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunKind {
+    /// `(1, 0)` steps: the reference advances while the other series holds a frame (a *hold*).
+    Hold,
+    /// `(0, 1)` steps: several frames of the other series on one reference frame (a *skip* when warped).
+    Skip,
+}
+
+/// A maximal run of identical non-diagonal steps of a path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Run {
+    /// Hold or skip.
+    pub kind: RunKind,
+    /// Index of the run's first step (the step from cell `start` to cell `start + 1`).
+    pub start: usize,
+    /// Number of steps in the run.
+    pub len: usize,
+}
+
+/// The maximal runs of holds and skips of `path`, in order (steps other than the three allowed count as
+/// diagonal, so validate first where that matters).
+///
+/// ```
+/// use stylewarp::path::{runs, Run, RunKind};
+/// let r = runs(&[(0, 0), (1, 0), (2, 0), (3, 1), (3, 2)]);
+/// assert_eq!(r, vec![Run { kind: RunKind::Hold, start: 0, len: 2 }, Run { kind: RunKind::Skip, start: 3, len: 1 }]);
+/// ```
+pub fn runs(path: &[(usize, usize)]) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    for (k, pair) in path.windows(2).enumerate() {
+        let kind = match (pair[1].0 != pair[0].0, pair[1].1 != pair[0].1) {
+            (true, false) => RunKind::Hold,
+            (false, true) => RunKind::Skip,
+            _ => continue,
+        };
+        match out.last_mut() {
+            Some(last) if last.kind == kind && last.start + last.len == k => last.len += 1,
+            _ => out.push(Run {
+                kind,
+                start: k,
+                len: 1,
+            }),
+        }
+    }
+    out
+}
+
 /// Step counts of a path and its longest holds and skips.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PathStatistics {
@@ -68,31 +116,19 @@ impl PathStatistics {
     /// assert_eq!((s.vertical_steps, s.longest_hold, s.longest_skip, s.longest_run()), (2, 2, 1, 2));
     /// ```
     pub fn of(path: &[(usize, usize)]) -> PathStatistics {
-        let mut stats = PathStatistics::default();
-        let (mut hold, mut skip) = (0usize, 0usize);
-        for pair in path.windows(2) {
-            let (di, dj) = (pair[1].0 != pair[0].0, pair[1].1 != pair[0].1);
-            stats.n_steps += 1;
-            match (di, dj) {
-                (true, false) => {
-                    stats.vertical_steps += 1;
-                    hold += 1;
-                    skip = 0;
-                }
-                (false, true) => {
-                    stats.horizontal_steps += 1;
-                    skip += 1;
-                    hold = 0;
-                }
-                _ => {
-                    stats.diagonal_steps += 1;
-                    hold = 0;
-                    skip = 0;
-                }
-            }
-            stats.longest_hold = stats.longest_hold.max(hold);
-            stats.longest_skip = stats.longest_skip.max(skip);
+        let mut stats = PathStatistics {
+            n_steps: path.len().saturating_sub(1),
+            ..PathStatistics::default()
+        };
+        for run in runs(path) {
+            let (steps, longest) = match run.kind {
+                RunKind::Hold => (&mut stats.vertical_steps, &mut stats.longest_hold),
+                RunKind::Skip => (&mut stats.horizontal_steps, &mut stats.longest_skip),
+            };
+            *steps += run.len;
+            *longest = (*longest).max(run.len);
         }
+        stats.diagonal_steps = stats.n_steps - stats.vertical_steps - stats.horizontal_steps;
         stats
     }
 

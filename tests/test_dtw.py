@@ -145,8 +145,7 @@ def test_one_state_rules_match_brute_force(seed):
         ({"slope_weight": k}, "local", full),
         ({"slope_weight": k, "band": r}, "local", band_mask(n, m, r)),
         ({"slope_weight": k, "slope_weight_mode": "accumulated"}, "accumulated", full),
-        ({"slope_weight": k, "slope_weight_mode": "accumulated", "band": r}, "accumulated",
-         band_mask(n, m, r)),
+        ({"slope_weight": k, "slope_weight_mode": "accumulated", "band": r}, "accumulated", band_mask(n, m, r)),
     ):
         a = stylewarp.dtw(x, y, **kwargs)
         want = brute_dp(delta, mask, rule, k)
@@ -261,8 +260,11 @@ def test_identical_series_cost_zero_on_the_diagonal(x):
 @given(series, series, st.integers(0, 5))
 def test_wider_window_never_costs_more(x, y, extra):
     r = min_band(len(x), len(y)) + extra
-    narrow, wide, full = (stylewarp.dtw(x, y, band=r).cost, stylewarp.dtw(x, y, band=r + 1).cost,
-                          stylewarp.dtw(x, y).cost)
+    narrow, wide, full = (
+        stylewarp.dtw(x, y, band=r).cost,
+        stylewarp.dtw(x, y, band=r + 1).cost,
+        stylewarp.dtw(x, y).cost,
+    )
     assert full <= wide + 1e-9 and wide <= narrow + 1e-9
 
 
@@ -308,8 +310,9 @@ def test_accepts_f32_strided_and_1d_inputs():
     assert stylewarp.dtw(x64, y64).cost == pytest.approx(ref, rel=1e-12)
     x32 = x64.astype(np.float32)
     a32 = stylewarp.dtw(x32, y64)
-    assert a32.cost == pytest.approx(brute_dp(local_distances(x32.astype(np.float64), y64),
-                                              np.ones((30, 40), bool)), rel=1e-12)
+    assert a32.cost == pytest.approx(
+        brute_dp(local_distances(x32.astype(np.float64), y64), np.ones((30, 40), bool)), rel=1e-12
+    )
     one_d = stylewarp.dtw(x64[:, 0], y64[:, 0])
     assert one_d.cost == pytest.approx(stylewarp.dtw(x64[:, :1], y64[:, :1]).cost)
     assert stylewarp.dtw(np.arange(5), np.arange(5)).cost == 0.0  # integer input
@@ -412,3 +415,23 @@ def test_real_takes_full_resolution_against_dtw_python(wave_takes):
     assert_valid_path(a.path, len(x), len(y))
     tm = a.time_map()
     assert tm.shape == (len(x),) and np.all(np.diff(tm) >= 0)
+
+
+def test_runs_of_holds_and_skips_against_a_plain_loop():
+    from stylewarp import _core
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        steps = rng.choice(3, size=rng.integers(0, 40))
+        moves = np.array([[1, 1], [1, 0], [0, 1]])[steps]
+        path = np.vstack([[0, 0], np.cumsum(moves, axis=0)]) if len(moves) else np.zeros((1, 2), int)
+        expected, k = [], 0
+        while k < len(steps):  # independent: scan the step kinds
+            if steps[k] == 0:
+                k += 1
+                continue
+            start = k
+            while k < len(steps) and steps[k] == steps[start]:
+                k += 1
+            expected.append([0 if steps[start] == 1 else 1, start, k - start])
+        assert _core.path_runs(np.ascontiguousarray(path, dtype=np.int64)).tolist() == expected

@@ -191,6 +191,9 @@ def compensate(
 ) -> NDArray[np.float64]:
     """``y`` compensated towards ``x`` along ``path`` (per-feature gain and slow offset removed)."""
 
+def path_runs(path: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The runs of holds (kind 0) and skips (kind 1) of a path: ``(R, 3)`` rows of (kind, first step, steps)."""
+
 def time_map(path: NDArray[np.int64], n: int, m: int) -> NDArray[np.float64]:
     """The monotone time map of a warping path of an n × m problem."""
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from stylewarp import _core
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.skeleton import SUBSTRUCTURES
 from stylewarp.warp import tempo_curve, warp_motion
@@ -45,7 +46,8 @@ class AlignmentWarning(UserWarning):
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """``[(start, stop)]`` of the maximal runs of ``True`` in a 1-D boolean array (``stop`` exclusive)."""
+    """``[(start, stop)]`` of the maximal runs of ``True`` in a 1-D boolean array (``stop`` exclusive); the runs
+    of holds and skips of a path come from Rust (``_core.path_runs``)."""
     edges = np.flatnonzero(np.diff(np.concatenate(([False], mask, [False])).astype(np.int8)))
     return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
 
@@ -66,17 +68,14 @@ def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
     gestures (up to 2.8× the reference's spread) from style pairs of one gesture (up to 4.1×)."""
     out: list[str] = []
     ref_dt, other_dt = float(result.reference.frame_time), float(result.other.frame_time)
-    steps = np.diff(result.path, axis=0)
-    vertical = (steps[:, 0] == 1) & (steps[:, 1] == 0)
-    horizontal = (steps[:, 0] == 0) & (steps[:, 1] == 1)
-    for mask, what, dt in ((vertical, "holds a frame of the other take", ref_dt), (horizontal, "skips", other_dt)):
-        for start, stop in _runs(mask):
-            if (stop - start) * dt > SATURATION_SECONDS:
-                i0, j0 = result.path[start]
-                out.append(
-                    f"the path {what} for {(stop - start) * dt:.2f} s at {i0 * ref_dt:.2f} s of the reference "
-                    f"({j0 * other_dt:.2f} s of the other take)"
-                )
+    for kind, start, steps in _core.path_runs(np.ascontiguousarray(result.path)).tolist():
+        what, dt = ("skips", other_dt) if kind == 1 else ("holds a frame of the other take", ref_dt)
+        if steps * dt > SATURATION_SECONDS:
+            i0, j0 = result.path[start]
+            out.append(
+                f"the path {what} for {steps * dt:.2f} s at {i0 * ref_dt:.2f} s of the reference "
+                f"({j0 * other_dt:.2f} s of the other take)"
+            )
     limit = _run_limit(result.method)
     if limit is not None and len(result.time_map) > 2:
         slope = np.gradient(result.time_map)

@@ -41,13 +41,9 @@ from stylewarp._quaternion import lerp_at, slerp_at
 __all__ = ["path_statistics", "tempo_curve", "time_map_from_path", "validate_path", "warp_motion"]
 
 
-def validate_path(path: Any, n: int | None = None, m: int | None = None) -> np.ndarray:
-    """The path as a ``(K, 2)`` int64 array after checking it is a warping path (starts at ``(0, 0)``, steps
-    ``(1, 0)``, ``(0, 1)``, ``(1, 1)``, ends at ``(n - 1, m - 1)`` when ``n`` and ``m`` are given).
-
-    Raises:
-        InvalidInputError: naming the first violation.
-    """
+def _path_array(path: Any, n: int | None, m: int | None) -> tuple[np.ndarray, int, int]:
+    """``(path as a contiguous (K, 2) int64 array, n, m)``, ``n`` and ``m`` defaulting to the last cell plus
+    one; the path's steps and ends are checked by the Rust functions it is given to."""
     arr = np.asarray(path)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
         raise InvalidInputError(f"a warping path is a non-empty (K, 2) array of frame pairs; got shape {arr.shape}")
@@ -59,7 +55,18 @@ def validate_path(path: Any, n: int | None = None, m: int | None = None) -> np.n
     for name, value in (("n", n), ("m", m)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**63:
             raise InvalidInputError(f"{name} must be a frame count (a whole number >= 0), got {value!r}")
-    _core.time_map(arr, int(n), int(m))  # validates (the one check of a path, in Rust)
+    return arr, int(n), int(m)
+
+
+def validate_path(path: Any, n: int | None = None, m: int | None = None) -> np.ndarray:
+    """The path as a ``(K, 2)`` int64 array after checking it is a warping path (starts at ``(0, 0)``, steps
+    ``(1, 0)``, ``(0, 1)``, ``(1, 1)``, ends at ``(n - 1, m - 1)`` when ``n`` and ``m`` are given).
+
+    Raises:
+        InvalidInputError: naming the first violation.
+    """
+    arr, n, m = _path_array(path, n, m)
+    _core.time_map(arr, n, m)  # validates (the one check of a path, in Rust)
     return arr
 
 
@@ -69,8 +76,7 @@ def time_map_from_path(path: Any, n: int | None = None, m: int | None = None) ->
 
     ``n`` and ``m`` default to the path's last cell plus one.
     """
-    arr = validate_path(path, n, m)
-    return _core.time_map(arr, int(arr[-1, 0]) + 1, int(arr[-1, 1]) + 1)
+    return _core.time_map(*_path_array(path, n, m))  # validates the path too
 
 
 def tempo_curve(
@@ -104,7 +110,8 @@ def tempo_curve(
 def path_statistics(path: Any) -> dict[str, Any]:
     """Counts of a path's steps and its holds and skips (plain Python numbers); see
     :meth:`stylewarp.Alignment.statistics` for the keys."""
-    return dict(_core.path_statistics(validate_path(path)))
+    arr, _, _ = _path_array(path, None, None)
+    return dict(_core.path_statistics(arr))  # validates the path too
 
 
 def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> Any:

@@ -4,7 +4,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::path::{time_map as core_time_map, validate_path, PathStatistics};
+use crate::path::{runs, time_map as core_time_map, validate_path, PathStatistics, RunKind};
 use crate::StylewarpError;
 
 /// A `(K, 2)` integer path as cells, refusing other shapes and negative indices.
@@ -82,9 +82,32 @@ fn compensate<'py>(
     Ok(out.into_pyarray(py))
 }
 
+/// The maximal runs of holds and skips of a path (validated against its own last cell): a `(R, 3)` int64
+/// array of `(kind, first step, steps)`, kind 0 for a hold (`(1, 0)` steps) and 1 for a skip (`(0, 1)`).
+#[pyfunction]
+fn path_runs<'py>(
+    py: Python<'py>,
+    path: PyReadonlyArray2<'py, i64>,
+) -> PyResult<Bound<'py, PyArray2<i64>>> {
+    let cells = cells(&path)?;
+    let (n, m) = cells.last().map(|&(i, j)| (i + 1, j + 1)).unwrap_or((0, 0));
+    validate_path(&cells, n, m)?;
+    let found = runs(&cells);
+    let table = ndarray::Array2::from_shape_fn((found.len(), 3), |(r, c)| {
+        let run = found[r];
+        match c {
+            0 => i64::from(run.kind == RunKind::Skip),
+            1 => run.start as i64,
+            _ => run.len as i64,
+        }
+    });
+    Ok(table.into_pyarray(py))
+}
+
 /// Adds the path functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compensate, m)?)?;
+    m.add_function(wrap_pyfunction!(path_runs, m)?)?;
     m.add_function(wrap_pyfunction!(time_map, m)?)?;
     m.add_function(wrap_pyfunction!(path_statistics, m)?)
 }
