@@ -64,6 +64,14 @@ def as_quaternion_array(value: Any, n_joints: int | None = None, what: str = "qu
         ) from None
 
 
+def _means_array(means: Any) -> Any:
+    """Per-joint mean rotations ``(n_joints, 4)`` from a scipy ``Rotation`` of ``n_joints``; anything else as
+    it is (the callers convert and check arrays)."""
+    if _is_rotation(means):
+        return np.asarray(means.as_quat(), dtype=np.float64).reshape(-1, 4)
+    return means
+
+
 def linearize(q: Any, means: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """Rotation-vector features of joint rotations about each joint's mean rotation.
 
@@ -88,10 +96,7 @@ def linearize(q: Any, means: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """
     quats = as_quaternion_array(q, what="q")
     if means is not None:
-        if _is_rotation(means):
-            means = np.asarray(means.as_quat(), dtype=np.float64).reshape(-1, 4)
-        else:
-            means = as_quaternion_array(means, what="means")
+        means = as_quaternion_array(_means_array(means), what="means")
     return _core.linearize(quats, means)
 
 
@@ -102,8 +107,7 @@ def delinearize(features: Any, means: Any) -> np.ndarray:
 
     Raises ``InvalidInputError`` on non-numeric, complex, NaN or mismatched input. The GIL is released.
     """
-    if _is_rotation(means):
-        means = np.asarray(means.as_quat(), dtype=np.float64).reshape(-1, 4)
+    means = _means_array(means)
     converted = []
     for name, value in (("features", features), ("means", means)):
         if np.iscomplexobj(value):
