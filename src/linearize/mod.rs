@@ -25,6 +25,7 @@
 //! assert!((&back - &q).iter().all(|d| d.abs() < 1e-12));
 //! ```
 
+mod grouped;
 mod mean;
 mod rotvec;
 mod sym4;
@@ -33,6 +34,7 @@ use glam::{DQuat, DVec3};
 use ndarray::{Array2, Array3, ArrayView2, ArrayView3, Axis, Zip};
 use rayon::prelude::*;
 
+pub use grouped::{grouped_means, GroupedMeans};
 pub use mean::{KARCHER_MAX_ITERATIONS, KARCHER_TOLERANCE};
 pub use rotvec::{exp_map, log_map};
 

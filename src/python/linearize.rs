@@ -1,6 +1,8 @@
-//! Bindings of [`crate::linearize`]: `linearize(q, means=None)` and `delinearize(features, means)`.
+//! Bindings of [`crate::linearize`]: `linearize(q, means=None)`, `delinearize(features, means)` and
+//! `grouped_means(q, matches, n_groups)`.
 
 use ndarray::{ArrayViewD, Dimension, Ix2, Ix3};
+use numpy::PyReadonlyArray2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArray3, PyArrayLikeDyn};
 use pyo3::prelude::*;
 
@@ -68,9 +70,33 @@ fn delinearize<'py>(
     Ok(q.into_pyarray(py))
 }
 
+/// Karcher means of groups of joint rotations (the averaging step of `stylewarp.average_motion`).
+///
+/// q: (n_rows, n_joints, 4) unit quaternions, scalar last (signs do not matter). matches: (n_matches, 2)
+/// int64 pairs (group, row), group < n_groups, row < n_rows; every group needs at least one row. Returns
+/// (means, spread): means (n_groups, n_joints, 4), the sign-blind Karcher mean of each joint over the group's
+/// rows (w >= 0); spread (n_groups, n_joints), the mean geodesic distance (radians) of those rotations to it.
+/// Groups run in parallel with the GIL released. Raises InvalidInputError on bad shapes, quaternions or
+/// matches (naming the match or the empty group); NotConvergedError if a mean does not converge.
+#[pyfunction]
+fn grouped_means<'py>(
+    py: Python<'py>,
+    q: FloatArray<'py>,
+    matches: PyReadonlyArray2<'py, i64>,
+    n_groups: usize,
+) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<f64>>)> {
+    let q = with_ndim::<Ix3>(q.as_array(), "q", "(n_rows, n_joints, 4)")?;
+    let matches = matches.as_array();
+    let (means, spread) = py
+        .detach(|| core::grouped_means(q, matches, n_groups))
+        .map_err(to_py)?;
+    Ok((means.into_pyarray(py), spread.into_pyarray(py)))
+}
+
 /// Adds the functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(delinearize, m)?)?;
+    m.add_function(wrap_pyfunction!(grouped_means, m)?)?;
     Ok(())
 }
