@@ -21,6 +21,7 @@ from stylewarp._core import __version__ as __version__
 from stylewarp._dtw import dtw
 from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 from stylewarp.amass import read_amass
+from stylewarp.average import AverageMotion, average_motion
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.corpus import align_corpus
@@ -34,6 +35,7 @@ __all__ = [
     "Adaptive",
     "Alignment",
     "AlignmentWarning",
+    "AverageMotion",
     "Dtw",
     "EigenpostureBasis",
     "FastDtw",
@@ -50,6 +52,7 @@ __all__ = [
     "align",
     "align_batch",
     "align_corpus",
+    "average_motion",
     "compare_styles",
     "delinearize",
     "dtw",

@@ -1,5 +1,5 @@
 """The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, align a ``corpus``
-into a table, run the ``demo``.
+into a table, ``average`` takes into their fundamental motion, run the ``demo``.
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
@@ -175,6 +175,28 @@ def _build_parser() -> argparse.ArgumentParser:
     engine.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
     engine.add_argument("--workers", type=_positive_int, help="local worker processes (default: all cores)")
     corpus.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+
+    average = commands.add_parser(
+        "average",
+        help="the fundamental motion of several takes (DTW barycenter averaging with Karcher means)",
+        description="Average TAKES (at least 2, same skeleton) into one motion whose timing they share: start "
+        "from the medoid take (or --reference), align every take to the average, set each frame's joint "
+        "rotations to the Karcher mean of the rotations matched to it (root translation: their mean), repeat "
+        "while the total alignment cost falls by at least --tol. Writes the average as BVH.",
+    )
+    average.add_argument("takes", metavar="TAKE", nargs="+", help="takes to average (BVH, same skeleton)")
+    average.add_argument("--out", metavar="MEAN.bvh", required=True, help="the average motion to write (BVH)")
+    average.add_argument("--plot", metavar="SPREAD.png", help="write the spread per frame and the cost per iteration")
+    average.add_argument("--json", metavar="RESULT.json", help="write the result (costs, spread, time maps)")
+    average.add_argument("--reference", metavar="REF", help="start from this take instead of the medoid (BVH)")
+    average.add_argument(
+        "--iterations", type=_non_negative_int, default=10, help="most updates of the average (default: %(default)s)"
+    )
+    average.add_argument(
+        "--tol", type=float, default=1e-3, help="stop when the cost falls by less than this share (default: %(default)s)"
+    )
+    _add_method_options(average)
+    average.set_defaults(method="dtw")  # exact DTW minimises the averaged cost (README, "The fundamental motion")
 
     demo = commands.add_parser(
         "demo",
@@ -523,12 +545,58 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
     return 1 if failed == len(table) else 0  # some takes failing is data to report; all failing is an error
 
 
+def _cmd_average(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from stylewarp import average_motion, write_bvh
+    from stylewarp.results import describe_method
+
+    if len(args.takes) < 2:
+        raise UsageError(f"average needs at least 2 takes; got {len(args.takes)}")
+    if not (args.tol >= 0 and args.tol != float("inf")):
+        raise UsageError(f"--tol must be a finite number >= 0; got {args.tol}")
+    method = _method(args)
+    requested = [("--out", args.out, "bvh"), ("--plot", args.plot, "figure"), ("--json", args.json, "json")]
+    outputs = [(option, Path(path), kind) for option, path, kind in requested if path]
+    inputs = [*args.takes, *([args.reference] if args.reference else [])]
+    existed = _check_outputs(outputs, inputs)
+    result = average_motion(
+        args.takes,
+        reference=args.reference,
+        method=method,
+        iterations=args.iterations,
+        tol=args.tol,
+        n_components=args.components,
+        whiten=args.whiten,
+    )
+    write_bvh(result.motion, args.out)
+    written = [_wrote(Path(args.out), f"average, {len(result.motion)} frames", existed[Path(args.out)])]
+    if args.plot:
+        result.plot(args.plot)
+        written.append(_wrote(Path(args.plot), "spread and costs", existed[Path(args.plot)]))
+    if args.json:
+        _write_json(Path(args.json), result.to_dict())
+        written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
+    costs = " -> ".join(f"{c:.4g}" for c in result.costs)
+    print(
+        f"averaged {len(result.alignments)} takes with {describe_method(result.method)}, starting from "
+        f"{result.start}: {result.iterations} update(s), stopped: {result.stopped}"
+    )
+    print(f"total cost {costs}; mean spread {np.degrees(result.spread.mean()):.2f} deg")
+    for line in written:
+        print(line)
+    for name, alignment in result.alignments.items():
+        _print_warnings(alignment.warnings, f"{name}: ")
+    return 0
+
+
 _COMMANDS = {
     "align": _cmd_align,
     "view": _cmd_view,
     "compare": _cmd_compare,
     "corpus": _cmd_corpus,
     "demo": _cmd_demo,
+    "average": _cmd_average,
 }
 
 
