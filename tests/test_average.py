@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 
 import stylewarp
 from stylewarp import _core
-from stylewarp.average import path_cost
+from stylewarp.average import squared_path_cost
 
 DATA = Path(__file__).parent / "data" / "bandai"
 LEFT = [DATA / f"dataset-2_raise-up-left-hand_normal_00{k}.bvh" for k in (1, 2, 3)]
@@ -115,25 +115,41 @@ def test_costs_fall_on_real_takes_and_match_a_plain_dtw():
     result = stylewarp.average_motion(LEFT)
     takes = [stylewarp.read_bvh(p) for p in LEFT]
     ys = [result.basis.transform(t) for t in takes]
+
+    def dtw_paths(x: np.ndarray) -> list[np.ndarray]:
+        """Exact DTW paths to every take, each checked optimal against the plain-loop DTW."""
+        paths = [stylewarp.Dtw().align(x, y).path for y in ys]
+        for path, y in zip(paths, ys):
+            length = np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum()
+            assert length == pytest.approx(brute_dtw(x, y), rel=1e-9)
+        return paths
+
+    def squared(x: np.ndarray, paths: list[np.ndarray]) -> float:
+        return float(sum(((x[p[:, 0]] - y[p[:, 1]]) ** 2).sum() for p, y in zip(paths, ys)))
+
     # several updates happen and each lowers the cost
     assert result.iterations >= 2
     assert all(b < a for a, b in zip(result.costs, result.costs[1:]))
-    # every reported cost is the plain DTW distance of that iterate to the takes
+    assert result.costs[-1] < 0.8 * result.costs[0]
+    # every reported cost is the squared distance of that iterate's frames to the takes' frames DTW matches
     for iterate, cost in zip(result.iterates, result.costs):
         x = result.basis.transform(iterate)
-        assert cost == pytest.approx(sum(brute_dtw(x, y) for y in ys), rel=1e-9)
-    # the start is the medoid: the take with the least total DTW distance to the takes
-    totals = [sum(brute_dtw(ys[a], y) for y in ys) for a in range(3)]
+        assert cost == pytest.approx(squared(x, dtw_paths(x)), rel=1e-9)
+    # the start is the medoid: the take with the least such cost to the takes
+    totals = [squared(ys[a], dtw_paths(ys[a])) for a in range(3)]
     assert result.costs[0] == pytest.approx(min(totals), rel=1e-9)
     assert result.start == LEFT[int(np.argmin(totals))].stem
-    # the returned alignments are those of the final average, their paths optimal
+    # the returned alignments are those of the final average
     x = result.basis.transform(result.motion)
     for name, y in zip([p.stem for p in LEFT], ys):
         path = result.alignments[name].path
-        assert path_cost(x, y, path) == pytest.approx(brute_dtw(x, y), rel=1e-9)
+        assert np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum() == pytest.approx(brute_dtw(x, y), rel=1e-9)
+    assert result.cost == pytest.approx(
+        sum(squared_path_cost(x, y, a.path) for y, a in zip(ys, result.alignments.values())), rel=1e-12
+    )
     assert result.stopped in ("converged", "no improvement", "iterations")
-    if result.stopped != "iterations":
-        assert result.rejected_cost is None or result.rejected_cost >= result.cost * (1 - result.tol)
+    if result.rejected_cost is not None:
+        assert result.rejected_cost >= result.cost
 
 
 def test_each_full_update_is_the_karcher_mean_of_the_matched_rotations():

@@ -18,11 +18,15 @@ fitted on all the takes pooled (fixed for the whole run, so that costs of succes
    than ``tol`` (relative, ``"converged"``) and after ``iterations`` updates. The accepted costs therefore never rise, by construction and whatever the
    method.
 
-**The cost** of an average ``A`` is the sum over the takes of the alignment's path length in the basis,
-``Σ_k Σ_{(i, j) ∈ path_k} ‖x_i − y_{k, j}‖₂`` (``x``: the coordinates of ``A``, ``y_k``: those of take ``k``).
-For ``Dtw()`` this is the DTW distance itself, so each alignment step minimises it exactly; the Karcher step
-minimises squared geodesic distances per joint instead, which is why step 4 checks the cost rather than
-assuming that it falls.
+**The cost** of an average ``A`` is DBA's objective (Petitjean et al., 2011): the sum over the takes of the
+squared distances of the frames their alignments match, in the basis,
+``Σ_k Σ_{(i, j) ∈ path_k} ‖x_i − y_{k, j}‖²`` (``x``: the coordinates of ``A``, ``y_k``: those of take ``k``;
+:func:`squared_path_cost`). Squared, because a mean minimises squared distances: with the plain sum of
+distances (what DTW minimises) every motion between two takes costs the same for fixed matches, so that
+criterion cannot prefer their average to either take. Neither step is exact for it — the engine's DTW
+minimises the sum of unsquared distances, and the Karcher step minimises squared geodesic distances per joint
+rather than distances of the projected coordinates — which is why step 4 checks the cost rather than assuming
+that it falls.
 
 **The spread** of a frame of the average is the mean geodesic distance (the angle of ``μ⁻¹·q``) of the
 rotations matched to it to their mean, per joint (:attr:`AverageMotion.spread_by_joint`) and averaged over the
@@ -43,7 +47,7 @@ from stylewarp.basis import EigenpostureBasis
 from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS
 from stylewarp.results import MotionAlignment, describe_method, jsonable
 
-__all__ = ["DEFAULT_ITERATIONS", "DEFAULT_TOL", "AverageMotion", "average_motion", "path_cost"]
+__all__ = ["DEFAULT_ITERATIONS", "DEFAULT_TOL", "AverageMotion", "average_motion", "squared_path_cost"]
 
 #: Most updates of the average (step 3 of the module docs).
 DEFAULT_ITERATIONS = 10
@@ -53,10 +57,10 @@ STEP_SIZES = (1.0, 0.5, 0.25)
 DEFAULT_TOL = 1e-3
 
 
-def path_cost(x: np.ndarray, y: np.ndarray, path: np.ndarray) -> float:
-    """The cost of one alignment (module docs): ``Σ_{(i, j) ∈ path} ‖x_i − y_j‖₂``."""
+def squared_path_cost(x: np.ndarray, y: np.ndarray, path: np.ndarray) -> float:
+    """The cost of one alignment (module docs): ``Σ_{(i, j) ∈ path} ‖x_i − y_j‖²``."""
     path = np.asarray(path)
-    return float(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())
+    return float(np.sum((x[path[:, 0]] - y[path[:, 1]]) ** 2))
 
 
 class AverageMotion:
@@ -144,7 +148,7 @@ class AverageMotion:
             path = result.path
             takes[name] = {
                 "frames": len(result.other),
-                "cost": path_cost(result.reference_coords, result.other_coords, path),
+                "cost": squared_path_cost(result.reference_coords, result.other_coords, path),
                 "duration_ratio": result.duration_ratio,
                 "time_map": result.time_map,
             }
@@ -277,8 +281,10 @@ def average_motion(
         reference: the start of the iteration (a Motion or a path, same joints; it fixes the average's frame
             count and frame time); default: the medoid take.
         method: a method object or name as for :func:`stylewarp.align`. The default, ``"dtw"`` (exact
-            ``Dtw()``), minimises the cost itself at every alignment step, which is what makes the iteration
-            descend; the README's measurement compares it with the velocity method.
+            ``Dtw()``), matches each frame by the optimal path in the same space the cost is measured in; on
+            the public normal takes it reaches a fixed point in 2-5 full updates with the lowest costs, where
+            ``Adaptive()`` and ``Velocity()`` (whose paths are not optimal for the eigenposture distances)
+            needed shorter steps and stopped higher (README, "The fundamental motion").
         iterations: most updates (``0``: only the start and its alignments).
         tol: the run stops once an update lowers the total cost by less than this share of it (``>= 0``).
         n_components, whiten: the basis fitted on the pooled takes (as for :func:`stylewarp.align`).
@@ -325,7 +331,7 @@ def average_motion(
     align = _aligner(method, basis, threads)
 
     def total(x: np.ndarray, alignments: list[Any]) -> float:
-        return float(sum(path_cost(x, y, a.path) for y, a in zip(ys, alignments)))
+        return float(sum(squared_path_cost(x, y, a.path) for y, a in zip(ys, alignments)))
 
     if start_motion is None:  # the medoid: every take aligned to every other once
         candidates = [align(m, ys[k], ys, motions) for k, m in enumerate(motions)]
