@@ -13,10 +13,10 @@ fitted on all the takes pooled (fixed for the whole run, so that costs of succes
 4. **Accept or stop**: the takes are aligned to the candidate and its total cost (below) is compared with the
    current one. When it is not lower, the candidates half and a quarter of the way (slerp per joint) are tried
    in turn (:data:`STEP_SIZES`). The first lower one becomes the average; if none is lower, the run stops and
-   returns the previous average (``stopped="converged"`` when the best candidate's cost is within ``tol`` of
+   returns the previous average (``stopped="converged"`` when the shortest step's cost is within ``tol`` of
    it, a fixed point, else ``"no improvement"``). It also stops once an accepted update lowers the cost by less
-   than ``tol`` (relative, ``"converged"``) and after ``iterations`` updates. The accepted costs therefore never rise, by construction and whatever the
-   method.
+   than ``tol`` (relative, ``"converged"``) and after ``iterations`` updates. The accepted costs therefore
+   never rise, by construction and whatever the method.
 
 **The cost** of an average ``A`` is DBA's objective (Petitjean et al., 2011): the sum over the takes of the
 squared distances of the frames their alignments match, in the basis,

@@ -193,7 +193,10 @@ def _build_parser() -> argparse.ArgumentParser:
         "--iterations", type=_non_negative_int, default=10, help="most updates of the average (default: %(default)s)"
     )
     average.add_argument(
-        "--tol", type=float, default=1e-3, help="stop when the cost falls by less than this share (default: %(default)s)"
+        "--tol",
+        type=float,
+        default=1e-3,
+        help="stop when the cost falls by less than this share (default: %(default)s)",
     )
     _add_method_options(average)
     average.set_defaults(method="dtw")  # exact DTW minimises the averaged cost (README, "The fundamental motion")

@@ -13,6 +13,8 @@ use crate::{linearize as core, StylewarpError};
 type FloatArray<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 /// `(features, means)` as returned to Python.
 type FeaturesAndMeans<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+/// `(means, spread)` of [`grouped_means`] as returned to Python.
+type MeansAndSpread<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<f64>>);
 
 /// `view` as a `D`-dimensional array, or an error naming the expected shape.
 fn with_ndim<'a, D: Dimension>(
@@ -84,7 +86,7 @@ fn grouped_means<'py>(
     q: FloatArray<'py>,
     matches: PyReadonlyArray2<'py, i64>,
     n_groups: usize,
-) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<MeansAndSpread<'py>> {
     let q = with_ndim::<Ix3>(q.as_array(), "q", "(n_rows, n_joints, 4)")?;
     let matches = matches.as_array();
     let (means, spread) = py
