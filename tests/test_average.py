@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
+from test_multilevel import brute_dtw  # classic DTW over the full matrix, plain loops
 
 import stylewarp
 from stylewarp import _core
@@ -23,25 +24,6 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 # ---------------------------------------------------------------------------------------------- references
-def brute_dtw(x: np.ndarray, y: np.ndarray) -> float:
-    """Classic DTW (steps (1,0), (0,1), (1,1), each adding the Euclidean distance), plain loops."""
-    d = np.sqrt(((x[:, None, :] - y[None, :, :]) ** 2).sum(-1))
-    n, m = d.shape
-    g = np.full((n, m), np.inf)
-    for i in range(n):
-        for j in range(m):
-            if i == 0 and j == 0:
-                g[i, j] = d[0, 0]
-                continue
-            best = min(
-                g[i - 1, j - 1] if i and j else np.inf,
-                g[i - 1, j] if i else np.inf,
-                g[i, j - 1] if j else np.inf,
-            )
-            g[i, j] = d[i, j] + best
-    return float(g[-1, -1])
-
-
 def brute_karcher(rotations: Rotation) -> Rotation:
     """The rotation minimising the sum of squared geodesic angles, by Nelder-Mead/BFGS from many starts."""
 
