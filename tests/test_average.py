@@ -215,6 +215,16 @@ def test_result_summary_json_and_plot(tmp_path):
     assert out.read_bytes().startswith(PNG)
 
 
+def test_takes_at_another_frame_rate_are_resampled_to_the_start():
+    first = stylewarp.read_bvh(LEFT[0])
+    second = stylewarp.read_bvh(LEFT[1])
+    fast = stylewarp.warp_motion(second, np.linspace(0, len(second) - 1, 2 * len(second) - 1), frame_time=1 / 60)
+    result = stylewarp.average_motion({"first": first, "fast": fast, "third": LEFT[2]})
+    assert result.motion.frame_time == pytest.approx(first.frame_time)
+    assert len(result.alignments["fast"].other) == len(second)  # back on 30 fps before aligning
+    assert any("resampled" in line for line in result.alignments["fast"].warnings)
+
+
 @pytest.mark.parametrize(
     "takes, match",
     [
@@ -291,3 +301,20 @@ def test_cli_checks_its_outputs_and_options_before_any_work(tmp_path, extra, fra
 def test_cli_needs_two_takes(tmp_path):
     proc = run("average", str(LEFT[0]), "--out", str(tmp_path / "mean.bvh"))
     assert proc.returncode == 2 and "at least 2 takes" in proc.stderr
+
+
+def test_cli_help_and_data_errors(tmp_path):
+    proc = run("average", "--help")
+    assert proc.returncode == 0 and "--reference" in proc.stdout and "(default: dtw)" in proc.stdout
+    first = stylewarp.read_bvh(LEFT[1])
+    names = first.joint_names
+    names[3] = "Renamed"
+    other = tmp_path / "other.bvh"
+    stylewarp.write_bvh(
+        stylewarp.Motion(names, first.parents, first.offsets, first.quaternions, first.positions, first.channels,
+                         first.end_sites, first.frame_time),
+        other,
+    )
+    proc = run("average", str(LEFT[0]), str(other), "--out", str(tmp_path / "mean.bvh"))
+    assert proc.returncode == 1 and proc.stderr.startswith("stylewarp: error: ") and "Renamed" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "mean.bvh").exists()

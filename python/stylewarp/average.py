@@ -277,7 +277,8 @@ def average_motion(
 
     Args:
         takes: at least 2 takes, ``{name: Motion or path}`` or a list of Motions or BVH paths (a path is named
-            by its file stem), all with the same joints.
+            by its file stem), all with the same joints. A take at another frame rate than the start's is
+            resampled to it first (slerp), which its alignment's ``warnings`` say.
         reference: the start of the iteration (a Motion or a path, same joints; it fixes the average's frame
             count and frame time); default: the medoid take.
         method: a method object or name as for :func:`stylewarp.align`. The default, ``"dtw"`` (exact
@@ -317,7 +318,8 @@ def average_motion(
     for name, take in named:
         check_same_skeleton(first, take, f"take {name!r}")
     names = [name for name, _ in named]
-    motions = [_on_reference_rate(first, take)[0] for _, take in named]
+    resampled = [_on_reference_rate(first, take) for _, take in named]
+    motions = [take for take, _ in resampled]
 
     pool = motions + ([start_motion] if start_motion is not None else [])
     basis = EigenpostureBasis.fit(
@@ -368,9 +370,10 @@ def average_motion(
             break
     # the spread of the rotations matched to the returned average's frames (its alignments are `current`)
     _, spread = _update(average, motions, [a.path for a in current])
-    alignments = {
-        name: MotionAlignment(average, take, a, basis, method, x, y)
-        for name, take, a, y in zip(names, motions, current, ys)
-    }
+    alignments = {}
+    for name, take, a, y, (_, note) in zip(names, motions, current, ys, resampled):
+        alignments[name] = MotionAlignment(average, take, a, basis, method, x, y)
+        if note:
+            alignments[name]._notes.append(note)
     return AverageMotion(iterates, alignments, spread, costs, steps, start, stopped, rejected, basis, method,
                          float(tol), int(iterations))

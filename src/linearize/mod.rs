@@ -7,6 +7,9 @@
 //! `3j..3j+3` holding the rotation vector (axis × full angle, as `Rotation.as_rotvec()`) of `μ_j⁻¹·q`, with `q`
 //! flipped so that `⟨μ_j, q⟩ ≥ 0`. Everything is independent of the signs of the input quaternions.
 //!
+//! The same Karcher mean serves [`grouped_means`]: the means of many groups of rotations at once (the
+//! averaging step of DTW barycenter averaging).
+//!
 //! ```
 //! use ndarray::Array3;
 //! use stylewarp::linearize::{delinearize, linearize};
