@@ -152,6 +152,35 @@ def test_each_full_update_is_the_karcher_mean_of_the_matched_rotations():
         np.testing.assert_allclose(update.positions[frame, 0], root, atol=1e-9)
 
 
+def test_backtracked_updates_lie_part_way_to_the_karcher_mean_and_lower_the_cost():
+    method = stylewarp.Velocity()  # its paths are not optimal for the cost: full updates get rejected
+    result = stylewarp.average_motion(LEFT, method=method)
+    assert min(result.steps) < 1.0, result.steps  # the backtracking ran
+    assert all(b < a for a, b in zip(result.costs, result.costs[1:]))
+    takes = [stylewarp.read_bvh(p) for p in LEFT]
+    ys = [result.basis.transform(t) for t in takes]
+
+    def paths(average: stylewarp.Motion) -> list[np.ndarray]:
+        return [stylewarp.align(average, t, method=method, basis=result.basis).path for t in takes]
+
+    for k, step in enumerate(result.steps, start=1):
+        x = result.basis.transform(result.iterates[k])
+        squared = sum(((x[p[:, 0]] - y[p[:, 1]]) ** 2).sum() for p, y in zip(paths(result.iterates[k]), ys))
+        assert result.costs[k] == pytest.approx(squared, rel=1e-9)
+        if step == 1.0:
+            continue
+        previous = result.iterates[k - 1]
+        matched_paths = paths(previous)
+        for frame in (0, 20, len(previous) - 1):
+            matched = [(t, j) for t, p in zip(takes, matched_paths) for i, j in p if i == frame]
+            for joint in (4, 13):
+                full = brute_karcher(Rotation.from_quat([t.quaternions[j, joint] for t, j in matched]))
+                start = Rotation.from_quat(previous.quaternions[frame, joint])
+                expected = start * Rotation.from_rotvec(step * (start.inv() * full).as_rotvec())
+                got = Rotation.from_quat(result.iterates[k].quaternions[frame, joint])
+                assert (expected.inv() * got).magnitude() < 1e-6
+
+
 def pose_error(motion: stylewarp.Motion, take: stylewarp.Motion, times: np.ndarray) -> np.ndarray:
     """Per frame of ``motion``, the least over ``t`` within one frame of ``times[i]`` of the largest joint angle
     (scipy) between frame ``i`` and the take slerped at ``t``: the pose error up to a one-frame timing jitter
