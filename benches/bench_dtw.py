@@ -1,26 +1,37 @@
 """Times full DTW with its path on two 4-D series of 7000 and 5950 frames, in one run, against peers.
 
-Compared: ``stylewarp.dtw`` (full matrix, path), ``tslearn.metrics.dtw_path`` (path),
-``dtaidistance.dtw_ndim.warping_paths`` (full cost matrix, path by ``best_path``) and
-``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each is timed as the best of ``--repeat`` runs
-(after one warm-up run for the numba-compiled tslearn). Memory: the peak of Python-heap allocations traced by
-``tracemalloc`` during one call (numpy buffers are traced; Rust's own allocations are not, so stylewarp's
-Rust-side peak is reported separately as the growth of the process's peak RSS, ``ru_maxrss``, across its
-first call, which runs before any peer).
+Compared: ``stylewarp.dtw`` (full matrix, path) on all cores (the wavefront), on one core
+(``RAYON_NUM_THREADS=1``) and on one core with the portable kernel (``STYLEWARP_SIMD=portable``), the last two in
+child processes started from this run; ``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths``
+(full cost matrix, path by ``best_path``) and ``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each
+is timed as the best of ``--repeat`` runs (after one warm-up run for the numba-compiled tslearn). Memory: the
+peak of Python-heap allocations traced by ``tracemalloc`` during one call (numpy buffers are traced; Rust's own
+allocations are not, so stylewarp's Rust-side peak is reported separately as the growth of the process's peak
+RSS, ``ru_maxrss``, across its first call, which runs before any peer).
 
-Run: ``python benches/bench_dtw.py [--n 7000] [--m 5950] [--repeat 3]``.
+Run: ``python benches/bench_dtw.py [--n 7000] [--m 5950] [--repeat 5] [--write-readme]``; ``--write-readme``
+replaces the README's table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import re
 import resource
+import subprocess
+import sys
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 from _timing import best_time
 
 import stylewarp
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+BEGIN, END = "<!-- bench_dtw:begin -->", "<!-- bench_dtw:end -->"
 
 
 def series(n: int, seed: int) -> np.ndarray:
@@ -44,55 +55,114 @@ def maxrss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def load_average() -> float:
+    return os.getloadavg()[0]
+
+
+def cpu_kernel() -> str:
+    """The strip kernel stylewarp picks on this CPU (the best of AVX-512, AVX2, portable)."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return "portable"
+    if all(re.search(rf"\b{f}\b", flags) for f in ("avx512f", "avx512vl", "avx512dq")):
+        return "AVX-512"
+    return "AVX2" if re.search(r"\bavx2\b", flags) else "portable"
+
+
+def time_in_child(args: argparse.Namespace, env: dict[str, str]) -> float:
+    """Best time of ``stylewarp.dtw`` in a child process with extra environment ``env``."""
+    command = [sys.executable, __file__, "--child", "--n", str(args.n), "--m", str(args.m),
+               "--repeat", str(args.repeat)]
+    out = subprocess.run(command, env={**os.environ, **env}, check=True, capture_output=True, text=True)
+    return float(json.loads(out.stdout.strip().splitlines()[-1])["time"])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=7000)
     parser.add_argument("--m", type=int, default=5950)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--write-readme", action="store_true", help="regenerate the README's DTW engine table")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     x, y = series(args.n, 1), series(args.m, 2)
     cells = args.n * args.m
+    if args.child:
+        stylewarp.dtw(x, y)
+        print(json.dumps({"time": best_time(lambda: stylewarp.dtw(x, y), repeats=args.repeat)}))
+        return
+    load_before = load_average()
 
     rss_before = maxrss_mb()
     ours = stylewarp.dtw(x, y)
     rss_growth = maxrss_mb() - rss_before
 
+    from dtaidistance import dtw as dtai_dtw
     from dtaidistance import dtw_ndim
     from tslearn.metrics import dtw_path
 
     def dtai_paths():
         _, paths = dtw_ndim.warping_paths(x, y, use_c=True)
-        from dtaidistance import dtw
-
-        return dtw.best_path(paths)
+        return dtai_dtw.best_path(paths)
 
     runs = {
-        "stylewarp.dtw (path)": lambda: stylewarp.dtw(x, y),
-        "stylewarp.dtw band=n/10 (path)": lambda: stylewarp.dtw(x, y, band=args.n // 10),
-        "stylewarp.dtw max_run=2 (path)": lambda: stylewarp.dtw(x, y, max_run=2),
-        "tslearn dtw_path (path)": lambda: dtw_path(x, y),
-        "dtaidistance warping_paths (path)": dtai_paths,
-        "dtaidistance distance (C, no path)": lambda: dtw_ndim.distance(x, y, use_c=True),
+        "ours": lambda: stylewarp.dtw(x, y),
+        "band": lambda: stylewarp.dtw(x, y, band=args.n // 10),
+        "max_run": lambda: stylewarp.dtw(x, y, max_run=2),
+        "tslearn": lambda: dtw_path(x, y),
+        "dtai_paths": dtai_paths,
+        "dtai_distance": lambda: dtw_ndim.distance(x, y, use_c=True),
     }
     dtw_path(x[:50], y[:50])  # numba compilation outside the timing
-    results = {}
+    results: dict[str, tuple[float, float]] = {}
     for name, fn in runs.items():
-        t = best_time(fn, repeats=1 if "warping_paths" in name else args.repeat)
+        t = best_time(fn, repeats=1 if name == "dtai_paths" else args.repeat)
         results[name] = (t, traced_peak(fn))
-        print(f"  timed {name}: {t:.3f} s", flush=True)
+        print(f"  timed {name}: {t:.4f} s", flush=True)
+    one_core = time_in_child(args, {"RAYON_NUM_THREADS": "1"})
+    portable = time_in_child(args, {"RAYON_NUM_THREADS": "1", "STYLEWARP_SIMD": "portable"})
+    print(f"  timed one core: {one_core:.4f} s, portable kernel on one core: {portable:.4f} s", flush=True)
+    load = max(load_before, load_average())
 
-    # Same objective check: tslearn and dtaidistance accumulate squared distances (sqrt at the end), so only
-    # the path lengths are comparable; stylewarp's cost is the sum of Euclidean distances.
-    print(f"full DTW with path, {args.n} x {args.m} x 4 ({cells / 1e6:.1f} M cells); best of {args.repeat}")
-    print(f"stylewarp cost {ours.cost:.3f}, path {len(ours.path)} cells; first call grew peak RSS by "
-          f"{rss_growth:.1f} MB (Rust buffers included)")
-    ref = results["stylewarp.dtw (path)"][0]
-    print(f"{'method':<38}{'time s':>9}{'ns/cell':>9}{'x ours':>9}{'traced MB':>11}")
-    for name, (t, peak) in results.items():
-        print(f"{name:<38}{t:>9.3f}{t / cells * 1e9:>9.2f}{t / ref:>9.2f}{peak:>11.1f}")
-    print(f"speed-up vs tslearn dtw_path: {results['tslearn dtw_path (path)'][0] / ref:.1f}x (target >= 8x)")
-    print(f"speed-up vs dtaidistance distance-only: "
-          f"{results['dtaidistance distance (C, no path)'][0] / ref:.2f}x (target >= 2.5x)")
+    t = {name: r[0] for name, r in results.items()}
+    ns = lambda s: s / cells * 1e9  # noqa: E731
+    ratio = t["tslearn"] / t["ours"]
+    kernel = cpu_kernel()
+    rows = [
+        f"DTW engine (`python benches/bench_dtw.py --write-readme`, {args.n}×{args.m}×4 = {cells / 1e6:.1f} M "
+        f"cells, best of {args.repeat}, {kernel} kernel, {os.cpu_count()} cores, load average {load:.1f}):",
+        "",
+        "| workload | stylewarp | peer, same run | ratio | target |",
+        "|---|---|---|---|---|",
+        f"| full DTW + path, wavefront on {os.cpu_count()} cores | {t['ours']:.4f} s ({ns(t['ours']):.2f} ns/cell) "
+        f"| tslearn `dtw_path` {t['tslearn']:.3f} s | {ratio:.1f}× | ≥ 15× (aim 20×){'' if ratio >= 15 else ' (missed)'} |",
+        f"| same, one core (`RAYON_NUM_THREADS=1`) | {one_core:.4f} s ({ns(one_core):.2f} ns/cell) "
+        f"| tslearn `dtw_path` | {t['tslearn'] / one_core:.1f}× | — |",
+        f"| same, one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
+        f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× the time | — |",
+        f"| full DTW + path | {t['ours']:.4f} s | dtaidistance C distance only, no path, {t['dtai_distance']:.3f} s "
+        f"| {t['dtai_distance'] / t['ours']:.1f}× | ≥ 2.5× |",
+        f"| same | {t['ours']:.4f} s | dtaidistance C `warping_paths` {t['dtai_paths']:.3f} s "
+        f"| {t['dtai_paths'] / t['ours']:.0f}× | — |",
+        f"| exact `max_run=2`, full matrix (serial) | {t['max_run']:.3f} s ({ns(t['max_run']):.1f} ns/cell) "
+        "| — | — | — |",
+        f"| banded DTW, radius n/10 | {t['band']:.4f} s | — | — | — |",
+        f"| peak memory, full DTW + path | +{rss_growth:.0f} MB RSS (one direction byte per cell) "
+        f"| tslearn {results['tslearn'][1]:.0f} MB, dtaidistance {results['dtai_paths'][1]:.0f} MB traced "
+        "| — | < 100 MB |",
+    ]
+    table = "\n".join(rows)
+    print(f"stylewarp cost {ours.cost:.3f}, path {len(ours.path)} cells")
+    print(table)
+    if args.write_readme:
+        text = README.read_text()
+        if BEGIN not in text or END not in text:
+            raise SystemExit(f"{README} has no {BEGIN} ... {END} block to replace")
+        head, rest = text.split(BEGIN, 1)
+        _, tail = rest.split(END, 1)
+        README.write_text(f"{head}{BEGIN}\n{table}\n{END}{tail}")
+        print(f"wrote the table into {README}")
 
 
 if __name__ == "__main__":

@@ -64,7 +64,8 @@ fn batch_results(
             name: "threads",
             reason: "must be at least 1 (or None for one thread per core)".to_string(),
         }),
-        Some(1) => Ok(pairs.iter().map(align).collect()),
+        // One thread: each programme runs serially too (no wavefront, see `crate::dtw`).
+        Some(1) => Ok(crate::dtw::serially(|| pairs.iter().map(align).collect())),
         None => Ok(pairs.par_iter().map(align).collect()),
         Some(k) => {
             let pool = rayon::ThreadPoolBuilder::new()

@@ -5,7 +5,7 @@
 
 use ndarray::ArrayView2;
 
-use super::lanes::{Simd, LANES};
+use super::lanes::Simd;
 use crate::control::{try_vec, try_with_capacity};
 use crate::Result;
 
@@ -67,26 +67,33 @@ impl SeriesPair {
     }
 
     /// The local distances of one step of a skewed strip: lane `g = LANES·v + r` of vector `v` gets
-    /// δ(x_(row g), y_(j − g)), where `xl[k][g]` holds feature `k` of lane `g`'s row.
+    /// δ(x_(row g), y_(j − g)), where `xl[k][g]` holds feature `k` of lane `g`'s row (`LANES · NV` = 8).
     /// Columns `j − g` may lie up to [`SKEW_PAD`] − 1 outside `0..m` (the value there is finite and
     /// meaningless). `D` is the number of features, or 0 for "read it at run time". The summation order is
     /// that of [`row_distances`], so both give the same bits.
+    ///
+    /// The bounds of the `y` reads are checked once per step (one comparison of `j`), not per feature.
     #[inline(always)]
     pub(crate) fn skewed<S: Simd, const NV: usize, const D: usize>(
         &self,
         xl: &[[f64; 8]],
         j: usize,
     ) -> [S::V; NV] {
+        debug_assert_eq!(S::LANES * NV, 8);
         let d = if D == 0 { self.d } else { D };
+        assert!(j < self.m + SKEW_PAD && d <= self.d && xl.len() >= d);
         // Column j − g sits at reversed position SKEW_PAD + m − 1 − (j − g).
         let q = SKEW_PAD + self.m - 1 - j;
+        let y = self.y_rev.as_ptr();
         let mut acc = [S::splat(0.0); NV];
         for (k, xk) in xl[..d].iter().enumerate() {
-            let start = k * self.rev_stride + q;
-            let ys = &self.y_rev[start..start + LANES * NV];
             for v in 0..NV {
-                let x = S::load(&xk[LANES * v..]);
-                let t = S::sub(S::load(&ys[LANES * v..]), x);
+                let x = S::load(&xk[S::LANES * v..]);
+                // SAFETY: feature k < d ≤ self.d has the row `k·rev_stride .. (k + 1)·rev_stride` of `y_rev`;
+                // the lanes read are `q + LANES·v ..` up to `q + 8 ≤ rev_stride` (as `j ≥ 0` and
+                // `rev_stride = m + 2·SKEW_PAD`), and `q ≥ 0` by the assertion on `j` above.
+                let ys = unsafe { S::load_ptr(y.add(k * self.rev_stride + q + S::LANES * v)) };
+                let t = S::sub(ys, x);
                 let t2 = S::mul(t, t);
                 acc[v] = if k == 0 { t2 } else { S::add(acc[v], t2) };
             }

@@ -6,6 +6,19 @@
 //! and writes one traceback code per window cell; finally it traces the path back from the codes (stored row
 //! after row, row `i` starting at `offsets[i]`). The recurrences are generic parameters, so each
 //! rule gets its own monomorphised copy of this loop and no kernel is written twice.
+//!
+//! # Wavefront
+//! Above [`PARALLEL_CELLS`] window cells, and when the rule has a wavefront form
+//! ([`Recurrence::link_width`]), the strips run in parallel on the rayon pool: each worker takes the next
+//! strip, and strip `s + 1` follows strip `s` a block of columns behind, reading the row above from a small
+//! ring of rows ([`Link`]) as strip `s` publishes it (an atomic progress counter per ring row). Every cell is
+//! computed by the same arithmetic from the same neighbours as in the serial loop, so costs, codes and paths
+//! are bit-identical to it. A call made on a rayon worker thread (e.g. one pair of `align_batch`, which is
+//! already parallel across pairs) or inside [`serially`] stays serial.
+
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
@@ -40,7 +53,9 @@ pub(crate) struct RowSpan {
 }
 
 /// A step rule's recurrence: rolling cost rows plus the per-cell traceback code.
-pub(crate) trait Recurrence {
+///
+/// `Send`, so that the workers of a wavefront can each own one.
+pub(crate) trait Recurrence: Send {
     /// Traceback information stored for every window cell (an unsigned integer; all-zero is its default).
     type Code: PackedCode;
     /// Which sub-state of a cell the traceback is in (`()` for rules with one state per cell).
@@ -72,6 +87,42 @@ pub(crate) trait Recurrence {
             offset += w;
         }
     }
+
+    /// Values per row that a wavefront carries from one strip to the next through its [`Link`]; 0 (the
+    /// default) means the rule has no wavefront form, and its strips always run one after the other.
+    fn link_width(&self) -> usize {
+        0
+    }
+
+    /// Another worker's recurrence for a wavefront: the same rule with rolling rows of its own (only called
+    /// when [`Recurrence::link_width`] is not 0).
+    fn fork(&self) -> Result<Self>
+    where
+        Self: Sized,
+    {
+        unreachable!("fork of a recurrence without a wavefront form")
+    }
+
+    /// [`Recurrence::strip`] inside a wavefront: the row above `spans[0]` is not the last row this
+    /// recurrence computed but the previous strip's, read from `link` ([`Link::fetch`]) as it becomes
+    /// final, and the strip's last row is published to it ([`Link::publish`], then [`Link::finish`]).
+    /// `Err(Interrupted)` when the wavefront is stopped (cancel flag or another worker's failure).
+    fn strip_linked(
+        &mut self,
+        _spans: &[RowSpan],
+        _pair: &SeriesPair,
+        _codes: &mut [Self::Code],
+        _link: &Link,
+    ) -> Result<()> {
+        unreachable!("strip_linked of a recurrence without a wavefront form")
+    }
+
+    /// Takes the last row of the programme from the link of the last strip ([`Link::read_published`]), so
+    /// that [`Recurrence::end_cost`] and the traceback work as after a serial run.
+    fn adopt_last_row(&mut self, _link: &Link) {
+        unreachable!("adopt_last_row of a recurrence without a wavefront form")
+    }
+
     /// The DP objective at the last computed cell `(n−1, m−1)`; `+inf` if no path reaches it.
     fn end_cost(&self) -> f64;
     /// The selector the traceback starts with at `(n−1, m−1)`.
@@ -101,6 +152,33 @@ pub(crate) fn run<R: Recurrence>(
     rec: &mut R,
     control: &RunControl,
 ) -> Result<Option<Solution>> {
+    run_scheduled(x, y, scale, window, rec, control, Schedule::Auto)
+}
+
+/// How [`run_scheduled`] orders the strips.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Schedule {
+    /// A wavefront where it pays ([`wavefront_workers`]), else serial: what [`run`] does.
+    Auto,
+    /// Strip after strip on the calling thread.
+    #[cfg(test)]
+    Serial,
+    /// A wavefront of `workers` workers whatever the size (the rule must have a wavefront form), strips
+    /// synchronising every `block` columns.
+    #[cfg(test)]
+    Wavefront { workers: usize, block: usize },
+}
+
+/// [`run`] with a given [`Schedule`] (the tests force both).
+pub(crate) fn run_scheduled<R: Recurrence>(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    scale: f64,
+    window: &Window,
+    rec: &mut R,
+    control: &RunControl,
+    schedule: Schedule,
+) -> Result<Option<Solution>> {
     let pair = SeriesPair::new(x, y, scale)?;
     let n = window.n_rows();
     let mut offsets = try_with_capacity(n + 1, "the traceback's row offsets")?;
@@ -111,8 +189,15 @@ pub(crate) fn run<R: Recurrence>(
     }
     let mut codes = code_buffer::<R::Code>(offsets[n])?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
+    let workers = match schedule {
+        Schedule::Auto => wavefront_workers(window, rec).map(|w| (w, WAVEFRONT_BLOCK)),
+        #[cfg(test)]
+        Schedule::Serial => None,
+        #[cfg(test)]
+        Schedule::Wavefront { workers, block } => Some((workers, block)),
+    };
     fill_rows(
-        &pair, window, &offsets, &mut codes, &mut delta, rec, control,
+        &pair, window, &offsets, &mut codes, &mut delta, rec, control, workers,
     )?;
     let cost = rec.end_cost();
     if !cost.is_finite() {
@@ -127,10 +212,12 @@ pub(crate) fn run<R: Recurrence>(
     }))
 }
 
-/// Computes every row of the programme, writing the traceback codes.
+/// Computes every row of the programme, writing the traceback codes: as a wavefront of `workers = (number,
+/// block)` workers, or strip after strip.
 ///
-/// The loop is compiled twice: for the baseline target and, selected at run time, with AVX2 enabled (wider
-/// vectors for the distance and entry passes).
+/// The serial loop is compiled twice: for the baseline target and, selected at run time, with AVX2 enabled
+/// (wider vectors for the distance and entry passes of row-wise recurrences).
+#[allow(clippy::too_many_arguments)]
 fn fill_rows<R: Recurrence>(
     pair: &SeriesPair,
     window: &Window,
@@ -139,7 +226,11 @@ fn fill_rows<R: Recurrence>(
     delta: &mut [f64],
     rec: &mut R,
     control: &RunControl,
+    workers: Option<(usize, usize)>,
 ) -> Result<()> {
+    if let Some((workers, block)) = workers {
+        return wavefront(pair, window, offsets, codes, rec, control, workers, block);
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -181,16 +272,7 @@ fn fill_rows_generic<R: Recurrence>(
             return Err(StylewarpError::Interrupted);
         }
         let last = (first + R::STRIP).min(n) - 1;
-        spans.clear();
-        spans.extend((first..=last).map(|i| {
-            let (lo, hi) = window.row(i);
-            RowSpan {
-                i,
-                lo,
-                hi,
-                prev: (i > 0).then(|| window.row(i - 1)),
-            }
-        }));
+        spans_of(window, first, last, &mut spans);
         rec.strip(
             &spans,
             pair,
@@ -198,6 +280,278 @@ fn fill_rows_generic<R: Recurrence>(
             &mut codes[offsets[first]..offsets[last + 1]],
         );
     }
+    Ok(())
+}
+
+/// The spans of rows `first ..= last`.
+fn spans_of(window: &Window, first: usize, last: usize, spans: &mut Vec<RowSpan>) {
+    spans.clear();
+    spans.extend((first..=last).map(|i| {
+        let (lo, hi) = window.row(i);
+        RowSpan {
+            i,
+            lo,
+            hi,
+            prev: (i > 0).then(|| window.row(i - 1)),
+        }
+    }));
+}
+
+/// Window cells from which a programme runs as a wavefront (when the rule has one and the pool has more
+/// than one thread): below it the fork of the workers' rolling rows and the start of the rayon jobs cost
+/// more than the second core brings.
+pub(crate) const PARALLEL_CELLS: usize = 1 << 18;
+
+/// Columns a wavefront's strip computes between two synchronisations with its neighbours ([`Link::block`]):
+/// small enough for the next strip to start early, large enough that the atomic handshakes cost nothing.
+const WAVEFRONT_BLOCK: usize = 256;
+
+thread_local! {
+    /// Set inside [`serially`].
+    static SERIAL: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `f` with every programme it solves on this thread computed serially, without a wavefront (e.g.
+/// `align_batch(threads=1)`, whose contract is one thread).
+pub(crate) fn serially<T>(f: impl FnOnce() -> T) -> T {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SERIAL.set(self.0);
+        }
+    }
+    let _restore = Restore(SERIAL.replace(true));
+    f()
+}
+
+/// The number of wavefront workers for `rec` over `window`, or `None` to run serially: serial below
+/// [`PARALLEL_CELLS`] cells or four strips of rows, for rules without a wavefront form, in a one-thread
+/// pool, on a rayon worker thread (the caller is parallel already) and inside [`serially`].
+fn wavefront_workers<R: Recurrence>(window: &Window, rec: &R) -> Option<usize> {
+    let threads = rayon::current_num_threads();
+    let width = rec.link_width();
+    let worth = window.n_cells() >= PARALLEL_CELLS && window.n_rows() >= 4 * R::STRIP;
+    let possible = width > 0 && width < Link::COMPLETE as usize && threads > 1;
+    let nested = rayon::current_thread_index().is_some() || SERIAL.get();
+    (worth && possible && !nested).then_some(threads)
+}
+
+/// An atomic progress counter alone on its cache line.
+#[repr(align(128))]
+struct Progress(AtomicU64);
+
+/// The rows a wavefront's strips hand on: row `s % K` holds strip `s`'s last row (bit patterns of f64).
+///
+/// With `K` = workers + 1 a row is never rewritten while its reader may still read it: strips finish in
+/// order ([`Link::finish`] waits for the strip above), so when a worker starts strip `s` at most `K − 1`
+/// strips are unfinished and strips `s − K` (the row's last writer) and `s − K + 1` (its reader) are done.
+struct Ring {
+    rows: Vec<Vec<AtomicU64>>,
+    /// Per ring row: `(s + 1) << 32 | done` once strip `s` has published its positions `< done`.
+    progress: Vec<Progress>,
+    /// Set when a worker stops (cancel flag, error or panic): waiting workers give up.
+    stop: AtomicBool,
+    /// Columns between synchronisations.
+    block: usize,
+}
+
+impl Ring {
+    /// `k` rows of `width` values, allocated fallibly.
+    fn new(k: usize, width: usize, block: usize) -> Result<Ring> {
+        let mut rows = try_with_capacity(k, "the wavefront's ring of rows")?;
+        for _ in 0..k {
+            let mut row = try_with_capacity(width, "a row of the wavefront's ring")?;
+            row.extend((0..width).map(|_| AtomicU64::new(f64::INFINITY.to_bits())));
+            rows.push(row);
+        }
+        Ok(Ring {
+            rows,
+            progress: (0..k).map(|_| Progress(AtomicU64::new(0))).collect(),
+            stop: AtomicBool::new(false),
+            block: block.max(1),
+        })
+    }
+}
+
+/// One strip's view of a wavefront's ring: reads the previous strip's last row, publishes its own.
+pub(crate) struct Link<'a> {
+    ring: &'a Ring,
+    /// This strip's index.
+    strip: usize,
+    control: &'a RunControl<'a>,
+}
+
+impl Link<'_> {
+    /// The `done` of a finished strip (every position final).
+    const COMPLETE: u64 = u32::MAX as u64;
+
+    /// The progress stamp of strip `strip` with its positions `< done` published.
+    fn stamp(strip: usize, done: u64) -> u64 {
+        ((strip as u64 + 1) << 32) | done
+    }
+
+    fn slot(&self, strip: usize) -> (&[AtomicU64], &AtomicU64) {
+        let k = self.ring.rows.len();
+        (&self.ring.rows[strip % k], &self.ring.progress[strip % k].0)
+    }
+
+    /// Steps (columns) a strip computes between two calls of [`Link::fetch`] and [`Link::publish`].
+    pub(crate) fn block(&self) -> usize {
+        self.ring.block
+    }
+
+    /// Waits until the previous strip has published its positions `< done`; `Err(Interrupted)` if the
+    /// wavefront stops or the cancel flag is set meanwhile. Spins briefly, then yields the core.
+    fn wait(&self, done: u64) -> Result<()> {
+        let (_, progress) = self.slot(self.strip - 1);
+        let target = Self::stamp(self.strip - 1, done);
+        let mut spins = 0u32;
+        while progress.load(Ordering::Acquire) < target {
+            if self.ring.stop.load(Ordering::Relaxed) || self.control.cancelled() {
+                self.ring.stop.store(true, Ordering::Relaxed);
+                return Err(StylewarpError::Interrupted);
+            }
+            if spins < 64 {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        Ok(())
+    }
+
+    /// Copies the previous strip's last row at positions `from..to` into `out[from..to]`, waiting until
+    /// they are published. Not for the first strip (it has no row above).
+    pub(crate) fn fetch(&self, from: usize, to: usize, out: &mut [f64]) -> Result<()> {
+        self.wait(to as u64)?;
+        let (row, _) = self.slot(self.strip - 1);
+        for (o, v) in out[from..to].iter_mut().zip(&row[from..to]) {
+            *o = f64::from_bits(v.load(Ordering::Relaxed));
+        }
+        Ok(())
+    }
+
+    /// Publishes this strip's last row at positions `from..to` from `row[from..to]`, declaring every
+    /// position `< to` that the next strip will read final.
+    pub(crate) fn publish(&self, from: usize, to: usize, row: &[f64]) {
+        let (slot, progress) = self.slot(self.strip);
+        for (s, v) in slot[from..to].iter().zip(&row[from..to]) {
+            s.store(v.to_bits(), Ordering::Relaxed);
+        }
+        progress.store(Self::stamp(self.strip, to as u64), Ordering::Release);
+    }
+
+    /// Declares the strip finished, after the previous one (strips finish in order, see [`Ring`]).
+    pub(crate) fn finish(&self) -> Result<()> {
+        if self.strip > 0 {
+            self.wait(Self::COMPLETE)?;
+        }
+        let (_, progress) = self.slot(self.strip);
+        progress.store(Self::stamp(self.strip, Self::COMPLETE), Ordering::Release);
+        Ok(())
+    }
+
+    /// The row this link's strip published (its unpublished positions hold older rows' values), into
+    /// `out` (after the wavefront has ended).
+    pub(crate) fn read_published(&self, out: &mut [f64]) {
+        let (row, _) = self.slot(self.strip);
+        for (o, v) in out.iter_mut().zip(row) {
+            *o = f64::from_bits(v.load(Ordering::Relaxed));
+        }
+    }
+}
+
+/// [`fill_rows`] as a wavefront of `workers` workers on the current rayon pool: `rec` and `workers − 1`
+/// forks of it take strips in order; each strip writes its own range of `codes` and synchronises every
+/// `block` columns. The cancel flag is read before every strip and while a worker waits for the strip above.
+#[allow(clippy::too_many_arguments)]
+fn wavefront<R: Recurrence>(
+    pair: &SeriesPair,
+    window: &Window,
+    offsets: &[usize],
+    codes: &mut [R::Code],
+    rec: &mut R,
+    control: &RunControl,
+    workers: usize,
+    block: usize,
+) -> Result<()> {
+    let n = window.n_rows();
+    let strips = n.div_ceil(R::STRIP);
+    let ring = Ring::new(workers + 1, rec.link_width(), block)?;
+    let mut forks = try_with_capacity(workers - 1, "the wavefront's workers")?;
+    for _ in 1..workers {
+        forks.push(rec.fork()?);
+    }
+    let mut chunks = try_with_capacity(strips, "the wavefront's strips")?;
+    let mut rest = codes;
+    for s in 0..strips {
+        let (first, end) = (s * R::STRIP, ((s + 1) * R::STRIP).min(n));
+        let (chunk, tail) = rest.split_at_mut(offsets[end] - offsets[first]);
+        chunks.push(Mutex::new(chunk));
+        rest = tail;
+    }
+    let next = AtomicUsize::new(0);
+    let failure = Mutex::new(None);
+    let work = |rec: &mut R| {
+        // Stops the other workers if this one panics (the panic then propagates out of the scope).
+        struct StopOnPanic<'a>(&'a AtomicBool);
+        impl Drop for StopOnPanic<'_> {
+            fn drop(&mut self) {
+                if std::thread::panicking() {
+                    self.0.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+        let _guard = StopOnPanic(&ring.stop);
+        let mut spans = Vec::with_capacity(R::STRIP);
+        loop {
+            let s = next.fetch_add(1, Ordering::Relaxed);
+            if s >= strips {
+                return;
+            }
+            let outcome = if control.cancelled() || ring.stop.load(Ordering::Relaxed) {
+                Err(StylewarpError::Interrupted)
+            } else {
+                spans_of(
+                    window,
+                    s * R::STRIP,
+                    ((s + 1) * R::STRIP).min(n) - 1,
+                    &mut spans,
+                );
+                let mut chunk = chunks[s].lock().unwrap_or_else(PoisonError::into_inner);
+                let link = Link {
+                    ring: &ring,
+                    strip: s,
+                    control,
+                };
+                rec.strip_linked(&spans, pair, &mut chunk, &link)
+            };
+            if let Err(error) = outcome {
+                ring.stop.store(true, Ordering::Relaxed);
+                failure
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .get_or_insert(error);
+                return;
+            }
+        }
+    };
+    rayon::scope(|scope| {
+        for fork in forks.iter_mut() {
+            let work = &work;
+            scope.spawn(move |_| work(fork));
+        }
+        work(rec);
+    });
+    if let Some(error) = failure.into_inner().unwrap_or_else(PoisonError::into_inner) {
+        return Err(error);
+    }
+    rec.adopt_last_row(&Link {
+        ring: &ring,
+        strip: strips - 1,
+        control,
+    });
     Ok(())
 }
 

@@ -49,7 +49,7 @@ use crate::Result;
 /// # Safety
 /// All-zero bytes must be a valid value of the type, equal to its `Default` (the traceback buffer is
 /// allocated zeroed, see `kernel::code_buffer`).
-pub(crate) unsafe trait PackedCode: Copy + Default {
+pub(crate) unsafe trait PackedCode: Copy + Default + Send + Sync {
     /// Number of bits available.
     const BITS: u32;
     /// Packs a value that fits in `BITS` bits, given as an exactly representable integer in f64.

@@ -48,6 +48,7 @@ pub use rule::{RunLimits, SlopeMode, StepRule};
 use crate::control::{sat_mul, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
+pub(crate) use kernel::serially;
 use kernel::{run, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};

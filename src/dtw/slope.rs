@@ -10,10 +10,10 @@
 //! and one byte of direction per window cell.
 
 use super::distance::SeriesPair;
-use super::kernel::{Recurrence, RowSpan, Step};
+use super::kernel::{Link, Recurrence, RowSpan, Step};
 #[cfg(target_arch = "x86_64")]
-use super::lanes::Avx2;
-use super::lanes::{Portable, Simd, LANES};
+use super::lanes::{Avx2, Avx512};
+use super::lanes::{Backend, Portable, Simd};
 use crate::control::try_vec;
 use crate::Result;
 
@@ -21,21 +21,34 @@ use crate::Result;
 const VERTICAL: u8 = 1;
 const HORIZONTAL: u8 = 2;
 
-/// Vectors of [`LANES`] rows per strip.
-const VECTORS: usize = 2;
-/// Rows computed together by one skewed strip of [`SlopeRows`].
-const STRIP_ROWS: usize = LANES * VECTORS;
+/// Rows computed together by one skewed strip of [`SlopeRows`]: two vectors of four lanes (portable, AVX2)
+/// or one of eight (AVX-512).
+const STRIP_ROWS: usize = 8;
 /// Offset of column 0 in the rolling cost rows: a strip reads and writes up to `STRIP_ROWS` columns past
 /// either end of its range (column −1 is the virtual start cell).
 const OFF: usize = STRIP_ROWS;
 
 /// The cost terms of a one-state rule, lane-wise.
-pub(crate) trait Weighting: Copy {
+pub(crate) trait Weighting: Copy + Send + Sync {
     /// The entry term from the diagonal and vertical predecessors, and whether the diagonal won (ties go
     /// to the diagonal).
     fn entry<S: Simd>(self, diag: S::V, up: S::V, delta: S::V) -> (S::V, S::M);
     /// The term of a horizontal step from the left neighbour.
     fn left<S: Simd>(self, left: S::V, delta: S::V) -> S::V;
+    /// The cell's cost, `min(left term, entry term)` (the left term only where it is strictly smaller), given
+    /// the neighbours and both terms; a rule may compute the same value along a shorter dependency chain.
+    #[inline(always)]
+    fn value<S: Simd>(
+        self,
+        _diag: S::V,
+        _up: S::V,
+        _left: S::V,
+        _delta: S::V,
+        entry: S::V,
+        left_term: S::V,
+    ) -> S::V {
+        S::min(left_term, entry)
+    }
 }
 
 /// Classic DTW: `δ + min(γ↘, γ↓, γ→)`.
@@ -51,6 +64,21 @@ impl Weighting for Symmetric {
     #[inline(always)]
     fn left<S: Simd>(self, left: S::V, delta: S::V) -> S::V {
         S::add(left, delta)
+    }
+    /// `δ + min(γ→, γ↘, γ↓)`: rounding is monotone, so `min(γ→ + δ, δ + min(γ↘, γ↓))` equals it bit for bit,
+    /// and the minimum over the neighbours known a step earlier (γ→, γ↘) leaves one minimum and one addition
+    /// on the chain from the upper neighbour.
+    #[inline(always)]
+    fn value<S: Simd>(
+        self,
+        diag: S::V,
+        up: S::V,
+        left: S::V,
+        delta: S::V,
+        _: S::V,
+        _: S::V,
+    ) -> S::V {
+        S::add(S::min(S::min(left, diag), up), delta)
     }
 }
 
@@ -95,8 +123,8 @@ impl Weighting for AccumulatedSlope {
 
 /// Where a skewed strip's local distances come from: `at(j)` gives one step's, lane 0 at column `j` and
 /// lane `g` at column `j − g`.
-trait StepDistances<S: Simd> {
-    fn at(&self, j: usize) -> [S::V; VECTORS];
+trait StepDistances<S: Simd, const NV: usize> {
+    fn at(&self, j: usize) -> [S::V; NV];
 }
 
 /// Computed from the series, `D` features (0: read at run time); `xl[k][g]` holds feature `k` of lane
@@ -106,10 +134,10 @@ struct FromPair<'a, const D: usize> {
     xl: &'a [[f64; STRIP_ROWS]],
 }
 
-impl<S: Simd, const D: usize> StepDistances<S> for FromPair<'_, D> {
+impl<S: Simd, const NV: usize, const D: usize> StepDistances<S, NV> for FromPair<'_, D> {
     #[inline(always)]
-    fn at(&self, j: usize) -> [S::V; VECTORS] {
-        self.pair.skewed::<S, VECTORS, D>(self.xl, j)
+    fn at(&self, j: usize) -> [S::V; NV] {
+        self.pair.skewed::<S, NV, D>(self.xl, j)
     }
 }
 
@@ -119,20 +147,20 @@ struct GivenRow<'a> {
     lo: usize,
 }
 
-impl<S: Simd> StepDistances<S> for GivenRow<'_> {
+impl<S: Simd, const NV: usize> StepDistances<S, NV> for GivenRow<'_> {
     #[inline(always)]
-    fn at(&self, j: usize) -> [S::V; VECTORS] {
+    fn at(&self, j: usize) -> [S::V; NV] {
         let last = STRIP_ROWS - 1;
         let value = j
             .checked_sub(last + self.lo)
             .and_then(|t| self.delta.get(t));
-        let mut lanes = [S::splat(0.0); VECTORS];
-        lanes[VECTORS - 1] = S::from_array([0.0, 0.0, 0.0, value.copied().unwrap_or(0.0)]);
-        lanes
+        let mut lanes = [0.0; STRIP_ROWS];
+        lanes[last] = value.copied().unwrap_or(0.0);
+        std::array::from_fn(|v| S::load(&lanes[S::LANES * v..]))
     }
 }
 
-/// One skewed strip of `LANES · NV` rows being swept.
+/// One skewed strip of `LANES · NV` (= [`STRIP_ROWS`]) rows being swept.
 ///
 /// Lane `g` (vector `g / LANES`, lane `g % LANES`) holds row `g` of the strip, lagging `g` columns behind
 /// lane 0: at step `t` lane 0 computes column `base + t` and lane `g` column `base + t − g`. A cell's upper
@@ -141,7 +169,7 @@ impl<S: Simd> StepDistances<S> for GivenRow<'_> {
 /// step computes `LANES · NV` cells with vector operations and the rows' dependency chains overlap. The
 /// strip's first `phantom` lanes carry no row (a strip at the bottom with fewer rows): they pass the
 /// previous row through unchanged, so the real rows always end in the last lane.
-struct SkewedStrip<'a, W: Weighting, S: Simd, const NV: usize> {
+struct SkewedStrip<W: Weighting, S: Simd, const NV: usize> {
     weighting: W,
     /// Column of lane 0 at step 0.
     base: usize,
@@ -152,32 +180,41 @@ struct SkewedStrip<'a, W: Weighting, S: Simd, const NV: usize> {
     lag: [S::V; NV],
     /// Per lane: whether it carries no row.
     phantom: [S::M; NV],
-    /// Rolling cost rows, column `j` at index `j + OFF`.
-    prev: &'a [f64],
-    cur: &'a mut [f64],
-    /// Codes step-major: step `t` holds lane `g`'s code in byte `g` of `codes[t]`.
-    codes: &'a mut [u64],
     /// Per vector: the values of the last step (left neighbours) and the upper neighbours of the last step
     /// (diagonal neighbours).
     value: [S::V; NV],
     upper: [S::V; NV],
 }
 
-impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
-    /// Runs steps `from..to`, taking the step's local distances from `delta`; with `MASK`, cells outside
-    /// their row's range become +inf and phantom lanes pass the row above through (only needed near the
-    /// strip's ends and in strips with phantom lanes).
+impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
+    /// Runs steps `from..to`, reading the row above from `prev` and writing the strip's last row to `cur`
+    /// (rolling rows, column `j` at index `j + OFF`) and step `t`'s codes to `codes[t]` (lane `g`'s code in
+    /// byte `g`), taking the step's local distances from `delta`; with `MASK`, cells outside their row's
+    /// range become +inf and phantom lanes pass the row above through (only needed near the strip's ends
+    /// and in strips with phantom lanes). The slices are cut to the steps once, so the loop has no bounds
+    /// checks of its own.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // `v` indexes several parallel per-vector arrays
-    fn steps<const MASK: bool>(&mut self, from: usize, to: usize, delta: &impl StepDistances<S>) {
+    fn steps<const MASK: bool>(
+        &mut self,
+        (from, to): (usize, usize),
+        prev: &[f64],
+        cur: &mut [f64],
+        codes: &mut [u64],
+        delta: &impl StepDistances<S, NV>,
+    ) {
+        if from >= to {
+            return;
+        }
         let weighting = self.weighting;
-        let lanes = LANES * NV;
-        let (prev, cur) = (self.prev, &mut *self.cur);
-        for (t, slot) in (from..to).zip(self.codes[from..to].iter_mut()) {
-            let j = self.base + t;
+        let (j0, j1) = (self.base + from, self.base + to);
+        let above = &prev[j0 + OFF..j1 + OFF];
+        let out = &mut cur[j0 + OFF + 1 - STRIP_ROWS..j1 + OFF + 1 - STRIP_ROWS];
+        let codes = &mut codes[from..to];
+        for (((j, &above), out), slot) in (j0..j1).zip(above).zip(out).zip(codes) {
             let d = delta.at(j);
             let mut upper = [S::splat(0.0); NV];
-            upper[0] = S::shift_in(self.value[0], prev[j + OFF]);
+            upper[0] = S::shift_in(self.value[0], above);
             for v in 1..NV {
                 upper[v] = S::shift_in(self.value[v], S::last(self.value[v - 1]));
             }
@@ -187,19 +224,20 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
                 let (entry, diag_wins) = weighting.entry::<S>(self.upper[v], upper[v], d[v]);
                 let left = weighting.left::<S>(self.value[v], d[v]);
                 let horizontal = S::lt(left, entry);
-                let mut value = S::select(horizontal, left, entry);
+                let mut value =
+                    weighting.value::<S>(self.upper[v], upper[v], self.value[v], d[v], entry, left);
                 if MASK {
                     let col = S::sub(column, self.lag[v]);
                     let outside = S::or(S::lt(col, self.lo[v]), S::lt(self.hi[v], col));
                     value = S::select(outside, S::splat(f64::INFINITY), value);
                     value = S::select(self.phantom[v], upper[v], value);
                 }
-                word |= u64::from(S::codes(diag_wins, horizontal)) << (8 * LANES * v);
+                word |= S::codes(diag_wins, horizontal) << (8 * S::LANES * v);
                 self.value[v] = value;
             }
             *slot = word;
             self.upper = upper;
-            cur[j + OFF + 1 - lanes] = S::last(self.value[NV - 1]);
+            *out = S::last(self.value[NV - 1]);
         }
     }
 }
@@ -208,6 +246,8 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<'_, W, S, NV> {
 /// column −1.
 pub(crate) struct SlopeRows<W: Weighting> {
     weighting: W,
+    /// The vector backend (one the CPU has, see [`Backend`]).
+    backend: Backend,
     prev: Vec<f64>,
     cur: Vec<f64>,
     /// Codes of one strip, one word per step (see [`SkewedStrip`]).
@@ -238,25 +278,47 @@ impl<W: Weighting> SlopeRows<W> {
 
     /// Computes the rows `spans` (at most [`STRIP_ROWS`]) as one [`SkewedStrip`], their local distances
     /// from `delta(j)` (see [`SkewedStrip::steps`]).
+    ///
+    /// With a `link` (a wavefront, see [`Link`]) the row above is not the one this recurrence computed last
+    /// but the previous strip's, taken from the link block by block as its columns become final (only
+    /// its range `lo − 1 ..= hi` is needed, the rest is masked as in the serial case), and the strip's last
+    /// row is published block by block; the arithmetic is the same, so are the results.
     #[inline(always)]
-    fn skewed<S: Simd>(
+    fn skewed<S: Simd, const NV: usize>(
         &mut self,
         spans: &[RowSpan],
         codes: &mut [u8],
-        delta: &impl StepDistances<S>,
-    ) {
+        delta: &impl StepDistances<S, NV>,
+        link: Option<&Link>,
+    ) -> Result<()> {
         let inf = f64::INFINITY;
         let rows = spans.len();
         let phantom = STRIP_ROWS - rows;
         let (base, top) = (spans[0].lo, spans[rows - 1].hi);
-        self.prepare_prev(base, top, spans[0].prev);
         let stride = top - base + 1;
+        let steps = stride + STRIP_ROWS - 1;
+        // The wavefront's reads of the row above: positions `fetched..` are still to come, up to `end`.
+        let above = link.zip(spans[0].prev);
+        let mut fetched = base + OFF - 1;
+        let mut fetch = |prev: &mut [f64], t1: usize| -> Result<()> {
+            if let Some((link, (_, phi))) = above {
+                let to = (base + t1 + OFF).min(phi + 1 + OFF);
+                if to > fetched {
+                    link.fetch(fetched, to, prev)?;
+                    fetched = to;
+                }
+            }
+            Ok(())
+        };
+        let block = link.map_or(steps, Link::block);
+        fetch(&mut self.prev, block.min(steps))?;
+        self.prepare_prev(base, top, spans[0].prev);
         // Lane g carries span g − phantom.
         let span_of = |g: usize| spans[g.saturating_sub(phantom)];
-        let lane = |f: &dyn Fn(usize) -> f64| -> [S::V; VECTORS] {
-            std::array::from_fn(|v| S::from_array(std::array::from_fn(|r| f(LANES * v + r))))
+        let lane = |f: &dyn Fn(usize) -> f64| -> [S::V; NV] {
+            let values: [f64; STRIP_ROWS] = std::array::from_fn(f);
+            std::array::from_fn(|v| S::load(&values[S::LANES * v..]))
         };
-        let steps = stride + STRIP_ROWS - 1;
         // Steps at which every lane carries a row and is inside it need no masking.
         let (mut inner_lo, mut inner_hi) = (0, steps);
         for g in 0..STRIP_ROWS {
@@ -268,31 +330,47 @@ impl<W: Weighting> SlopeRows<W> {
             inner_lo = steps;
         }
         let inner_hi = inner_hi.max(inner_lo);
-        {
-            let above = self.prev[base + OFF - 1];
-            let first =
-                |v: usize, x: f64| S::from_array([if v == 0 { x } else { inf }, inf, inf, inf]);
-            let upper = std::array::from_fn(|v| first(v, above));
-            // A phantom lane 0 passes column base − 1 of the row above at step −1.
-            let value = std::array::from_fn(|v| first(v, if phantom > 0 { above } else { inf }));
-            let mut strip = SkewedStrip {
-                weighting: self.weighting,
-                base,
-                lo: lane(&|g| span_of(g).lo as f64),
-                hi: lane(&|g| span_of(g).hi as f64),
-                lag: lane(&|g| g as f64),
-                phantom: std::array::from_fn(|v| {
-                    S::mask(std::array::from_fn(|r| LANES * v + r < phantom))
-                }),
-                prev: &self.prev,
-                cur: &mut self.cur,
-                codes: &mut self.scratch[..steps],
-                value,
-                upper,
-            };
-            strip.steps::<true>(0, inner_lo, delta);
-            strip.steps::<false>(inner_lo, inner_hi, delta);
-            strip.steps::<true>(inner_hi, steps, delta);
+        let first = self.prev[base + OFF - 1];
+        // A phantom lane 0 passes column base − 1 of the row above at step −1.
+        let first_value = if phantom > 0 { first } else { inf };
+        let mut strip = SkewedStrip::<W, S, NV> {
+            weighting: self.weighting,
+            base,
+            lo: lane(&|g| span_of(g).lo as f64),
+            hi: lane(&|g| span_of(g).hi as f64),
+            lag: lane(&|g| g as f64),
+            phantom: std::array::from_fn(|v| S::mask(((1u32 << phantom) - 1) >> (S::LANES * v))),
+            value: lane(&|g| if g == 0 { first_value } else { inf }),
+            upper: lane(&|g| if g == 0 { first } else { inf }),
+        };
+        let scratch = &mut self.scratch[..steps];
+        let mut published = base + OFF - 1;
+        let mut t0 = 0;
+        while t0 < steps {
+            let t1 = (t0 + block).min(steps);
+            fetch(&mut self.prev, t1)?;
+            let (prev, cur) = (&self.prev[..], &mut self.cur[..]);
+            strip.steps::<true>((t0, t1.min(inner_lo)), prev, cur, scratch, delta);
+            strip.steps::<false>(
+                (t0.max(inner_lo), t1.min(inner_hi)),
+                prev,
+                cur,
+                scratch,
+                delta,
+            );
+            strip.steps::<true>((t0.max(inner_hi), t1), prev, cur, scratch, delta);
+            if let Some(link) = link {
+                // Column base + t − 7 of the last row is written at step t.
+                let done = base + t1 + OFF + 1 - STRIP_ROWS;
+                if done > published {
+                    link.publish(published, done, cur);
+                    published = done;
+                }
+            }
+            t0 = t1;
+        }
+        if let Some(link) = link {
+            link.finish()?;
         }
         // Transpose out: row g's column j was computed at step j − base + g, in byte g.
         let mut offset = 0;
@@ -301,7 +379,7 @@ impl<W: Weighting> SlopeRows<W> {
             let w = span.hi - span.lo + 1;
             let start = span.lo - base + g;
             let row = &mut codes[offset..offset + w];
-            for (code, &word) in row.iter_mut().zip(&self.scratch[start..start + w]) {
+            for (code, &word) in row.iter_mut().zip(&scratch[start..start + w]) {
                 *code = (word >> (8 * g)) as u8;
             }
             offset += w;
@@ -310,16 +388,18 @@ impl<W: Weighting> SlopeRows<W> {
             self.prev[OFF - 1] = inf;
         }
         std::mem::swap(&mut self.prev, &mut self.cur);
+        Ok(())
     }
 
     /// A strip whose local distances come from `pair`, `D` features (0: read at run time).
     #[inline(always)]
-    fn strip_from<S: Simd, const D: usize>(
+    fn strip_from<S: Simd, const NV: usize, const D: usize>(
         &mut self,
         spans: &[RowSpan],
         pair: &SeriesPair,
         codes: &mut [u8],
-    ) {
+        link: Option<&Link>,
+    ) -> Result<()> {
         let phantom = STRIP_ROWS - spans.len();
         let mut xl = std::mem::take(&mut self.xl);
         xl.clear();
@@ -328,23 +408,30 @@ impl<W: Weighting> SlopeRows<W> {
                 std::array::from_fn(|g| pair.x_row(spans[g.saturating_sub(phantom)].i)[k])
             }),
         );
-        self.skewed::<S>(spans, codes, &FromPair::<D> { pair, xl: &xl });
+        let done = self.skewed::<S, NV>(spans, codes, &FromPair::<D> { pair, xl: &xl }, link);
         self.xl = xl;
+        done
     }
 
     /// [`Self::strip_from`] with the number of features as a constant where it is small.
     #[inline(always)]
-    fn strip_with<S: Simd>(&mut self, spans: &[RowSpan], pair: &SeriesPair, codes: &mut [u8]) {
+    fn strip_with<S: Simd, const NV: usize>(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+        link: Option<&Link>,
+    ) -> Result<()> {
         match pair.dim() {
-            1 => self.strip_from::<S, 1>(spans, pair, codes),
-            2 => self.strip_from::<S, 2>(spans, pair, codes),
-            3 => self.strip_from::<S, 3>(spans, pair, codes),
-            4 => self.strip_from::<S, 4>(spans, pair, codes),
-            5 => self.strip_from::<S, 5>(spans, pair, codes),
-            6 => self.strip_from::<S, 6>(spans, pair, codes),
-            7 => self.strip_from::<S, 7>(spans, pair, codes),
-            8 => self.strip_from::<S, 8>(spans, pair, codes),
-            _ => self.strip_from::<S, 0>(spans, pair, codes),
+            1 => self.strip_from::<S, NV, 1>(spans, pair, codes, link),
+            2 => self.strip_from::<S, NV, 2>(spans, pair, codes, link),
+            3 => self.strip_from::<S, NV, 3>(spans, pair, codes, link),
+            4 => self.strip_from::<S, NV, 4>(spans, pair, codes, link),
+            5 => self.strip_from::<S, NV, 5>(spans, pair, codes, link),
+            6 => self.strip_from::<S, NV, 6>(spans, pair, codes, link),
+            7 => self.strip_from::<S, NV, 7>(spans, pair, codes, link),
+            8 => self.strip_from::<S, NV, 8>(spans, pair, codes, link),
+            _ => self.strip_from::<S, NV, 0>(spans, pair, codes, link),
         }
     }
 
@@ -354,14 +441,68 @@ impl<W: Weighting> SlopeRows<W> {
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn strip_avx2(&mut self, spans: &[RowSpan], pair: &SeriesPair, codes: &mut [u8]) {
-        self.strip_with::<Avx2>(spans, pair, codes);
+    unsafe fn strip_avx2(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+        link: Option<&Link>,
+    ) -> Result<()> {
+        self.strip_with::<Avx2, 2>(spans, pair, codes, link)
     }
 
-    /// Rows for problems with `m` columns (allocated fallibly; at most `8·(3m + 64)` bytes).
+    /// [`Self::strip_with`] compiled with AVX-512 F/VL/DQ enabled, on the AVX-512 backend.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F, VL and DQ.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq")]
+    unsafe fn strip_avx512(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+        link: Option<&Link>,
+    ) -> Result<()> {
+        self.strip_with::<Avx512, 1>(spans, pair, codes, link)
+    }
+
+    /// A strip on this recurrence's backend.
+    #[inline(always)]
+    fn strip_on_backend(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+        link: Option<&Link>,
+    ) -> Result<()> {
+        match self.backend {
+            // SAFETY: a `Backend` other than `Portable` is only produced once the CPU was found to have
+            // its instructions (`Backend::available`), and `self.backend` is one of those.
+            #[cfg(target_arch = "x86_64")]
+            Backend::Avx512 => unsafe { self.strip_avx512(spans, pair, codes, link) },
+            // SAFETY: as above, for AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Backend::Avx2 => unsafe { self.strip_avx2(spans, pair, codes, link) },
+            Backend::Portable => self.strip_with::<Portable, 2>(spans, pair, codes, link),
+        }
+    }
+
+    /// Rows for problems with `m` columns on the [selected](Backend::selected) backend (allocated fallibly;
+    /// at most `8·(3m + 64)` bytes).
     pub(crate) fn new(weighting: W, m: usize) -> Result<Self> {
+        Self::on_backend(weighting, m, Backend::selected())
+    }
+
+    /// [`SlopeRows::new`] on a given backend, one of [`Backend::available`] (the tests compare them all).
+    pub(crate) fn on_backend(weighting: W, m: usize, backend: Backend) -> Result<Self> {
+        assert!(
+            Backend::available().contains(&backend),
+            "{backend:?} is not available on this CPU"
+        );
         Ok(SlopeRows {
             weighting,
+            backend,
             prev: try_vec(m + 2 * OFF, f64::INFINITY, "a rolling cost row")?,
             cur: try_vec(m + 2 * OFF, f64::INFINITY, "a rolling cost row")?,
             scratch: try_vec(m + STRIP_ROWS, 0, "a strip of traceback codes")?,
@@ -377,19 +518,39 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
 
     #[inline(always)]
     fn strip(&mut self, spans: &[RowSpan], pair: &SeriesPair, _: &mut [f64], codes: &mut [u8]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { self.strip_avx2(spans, pair, codes) };
-            return;
-        }
-        self.strip_with::<Portable>(spans, pair, codes);
+        let serial = self.strip_on_backend(spans, pair, codes, None);
+        debug_assert!(serial.is_ok(), "only a link can interrupt a strip");
     }
 
     /// One row from given local distances (`delta[j − lo]`), in the last lane of a strip of phantoms.
     #[inline(always)]
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [u8]) {
-        self.skewed::<Portable>(&[span], codes, &GivenRow { delta, lo: span.lo });
+        let serial =
+            self.skewed::<Portable, 2>(&[span], codes, &GivenRow { delta, lo: span.lo }, None);
+        debug_assert!(serial.is_ok(), "only a link can interrupt a strip");
+    }
+
+    fn link_width(&self) -> usize {
+        self.prev.len()
+    }
+
+    fn fork(&self) -> Result<Self> {
+        Self::on_backend(self.weighting, self.prev.len() - 2 * OFF, self.backend)
+    }
+
+    fn strip_linked(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+        link: &Link,
+    ) -> Result<()> {
+        self.strip_on_backend(spans, pair, codes, Some(link))
+    }
+
+    fn adopt_last_row(&mut self, link: &Link) {
+        let width = self.prev.len();
+        link.read_published(&mut self.prev[..width]);
     }
 
     fn end_cost(&self) -> f64 {

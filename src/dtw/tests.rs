@@ -22,9 +22,13 @@ impl Rng {
     }
 }
 
+/// δ(i, j), the squares summed feature after feature (the textbook order, which the kernel keeps).
 fn delta(x: &Array2<f64>, y: &Array2<f64>) -> Array2<f64> {
     Array2::from_shape_fn((x.nrows(), y.nrows()), |(i, j)| {
-        (&x.row(i) - &y.row(j)).mapv(|v| v * v).sum().sqrt()
+        (&x.row(i) - &y.row(j))
+            .iter()
+            .fold(0.0, |acc, v| acc + v * v)
+            .sqrt()
     })
 }
 
@@ -129,6 +133,21 @@ fn random_window(rng: &mut Rng, n: usize, m: usize) -> Window {
     Window::band(n, m, r).unwrap()
 }
 
+/// The one-state rules with slope weight `k`.
+fn one_state_rules(k: f64) -> [StepRule; 3] {
+    [
+        StepRule::Symmetric,
+        StepRule::SlopeWeight {
+            k,
+            mode: SlopeMode::Local,
+        },
+        StepRule::SlopeWeight {
+            k,
+            mode: SlopeMode::Accumulated,
+        },
+    ]
+}
+
 #[test]
 fn one_state_rules_match_naive_dp() {
     let mut rng = Rng(0x9e3779b97f4a7c15);
@@ -137,17 +156,7 @@ fn one_state_rules_match_naive_dp() {
         let (x, y) = (rng.series(n, d), rng.series(m, d));
         let window = random_window(&mut rng, n, m);
         let k = 1.0 + 2.0 * rng.next();
-        for rule in [
-            StepRule::Symmetric,
-            StepRule::SlopeWeight {
-                k,
-                mode: SlopeMode::Local,
-            },
-            StepRule::SlopeWeight {
-                k,
-                mode: SlopeMode::Accumulated,
-            },
-        ] {
+        for rule in one_state_rules(k) {
             let a = dtw(x.view(), y.view(), &window, &rule).unwrap();
             let want = naive(&x, &y, &window, &rule);
             assert!(
@@ -710,4 +719,206 @@ fn an_accumulated_weight_that_overflows_is_named() {
         err.to_string().contains("slope_weight_mode=\"local\""),
         "{err}"
     );
+}
+
+/// Runs a one-state rule on `backend` under `schedule` straight through the kernel.
+fn one_state(
+    x: &Array2<f64>,
+    y: &Array2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    backend: lanes::Backend,
+    schedule: kernel::Schedule,
+    control: &RunControl,
+) -> Result<Option<Solution>> {
+    fn go<W: slope::Weighting>(
+        weighting: W,
+        (x, y): (&Array2<f64>, &Array2<f64>),
+        window: &Window,
+        backend: lanes::Backend,
+        schedule: kernel::Schedule,
+        control: &RunControl,
+    ) -> Result<Option<Solution>> {
+        let mut rec = SlopeRows::on_backend(weighting, y.nrows(), backend)?;
+        kernel::run_scheduled(x.view(), y.view(), 1.0, window, &mut rec, control, schedule)
+    }
+    let xy = (x, y);
+    match *rule {
+        StepRule::Symmetric => go(Symmetric, xy, window, backend, schedule, control),
+        StepRule::SlopeWeight {
+            k,
+            mode: SlopeMode::Local,
+        } => go(LocalSlope { k }, xy, window, backend, schedule, control),
+        StepRule::SlopeWeight {
+            k,
+            mode: SlopeMode::Accumulated,
+        } => go(
+            AccumulatedSlope { k },
+            xy,
+            window,
+            backend,
+            schedule,
+            control,
+        ),
+        StepRule::MaxRun(_) => unreachable!(),
+    }
+}
+
+/// Every backend the CPU has (portable, AVX2, AVX-512 on this kind of machine) and every schedule (serial,
+/// wavefronts of 2 and 3 workers synchronising every 1 to 40 columns or every 256) give the same path and the same cost and distance bits, and the cost is
+/// exactly the naive full-matrix DP's (the kernel adds and compares in the same order). Inputs include
+/// integer-valued series (many exact ties, so the tie rules are exercised), strips of fewer than 8 rows,
+/// odd sizes, full, banded and irregular windows.
+#[test]
+fn every_backend_and_schedule_gives_the_same_bits() {
+    use kernel::Schedule;
+    let backends = lanes::Backend::available();
+    assert_eq!(backends[0], lanes::Backend::Portable);
+    let mut rng = Rng(0x5eed_1234_abcd_ef01);
+    let control = RunControl::default();
+    for case in 0..160 {
+        let (n, m) = if case % 4 == 0 {
+            (1 + rng.below(9), 1 + rng.below(40))
+        } else {
+            (1 + rng.below(70), 1 + rng.below(70))
+        };
+        let d = 1 + rng.below(if case % 5 == 0 { 11 } else { 4 });
+        let (mut x, mut y) = (rng.series(n, d), rng.series(m, d));
+        if case % 2 == 0 {
+            x.mapv_inplace(|v| (v * 3.0).round());
+            y.mapv_inplace(|v| (v * 3.0).round());
+        }
+        let window = match case % 3 {
+            0 => Window::full(n, m).unwrap(),
+            1 => Window::band(n, m, Window::min_connected_band(n, m) + rng.below(6)).unwrap(),
+            _ => random_window(&mut rng, n, m),
+        };
+        let k = if case % 2 == 0 {
+            2.0
+        } else {
+            1.0 + 2.0 * rng.next()
+        };
+        for rule in one_state_rules(k) {
+            let reference = one_state(
+                &x,
+                &y,
+                &window,
+                &rule,
+                backends[0],
+                Schedule::Serial,
+                &control,
+            )
+            .unwrap()
+            .unwrap();
+            let want = naive(&x, &y, &window, &rule);
+            assert_eq!(
+                reference.cost.to_bits(),
+                want.to_bits(),
+                "{rule:?} {n}x{m}x{d} vs naive"
+            );
+            check_path(
+                &Alignment {
+                    path: reference.path.clone(),
+                    cost: reference.cost,
+                    distance: reference.distance,
+                },
+                &window,
+            );
+            for &backend in &backends {
+                for schedule in [
+                    Schedule::Serial,
+                    Schedule::Wavefront {
+                        workers: 2,
+                        block: 1 + rng.below(12),
+                    },
+                    Schedule::Wavefront {
+                        workers: 3,
+                        block: 1 + rng.below(40),
+                    },
+                    Schedule::Wavefront {
+                        workers: 2,
+                        block: 256,
+                    },
+                ] {
+                    let got = one_state(&x, &y, &window, &rule, backend, schedule, &control)
+                        .unwrap()
+                        .unwrap();
+                    let what = format!("{rule:?} {n}x{m}x{d} {backend:?} {schedule:?}");
+                    assert_eq!(got.path, reference.path, "{what}");
+                    assert_eq!(got.cost.to_bits(), reference.cost.to_bits(), "{what}");
+                    assert_eq!(
+                        got.distance.to_bits(),
+                        reference.distance.to_bits(),
+                        "{what}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The automatic schedule runs a large programme as a wavefront (on the global pool) and it equals the
+/// serial portable run; inside `serially` and on a rayon worker thread it stays serial (and equal).
+#[test]
+fn a_large_programme_runs_as_a_wavefront_with_the_serial_result() {
+    use kernel::Schedule;
+    let mut rng = Rng(77);
+    let (n, m) = (611, 529);
+    assert!(n * m >= kernel::PARALLEL_CELLS);
+    let (x, y) = (rng.series(n, 3), rng.series(m, 3));
+    let control = RunControl::default();
+    for window in [
+        Window::full(n, m).unwrap(),
+        Window::band(n, m, 200).unwrap(),
+    ] {
+        let serial = one_state(
+            &x,
+            &y,
+            &window,
+            &StepRule::Symmetric,
+            lanes::Backend::Portable,
+            Schedule::Serial,
+            &control,
+        )
+        .unwrap()
+        .unwrap();
+        let auto = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &control).unwrap();
+        assert_eq!(auto.path, serial.path);
+        assert_eq!(auto.cost.to_bits(), serial.cost.to_bits());
+        let in_serially =
+            serially(|| dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &control))
+                .unwrap();
+        assert_eq!(in_serially, auto);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let nested = pool
+            .install(|| dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &control))
+            .unwrap();
+        assert_eq!(nested, auto);
+    }
+}
+
+/// A wavefront whose cancel flag is set stops with `Interrupted`, whichever worker sees it first.
+#[test]
+fn a_cancelled_wavefront_is_interrupted() {
+    use std::sync::atomic::AtomicBool;
+    let mut rng = Rng(9);
+    let (x, y) = (rng.series(300, 2), rng.series(200, 2));
+    let window = Window::full(300, 200).unwrap();
+    let flag = AtomicBool::new(true);
+    let control = RunControl::default().cancel(&flag);
+    for workers in [2, 3] {
+        let got = one_state(
+            &x,
+            &y,
+            &window,
+            &StepRule::Symmetric,
+            lanes::Backend::selected(),
+            kernel::Schedule::Wavefront { workers, block: 16 },
+            &control,
+        );
+        assert!(matches!(got, Err(StylewarpError::Interrupted)));
+    }
 }
