@@ -79,6 +79,17 @@ pub(crate) trait Recurrence {
     /// Given the selector of the current cell and the cell's code: the step that entered the cell and the
     /// selector of the predecessor cell.
     fn back(&self, selector: Self::Selector, code: Self::Code) -> (Step, Self::Selector);
+
+    /// Number of f64 values that describe the rolling state after a row of `w` cells: the next row is computed
+    /// from them alone (the checkpoints of [`super::checkpoint`]).
+    fn state_len(&self, w: usize) -> usize;
+    /// Writes the state after the last computed row, whose columns were `lo..=hi`, into `out`
+    /// ([`Recurrence::state_len`] values).
+    fn save_state(&self, lo: usize, hi: usize, out: &mut [f64]);
+    /// Restores a state written by [`Recurrence::save_state`] after a row with columns `lo..=hi`
+    /// (`Some((lo, hi, values))`), or the state before row 0 (`None`), so that the following rows compute
+    /// exactly what they computed after that row the first time.
+    fn restore_state(&mut self, saved: Option<(usize, usize, &[f64])>);
 }
 
 /// A solved programme: the path, the DP objective and the plain sum of local distances along the path.

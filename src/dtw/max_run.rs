@@ -204,6 +204,17 @@ impl<C: PackedCode> MaxRunRows<C> {
             .saturating_mul(8)
     }
 
+    /// f64 values of the checkpointed state after a row of `w` cells with `v_rows` vertical state rows
+    /// ([`Recurrence::state_len`]): `w + 1` overall minima, `w` non-V minima and `v_rows · w` vertical states.
+    pub(crate) fn state_values(w: usize, v_rows: usize) -> usize {
+        v_rows.saturating_add(2).saturating_mul(w).saturating_add(1)
+    }
+
+    /// Vertical state rows kept for the largest (clamped) vertical limit `v_max`.
+    pub(crate) fn vertical_rows(v_max: usize) -> usize {
+        v_max.div_ceil(BLOCK).saturating_mul(BLOCK)
+    }
+
     /// Entries of a rolling row: row `i` reads row `i − 1` over columns `lo[i−1] ..= hi[i]`.
     fn capacity(window: &Window) -> usize {
         (0..window.n_rows())
@@ -459,6 +470,46 @@ impl<C: PackedCode> Recurrence for MaxRunRows<C> {
 
     fn end_cost(&self) -> f64 {
         self.prev_all[self.width]
+    }
+
+    fn state_len(&self, w: usize) -> usize {
+        Self::state_values(w, self.v_rows)
+    }
+
+    /// The overall minima (and the +inf of column `lo − 1`), the non-V minima and every vertical state of the
+    /// row, window-relative.
+    fn save_state(&self, lo: usize, hi: usize, out: &mut [f64]) {
+        let w = hi - lo + 1;
+        debug_assert_eq!(w, self.width);
+        let (all, rest) = out.split_at_mut(w + 1);
+        all.copy_from_slice(&self.prev_all[..=w]);
+        let (non_v, v) = rest.split_at_mut(w);
+        non_v.copy_from_slice(&self.prev_non_v[..w]);
+        for (r, chunk) in v.chunks_exact_mut(w).enumerate() {
+            chunk.copy_from_slice(&self.prev_v[r * self.cap..r * self.cap + w]);
+        }
+    }
+
+    fn restore_state(&mut self, saved: Option<(usize, usize, &[f64])>) {
+        let inf = f64::INFINITY;
+        let Some((lo, hi, values)) = saved else {
+            // Before row 0 every state above it is +inf (fresh rows).
+            self.prev_all.fill(inf);
+            self.prev_non_v.fill(inf);
+            self.prev_v.fill(inf);
+            self.width = 0;
+            return;
+        };
+        // Entries right of the row are masked by the next row (`mask_previous`), as after any row.
+        let w = hi - lo + 1;
+        let (all, rest) = values.split_at(w + 1);
+        self.prev_all[..=w].copy_from_slice(all);
+        let (non_v, v) = rest.split_at(w);
+        self.prev_non_v[..w].copy_from_slice(non_v);
+        for (r, chunk) in v.chunks_exact(w).enumerate() {
+            self.prev_v[r * self.cap..r * self.cap + w].copy_from_slice(chunk);
+        }
+        self.width = w;
     }
 
     fn end_selector(&self) -> Selector {

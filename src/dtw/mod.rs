@@ -34,6 +34,7 @@
 //! assert!(limited.cost > 0.0);
 //! ```
 
+mod checkpoint;
 mod distance;
 mod kernel;
 mod lanes;
@@ -46,9 +47,10 @@ use ndarray::ArrayView2;
 pub use rule::{RunLimits, SlopeMode, StepRule};
 
 use crate::control::{sat_mul, RunControl};
+use crate::error::human_bytes;
 use crate::window::Window;
 use crate::{Result, StylewarpError};
-use kernel::{run, Solution};
+use kernel::{run, Recurrence, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 
@@ -113,6 +115,19 @@ pub fn dtw_with(
     rule: &StepRule,
     control: &RunControl,
 ) -> Result<Alignment> {
+    align(x, y, window, rule, control, None)
+}
+
+/// [`dtw_with`]; with `strides`, the low-memory programme runs with these checkpoint strides whatever the
+/// budget (the tests' way to exercise every depth).
+fn align(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    control: &RunControl,
+    strides: Option<&[usize]>,
+) -> Result<Alignment> {
     check_series(x, "x")?;
     check_series(y, "y")?;
     let ((n, d), (m, dy)) = (x.dim(), y.dim());
@@ -131,47 +146,52 @@ pub fn dtw_with(
     rule.validate(n, m)?;
     control.check()?;
     let scale = overflow_scale(x, y);
-    let guard = |code_bytes: usize, row_bytes: usize| {
-        control.reserve(
-            common_bytes(window, d, code_bytes).saturating_add(row_bytes),
-            || {
-                format!(
-                    "exact DTW over {n} × {m} frames ({} window cells)",
-                    window.n_cells()
-                )
-            },
-        )
+    let width = widest_row(window);
+    let plan = |code_bytes: usize, row_bytes: usize, state_values: usize, strip: usize| {
+        let footprint = checkpoint::Footprint {
+            rows: n,
+            state_row: sat_mul(8, state_values),
+            code_row: sat_mul(code_bytes, width),
+            strip,
+        };
+        match strides {
+            Some(strides) => Ok(Memory::Low(checkpoint::Plan::with_strides(
+                footprint, strides,
+            ))),
+            None => memory_plan(window, d, control, (code_bytes, row_bytes), footprint),
+        }
     };
     let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
+    let slope_plan = || plan(1, slope_rows, width, <SlopeRows<Symmetric> as Recurrence>::STRIP);
     let solution = match rule {
         StepRule::Symmetric => {
-            guard(1, slope_rows)?;
-            run(
-                x,
-                y,
-                scale,
-                window,
-                &mut SlopeRows::new(Symmetric, m)?,
-                control,
-            )?
+            let memory = slope_plan()?;
+            let mut rows = SlopeRows::new(Symmetric, m)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)?
         }
         StepRule::SlopeWeight {
             k,
             mode: SlopeMode::Local,
         } => {
-            guard(1, slope_rows)?;
+            let memory = slope_plan()?;
             let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
-            run(x, y, scale, window, &mut rows, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control)?
         }
         StepRule::SlopeWeight {
             k,
             mode: SlopeMode::Accumulated,
         } => {
-            guard(1, slope_rows)?;
+            let memory = slope_plan()?;
             let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
-            run(x, y, scale, window, &mut rows, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control)?
         }
-        StepRule::MaxRun(limits) => run_max_run(x, y, scale, window, limits, control, guard)?,
+        StepRule::MaxRun(limits) => {
+            let plan = |code_bytes, row_bytes, v_max| {
+                let values = MaxRunRows::<u8>::state_values(width, MaxRunRows::<u8>::vertical_rows(v_max));
+                plan(code_bytes, row_bytes, values, 1)
+            };
+            run_max_run(x, y, scale, window, limits, control, plan)?
+        }
     };
     match solution {
         Some(Solution {
@@ -245,6 +265,87 @@ pub(crate) fn rescale(mut alignment: Alignment, scale: f64) -> Result<Alignment>
         )));
     }
     Ok(alignment)
+}
+
+/// How one programme runs within the memory budget.
+enum Memory {
+    /// One traceback code per window cell, traced back at the end ([`kernel::run`]).
+    Full,
+    /// Checkpointed recomputation ([`checkpoint`]), when the codes of every cell do not fit.
+    Low(checkpoint::Plan),
+}
+
+/// The full-matrix programme if its bytes (`code_bytes` per window cell, `row_bytes` of rolling rows and the
+/// [`common_bytes`]) fit in the budget, else the smallest-depth low-memory plan that fits; otherwise
+/// [`StylewarpError::MemoryLimit`] naming both needs. Nothing is allocated.
+fn memory_plan(
+    window: &Window,
+    d: usize,
+    control: &RunControl,
+    (code_bytes, row_bytes): (usize, usize),
+    footprint: checkpoint::Footprint,
+) -> Result<Memory> {
+    let full = common_bytes(window, d, code_bytes).saturating_add(row_bytes);
+    if full <= control.memory_limit {
+        return Ok(Memory::Full);
+    }
+    let base = common_bytes(window, d, 0).saturating_add(row_bytes);
+    let (n, m) = (window.n_rows(), window.n_cols());
+    let budget = control.memory_limit.saturating_sub(base);
+    let smallest = match checkpoint::plan(footprint, budget) {
+        Ok(plan) => return Ok(Memory::Low(plan)),
+        Err(smallest) => smallest,
+    };
+    let cells = window.n_cells();
+    let full_text = human_bytes(full);
+    let (what, needed) = match smallest {
+        Some(bytes) => (
+            format!(
+                "exact DTW with its path over {n} × {m} frames ({cells} window cells) in low memory \
+                 (checkpointed recomputation; the full-matrix traceback would need {full_text})"
+            ),
+            bytes.saturating_add(base),
+        ),
+        None => (
+            format!(
+                "exact DTW with its path over {n} × {m} frames ({cells} window cells; a low-memory run \
+                 cannot split only {n} rows)"
+            ),
+            full,
+        ),
+    };
+    Err(StylewarpError::MemoryLimit {
+        what,
+        needed,
+        limit: control.memory_limit,
+    })
+}
+
+/// Runs `rec` as `memory` says: the full-matrix programme or the checkpointed one (the same solution).
+fn solve<R: Recurrence>(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    scale: f64,
+    window: &Window,
+    rec: &mut R,
+    memory: &Memory,
+    control: &RunControl,
+) -> Result<Option<Solution>> {
+    match memory {
+        Memory::Full => run(x, y, scale, window, rec, control),
+        Memory::Low(plan) => checkpoint::run(x, y, scale, window, rec, plan, control),
+    }
+}
+
+/// Cells of the window's widest row.
+fn widest_row(window: &Window) -> usize {
+    window
+        .lo()
+        .iter()
+        .zip(window.hi())
+        .map(|(l, h)| h + 1 - l)
+        .max()
+        .unwrap_or(1)
 }
 
 /// Bytes of everything a programme allocates besides the recurrence's rolling rows: the copies of the
@@ -323,8 +424,8 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
     }
 }
 
-/// The `max_run` programme with the narrowest code type that holds its traceback codes; `guard(code bytes,
-/// rolling-row bytes)` checks the memory budget before anything is allocated.
+/// The `max_run` programme with the narrowest code type that holds its traceback codes; `plan(code bytes,
+/// rolling-row bytes, largest vertical limit)` plans the memory before anything is allocated.
 fn run_max_run(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -332,7 +433,7 @@ fn run_max_run(
     window: &Window,
     limits: &RunLimits,
     control: &RunControl,
-    guard: impl Fn(usize, usize) -> Result<()>,
+    plan: impl Fn(usize, usize, usize) -> Result<Memory>,
 ) -> Result<Option<Solution>> {
     let (horizontal, vertical) = clamp_limits(window, limits);
     let h_max = horizontal.iter().copied().max().unwrap_or(0);
@@ -345,40 +446,25 @@ fn run_max_run(
              more than the 53 the engine supports; use a smaller max_run or a narrower window"
         ),
     })?;
-    guard(code_bytes, MaxRunRows::<u8>::row_bytes(window, v_max))?;
+    let memory = plan(code_bytes, MaxRunRows::<u8>::row_bytes(window, v_max), v_max)?;
+    let (h, v) = (horizontal, vertical);
     match code_bytes {
-        1 => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u8>::new(horizontal, vertical, window)?,
-            control,
-        ),
-        2 => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u16>::new(horizontal, vertical, window)?,
-            control,
-        ),
-        4 => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u32>::new(horizontal, vertical, window)?,
-            control,
-        ),
-        _ => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u64>::new(horizontal, vertical, window)?,
-            control,
-        ),
+        1 => {
+            let mut rows = MaxRunRows::<u8>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
+        2 => {
+            let mut rows = MaxRunRows::<u16>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
+        4 => {
+            let mut rows = MaxRunRows::<u32>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
+        _ => {
+            let mut rows = MaxRunRows::<u64>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
     }
 }
 

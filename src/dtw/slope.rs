@@ -409,4 +409,26 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
         };
         (step, ())
     }
+
+    /// The costs of the row (the next strip reads columns `lo − 1 ..= hi` of it and masks the others).
+    fn state_len(&self, w: usize) -> usize {
+        w
+    }
+
+    fn save_state(&self, lo: usize, hi: usize, out: &mut [f64]) {
+        out.copy_from_slice(&self.prev[lo + OFF..=hi + OFF]);
+    }
+
+    fn restore_state(&mut self, saved: Option<(usize, usize, &[f64])>) {
+        match saved {
+            // Before row 0 every cost above it is +inf (a fresh row).
+            None => self.prev.fill(f64::INFINITY),
+            // Columns outside `lo..=hi` are masked by the next strip, as after any row; column lo − 1 is +inf
+            // as the strip that computed the row left it.
+            Some((lo, hi, values)) => {
+                self.prev[lo + OFF..=hi + OFF].copy_from_slice(values);
+                self.prev[lo + OFF - 1] = f64::INFINITY;
+            }
+        }
+    }
 }
