@@ -6,8 +6,10 @@
 //! [`RunControl::default`]: a budget of [`DEFAULT_MEMORY_LIMIT`] (1 GiB) and no cancel flag.
 //!
 //! * **Memory.** Before allocating the buffers of one dynamic programme (the traceback codes, one per window
-//!   cell, and the rolling rows), the engine estimates their bytes; above `memory_limit` it returns
-//!   [`StylewarpError::MemoryLimit`] without allocating. The budget applies to each programme separately:
+//!   cell, and the rolling rows), the engine estimates their bytes. Above `memory_limit`, an exact DTW
+//!   ([`crate::dtw::dtw_with`]) runs its low-memory programme instead (checkpointed recomputation: the same
+//!   path and cost in far less memory, about twice the time; see [`mod@crate::dtw`]); when even that does not
+//!   fit, it returns [`StylewarpError::MemoryLimit`] without allocating, naming both needs. The budget applies to each programme separately:
 //!   one level of a multi-level call, one pair of a batch (pairs running in parallel each get the budget).
 //!   Buffers proportional to the input are allocated fallibly, so a refusal by the system (e.g. under
 //!   `ulimit -v`) is [`StylewarpError::OutOfMemory`], never an abort.
@@ -21,9 +23,10 @@
 //! use stylewarp::{dtw_with, RunControl, StepRule, StylewarpError, Window};
 //!
 //! let x = Array2::<f64>::zeros((200_000, 3));
-//! // 200 000 × 200 000 codes are 37 GiB: refused at once, nothing allocated.
+//! // 200 000 × 200 000 codes are 37 GiB, and even the low-memory programme needs more than 10 MiB:
+//! // refused at once, nothing allocated.
 //! let err = dtw_with(x.view(), x.view(), &Window::full(200_000, 200_000).unwrap(), &StepRule::Symmetric,
-//!                    &RunControl::default()).unwrap_err();
+//!                    &RunControl::default().memory_limit(10 << 20)).unwrap_err();
 //! assert!(matches!(err, StylewarpError::MemoryLimit { .. }));
 //!
 //! let cancel = AtomicBool::new(true); // already cancelled

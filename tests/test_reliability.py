@@ -25,16 +25,57 @@ def _child(code: str) -> subprocess.Popen[str]:
 
 
 def test_a_full_matrix_beyond_the_memory_limit_is_refused_at_once() -> None:
+    # 200 000² codes are 37 GiB; even the low-memory programme needs more than 10 MiB.
     x = np.zeros((200_000, 3))
     start = time.perf_counter()
     with pytest.raises(stylewarp.InvalidInputError) as info:
-        stylewarp.dtw(x, x)
+        stylewarp.dtw(x, x, memory_limit=10 * 2**20)
     assert time.perf_counter() - start < 1.0
     message = str(info.value)
-    for needle in ("37.3 GiB", "memory limit of 1.0 GiB", "band=", "fastdtw", "adaptive_dtw", "memory_limit"):
+    for needle in (
+        "in low memory",
+        "full-matrix traceback would need 37.3 GiB",
+        "memory limit of 10.0 MiB",
+        "band=",
+        "fastdtw",
+        "adaptive_dtw",
+        "memory_limit",
+    ):
         assert needle in message, message
     with pytest.raises(stylewarp.InvalidInputError, match="pair 0: .*memory limit"):
-        stylewarp.align_batch([x], [x], "dtw")
+        stylewarp.align_batch([x], [x], "dtw", memory_limit=10 * 2**20)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"band": 40},
+        {"slope_weight": 2.0},
+        {"slope_weight": 1.5, "slope_weight_mode": "accumulated"},
+        {"max_run": 2},
+        {"max_run": 3, "band": 60},
+    ],
+)
+def test_above_the_memory_limit_the_low_memory_path_equals_the_full_matrix_one(options: dict) -> None:
+    # Small integers in 2-D: many equal distances, so ties in the minima; odd sizes. The full traceback needs
+    # at least one byte per cell (1 499 × 1 201 = 1.8 MB), so 1 MB forces the low-memory programme.
+    rng = np.random.default_rng(15)
+    x = rng.integers(0, 3, size=(1499, 2)).astype(float)
+    y = rng.integers(0, 3, size=(1201, 2)).astype(float)
+    full = stylewarp.dtw(x, y, **options)
+    low = stylewarp.dtw(x, y, memory_limit=10**6, **options)
+    np.testing.assert_array_equal(low.path, full.path)
+    assert low.cost == full.cost and low.distance == full.distance
+    method = stylewarp.Dtw(**options)
+    again = method.align(x, y, memory_limit=10**6)
+    np.testing.assert_array_equal(again.path, full.path)
+    # An explicit window takes the same route.
+    lo = np.zeros(len(x), dtype=np.int64)
+    hi = np.full(len(x), len(y) - 1, dtype=np.int64)
+    if not options:
+        windowed = stylewarp.dtw(x, y, window=(lo, hi), memory_limit=10**6)
+        np.testing.assert_array_equal(windowed.path, full.path)
 
 
 def test_the_memory_limit_is_settable_per_call() -> None:

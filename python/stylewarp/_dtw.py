@@ -55,10 +55,12 @@ def dtw(
         With ``slope_weight``: ``"local"`` (the default) ``min(g↘ + d, g↓ + k·d, g→ + k·d)``;
         ``"accumulated"`` (the paper's formula) ``d + min(g↘, k·g↓, k·g→)``.
     memory_limit : int, optional
-        Bytes the programme may allocate (default 1 GiB). The traceback takes about one byte per window cell,
-        so the full matrix of 40 000 × 40 000 frames needs ``memory_limit=2 * 10**9``; above the limit the
-        call raises :class:`stylewarp.InvalidInputError` at once, naming the size and the alternatives
-        (``band=``, :func:`fastdtw`, :func:`adaptive_dtw`).
+        Bytes the programme may allocate (default 1 GiB). The full-matrix traceback takes about one byte per
+        window cell (1.6 GB for 40 000 × 40 000 frames); above the limit the same exact programme runs in low
+        memory (checkpointed recomputation: the same path, ties included, and cost, in about
+        ``2·m·√(8n)`` bytes, e.g. 180 MB for 100 000 × 100 000, at about twice the time). When even that does
+        not fit, the call raises :class:`stylewarp.InvalidInputError` at once, naming both sizes and the
+        alternatives (``band=``, :func:`fastdtw`, :func:`adaptive_dtw`).
 
     Returns
     -------

@@ -114,7 +114,10 @@ impl Footprint {
 /// The plan with the fewest levels whose buffers fit in `budget` bytes (the smallest such at that depth);
 /// otherwise `Err` with the bytes of the smallest plan of any depth (`None` when the window has too few rows
 /// to be split).
-pub(crate) fn plan(footprint: Footprint, budget: usize) -> std::result::Result<Plan, Option<usize>> {
+pub(crate) fn plan(
+    footprint: Footprint,
+    budget: usize,
+) -> std::result::Result<Plan, Option<usize>> {
     let mut smallest: Option<usize> = None;
     let leaves = footprint.candidates(footprint.strip);
     for levels in 1..=MAX_LEVELS {
@@ -176,7 +179,11 @@ pub(crate) fn run<R: Recurrence>(
     let slot = rec.state_len(width);
     let mut stores = Vec::with_capacity(plan.strides.len());
     for (level, &k) in plan.strides.iter().enumerate() {
-        let parent = if level == 0 { n } else { plan.strides[level - 1] };
+        let parent = if level == 0 {
+            n
+        } else {
+            plan.strides[level - 1]
+        };
         let count = parent.div_ceil(k) - 1;
         stores.push(Store {
             stride: k,
@@ -299,7 +306,11 @@ impl<R: Recurrence> Context<'_, R> {
                 if (last + 1 - s) % k == 0 && last < last_start {
                     let t = store.rows.len();
                     let len = rec.state_len(hi - lo + 1);
-                    rec.save_state(lo, hi, &mut store.values[t * store.slot..t * store.slot + len]);
+                    rec.save_state(
+                        lo,
+                        hi,
+                        &mut store.values[t * store.slot..t * store.slot + len],
+                    );
                     store.rows.push((lo, hi, len));
                 }
             },
@@ -316,7 +327,11 @@ impl<R: Recurrence> Context<'_, R> {
         for t in (0..pieces).rev() {
             let from = s + t * k;
             let to = (from + k - 1).min(e);
-            let state = if t == 0 { before } else { Some(store.get(t - 1)) };
+            let state = if t == 0 {
+                before
+            } else {
+                Some(store.get(t - 1))
+            };
             rec.restore_state(state);
             self.segment(rec, deeper, from, to, state)?;
         }

@@ -17,6 +17,22 @@
 //! checked against a memory budget before anything is allocated ([`dtw_with`], [`crate::control`]; 1 GiB by
 //! default), and the buffers are allocated fallibly.
 //!
+//! # Low memory
+//! When the codes of every cell do not fit the budget, the same exact programme runs by **checkpointed
+//! recomputation** (module `checkpoint`): a forward pass of costs only saves the rolling state every `K`
+//! rows; the traceback then recomputes one segment of `K` rows at a time from its checkpoint, bottom to top,
+//! keeping its codes only up to the column where the path enters it, and traces through it. Every cell is
+//! computed by the same operations in the same order as in the full-matrix programme, so **the path (ties
+//! included) and the cost bits are identical**, for every step rule. Memory is about `2·m·√(8n)` bytes with
+//! one checkpoint level (180 MB at 100 000 × 100 000), about `3·m·(64n)^(1/3)` with two (56 MB), at most
+//! three levels; the plan with the fewest levels that fits the budget is taken. Time: one forward pass plus
+//! one pass per level over the part of the matrix left of the path, about 1.5–2.5× the full-matrix
+//! programme. This was chosen over a Hirschberg split (forward and backward passes, as linmdtw): a backward
+//! pass sums the costs in another order, so among equal-cost paths it cannot promise the full-matrix
+//! programme's choice (nor its cost bits), and the accumulated slope rule and the state-augmented `max_run`
+//! programme have no simple reversed recurrence. When even the smallest plan does not fit,
+//! [`StylewarpError::MemoryLimit`] names both needs (full matrix and low memory).
+//!
 //! # Example
 //! ```
 //! use ndarray::array;
@@ -87,8 +103,8 @@ impl Alignment {
 /// Errors: empty or non-finite input, differing feature dimensions, a window that is not `n × m`, a slope
 /// weight that is not a finite number ≥ 1, run limits of the wrong length, and [`StylewarpError::Infeasible`]
 /// when the `max_run` limits admit no path inside the window (the message says what to change). Runs under
-/// [`RunControl::default`] (1 GiB budget): a window whose traceback does not fit is
-/// [`StylewarpError::MemoryLimit`]; see [`dtw_with`].
+/// [`RunControl::default`] (1 GiB budget): a window whose traceback does not fit runs in low memory, and one
+/// for which even that does not fit is [`StylewarpError::MemoryLimit`]; see [`dtw_with`].
 pub fn dtw(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -102,8 +118,10 @@ pub fn dtw(
 ///
 /// Before allocating, the bytes of the traceback codes (one per window cell: 1 byte for the one-state rules
 /// and `max_run ≤ 7`, 2, 4 or 8 beyond), the rolling rows and the copies of the inputs are estimated; above
-/// `control.memory_limit` the call returns [`StylewarpError::MemoryLimit`] at once. The cancel flag is read
-/// between strips of rows ([`StylewarpError::Interrupted`]).
+/// `control.memory_limit` the low-memory programme runs instead (the same path and cost; see the
+/// [module docs](self#low-memory)), and when even that does not fit the call returns
+/// [`StylewarpError::MemoryLimit`] at once. The cancel flag is read between strips of rows of every pass
+/// ([`StylewarpError::Interrupted`]).
 ///
 /// Inputs whose magnitudes would overflow (or underflow) the squared distances or the accumulated cost are
 /// scaled by a power of two before the programme and the cost rescaled after it (exact for normal numbers);
@@ -162,7 +180,14 @@ fn align(
         }
     };
     let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
-    let slope_plan = || plan(1, slope_rows, width, <SlopeRows<Symmetric> as Recurrence>::STRIP);
+    let slope_plan = || {
+        plan(
+            1,
+            slope_rows,
+            width,
+            <SlopeRows<Symmetric> as Recurrence>::STRIP,
+        )
+    };
     let solution = match rule {
         StepRule::Symmetric => {
             let memory = slope_plan()?;
@@ -187,7 +212,8 @@ fn align(
         }
         StepRule::MaxRun(limits) => {
             let plan = |code_bytes, row_bytes, v_max| {
-                let values = MaxRunRows::<u8>::state_values(width, MaxRunRows::<u8>::vertical_rows(v_max));
+                let values =
+                    MaxRunRows::<u8>::state_values(width, MaxRunRows::<u8>::vertical_rows(v_max));
                 plan(code_bytes, row_bytes, values, 1)
             };
             run_max_run(x, y, scale, window, limits, control, plan)?
@@ -446,7 +472,11 @@ fn run_max_run(
              more than the 53 the engine supports; use a smaller max_run or a narrower window"
         ),
     })?;
-    let memory = plan(code_bytes, MaxRunRows::<u8>::row_bytes(window, v_max), v_max)?;
+    let memory = plan(
+        code_bytes,
+        MaxRunRows::<u8>::row_bytes(window, v_max),
+        v_max,
+    )?;
     let (h, v) = (horizontal, vertical);
     match code_bytes {
         1 => {

@@ -465,19 +465,19 @@ fn long_and_mixed_run_limits_are_exact() {
 
 #[test]
 fn a_full_matrix_beyond_the_memory_limit_is_refused_at_once() {
-    // 200 000 × 200 000 classic DTW: 40 GB of traceback codes. Refused before any allocation, in well under a
-    // second (the window itself is 3.2 MB).
+    // 200 000 × 200 000 classic DTW: 40 GB of traceback codes, and even the low-memory programme needs more
+    // than 10 MiB. Refused before any allocation, in well under a second (the window itself is 3.2 MB).
     let x = Array2::<f64>::zeros((200_000, 3));
     let window = Window::full(200_000, 200_000).unwrap();
+    let control = RunControl::default().memory_limit(10 << 20);
     let start = std::time::Instant::now();
-    let err = dtw(x.view(), x.view(), &window, &StepRule::Symmetric).unwrap_err();
+    let err = dtw_with(x.view(), x.view(), &window, &StepRule::Symmetric, &control).unwrap_err();
     assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
     let StylewarpError::MemoryLimit { needed, limit, .. } = &err else {
         panic!("{err}")
     };
-    assert_eq!(*limit, crate::control::DEFAULT_MEMORY_LIMIT);
-    // At least one byte per cell.
-    assert!(*needed >= 200_000 * 200_000, "{needed}");
+    assert_eq!(*limit, 10 << 20);
+    assert!(*needed > 10 << 20, "{needed}");
     let message = err.to_string();
     for needle in [
         "37.",
@@ -486,7 +486,7 @@ fn a_full_matrix_beyond_the_memory_limit_is_refused_at_once() {
         "fastdtw",
         "adaptive_dtw",
         "memory_limit",
-        "1.0 GiB",
+        "10.0 MiB",
     ] {
         assert!(message.contains(needle), "{needle:?} not in {message}");
     }
@@ -499,7 +499,7 @@ fn a_full_matrix_beyond_the_memory_limit_is_refused_at_once() {
         },
     ] {
         assert!(matches!(
-            dtw(x.view(), x.view(), &window, &rule),
+            dtw_with(x.view(), x.view(), &window, &rule, &control),
             Err(StylewarpError::MemoryLimit { .. })
         ));
     }
@@ -510,17 +510,21 @@ fn the_memory_limit_is_settable_per_call() {
     let mut rng = Rng(77);
     let (x, y) = (rng.series(300, 2), rng.series(200, 2));
     let window = Window::full(300, 200).unwrap();
-    // 60 000 one-byte codes plus rows and copies: about 80 KB.
-    let small = RunControl::default().memory_limit(50_000);
-    let err = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &small).unwrap_err();
+    // 60 000 one-byte codes plus rows and copies: about 80 KB. Below the copies and rows alone: refused.
+    let tiny = RunControl::default().memory_limit(20_000);
+    let err = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &tiny).unwrap_err();
     assert!(
-        matches!(err, StylewarpError::MemoryLimit { limit: 50_000, .. }),
+        matches!(err, StylewarpError::MemoryLimit { limit: 20_000, .. }),
         "{err}"
     );
     let enough = RunControl::default().memory_limit(200_000);
     let a = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &enough).unwrap();
     let want = naive(&x, &y, &window, &StepRule::Symmetric);
     assert!((a.cost - want).abs() <= 1e-9 * want);
+    // 50 KB: too small for the codes of every cell, enough for the low-memory programme, same solution.
+    let small = RunControl::default().memory_limit(50_000);
+    let low = dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &small).unwrap();
+    assert_eq!((low.path, low.cost.to_bits()), (a.path, a.cost.to_bits()));
     // A band of radius 5 fits the small budget.
     let band = Window::band(300, 200, 5).unwrap();
     let b = dtw_with(x.view(), y.view(), &band, &StepRule::Symmetric, &small).unwrap();

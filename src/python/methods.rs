@@ -280,8 +280,10 @@ impl PyDtw {
     }
 
     /// `align(x, y, *, memory_limit=None)`: aligns `x` (n × d) and `y` (m × d); a `stylewarp.Alignment`.
-    /// `memory_limit` bounds the bytes the programme may allocate (default 1 GiB); above it the call fails
-    /// at once, naming the size. The GIL is released while it runs, and Ctrl-C stops it.
+    /// `memory_limit` bounds the bytes the programme may allocate (default 1 GiB); above the full-matrix
+    /// traceback's need the same programme runs in low memory (the same path and cost), and when even that
+    /// does not fit the call fails at once, naming both sizes. The GIL is released while it runs, and Ctrl-C
+    /// stops it.
     #[pyo3(signature = (x, y, *, memory_limit=None))]
     fn align<'py>(
         &self,

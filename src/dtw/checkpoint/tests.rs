@@ -34,13 +34,21 @@ impl Rng {
 /// A random monotone connected window covering both corners.
 fn random_window(rng: &mut Rng, n: usize, m: usize) -> Window {
     let band = Window::band(n, m, Window::min_connected_band(n, m) + rng.below(4)).unwrap();
-    let lo: Vec<usize> = band.lo().iter().map(|&l| l.saturating_sub(rng.below(3))).collect();
+    let lo: Vec<usize> = band
+        .lo()
+        .iter()
+        .map(|&l| l.saturating_sub(rng.below(3)))
+        .collect();
     let mut lo_mono = lo.clone();
     for i in 1..n {
         lo_mono[i] = lo_mono[i].max(lo_mono[i - 1]);
     }
     lo_mono[0] = 0;
-    let mut hi: Vec<usize> = band.hi().iter().map(|&h| (h + rng.below(3)).min(m - 1)).collect();
+    let mut hi: Vec<usize> = band
+        .hi()
+        .iter()
+        .map(|&h| (h + rng.below(3)).min(m - 1))
+        .collect();
     for i in 1..n {
         hi[i] = hi[i].max(hi[i - 1]);
     }
@@ -75,16 +83,32 @@ fn rules(rng: &mut Rng, n: usize, m: usize) -> Vec<StepRule> {
 
 /// The full-matrix result against the low-memory one with each plan: path equal, cost and distance bits
 /// equal (or both infeasible).
-fn assert_same(x: &Array2<f64>, y: &Array2<f64>, window: &Window, rule: &StepRule, plans: &[&[usize]]) {
+fn assert_same(
+    x: &Array2<f64>,
+    y: &Array2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    plans: &[&[usize]],
+) {
     let control = RunControl::default();
     let full = dtw_with(x.view(), y.view(), window, rule, &control);
     for strides in plans {
         let low = align(x.view(), y.view(), window, rule, &control, Some(strides));
         match (&full, &low) {
             (Ok(a), Ok(b)) => {
-                assert_eq!(a.path, b.path, "{rule:?} {strides:?} {}×{}", x.nrows(), y.nrows());
+                assert_eq!(
+                    a.path,
+                    b.path,
+                    "{rule:?} {strides:?} {}×{}",
+                    x.nrows(),
+                    y.nrows()
+                );
                 assert_eq!(a.cost.to_bits(), b.cost.to_bits(), "{rule:?} {strides:?}");
-                assert_eq!(a.distance.to_bits(), b.distance.to_bits(), "{rule:?} {strides:?}");
+                assert_eq!(
+                    a.distance.to_bits(),
+                    b.distance.to_bits(),
+                    "{rule:?} {strides:?}"
+                );
             }
             (Err(StylewarpError::Infeasible(_)), Err(StylewarpError::Infeasible(_))) => {}
             _ => panic!("{rule:?} {strides:?}: {full:?} vs {low:?}"),
@@ -100,7 +124,15 @@ const PLANS: [&[usize]; 6] = [&[8], &[16], &[24], &[32, 8], &[48, 16], &[64, 32,
 fn every_rule_gives_the_full_matrix_path_and_cost_bits() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     // Odd sizes, squares, one row or column short of a strip, and more rows than columns.
-    for &(n, m) in &[(37, 53), (53, 37), (64, 64), (65, 63), (9, 120), (120, 9), (101, 77)] {
+    for &(n, m) in &[
+        (37, 53),
+        (53, 37),
+        (64, 64),
+        (65, 63),
+        (9, 120),
+        (120, 9),
+        (101, 77),
+    ] {
         for inputs in 0..2 {
             let (x, y) = if inputs == 0 {
                 (rng.integers(n, 2), rng.integers(m, 2))
@@ -168,10 +200,19 @@ fn a_small_memory_limit_switches_to_the_low_memory_programme() {
         assert!(*needed > 20_000 && *needed < n * m, "{needed}");
         let message = err.to_string();
         assert!(message.contains("in low memory"), "{message}");
-        assert!(message.contains("the full-matrix traceback would need"), "{message}");
+        assert!(
+            message.contains("the full-matrix traceback would need"),
+            "{message}"
+        );
         // Exactly the smallest plan's bytes: it runs, and gives the full-matrix solution.
-        let low = dtw_with(x.view(), y.view(), &window, &rule, &RunControl::default().memory_limit(*needed))
-            .unwrap();
+        let low = dtw_with(
+            x.view(),
+            y.view(),
+            &window,
+            &rule,
+            &RunControl::default().memory_limit(*needed),
+        )
+        .unwrap();
         let full = dtw_with(x.view(), y.view(), &window, &rule, &RunControl::default()).unwrap();
         assert_eq!(full.path, low.path, "{rule:?}");
         assert_eq!(full.cost.to_bits(), low.cost.to_bits(), "{rule:?}");
@@ -216,7 +257,10 @@ fn the_planner_takes_the_fewest_levels_that_fit() {
     // One level: about 2·m·√(8n) = 179 MB, the segments about √(8n) ≈ 894 rows.
     let one = plan(fp, 1 << 30).unwrap();
     assert_eq!(one.strides.len(), 1, "{one:?}");
-    assert!(one.bytes < 185_000_000 && one.bytes > 170_000_000, "{one:?}");
+    assert!(
+        one.bytes < 185_000_000 && one.bytes > 170_000_000,
+        "{one:?}"
+    );
     assert!((800..1000).contains(&one.strides[0]), "{one:?}");
     // Below that: two levels, about 3·m·(64n)^(1/3) = 56 MB.
     let two = plan(fp, 150_000_000).unwrap();
@@ -226,7 +270,10 @@ fn the_planner_takes_the_fewest_levels_that_fit() {
     for p in [&one, &two, &plan(fp, 40_000_000).unwrap()] {
         assert!(p.strides[0] < fp.rows);
         assert!(p.strides.iter().all(|&k| k % 8 == 0));
-        assert!(p.strides.windows(2).all(|w| w[0] > w[1] && w[0] % w[1] == 0));
+        assert!(p
+            .strides
+            .windows(2)
+            .all(|w| w[0] > w[1] && w[0] % w[1] == 0));
         assert_eq!(p.bytes, fp.bytes(&p.strides));
     }
     // Nothing fits 1 MB: the error carries the smallest plan's bytes (three levels).
@@ -251,7 +298,14 @@ fn the_memory_guard_names_the_full_and_the_low_memory_needs() {
     };
     assert!(*needed > 10 << 20 && *needed < 200 << 20, "{needed}");
     let message = err.to_string();
-    for needle in ["37.", "GiB", "low memory", "10.0 MiB", "band=", "memory_limit"] {
+    for needle in [
+        "37.",
+        "GiB",
+        "low memory",
+        "10.0 MiB",
+        "band=",
+        "memory_limit",
+    ] {
         assert!(message.contains(needle), "{needle:?} not in {message}");
     }
 }

@@ -1,0 +1,127 @@
+"""Peak memory and time of exact DTW with its path when the full traceback does not fit (low memory).
+
+Each run is a fresh Python process (so its peak resident memory, ``VmHWM``, is that run's): it builds two 4-D
+random walks, records its resident memory before the call (interpreter, numpy, stylewarp and the inputs), runs
+one alignment and reports the wall time, the peak resident memory of the whole process and the growth of the
+peak over that baseline. Runs, all in one invocation so the ratios are same-run:
+
+* ``--n`` × ``--n`` (default 100 000²) with stylewarp's default budget (1 GiB: the one-level plan) and with
+  ``memory_limit=--budget`` (default 128 MiB: the two-level plan);
+* 7000 × 5950 (the speed table's size) with the full matrix and forced into the one- and two-level plans, for
+  the per-cell time ratio of the low-memory programme to the full-matrix one;
+* linmdtw (Tralie & Dempsey's linear-memory exact DTW, CPU) on ``--peer-n`` × ``--peer-n`` (default 10 000²;
+  its CPU version is slow enough that 100 000² would take hours) against stylewarp at the same size.
+
+Run: ``python benches/bench_memory.py [--n 100000] [--budget 134217728] [--peer-n 10000]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+CHILD = textwrap.dedent(
+    """
+    import json, resource, sys, time
+    import numpy as np
+
+    def series(n, seed):
+        rng = np.random.default_rng(seed)
+        steps = rng.normal(size=(n + 20, 4))
+        kernel = np.ones(20) / 20
+        smooth = np.stack([np.convolve(steps[:, k], kernel, mode="valid")[:n] for k in range(4)], axis=1)
+        return np.cumsum(smooth, axis=0)
+
+    def status(key):
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024
+        return float("nan")
+
+    tool, n, m, limit = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+    x, y = series(n, 1), series(m, 2)
+    if tool == "stylewarp":
+        import stylewarp
+        run = lambda: stylewarp.dtw(x, y, memory_limit=limit or None)
+        stylewarp.dtw(x[:50], y[:50])
+    else:
+        import linmdtw
+        run = lambda: linmdtw.linmdtw(x, y, do_gpu=False)
+    base = status("VmRSS")
+    start = time.perf_counter()
+    result = run()
+    elapsed = time.perf_counter() - start
+    cost = result.cost if tool == "stylewarp" else float(result[0])
+    path = len(result.path) if tool == "stylewarp" else len(result[1])
+    print(json.dumps({"seconds": elapsed, "base_mb": base, "peak_mb": status("VmHWM"),
+                      "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                      "cost": cost, "path": path}))
+    """
+)
+
+
+def measure(tool: str, n: int, m: int, limit: int) -> dict:
+    """One run in a fresh process; ``limit`` 0 is stylewarp's default budget."""
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD, tool, str(n), str(m), str(limit)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=100_000)
+    parser.add_argument("--budget", type=int, default=128 * 2**20)
+    parser.add_argument("--peer-n", type=int, default=10_000)
+    parser.add_argument("--skip-large", action="store_true", help="skip the --n × --n runs")
+    args = parser.parse_args()
+    runs = []
+    if not args.skip_large:
+        runs += [
+            (f"stylewarp {args.n}² default budget (1 level)", "stylewarp", args.n, args.n, 0),
+            (f"stylewarp {args.n}² memory_limit={args.budget >> 20} MiB", "stylewarp", args.n, args.n, args.budget),
+        ]
+    runs += [
+        ("stylewarp 7000×5950 full matrix", "stylewarp", 7000, 5950, 0),
+        ("stylewarp 7000×5950 low memory, 1 level", "stylewarp", 7000, 5950, 16 << 20),
+        ("stylewarp 7000×5950 low memory, 2 levels", "stylewarp", 7000, 5950, 3 << 20),
+    ]
+    try:
+        import linmdtw  # noqa: F401
+
+        p = args.peer_n
+        runs += [
+            (f"stylewarp {p}² low memory, 1 level", "stylewarp", p, p, 16 << 20),
+            (f"linmdtw {p}² (CPU)", "linmdtw", p, p, 0),
+        ]
+    except ImportError:
+        print("linmdtw is not installed (pip install cython wheel; pip install --no-build-isolation linmdtw)")
+    load = os.getloadavg()[0]
+    rows = []
+    for name, tool, n, m, limit in runs:
+        r = measure(tool, n, m, limit)
+        r.update(name=name, ns_cell=r["seconds"] / (n * m) * 1e9)
+        rows.append(r)
+        print(json.dumps(r), file=sys.stderr, flush=True)
+    full = next(r for r in rows if r["name"] == "stylewarp 7000×5950 full matrix")
+    print(f"load average at start: {load:.2f}")
+    print("| run | s | ns/cell | × full matrix | peak RSS MB | over baseline MB | cost |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        ratio = r["ns_cell"] / full["ns_cell"]
+        print(
+            f"| {r['name']} | {r['seconds']:.2f} | {r['ns_cell']:.2f} | {ratio:.2f} | {r['peak_mb']:.0f} | "
+            f"{r['peak_mb'] - r['base_mb']:.0f} | {r['cost']:.6g} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
