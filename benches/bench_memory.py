@@ -2,8 +2,9 @@
 
 Each run is a fresh Python process (so its peak resident memory, ``VmHWM``, is that run's): it builds two 4-D
 random walks, records its resident memory before the call (interpreter, numpy, stylewarp and the inputs), runs
-one alignment and reports the wall time, the peak resident memory of the whole process and the growth of the
-peak over that baseline. Runs, all in one invocation so the ratios are same-run:
+the alignment (best of ``--repeat`` calls below ``--n``, one call at ``--n`` and for linmdtw) and reports the
+wall time, the peak resident memory of the whole process and the growth of the peak over that baseline.
+Runs, all in one invocation so the ratios are same-run:
 
 * ``--n`` × ``--n`` (default 100 000²) with stylewarp's default budget (1 GiB: the one-level plan) and with
   ``memory_limit=--budget`` (default 128 MiB: the two-level plan);
@@ -26,7 +27,7 @@ import textwrap
 
 CHILD = textwrap.dedent(
     """
-    import json, resource, sys, time
+    import json, sys, time
     import numpy as np
 
     def series(n, seed):
@@ -43,7 +44,7 @@ CHILD = textwrap.dedent(
                     return int(line.split()[1]) / 1024
         return float("nan")
 
-    tool, n, m, limit = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+    tool, n, m, limit, repeat = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
     x, y = series(n, 1), series(m, 2)
     if tool == "stylewarp":
         import stylewarp
@@ -53,22 +54,24 @@ CHILD = textwrap.dedent(
         import linmdtw
         run = lambda: linmdtw.linmdtw(x, y, do_gpu=False)
     base = status("VmRSS")
-    start = time.perf_counter()
-    result = run()
-    elapsed = time.perf_counter() - start
+    elapsed = cpu = float("inf")
+    for _ in range(repeat):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        result = run()
+        elapsed = min(elapsed, time.perf_counter() - start)
+        cpu = min(cpu, time.process_time() - start_cpu)
     cost = result.cost if tool == "stylewarp" else float(result[0])
     path = len(result.path) if tool == "stylewarp" else len(result[1])
-    print(json.dumps({"seconds": elapsed, "base_mb": base, "peak_mb": status("VmHWM"),
-                      "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                      "cost": cost, "path": path}))
+    print(json.dumps({"seconds": elapsed, "cpu_seconds": cpu, "base_mb": base, "peak_mb": status("VmHWM"), "cost": cost,
+                      "path": path}))
     """
 )
 
 
-def measure(tool: str, n: int, m: int, limit: int) -> dict:
-    """One run in a fresh process; ``limit`` 0 is stylewarp's default budget."""
+def measure(tool: str, n: int, m: int, limit: int, repeat: int) -> dict:
+    """Best time of ``repeat`` calls in a fresh process and its peak memory; ``limit`` 0 is the default budget."""
     out = subprocess.run(
-        [sys.executable, "-c", CHILD, tool, str(n), str(m), str(limit)],
+        [sys.executable, "-c", CHILD, tool, str(n), str(m), str(limit), str(repeat)],
         check=True,
         capture_output=True,
         text=True,
@@ -81,6 +84,7 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=100_000)
     parser.add_argument("--budget", type=int, default=128 * 2**20)
     parser.add_argument("--peer-n", type=int, default=10_000)
+    parser.add_argument("--repeat", type=int, default=5, help="calls per run below --n (best time)")
     parser.add_argument("--skip-large", action="store_true", help="skip the --n × --n runs")
     args = parser.parse_args()
     runs = []
@@ -93,6 +97,9 @@ def main() -> None:
         ("stylewarp 7000×5950 full matrix", "stylewarp", 7000, 5950, 0),
         ("stylewarp 7000×5950 low memory, 1 level", "stylewarp", 7000, 5950, 16 << 20),
         ("stylewarp 7000×5950 low memory, 2 levels", "stylewarp", 7000, 5950, 3 << 20),
+        ("stylewarp 30000² full matrix (memory_limit=2 GiB)", "stylewarp", 30_000, 30_000, 2 << 30),
+        ("stylewarp 30000² low memory, 1 level", "stylewarp", 30_000, 30_000, 256 << 20),
+        ("stylewarp 30000² low memory, 2 levels", "stylewarp", 30_000, 30_000, 16 << 20),
     ]
     try:
         import linmdtw  # noqa: F401
@@ -107,19 +114,22 @@ def main() -> None:
     load = os.getloadavg()[0]
     rows = []
     for name, tool, n, m, limit in runs:
-        r = measure(tool, n, m, limit)
-        r.update(name=name, ns_cell=r["seconds"] / (n * m) * 1e9)
+        repeat = 1 if n >= args.n or tool == "linmdtw" else args.repeat if n < 30_000 else 2
+        r = measure(tool, n, m, limit, repeat)
+        r.update(name=name, ns_cell=r["seconds"] / (n * m) * 1e9, cpu_ns_cell=r["cpu_seconds"] / (n * m) * 1e9)
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
-    full = next(r for r in rows if r["name"] == "stylewarp 7000×5950 full matrix")
-    print(f"load average at start: {load:.2f}")
-    print("| run | s | ns/cell | × full matrix | peak RSS MB | over baseline MB | cost |")
-    print("|---|---|---|---|---|---|---|")
+    fulls = {r["name"].split()[1]: r for r in rows if "full matrix" in r["name"]}
+    print(f"load average at start: {load:.2f}, at end: {os.getloadavg()[0]:.2f}")
+    print("| run | wall s | ns/cell wall | ns/cell CPU | CPU × full matrix | peak RSS MB | over baseline MB | cost |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        ratio = r["ns_cell"] / full["ns_cell"]
+        # Against the full matrix of the same size where there is one, else the widest one measured.
+        full = fulls.get(r["name"].split()[1], fulls.get("30000²"))
+        ratio = r["cpu_ns_cell"] / full["cpu_ns_cell"] if full else float("nan")
         print(
-            f"| {r['name']} | {r['seconds']:.2f} | {r['ns_cell']:.2f} | {ratio:.2f} | {r['peak_mb']:.0f} | "
-            f"{r['peak_mb'] - r['base_mb']:.0f} | {r['cost']:.6g} |"
+            f"| {r['name']} | {r['seconds']:.2f} | {r['ns_cell']:.2f} | {r['cpu_ns_cell']:.2f} | {ratio:.2f} | "
+            f"{r['peak_mb']:.0f} | {r['peak_mb'] - r['base_mb']:.0f} | {r['cost']:.6g} |"
         )
 
 
