@@ -17,6 +17,22 @@
 //! checked against a memory budget before anything is allocated ([`dtw_with`], [`crate::control`]; 1 GiB by
 //! default), and the buffers are allocated fallibly.
 //!
+//! # Low memory
+//! When the codes of every cell do not fit the budget, the same exact programme runs by **checkpointed
+//! recomputation** (module `checkpoint`): a forward pass of costs only saves the rolling state every `K`
+//! rows; the traceback then recomputes one segment of `K` rows at a time from its checkpoint, bottom to top,
+//! keeping its codes only up to the column where the path enters it, and traces through it. Every cell is
+//! computed by the same operations in the same order as in the full-matrix programme, so **the path (ties
+//! included) and the cost bits are identical**, for every step rule. Memory is about `2·m·√(8n)` bytes with
+//! one checkpoint level (180 MB at 100 000 × 100 000), about `3·m·(64n)^(1/3)` with two (56 MB), at most
+//! three levels; the plan with the fewest levels that fits the budget is taken. Time: one forward pass plus
+//! one pass per level over the part of the matrix left of the path, about 1.5–2.5× the full-matrix
+//! programme. This was chosen over a Hirschberg split (forward and backward passes, as linmdtw): a backward
+//! pass sums the costs in another order, so among equal-cost paths it cannot promise the full-matrix
+//! programme's choice (nor its cost bits), and the accumulated slope rule and the state-augmented `max_run`
+//! programme have no simple reversed recurrence. When even the smallest plan does not fit,
+//! [`StylewarpError::MemoryLimit`] names both needs (full matrix and low memory).
+//!
 //! # Example
 //! ```
 //! use ndarray::array;
@@ -34,6 +50,7 @@
 //! assert!(limited.cost > 0.0);
 //! ```
 
+mod checkpoint;
 mod distance;
 mod kernel;
 mod lanes;
@@ -46,10 +63,11 @@ use ndarray::ArrayView2;
 pub use rule::{RunLimits, SlopeMode, StepRule};
 
 use crate::control::{sat_mul, RunControl};
+use crate::error::human_bytes;
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 pub(crate) use kernel::serially;
-use kernel::{run, Solution};
+use kernel::{run, Recurrence, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 
@@ -86,8 +104,8 @@ impl Alignment {
 /// Errors: empty or non-finite input, differing feature dimensions, a window that is not `n × m`, a slope
 /// weight that is not a finite number ≥ 1, run limits of the wrong length, and [`StylewarpError::Infeasible`]
 /// when the `max_run` limits admit no path inside the window (the message says what to change). Runs under
-/// [`RunControl::default`] (1 GiB budget): a window whose traceback does not fit is
-/// [`StylewarpError::MemoryLimit`]; see [`dtw_with`].
+/// [`RunControl::default`] (1 GiB budget): a window whose traceback does not fit runs in low memory, and one
+/// for which even that does not fit is [`StylewarpError::MemoryLimit`]; see [`dtw_with`].
 pub fn dtw(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -101,8 +119,10 @@ pub fn dtw(
 ///
 /// Before allocating, the bytes of the traceback codes (one per window cell: 1 byte for the one-state rules
 /// and `max_run ≤ 7`, 2, 4 or 8 beyond), the rolling rows and the copies of the inputs are estimated; above
-/// `control.memory_limit` the call returns [`StylewarpError::MemoryLimit`] at once. The cancel flag is read
-/// between strips of rows ([`StylewarpError::Interrupted`]).
+/// `control.memory_limit` the low-memory programme runs instead (the same path and cost; see the
+/// [module docs](self#low-memory)), and when even that does not fit the call returns
+/// [`StylewarpError::MemoryLimit`] at once. The cancel flag is read between strips of rows of every pass
+/// ([`StylewarpError::Interrupted`]).
 ///
 /// Inputs whose magnitudes would overflow (or underflow) the squared distances or the accumulated cost are
 /// scaled by a power of two before the programme and the cost rescaled after it (exact for normal numbers);
@@ -113,6 +133,19 @@ pub fn dtw_with(
     window: &Window,
     rule: &StepRule,
     control: &RunControl,
+) -> Result<Alignment> {
+    align(x, y, window, rule, control, None)
+}
+
+/// [`dtw_with`]; with `strides`, the low-memory programme runs with these checkpoint strides whatever the
+/// budget (the tests' way to exercise every depth).
+fn align(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    control: &RunControl,
+    strides: Option<&[usize]>,
 ) -> Result<Alignment> {
     check_series(x, "x")?;
     check_series(y, "y")?;
@@ -132,47 +165,60 @@ pub fn dtw_with(
     rule.validate(n, m)?;
     control.check()?;
     let scale = overflow_scale(x, y);
-    let guard = |code_bytes: usize, row_bytes: usize| {
-        control.reserve(
-            common_bytes(window, d, code_bytes).saturating_add(row_bytes),
-            || {
-                format!(
-                    "exact DTW over {n} × {m} frames ({} window cells)",
-                    window.n_cells()
-                )
-            },
-        )
+    let width = widest_row(window);
+    let plan = |code_bytes: usize, row_bytes: usize, state_values: usize, strip: usize| {
+        let footprint = checkpoint::Footprint {
+            rows: n,
+            state_row: sat_mul(8, state_values),
+            code_row: sat_mul(code_bytes, width),
+            strip,
+        };
+        match strides {
+            Some(strides) => Ok(Memory::Low(checkpoint::Plan::with_strides(
+                footprint, strides,
+            ))),
+            None => memory_plan(window, d, control, (code_bytes, row_bytes), footprint),
+        }
     };
     let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
+    let slope_plan = || {
+        plan(
+            1,
+            slope_rows,
+            width,
+            <SlopeRows<Symmetric> as Recurrence>::STRIP,
+        )
+    };
     let solution = match rule {
         StepRule::Symmetric => {
-            guard(1, slope_rows)?;
-            run(
-                x,
-                y,
-                scale,
-                window,
-                &mut SlopeRows::new(Symmetric, m)?,
-                control,
-            )?
+            let memory = slope_plan()?;
+            let mut rows = SlopeRows::new(Symmetric, m)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)?
         }
         StepRule::SlopeWeight {
             k,
             mode: SlopeMode::Local,
         } => {
-            guard(1, slope_rows)?;
+            let memory = slope_plan()?;
             let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
-            run(x, y, scale, window, &mut rows, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control)?
         }
         StepRule::SlopeWeight {
             k,
             mode: SlopeMode::Accumulated,
         } => {
-            guard(1, slope_rows)?;
+            let memory = slope_plan()?;
             let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
-            run(x, y, scale, window, &mut rows, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control)?
         }
-        StepRule::MaxRun(limits) => run_max_run(x, y, scale, window, limits, control, guard)?,
+        StepRule::MaxRun(limits) => {
+            let plan = |code_bytes, row_bytes, v_max| {
+                let values =
+                    MaxRunRows::<u8>::state_values(width, MaxRunRows::<u8>::vertical_rows(v_max));
+                plan(code_bytes, row_bytes, values, 1)
+            };
+            run_max_run(x, y, scale, window, limits, control, plan)?
+        }
     };
     match solution {
         Some(Solution {
@@ -246,6 +292,87 @@ pub(crate) fn rescale(mut alignment: Alignment, scale: f64) -> Result<Alignment>
         )));
     }
     Ok(alignment)
+}
+
+/// How one programme runs within the memory budget.
+enum Memory {
+    /// One traceback code per window cell, traced back at the end ([`kernel::run`]).
+    Full,
+    /// Checkpointed recomputation ([`checkpoint`]), when the codes of every cell do not fit.
+    Low(checkpoint::Plan),
+}
+
+/// The full-matrix programme if its bytes (`code_bytes` per window cell, `row_bytes` of rolling rows and the
+/// [`common_bytes`]) fit in the budget, else the smallest-depth low-memory plan that fits; otherwise
+/// [`StylewarpError::MemoryLimit`] naming both needs. Nothing is allocated.
+fn memory_plan(
+    window: &Window,
+    d: usize,
+    control: &RunControl,
+    (code_bytes, row_bytes): (usize, usize),
+    footprint: checkpoint::Footprint,
+) -> Result<Memory> {
+    let full = common_bytes(window, d, code_bytes).saturating_add(row_bytes);
+    if full <= control.memory_limit {
+        return Ok(Memory::Full);
+    }
+    let base = common_bytes(window, d, 0).saturating_add(row_bytes);
+    let (n, m) = (window.n_rows(), window.n_cols());
+    let budget = control.memory_limit.saturating_sub(base);
+    let smallest = match checkpoint::plan(footprint, budget) {
+        Ok(plan) => return Ok(Memory::Low(plan)),
+        Err(smallest) => smallest,
+    };
+    let cells = window.n_cells();
+    let full_text = human_bytes(full);
+    let (what, needed) = match smallest {
+        Some(bytes) => (
+            format!(
+                "exact DTW with its path over {n} × {m} frames ({cells} window cells) in low memory \
+                 (checkpointed recomputation; the full-matrix traceback would need {full_text})"
+            ),
+            bytes.saturating_add(base),
+        ),
+        None => (
+            format!(
+                "exact DTW with its path over {n} × {m} frames ({cells} window cells; a low-memory run \
+                 cannot split only {n} rows)"
+            ),
+            full,
+        ),
+    };
+    Err(StylewarpError::MemoryLimit {
+        what,
+        needed,
+        limit: control.memory_limit,
+    })
+}
+
+/// Runs `rec` as `memory` says: the full-matrix programme or the checkpointed one (the same solution).
+fn solve<R: Recurrence>(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    scale: f64,
+    window: &Window,
+    rec: &mut R,
+    memory: &Memory,
+    control: &RunControl,
+) -> Result<Option<Solution>> {
+    match memory {
+        Memory::Full => run(x, y, scale, window, rec, control),
+        Memory::Low(plan) => checkpoint::run(x, y, scale, window, rec, plan, control),
+    }
+}
+
+/// Cells of the window's widest row.
+fn widest_row(window: &Window) -> usize {
+    window
+        .lo()
+        .iter()
+        .zip(window.hi())
+        .map(|(l, h)| h + 1 - l)
+        .max()
+        .unwrap_or(1)
 }
 
 /// Bytes of everything a programme allocates besides the recurrence's rolling rows: the copies of the
@@ -324,8 +451,8 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
     }
 }
 
-/// The `max_run` programme with the narrowest code type that holds its traceback codes; `guard(code bytes,
-/// rolling-row bytes)` checks the memory budget before anything is allocated.
+/// The `max_run` programme with the narrowest code type that holds its traceback codes; `plan(code bytes,
+/// rolling-row bytes, largest vertical limit)` plans the memory before anything is allocated.
 fn run_max_run(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -333,7 +460,7 @@ fn run_max_run(
     window: &Window,
     limits: &RunLimits,
     control: &RunControl,
-    guard: impl Fn(usize, usize) -> Result<()>,
+    plan: impl Fn(usize, usize, usize) -> Result<Memory>,
 ) -> Result<Option<Solution>> {
     let (horizontal, vertical) = clamp_limits(window, limits);
     let h_max = horizontal.iter().copied().max().unwrap_or(0);
@@ -346,40 +473,29 @@ fn run_max_run(
              more than the 53 the engine supports; use a smaller max_run or a narrower window"
         ),
     })?;
-    guard(code_bytes, MaxRunRows::<u8>::row_bytes(window, v_max))?;
+    let memory = plan(
+        code_bytes,
+        MaxRunRows::<u8>::row_bytes(window, v_max),
+        v_max,
+    )?;
+    let (h, v) = (horizontal, vertical);
     match code_bytes {
-        1 => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u8>::new(horizontal, vertical, window)?,
-            control,
-        ),
-        2 => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u16>::new(horizontal, vertical, window)?,
-            control,
-        ),
-        4 => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u32>::new(horizontal, vertical, window)?,
-            control,
-        ),
-        _ => run(
-            x,
-            y,
-            scale,
-            window,
-            &mut MaxRunRows::<u64>::new(horizontal, vertical, window)?,
-            control,
-        ),
+        1 => {
+            let mut rows = MaxRunRows::<u8>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
+        2 => {
+            let mut rows = MaxRunRows::<u16>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
+        4 => {
+            let mut rows = MaxRunRows::<u32>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
+        _ => {
+            let mut rows = MaxRunRows::<u64>::new(h, v, window)?;
+            solve(x, y, scale, window, &mut rows, &memory, control)
+        }
     }
 }
 
