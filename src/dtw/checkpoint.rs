@@ -30,8 +30,9 @@
 //! different order than the forward programme, so among paths of equal cost it cannot promise the same
 //! choice (nor the same cost bits), and it needs a reversed recurrence per rule, which the accumulated slope
 //! weighting and the state-augmented `max_run` programme do not have in a simple form. Checkpointing reuses
-//! each rule's forward recurrence unchanged and costs fewer cell evaluations (Hirschberg: about two forward
-//! and backward passes over the whole matrix plus the recursion).
+//! each rule's forward recurrence unchanged and needs no more cell evaluations (Hirschberg: about twice the
+//! matrix, forward and backward halves, plus the recursion; here one pass plus the part left of the path
+//! per level).
 
 use std::ops::Range;
 
