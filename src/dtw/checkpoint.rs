@@ -39,7 +39,7 @@ use std::ops::Range;
 use ndarray::ArrayView2;
 
 use super::distance::SeriesPair;
-use super::kernel::{Recurrence, RowSpan, Solution, Step};
+use super::kernel::{step_back, Recurrence, RowSpan, Solution};
 use crate::control::{sat_mul, try_vec, try_with_capacity, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
@@ -219,7 +219,10 @@ pub(crate) fn run<R: Recurrence>(
         return Ok(None);
     };
     if ctx.cursor != (0, 0) {
-        return Err(internal(ctx.cursor));
+        let (i, j) = ctx.cursor;
+        return Err(StylewarpError::Infeasible(format!(
+            "internal traceback error at cell ({i}, {j}); please report this with the inputs"
+        )));
     }
     ctx.path.reverse();
     let distance = ctx.path.iter().map(|&(i, j)| pair.cell(i, j)).sum();
@@ -267,7 +270,18 @@ struct Context<'a, R: Recurrence> {
     selector: Option<R::Selector>,
 }
 
-impl<R: Recurrence> Context<'_, R> {
+impl<'a, R: Recurrence> Context<'a, R> {
+    /// A pass over rows `rows` cut at column `j_max`.
+    fn pass(&self, rows: Range<usize>, j_max: usize) -> Pass<'a> {
+        Pass {
+            pair: self.pair,
+            window: self.window,
+            control: self.control,
+            rows,
+            j_max,
+        }
+    }
+
     /// Solves rows `s..=e` from the state `rec` holds (that after row `s − 1`, or before row 0), the traceback
     /// entering at `self.cursor` (in row `e`; columns up to the cursor's are computed). The first level
     /// (`s = 0`, no selector yet) sweeps every row and returns the end cell's cost (`None` if infinite);
@@ -292,30 +306,24 @@ impl<R: Recurrence> Context<'_, R> {
         store.rows.clear();
         // Costs only: through the end at the first level (for the objective), else up to the last piece.
         let sweep_end = if top { e + 1 } else { last_start };
-        let window = self.window;
-        fill(
-            self.pair,
-            window,
-            s..sweep_end,
-            j_max,
-            rec,
-            &mut self.scratch,
-            None,
-            &mut self.delta,
-            self.control,
-            |rec, last, (lo, hi)| {
-                if (last + 1 - s) % k == 0 && last < last_start {
-                    let t = store.rows.len();
-                    let len = rec.state_len(hi - lo + 1);
-                    rec.save_state(
-                        lo,
-                        hi,
-                        &mut store.values[t * store.slot..t * store.slot + len],
-                    );
-                    store.rows.push((lo, hi, len));
-                }
-            },
-        )?;
+        let pass = self.pass(s..sweep_end, j_max);
+        let out = Buffers {
+            codes: &mut self.scratch,
+            offsets: None,
+            delta: &mut self.delta,
+        };
+        fill(&pass, rec, out, |rec, last, (lo, hi)| {
+            if (last + 1 - s) % k == 0 && last < last_start {
+                let t = store.rows.len();
+                let len = rec.state_len(hi - lo + 1);
+                rec.save_state(
+                    lo,
+                    hi,
+                    &mut store.values[t * store.slot..t * store.slot + len],
+                );
+                store.rows.push((lo, hi, len));
+            }
+        })?;
         let mut cost = f64::INFINITY;
         if top {
             cost = rec.end_cost();
@@ -350,32 +358,19 @@ impl<R: Recurrence> Context<'_, R> {
             let w = hi.min(j_max) + 1 - lo;
             self.offsets.push(self.offsets[i - s] + w);
         }
-        fill(
-            self.pair,
-            window,
-            s..e + 1,
-            j_max,
-            rec,
-            &mut self.codes,
-            Some(&self.offsets),
-            &mut self.delta,
-            self.control,
-            |_, _, _| {},
-        )?;
+        let pass = self.pass(s..e + 1, j_max);
+        let out = Buffers {
+            codes: &mut self.codes,
+            offsets: Some(&self.offsets),
+            delta: &mut self.delta,
+        };
+        fill(&pass, rec, out, |_, _, _| {})?;
         let mut selector = self.selector.expect("the forward pass sets the selector");
         let (mut i, mut j) = self.cursor;
         while (i, j) != (0, 0) && i >= s {
             let code = self.codes[self.offsets[i - s] + j - window.row(i).0];
             let (step, next) = rec.back(selector, code);
-            let moved = match step {
-                Step::Diagonal => i.checked_sub(1).zip(j.checked_sub(1)),
-                Step::Vertical => i.checked_sub(1).map(|i| (i, j)),
-                Step::Horizontal => j.checked_sub(1).map(|j| (i, j)),
-            };
-            match moved {
-                Some((pi, pj)) if window.contains(pi, pj) => (i, j) = (pi, pj),
-                _ => return Err(internal((i, j))),
-            }
+            (i, j) = step_back(window, (i, j), step)?;
             selector = next;
             self.path.push((i, j));
         }
@@ -385,73 +380,72 @@ impl<R: Recurrence> Context<'_, R> {
     }
 }
 
-/// Computes rows `rows` (cut at column `j_max`) from the state `rec` holds, strip by strip as the full-matrix
-/// programme does; with `offsets` the codes go to `codes` row after row (`offsets[i − rows.start]`), without
-/// them every strip overwrites the start of `codes`. `after(rec, last, (lo, hi))` runs after each strip
-/// (its last row and that row's columns). The loop is compiled for the baseline target and, selected at run
-/// time, with AVX2 enabled, like the full-matrix driver.
-#[allow(clippy::too_many_arguments)]
-fn fill<R: Recurrence>(
-    pair: &SeriesPair,
-    window: &Window,
+/// One pass of the kernel: rows `rows` of the window, cut at column `j_max`.
+struct Pass<'a> {
+    pair: &'a SeriesPair,
+    window: &'a Window,
+    control: &'a RunControl<'a>,
     rows: Range<usize>,
     j_max: usize,
+}
+
+/// Where a pass writes: with `offsets` the codes go to `codes` row after row (`offsets[i − rows.start]`),
+/// without them every strip overwrites the start of `codes`; `delta` is scratch of the matrix's width.
+struct Buffers<'b, C> {
+    codes: &'b mut [C],
+    offsets: Option<&'b [usize]>,
+    delta: &'b mut [f64],
+}
+
+/// Computes the rows of `pass` from the state `rec` holds, strip by strip as the full-matrix programme does;
+/// `after(rec, last, (lo, hi))` runs after each strip (its last row and that row's columns). The loop is
+/// compiled for the baseline target and, selected at run time, with AVX2 enabled, like the full-matrix
+/// driver.
+fn fill<R: Recurrence>(
+    pass: &Pass,
     rec: &mut R,
-    codes: &mut [R::Code],
-    offsets: Option<&[usize]>,
-    delta: &mut [f64],
-    control: &RunControl,
+    out: Buffers<R::Code>,
     after: impl FnMut(&R, usize, (usize, usize)),
 ) -> Result<()> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe {
-            fill_avx2(
-                pair, window, rows, j_max, rec, codes, offsets, delta, control, after,
-            )
-        };
+        return unsafe { fill_avx2(pass, rec, out, after) };
     }
-    fill_generic(
-        pair, window, rows, j_max, rec, codes, offsets, delta, control, after,
-    )
+    fill_generic(pass, rec, out, after)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn fill_avx2<R: Recurrence>(
-    pair: &SeriesPair,
-    window: &Window,
-    rows: Range<usize>,
-    j_max: usize,
+    pass: &Pass,
     rec: &mut R,
-    codes: &mut [R::Code],
-    offsets: Option<&[usize]>,
-    delta: &mut [f64],
-    control: &RunControl,
+    out: Buffers<R::Code>,
     after: impl FnMut(&R, usize, (usize, usize)),
 ) -> Result<()> {
-    fill_generic(
-        pair, window, rows, j_max, rec, codes, offsets, delta, control, after,
-    )
+    fill_generic(pass, rec, out, after)
 }
 
 /// The strip loop of [`fill`]; the cancel flag is read before every strip.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn fill_generic<R: Recurrence>(
-    pair: &SeriesPair,
-    window: &Window,
-    rows: Range<usize>,
-    j_max: usize,
+    pass: &Pass,
     rec: &mut R,
-    codes: &mut [R::Code],
-    offsets: Option<&[usize]>,
-    delta: &mut [f64],
-    control: &RunControl,
+    out: Buffers<R::Code>,
     mut after: impl FnMut(&R, usize, (usize, usize)),
 ) -> Result<()> {
+    let Pass {
+        pair,
+        window,
+        control,
+        ref rows,
+        j_max,
+    } = *pass;
+    let Buffers {
+        codes,
+        offsets,
+        delta,
+    } = out;
     let cut = |i: usize| {
         let (lo, hi) = window.row(i);
         (lo, hi.min(j_max))
@@ -472,7 +466,7 @@ fn fill_generic<R: Recurrence>(
                 prev: (i > 0).then(|| cut(i - 1)),
             }
         }));
-        let out = match offsets {
+        let strip = match offsets {
             Some(offsets) => {
                 &mut codes[offsets[first - rows.start]..offsets[last + 1 - rows.start]]
             }
@@ -481,17 +475,10 @@ fn fill_generic<R: Recurrence>(
                 &mut codes[..len]
             }
         };
-        rec.strip(&spans, pair, delta, out);
+        rec.strip(&spans, pair, delta, strip);
         after(rec, last, cut(last));
     }
     Ok(())
-}
-
-/// The error of a traceback that leaves the window (a bug).
-fn internal((i, j): (usize, usize)) -> StylewarpError {
-    StylewarpError::Infeasible(format!(
-        "internal traceback error at cell ({i}, {j}); please report this with the inputs"
-    ))
 }
 
 #[cfg(test)]

@@ -226,24 +226,31 @@ fn trace_back<R: Recurrence>(
     while (i, j) != (0, 0) {
         let code = codes[offsets[i] + j - window.row(i).0];
         let (step, next) = rec.back(selector, code);
-        let moved = match step {
-            Step::Diagonal => i.checked_sub(1).zip(j.checked_sub(1)),
-            Step::Vertical => i.checked_sub(1).map(|i| (i, j)),
-            Step::Horizontal => j.checked_sub(1).map(|j| (i, j)),
-        };
-        match moved {
-            Some((pi, pj)) if window.contains(pi, pj) => (i, j) = (pi, pj),
-            _ => {
-                return Err(StylewarpError::Infeasible(format!(
-                "internal traceback error at cell ({i}, {j}); please report this with the inputs"
-            )))
-            }
-        }
+        (i, j) = step_back(window, (i, j), step)?;
         selector = next;
         path.push((i, j));
     }
     path.reverse();
     Ok(path)
+}
+
+/// The cell that `step` leads back to from `(i, j)`; an error (a bug) if it leaves the window.
+pub(crate) fn step_back(
+    window: &Window,
+    (i, j): (usize, usize),
+    step: Step,
+) -> Result<(usize, usize)> {
+    let moved = match step {
+        Step::Diagonal => i.checked_sub(1).zip(j.checked_sub(1)),
+        Step::Vertical => i.checked_sub(1).map(|i| (i, j)),
+        Step::Horizontal => j.checked_sub(1).map(|j| (i, j)),
+    };
+    match moved {
+        Some((pi, pj)) if window.contains(pi, pj) => Ok((pi, pj)),
+        _ => Err(StylewarpError::Infeasible(format!(
+            "internal traceback error at cell ({i}, {j}); please report this with the inputs"
+        ))),
+    }
 }
 
 /// A buffer of `len` zero codes, allocated fallibly and zeroed lazily by the system (`alloc_zeroed` of a

@@ -477,10 +477,12 @@ fn a_full_matrix_beyond_the_memory_limit_is_refused_at_once() {
         panic!("{err}")
     };
     assert_eq!(*limit, 10 << 20);
-    assert!(*needed > 10 << 20, "{needed}");
+    // The smallest low-memory plan (three checkpoint levels), not the 37 GiB of the full matrix.
+    assert!(*needed > 10 << 20 && *needed < 200 << 20, "{needed}");
     let message = err.to_string();
     for needle in [
-        "37.",
+        "in low memory",
+        "the full-matrix traceback would need 37.",
         "GiB",
         "band=",
         "fastdtw",

@@ -283,29 +283,3 @@ fn the_planner_takes_the_fewest_levels_that_fit() {
     // A window of fewer rows than a strip cannot be split.
     assert_eq!(plan(symmetric(8, 1_000_000), 1 << 20), Err(None));
 }
-
-#[test]
-fn the_memory_guard_names_the_full_and_the_low_memory_needs() {
-    // 200 000 × 200 000: 37 GiB of codes; the smallest low-memory plan needs far more than 10 MB.
-    let x = Array2::<f64>::zeros((200_000, 3));
-    let window = Window::full(200_000, 200_000).unwrap();
-    let control = RunControl::default().memory_limit(10 << 20);
-    let start = std::time::Instant::now();
-    let err = dtw_with(x.view(), x.view(), &window, &StepRule::Symmetric, &control).unwrap_err();
-    assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
-    let StylewarpError::MemoryLimit { needed, .. } = &err else {
-        panic!("{err}")
-    };
-    assert!(*needed > 10 << 20 && *needed < 200 << 20, "{needed}");
-    let message = err.to_string();
-    for needle in [
-        "37.",
-        "GiB",
-        "low memory",
-        "10.0 MiB",
-        "band=",
-        "memory_limit",
-    ] {
-        assert!(message.contains(needle), "{needle:?} not in {message}");
-    }
-}
