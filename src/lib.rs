@@ -31,7 +31,7 @@ pub use method::{DtwParams, DtwRule, FastDtwParams, Method, VelocityParams};
 pub use multilevel::{
     adaptive_dtw, adaptive_dtw_with, fastdtw, fastdtw_with, AdaptiveParams, Schedule,
 };
-pub use window::Window;
+pub use window::{Ends, Window};
 
 #[cfg(feature = "python")]
 mod python;

@@ -40,9 +40,11 @@ impl DtwRule {
     }
 }
 
-/// Parameters of exact windowed DTW ([`fn@crate::dtw`]): the window and the step rule.
+/// Parameters of exact windowed DTW ([`fn@crate::dtw`]): the window, the step rule and the path's ends.
 ///
-/// The default is classic DTW over the full matrix.
+/// The default is classic DTW over the full matrix, the path from `(0, 0)` to `(n−1, m−1)`. With
+/// `open_begin` / `open_end` the first sequence is matched whole inside the second: the path may start at any
+/// column of row 0 and end at any column of the last row (inside the window; see [`crate::Ends`]).
 ///
 /// ```
 /// use stylewarp::{DtwParams, DtwRule};
@@ -56,6 +58,10 @@ pub struct DtwParams {
     pub band: Option<usize>,
     /// The step rule (default: classic DTW).
     pub rule: DtwRule,
+    /// The path may start at any column of row 0 (default: at `(0, 0)`).
+    pub open_begin: bool,
+    /// The path may end at any column of the last row (default: at `(n−1, m−1)`).
+    pub open_end: bool,
 }
 
 impl DtwParams {
@@ -71,6 +77,21 @@ impl DtwParams {
         self
     }
 
+    /// Sets which ends of the path are free (see [`crate::Ends`]).
+    pub fn open_ends(mut self, begin: bool, end: bool) -> Self {
+        self.open_begin = begin;
+        self.open_end = end;
+        self
+    }
+
+    /// The path's ends as the engine's [`crate::Ends`].
+    pub fn ends(&self) -> crate::Ends {
+        crate::Ends {
+            begin: self.open_begin,
+            end: self.open_end,
+        }
+    }
+
     /// Checks every parameter; the error names the bad one and what is allowed.
     pub fn validate(&self) -> Result<()> {
         if let DtwRule::SlopeWeight { k, .. } = self.rule {
@@ -84,12 +105,13 @@ impl DtwParams {
         Ok(())
     }
 
-    /// The window of an `n × m` problem: the band, or the full matrix.
+    /// The window of an `n × m` problem: the band, or the full matrix, with the path's [`DtwParams::ends`].
     pub fn window(&self, n: usize, m: usize) -> Result<Window> {
-        match self.band {
-            Some(radius) => Window::band(n, m, radius),
-            None => Window::full(n, m),
-        }
+        let window = match self.band {
+            Some(radius) => Window::band(n, m, radius)?,
+            None => Window::full(n, m)?,
+        };
+        Ok(window.with_ends(self.ends()))
     }
 }
 

@@ -5,6 +5,11 @@
 //! paths. A valid window is **monotone** (`lo` and `hi` non-decreasing), **connected** (`lo[i+1] ≤ hi[i] + 1`)
 //! and covers both corners (`lo[0] = 0`, `hi[n−1] = m−1`); these conditions guarantee that at least one
 //! warping path with steps (1,0), (0,1), (1,1) lies inside it.
+//!
+//! A window also says where a path may start and end ([`Ends`]): at the corners (the default), or — with
+//! open ends, for subsequence matching — at any cell of the first row inside the window (open begin) and at
+//! any cell of the last row inside the window (open end). The first sequence (rows) is always matched
+//! whole; the second one's lead-in and lead-out are free.
 
 use crate::control::try_vec;
 use crate::{Result, StylewarpError};
@@ -26,6 +31,49 @@ pub struct Window {
     lo: Vec<usize>,
     hi: Vec<usize>,
     n_cols: usize,
+    ends: Ends,
+}
+
+/// Where a warping path may start and end (see the [module docs](self)).
+///
+/// Closed ends (the default) pin the path to `(0, 0)` and `(n−1, m−1)`. With `begin` open, the path starts
+/// at any cell `(0, j)` of row 0 inside the window with a fresh cost (no accumulated cost from the left);
+/// with `end` open it ends at the cheapest cell `(n−1, j)` of the last row inside the window. Both open is
+/// subsequence DTW: `x` matched whole inside `y`.
+///
+/// ```
+/// use ndarray::array;
+/// use stylewarp::{dtw, Ends, StepRule, Window};
+/// let x = array![[1.0], [2.0]];
+/// let y = array![[5.0], [1.0], [2.0], [7.0]];
+/// let window = Window::full(2, 4).unwrap().with_ends(Ends::OPEN);
+/// let a = dtw(x.view(), y.view(), &window, &StepRule::Symmetric).unwrap();
+/// assert_eq!((a.cost, a.path), (0.0, vec![(0, 1), (1, 2)]));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct Ends {
+    /// The path may start at any column of row 0.
+    pub begin: bool,
+    /// The path may end at any column of the last row.
+    pub end: bool,
+}
+
+impl Ends {
+    /// Both ends pinned to the corners (the default).
+    pub const CLOSED: Ends = Ends {
+        begin: false,
+        end: false,
+    };
+    /// Both ends free: subsequence DTW.
+    pub const OPEN: Ends = Ends {
+        begin: true,
+        end: true,
+    };
+
+    /// Whether either end is open.
+    pub fn any_open(self) -> bool {
+        self.begin || self.end
+    }
 }
 
 impl Window {
@@ -49,6 +97,7 @@ impl Window {
             lo: try_vec(n, 0, "the window's lower bounds")?,
             hi: try_vec(n, m - 1, "the window's upper bounds")?,
             n_cols: m,
+            ends: Ends::CLOSED,
         })
     }
 
@@ -118,7 +167,12 @@ impl Window {
             lo.push(low as usize);
             hi.push(high as usize);
         }
-        Window { lo, hi, n_cols: m }
+        Window {
+            lo,
+            hi,
+            n_cols: m,
+            ends: Ends::CLOSED,
+        }
     }
 
     /// First row `i` whose range is empty or does not connect to row `i − 1`.
@@ -200,7 +254,23 @@ impl Window {
                 }
             }
         }
-        Ok(Window { lo, hi, n_cols })
+        Ok(Window {
+            lo,
+            hi,
+            n_cols,
+            ends: Ends::CLOSED,
+        })
+    }
+
+    /// The same cells with the path's start and end as given by `ends` (see [`Ends`]).
+    pub fn with_ends(mut self, ends: Ends) -> Window {
+        self.ends = ends;
+        self
+    }
+
+    /// Where a path inside this window may start and end (closed unless set by [`Window::with_ends`]).
+    pub fn ends(&self) -> Ends {
+        self.ends
     }
 
     /// Number of rows `n` (frames of the first sequence).

@@ -17,7 +17,10 @@ class Alignment:
     ----------
     path : numpy.ndarray
         ``(K, 2)`` int64 array of matched frame pairs; column 0 indexes ``x``, column 1 indexes ``y``. It
-        starts at ``(0, 0)``, ends at ``(n-1, m-1)`` and moves by ``(1, 0)``, ``(0, 1)`` or ``(1, 1)``.
+        starts at ``(0, 0)``, ends at ``(n-1, m-1)`` and moves by ``(1, 0)``, ``(0, 1)`` or ``(1, 1)``. With
+        open ends (``Dtw(open_begin=True, open_end=True)``) it starts at ``(0, j0)`` and ends at ``(n-1, j1)``:
+        ``y[j0:j1 + 1]`` is the span matched to ``x`` (:attr:`span`); the statistics and the time map are
+        those of that span (the time map in frames of the whole ``y``).
     cost : float
         The dynamic programme's objective at the end cell (includes slope weights when they are used).
     distance : float
@@ -63,6 +66,16 @@ class Alignment:
         return self._distance
 
     @property
+    def span(self) -> tuple[int, int]:
+        """``(j0, j1)``: the first and last frame of ``y`` on the path (``(0, m-1)`` unless the ends are open)."""
+        return int(self._path[0, 1]), int(self._path[-1, 1])
+
+    def _span_path(self) -> np.ndarray:
+        """The path with ``j0`` subtracted from its second column (it then starts at ``(0, 0)``)."""
+        j0 = self._path[0, 1]
+        return self._path if j0 == 0 else self._path - np.array([0, j0], dtype=np.int64)
+
+    @property
     def n_frames(self) -> tuple[int, int]:
         """``(n, m)``: the frame counts of the two aligned series."""
         last = self._path[-1]
@@ -77,7 +90,7 @@ class Alignment:
         (the larger of the two) and ``non_diagonal_share``.
         """
         if self._statistics is None:
-            self._statistics = dict(_core.path_statistics(self._path))
+            self._statistics = dict(_core.path_statistics(self._span_path()))
         return dict(self._statistics)
 
     @property
@@ -101,7 +114,8 @@ class Alignment:
         if self._time_map is not None:
             return self._time_map.copy()
         n, m = self.n_frames
-        return _core.time_map(self._path, n, m)
+        j0 = int(self._path[0, 1])
+        return _core.time_map(self._span_path(), n, m - j0) + j0
 
     def __len__(self) -> int:
         return len(self._path)

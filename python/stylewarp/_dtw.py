@@ -30,6 +30,8 @@ def dtw(
     max_run: int | None = None,
     slope_weight: float | None = None,
     slope_weight_mode: str | None = None,
+    open_begin: bool = False,
+    open_end: bool = False,
     memory_limit: int | None = None,
 ) -> Alignment:
     """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean frame distances:
@@ -54,6 +56,11 @@ def dtw(
     slope_weight_mode : {"local", "accumulated"}, optional
         With ``slope_weight``: ``"local"`` (the default) ``min(g↘ + d, g↓ + k·d, g→ + k·d)``;
         ``"accumulated"`` (the paper's formula) ``d + min(g↘, k·g↓, k·g→)``.
+    open_begin, open_end : bool, optional
+        Free ends for subsequence matching: ``x`` is matched whole inside ``y``. With ``open_begin`` the path
+        may start at any frame of ``y`` (any cell ``(0, j)`` of the window's first row, with no cost for the
+        frames of ``y`` before it); with ``open_end`` it ends at the cheapest cell ``(n-1, j)`` of the last
+        row. The path then starts at ``(0, j0)`` / ends at ``(n-1, j1)``: ``y[j0:j1 + 1]`` is the match.
     memory_limit : int, optional
         Bytes the programme may allocate (default 1 GiB). The traceback takes about one byte per window cell,
         so the full matrix of 40 000 × 40 000 frames needs ``memory_limit=2 * 10**9``; above the limit the
@@ -80,8 +87,18 @@ def dtw(
     >>> a = stylewarp.dtw(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 1.0, 2.0]))
     >>> a.cost, a.path.tolist()
     (0.0, [[0, 0], [1, 1], [1, 2], [2, 3]])
+    >>> b = stylewarp.dtw(np.array([1.0, 2.0]), np.array([5.0, 1.0, 2.0, 7.0]), open_begin=True, open_end=True)
+    >>> b.cost, b.path.tolist()
+    (0.0, [[0, 1], [1, 2]])
     """
-    method = Dtw(band=band, max_run=max_run, slope_weight=slope_weight, slope_weight_mode=slope_weight_mode)
+    method = Dtw(
+        band=band,
+        max_run=max_run,
+        slope_weight=slope_weight,
+        slope_weight_mode=slope_weight_mode,
+        open_begin=open_begin,
+        open_end=open_end,
+    )
     if window is None:
         return method.align(x, y, memory_limit=memory_limit)
     if band is not None:

@@ -72,9 +72,13 @@ pub(crate) trait Recurrence {
             offset += w;
         }
     }
-    /// The DP objective at the last computed cell `(n−1, m−1)`; `+inf` if no path reaches it.
-    fn end_cost(&self) -> f64;
-    /// The selector the traceback starts with at `(n−1, m−1)`.
+    /// Makes row 0 a fresh start at every column (open begin: no accumulated cost from the left), or only
+    /// at column 0 (the default). Called before the first row.
+    fn set_open_begin(&mut self, open: bool);
+    /// The DP objective at cell `(n−1, j)` of the last computed row (`j` inside its range); `+inf` if no
+    /// path reaches it.
+    fn final_cost(&self, j: usize) -> f64;
+    /// The selector the traceback starts with at the end cell.
     fn end_selector(&self) -> Self::Selector;
     /// Given the selector of the current cell and the cell's code: the step that entered the cell and the
     /// selector of the predecessor cell.
@@ -89,7 +93,9 @@ pub(crate) struct Solution {
 }
 
 /// Runs `rec` over `window` on the inputs multiplied by `scale` (cost and distance are those of the scaled
-/// inputs); `None` if no path reaches the end cell.
+/// inputs); `None` if no path reaches the end cell. The window's [`crate::Ends`] decide the start (row 0
+/// seeded at column 0 or at every column) and the end (`(n−1, m−1)` or the cheapest cell of the last row,
+/// the leftmost on ties); the traceback stops at `(0, 0)`, or at row 0 with an open begin.
 ///
 /// Inputs must already be validated (same `d`, finite, window of shape `n × m`) and the memory budget
 /// checked; every buffer is allocated fallibly, and `control`'s cancel flag is read between strips.
@@ -111,14 +117,15 @@ pub(crate) fn run<R: Recurrence>(
     }
     let mut codes = code_buffer::<R::Code>(offsets[n])?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
+    rec.set_open_begin(window.ends().begin);
     fill_rows(
         &pair, window, &offsets, &mut codes, &mut delta, rec, control,
     )?;
-    let cost = rec.end_cost();
+    let (end, cost) = end_cell(window, rec);
     if !cost.is_finite() {
         return Ok(None);
     }
-    let path = trace_back(window, &offsets, &codes, rec)?;
+    let path = trace_back(window, &offsets, &codes, rec, end)?;
     let distance = path.iter().map(|&(i, j)| pair.cell(i, j)).sum();
     Ok(Some(Solution {
         path,
@@ -201,18 +208,38 @@ fn fill_rows_generic<R: Recurrence>(
     Ok(())
 }
 
-/// Follows the codes from `(n−1, m−1)` back to `(0, 0)`.
+/// The end column of the path and its cost: `m − 1`, or with an open end the cheapest column of the last
+/// row (the leftmost on ties).
+fn end_cell<R: Recurrence>(window: &Window, rec: &R) -> (usize, f64) {
+    let m = window.n_cols();
+    if !window.ends().end {
+        return (m - 1, rec.final_cost(m - 1));
+    }
+    let (lo, hi) = window.row(window.n_rows() - 1);
+    (lo..=hi).fold((hi, f64::INFINITY), |(best_j, best), j| {
+        let cost = rec.final_cost(j);
+        if cost < best {
+            (j, cost)
+        } else {
+            (best_j, best)
+        }
+    })
+}
+
+/// Follows the codes from `(n−1, end)` back to `(0, 0)`, or to row 0 with an open begin.
 fn trace_back<R: Recurrence>(
     window: &Window,
     offsets: &[usize],
     codes: &[R::Code],
     rec: &R,
+    end: usize,
 ) -> Result<Vec<(usize, usize)>> {
-    let (mut i, mut j) = (window.n_rows() - 1, window.n_cols() - 1);
+    let (mut i, mut j) = (window.n_rows() - 1, end);
+    let open_begin = window.ends().begin;
     let mut selector = rec.end_selector();
     let mut path = try_with_capacity(window.n_rows() + window.n_cols(), "the warping path")?;
     path.push((i, j));
-    while (i, j) != (0, 0) {
+    while i > 0 || (j > 0 && !open_begin) {
         let code = codes[offsets[i] + j - window.row(i).0];
         let (step, next) = rec.back(selector, code);
         let moved = match step {

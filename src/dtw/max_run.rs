@@ -116,8 +116,10 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
     vertical: Vec<f64>,
     /// Entries of every rolling row (see [`MaxRunRows::capacity`]).
     cap: usize,
-    /// Width of the last computed row.
-    width: usize,
+    /// First column of the last computed row.
+    last_lo: usize,
+    /// Whether row 0 starts afresh at every column (open begin).
+    open_begin: bool,
     bits_a: u32,
     bits_b: u32,
     /// Vertical state rows allocated (the largest vertical limit rounded up to a whole [`BLOCK`]).
@@ -170,7 +172,8 @@ impl<C: PackedCode> MaxRunRows<C> {
             horizontal,
             vertical: limits,
             cap,
-            width: 0,
+            last_lo: 0,
+            open_begin: false,
             bits_a,
             bits_b,
             v_rows,
@@ -233,7 +236,9 @@ impl<C: PackedCode> MaxRunRows<C> {
         let inf = f64::INFINITY;
         let Some((plo, phi)) = prev else {
             // Row 0 (lo = 0): (0, 0) is entered diagonally from a virtual start of cost 0; nothing is above.
-            self.prev_all[0] = 0.0;
+            // With an open begin every cell of row 0 is (the virtual row is 0 left of each of its cells).
+            let seeded = if self.open_begin { hi - lo + 1 } else { 1 };
+            self.prev_all[..seeded].fill(0.0);
             return 0;
         };
         if hi > phi {
@@ -448,17 +453,22 @@ impl<C: PackedCode> Recurrence for MaxRunRows<C> {
             3 if uniform => self.states::<3>(cols, lh, v_states, codes),
             _ => self.states::<0>(cols, lh, v_states, codes),
         }
-        self.width = w;
+        self.last_lo = lo;
         if prev.is_none() {
-            self.prev_all[0] = f64::INFINITY;
+            let seeded = if self.open_begin { w } else { 1 };
+            self.prev_all[..seeded].fill(f64::INFINITY);
         }
         std::mem::swap(&mut self.prev_all, &mut self.cur_all);
         std::mem::swap(&mut self.prev_non_v, &mut self.cur_non_v);
         std::mem::swap(&mut self.prev_v, &mut self.cur_v);
     }
 
-    fn end_cost(&self) -> f64 {
-        self.prev_all[self.width]
+    fn set_open_begin(&mut self, open: bool) {
+        self.open_begin = open;
+    }
+
+    fn final_cost(&self, j: usize) -> f64 {
+        self.prev_all[j - self.last_lo + 1]
     }
 
     fn end_selector(&self) -> Selector {

@@ -474,3 +474,6 @@ fn infeasible(window: &Window, rule: &StepRule) -> StylewarpError {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod open_end_tests;

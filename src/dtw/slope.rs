@@ -214,6 +214,8 @@ pub(crate) struct SlopeRows<W: Weighting> {
     scratch: Vec<u64>,
     /// Features of the strip's rows, lane-wise (`xl[k][g]`).
     xl: Vec<[f64; STRIP_ROWS]>,
+    /// Whether row 0 starts afresh at every column (open begin).
+    open_begin: bool,
 }
 
 impl<W: Weighting> SlopeRows<W> {
@@ -222,7 +224,9 @@ impl<W: Weighting> SlopeRows<W> {
     #[inline(always)]
     fn prepare_prev(&mut self, lo: usize, hi: usize, prev: Option<(usize, usize)>) {
         match prev {
-            // Row 0: the path starts at (0, 0) as if entered diagonally from a virtual cell of cost 0.
+            // Row 0: the path starts at (0, 0) as if entered diagonally from a virtual cell of cost 0; with
+            // an open begin every cell of row 0 is (the virtual row above is 0 left of each of its cells).
+            None if self.open_begin => self.prev[OFF - 1..OFF + hi].fill(0.0),
             None => self.prev[OFF - 1] = 0.0,
             // Columns of the previous row outside its range hold stale costs from older rows: mask them.
             Some((plo, phi)) => {
@@ -307,7 +311,8 @@ impl<W: Weighting> SlopeRows<W> {
             offset += w;
         }
         if spans[0].prev.is_none() {
-            self.prev[OFF - 1] = inf;
+            let seeded = if self.open_begin { spans[0].hi } else { 0 };
+            self.prev[OFF - 1..OFF + seeded].fill(inf);
         }
         std::mem::swap(&mut self.prev, &mut self.cur);
     }
@@ -366,6 +371,7 @@ impl<W: Weighting> SlopeRows<W> {
             cur: try_vec(m + 2 * OFF, f64::INFINITY, "a rolling cost row")?,
             scratch: try_vec(m + STRIP_ROWS, 0, "a strip of traceback codes")?,
             xl: Vec::new(),
+            open_begin: false,
         })
     }
 }
@@ -392,8 +398,12 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
         self.skewed::<Portable>(&[span], codes, &GivenRow { delta, lo: span.lo });
     }
 
-    fn end_cost(&self) -> f64 {
-        self.prev[self.prev.len() - 1 - OFF]
+    fn set_open_begin(&mut self, open: bool) {
+        self.open_begin = open;
+    }
+
+    fn final_cost(&self, j: usize) -> f64 {
+        self.prev[j + OFF]
     }
 
     fn end_selector(&self) {}

@@ -60,6 +60,34 @@ pub(crate) fn opt_real(
     value.extract::<f64>().map(Some).map_err(|_| refuse())
 }
 
+/// A flag: `True` or `False` (numpy bools too); `None` or absent is `false`. Anything else is refused,
+/// naming the argument.
+pub(crate) fn opt_flag(
+    value: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+) -> Result<bool, StylewarpError> {
+    let Some(value) = given(value) else {
+        return Ok(false);
+    };
+    let numpy_bool = value
+        .get_type()
+        .name()
+        .map(|n| n.to_string() == "bool" || n.to_string() == "bool_")
+        .unwrap_or(false);
+    if value.is_instance_of::<PyBool>() || numpy_bool {
+        return value
+            .is_truthy()
+            .map_err(|_| StylewarpError::InvalidParameter {
+                name,
+                reason: "must be True or False".into(),
+            });
+    }
+    Err(StylewarpError::InvalidParameter {
+        name,
+        reason: format!("must be True or False, got {}", short_repr(value)),
+    })
+}
+
 /// One of `choices` (`None` or absent stays `None`).
 pub(crate) fn opt_choice(
     value: Option<&Bound<'_, PyAny>>,

@@ -73,7 +73,7 @@ fn dtw_window<'py>(
         }
         .into());
     }
-    let window = explicit_window(n, m, lo, hi)?;
+    let window = explicit_window(n, m, lo, hi)?.with_ends(params.ends());
     let rule = params.rule.for_size(n, m);
     let cells = window.n_cells();
     let alignment = interruptible(py, cells, |cancel| {

@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyType};
 
 use super::args::{
-    opt_choice, opt_count, opt_real, series, short_repr, slope_mode, slope_mode_name, to_alignment,
-    SLOPE_MODES,
+    opt_choice, opt_count, opt_flag, opt_real, series, short_repr, slope_mode, slope_mode_name,
+    to_alignment, SLOPE_MODES,
 };
 use super::interrupt::interruptible;
 use crate::control::{RunControl, DEFAULT_MEMORY_LIMIT};
@@ -34,7 +34,14 @@ pub(crate) struct PyFastDtw(pub(crate) FastDtwParams);
 pub(crate) struct PyAdaptive(pub(crate) AdaptiveParams);
 
 /// The parameters of `Dtw`, as `to_dict` names them.
-const DTW_PARAMETERS: &[&str] = &["band", "max_run", "slope_weight", "slope_weight_mode"];
+const DTW_PARAMETERS: &[&str] = &[
+    "band",
+    "max_run",
+    "slope_weight",
+    "slope_weight_mode",
+    "open_begin",
+    "open_end",
+];
 /// The parameters of `FastDtw`.
 const FASTDTW_PARAMETERS: &[&str] = &["radius"];
 /// The parameters of `Adaptive` with the runs schedule.
@@ -159,9 +166,13 @@ impl PyDtw {
         max_run: Option<&Bound<'_, PyAny>>,
         slope_weight: Option<&Bound<'_, PyAny>>,
         slope_weight_mode: Option<&Bound<'_, PyAny>>,
+        open_begin: Option<&Bound<'_, PyAny>>,
+        open_end: Option<&Bound<'_, PyAny>>,
     ) -> Result<Self, StylewarpError> {
         let mut params = DtwParams {
             band: opt_count(band, "band")?,
+            open_begin: opt_flag(open_begin, "open_begin")?,
+            open_end: opt_flag(open_end, "open_end")?,
             ..Default::default()
         };
         let max_run = opt_count(max_run, "max_run")?;
@@ -199,16 +210,28 @@ impl PyDtw {
     /// `max_run` consecutive holds or skips (solved exactly), or non-diagonal steps weighted by
     /// `slope_weight` ≥ 1 in `slope_weight_mode` `"local"` (the default, `min(g↘ + d, g↓ + k·d, g→ + k·d)`)
     /// or `"accumulated"` (the paper's formula `d + min(g↘, k·g↓, k·g→)`). `max_run` and `slope_weight`
-    /// are exclusive.
+    /// are exclusive. `open_begin` / `open_end` (default `False`) free the path's start / end: it may start at
+    /// any frame of `y` matched to `x`'s first frame and end at any frame of `y` matched to `x`'s last one
+    /// (inside the band), so `x` is matched whole inside `y` (subsequence DTW).
     #[new]
-    #[pyo3(signature = (*, band=None, max_run=None, slope_weight=None, slope_weight_mode=None))]
+    #[pyo3(signature = (*, band=None, max_run=None, slope_weight=None, slope_weight_mode=None,
+                        open_begin=None, open_end=None))]
     fn new(
         band: Option<&Bound<'_, PyAny>>,
         max_run: Option<&Bound<'_, PyAny>>,
         slope_weight: Option<&Bound<'_, PyAny>>,
         slope_weight_mode: Option<&Bound<'_, PyAny>>,
+        open_begin: Option<&Bound<'_, PyAny>>,
+        open_end: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        Ok(Self::build(band, max_run, slope_weight, slope_weight_mode)?)
+        Ok(Self::build(
+            band,
+            max_run,
+            slope_weight,
+            slope_weight_mode,
+            open_begin,
+            open_end,
+        )?)
     }
 
     /// The names of the parameters (the keys of `to_dict` besides `"method"`).
@@ -256,6 +279,18 @@ impl PyDtw {
         }
     }
 
+    /// Whether the path may start at any frame of `y`.
+    #[getter]
+    fn open_begin(&self) -> bool {
+        self.0.open_begin
+    }
+
+    /// Whether the path may end at any frame of `y`.
+    #[getter]
+    fn open_end(&self) -> bool {
+        self.0.open_end
+    }
+
     /// The parameters as a dict of plain values (``"method": "dtw"`` plus the parameters that are set).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -264,6 +299,8 @@ impl PyDtw {
         d.set_item("max_run", self.max_run())?;
         d.set_item("slope_weight", self.slope_weight())?;
         d.set_item("slope_weight_mode", self.slope_weight_mode())?;
+        d.set_item("open_begin", self.0.open_begin)?;
+        d.set_item("open_end", self.0.open_end)?;
         Ok(d)
     }
 
@@ -276,6 +313,8 @@ impl PyDtw {
             item(data, "max_run")?.as_ref(),
             item(data, "slope_weight")?.as_ref(),
             item(data, "slope_weight_mode")?.as_ref(),
+            item(data, "open_begin")?.as_ref(),
+            item(data, "open_end")?.as_ref(),
         )?)
     }
 
@@ -304,6 +343,12 @@ impl PyDtw {
                 parts.push(format!("slope_weight={}", float_repr(k)));
                 parts.push(format!("slope_weight_mode='{}'", slope_mode_name(mode)));
             }
+        }
+        if self.0.open_begin {
+            parts.push("open_begin=True".into());
+        }
+        if self.0.open_end {
+            parts.push("open_end=True".into());
         }
         format!("Dtw({})", parts.join(", "))
     }
