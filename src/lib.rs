@@ -20,6 +20,7 @@ pub mod linearize;
 pub mod method;
 pub mod multilevel;
 pub mod path;
+pub mod search;
 pub mod table;
 pub mod window;
 

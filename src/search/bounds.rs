@@ -1,0 +1,196 @@
+//! Lower bounds of a candidate's banded DTW cost, as in the UCR suite: LB_Kim (the first cell and the best
+//! possible last cell) and LB_Keogh in both directions (each row of the query against the envelope of the
+//! long series, each forced column of the candidate against the envelope of the query).
+//!
+//! The local distance is Euclidean over `d` features, so a frame's distance to an envelope is the distance
+//! to a box: `‖x − clamp(x, L, U)‖`, which is at most the distance to any frame inside the box. Every
+//! warping path of a candidate starting at column `s` with band `r` visits row `i` only in columns
+//! `s + i − r ..= s + i + r` and ends at a column `≥ s + n − 1 − r`, so each bound sums distances over
+//! distinct cells of the path and never exceeds the cost of any path (slope weights ≥ 1 only add).
+
+use ndarray::{Array2, ArrayView2};
+
+/// The per-feature minimum and maximum of `a` over rows `t − r ..= t + r` (clipped to the series), for
+/// every row `t`: a sliding window of monotone queues, O(rows · d).
+pub(crate) struct Envelope {
+    lower: Array2<f64>,
+    upper: Array2<f64>,
+}
+
+impl Envelope {
+    /// The envelope of `a` (rows × d) with radius `r`.
+    pub(crate) fn new(a: ArrayView2<f64>, r: usize) -> Envelope {
+        let (rows, d) = a.dim();
+        let mut lower = Array2::zeros((rows, d));
+        let mut upper = Array2::zeros((rows, d));
+        let mut queue = std::collections::VecDeque::with_capacity(2 * r + 2);
+        for k in 0..d {
+            let col = a.column(k);
+            for (out, keep) in [(&mut lower, 0), (&mut upper, 1)] {
+                // keep == 0: a queue of increasing values (minimum at the front); 1: decreasing (maximum).
+                queue.clear();
+                let better = |u: f64, v: f64| if keep == 0 { u <= v } else { u >= v };
+                let mut next = 0;
+                for t in 0..rows {
+                    while next < rows && next <= t + r {
+                        while queue
+                            .back()
+                            .is_some_and(|&b: &usize| better(col[next], col[b]))
+                        {
+                            queue.pop_back();
+                        }
+                        queue.push_back(next);
+                        next += 1;
+                    }
+                    while queue.front().is_some_and(|&f| f + r < t) {
+                        queue.pop_front();
+                    }
+                    out[[t, k]] = col[queue[0]];
+                }
+            }
+        }
+        Envelope { lower, upper }
+    }
+
+    /// Euclidean distance from `x` to the envelope's box at row `t`.
+    #[inline]
+    pub(crate) fn distance(&self, x: &[f64], t: usize) -> f64 {
+        let (lo, hi) = (self.lower.row(t), self.upper.row(t));
+        let mut sum = 0.0;
+        for ((&v, &l), &h) in x.iter().zip(lo.iter()).zip(hi.iter()) {
+            let e = if v < l {
+                l - v
+            } else if v > h {
+                v - h
+            } else {
+                0.0
+            };
+            sum += e * e;
+        }
+        sum.sqrt()
+    }
+}
+
+/// Euclidean distance of two frames.
+#[inline]
+pub(crate) fn frame_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(u, v)| (u - v) * (u - v))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The query, the long series (both contiguous, one frame per row) and the two envelopes the bounds read.
+pub(crate) struct Bounds<'a> {
+    query: &'a [f64],
+    long: &'a [f64],
+    d: usize,
+    n: usize,
+    m: usize,
+    r: usize,
+    long_envelope: Envelope,
+    query_envelope: Envelope,
+}
+
+impl<'a> Bounds<'a> {
+    /// Bounds for a query of `n` frames and a long series of `m` frames (row-major, `d` features), band `r`.
+    pub(crate) fn new(
+        query: &'a [f64],
+        long: &'a [f64],
+        d: usize,
+        r: usize,
+        query_view: ArrayView2<f64>,
+        long_view: ArrayView2<f64>,
+    ) -> Bounds<'a> {
+        Bounds {
+            query,
+            long,
+            d,
+            n: query.len() / d,
+            m: long.len() / d,
+            r,
+            long_envelope: Envelope::new(long_view, r),
+            query_envelope: Envelope::new(query_view, r),
+        }
+    }
+
+    fn q(&self, i: usize) -> &[f64] {
+        &self.query[i * self.d..(i + 1) * self.d]
+    }
+
+    fn y(&self, j: usize) -> &[f64] {
+        &self.long[j * self.d..(j + 1) * self.d]
+    }
+
+    /// LB_Kim of the candidate starting at `s`: the forced first cell `(0, s)` plus the last row's best
+    /// possible cell (the query's last frame against the envelope around `s + n − 1`).
+    pub(crate) fn kim(&self, s: usize) -> f64 {
+        let first = frame_distance(self.q(0), self.y(s));
+        if self.n == 1 {
+            return first;
+        }
+        let last = (s + self.n - 1).min(self.m - 1);
+        first + self.long_envelope.distance(self.q(self.n - 1), last)
+    }
+
+    /// LB_Keogh (query rows against the long series' envelope) of the candidate at `s`, the first row by its
+    /// forced cell; stops early once above `limit` (the partial sum is returned).
+    pub(crate) fn keogh(&self, s: usize, limit: f64) -> f64 {
+        let mut sum = frame_distance(self.q(0), self.y(s));
+        for i in 1..self.n {
+            if sum > limit {
+                return sum;
+            }
+            sum += self
+                .long_envelope
+                .distance(self.q(i), (s + i).min(self.m - 1));
+        }
+        sum
+    }
+
+    /// The reverse LB_Keogh of the candidate at `s`: every column `s + t` the path must visit (`t ≤ n − 1 −
+    /// r`, as the path ends at a column `≥ s + n − 1 − r`) against the query's envelope around row `t`, the
+    /// first column by its forced cell; stops early once above `limit`.
+    pub(crate) fn keogh_reverse(&self, s: usize, limit: f64) -> f64 {
+        let mut sum = frame_distance(self.q(0), self.y(s));
+        let columns = (self.n - 1).saturating_sub(self.r).min(self.m - 1 - s);
+        for t in 1..=columns {
+            if sum > limit {
+                return sum;
+            }
+            sum += self.query_envelope.distance(self.y(s + t), t);
+        }
+        sum
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+
+    #[test]
+    fn the_envelope_is_the_windowed_minimum_and_maximum() {
+        let a = Array2::from_shape_fn((37, 2), |(i, k)| {
+            ((i * 7 + k * 3) % 11) as f64 - (i % 5) as f64
+        });
+        for r in [0, 1, 3, 40] {
+            let env = Envelope::new(a.view(), r);
+            for t in 0..37usize {
+                let (lo, hi) = (t.saturating_sub(r), (t + r).min(36));
+                for k in 0..2 {
+                    let w = a.column(k);
+                    let window = (lo..=hi).map(|j| w[j]);
+                    let min = window.clone().fold(f64::INFINITY, f64::min);
+                    let max = window.fold(f64::NEG_INFINITY, f64::max);
+                    assert_eq!(
+                        (env.lower[[t, k]], env.upper[[t, k]]),
+                        (min, max),
+                        "r={r} t={t}"
+                    );
+                }
+            }
+        }
+    }
+}

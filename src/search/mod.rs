@@ -1,0 +1,354 @@
+//! Subsequence search: the `k` best non-overlapping matches of a query inside a long series.
+//!
+//! # Candidates
+//! A candidate is a start frame `s` of the long series. Its cost is the banded DTW of the query (`n`
+//! frames) against the long series from `s` on: the path starts at `(0, s)`, stays within `r` frames of the
+//! diagonal (`|j − s − i| ≤ r`) and ends at the cheapest cell of the query's last row — an open end
+//! ([`crate::Ends`]) — so a match spans `n − r ..= n + r` frames (the query's length ± the band). Starts
+//! run over `0 ..= m − n + r`; near the end a candidate's columns are clipped to the series.
+//!
+//! # Pruning (as the UCR suite)
+//! Candidates are visited best-first by LB_Kim, in batches verified in parallel (rayon). Each goes through
+//! the cascade LB_Kim → LB_Keogh (query against the long series' envelope) → reverse LB_Keogh (the
+//! candidate against the query's envelope), each bound abandoning early, and only the survivors get the
+//! exact banded DTW of the engine ([`crate::dtw_with`] with an open end). A candidate is dropped when a bound
+//! exceeds the threshold `T`: the cost of the `(2k − 1)`-th pick of the greedy non-overlapping selection
+//! among the candidates verified so far. That is safe: each of the final `k − 1` better picks excludes at
+//! most two of those `2k − 1` mutually separated candidates, so the final `k`-th pick costs at most `T`,
+//! and a candidate whose lower bound exceeds `T` can be none of the final picks. The result is therefore
+//! exactly that of an exhaustive search ([`SearchParams::prune`] `= false` verifies every candidate).
+//!
+//! # Selection
+//! The matches are picked greedily by cost (ties: the earlier start): a candidate is skipped when its start
+//! is less than `exclusion` frames from a start already picked.
+
+mod bounds;
+
+use ndarray::{s, ArrayView2};
+use rayon::prelude::*;
+
+use crate::control::RunControl;
+use crate::dtw::{dtw_with, Alignment};
+use crate::method::DtwRule;
+use crate::window::{Ends, Window};
+use crate::{Result, StylewarpError};
+use bounds::Bounds;
+
+/// Parameters of [`find`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchParams {
+    /// Matches to return (at least 1). Default 5.
+    pub k: usize,
+    /// Band half-width `r` in frames, less than the query's length; `None`: 10 % of the query's length,
+    /// rounded up (at most `n − 1`). Default `None`.
+    pub band: Option<usize>,
+    /// Two matches' starts are at least this many frames apart (at least 1); `None`: half the query's
+    /// length (at least 1). Default `None`.
+    pub exclusion: Option<usize>,
+    /// The step rule of the candidates' DTW (the lower bounds hold for every rule). Default classic.
+    pub rule: DtwRule,
+    /// Prune with the lower bounds (default `true`); `false` verifies every candidate (for checks).
+    pub prune: bool,
+}
+
+impl Default for SearchParams {
+    fn default() -> Self {
+        SearchParams {
+            k: 5,
+            band: None,
+            exclusion: None,
+            rule: DtwRule::Symmetric,
+            prune: true,
+        }
+    }
+}
+
+impl SearchParams {
+    /// The band for a query of `n` frames.
+    pub fn band_for(&self, n: usize) -> usize {
+        self.band.unwrap_or(n.div_ceil(10).min(n.saturating_sub(1)))
+    }
+
+    /// The exclusion zone for a query of `n` frames.
+    pub fn exclusion_for(&self, n: usize) -> usize {
+        self.exclusion.unwrap_or(n / 2).max(1)
+    }
+}
+
+/// One match of the query inside the long series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Match {
+    /// First frame of the long series on the path.
+    pub start: usize,
+    /// Last frame of the long series on the path (inclusive).
+    pub end: usize,
+    /// The banded DTW cost (the DP objective).
+    pub cost: f64,
+    /// The warping path `(query frame, long frame)`, from `(0, start)` to `(n − 1, end)`.
+    pub path: Vec<(usize, usize)>,
+}
+
+/// What [`find`] returns: the matches (best first) and how much the lower bounds pruned.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchResult {
+    /// At most `k` matches, by increasing cost (fewer when the series has room for fewer).
+    pub matches: Vec<Match>,
+    /// Candidate starts considered (`m − n + r + 1`).
+    pub candidates: usize,
+    /// Candidates dropped by LB_Kim, by LB_Keogh and by the reverse LB_Keogh.
+    pub pruned_kim: usize,
+    /// See [`SearchResult::pruned_kim`].
+    pub pruned_keogh: usize,
+    /// See [`SearchResult::pruned_kim`].
+    pub pruned_keogh_reverse: usize,
+    /// Candidates whose exact DTW was computed.
+    pub verified: usize,
+    /// The band half-width used.
+    pub band: usize,
+    /// The exclusion zone used.
+    pub exclusion: usize,
+}
+
+impl SearchResult {
+    /// Share of the candidates that the lower bounds pruned (0 when nothing was pruned).
+    pub fn pruned_share(&self) -> f64 {
+        if self.candidates == 0 {
+            return 0.0;
+        }
+        1.0 - self.verified as f64 / self.candidates as f64
+    }
+}
+
+/// A verified candidate.
+#[derive(Clone, Copy)]
+struct Scored {
+    start: usize,
+    cost: f64,
+}
+
+/// Outcome of one candidate in the cascade.
+enum Outcome {
+    Kim,
+    Keogh,
+    KeoghReverse,
+    Verified(f64),
+}
+
+/// The `k` best non-overlapping matches of `query` (n × d) inside `long` (m × d); see the
+/// [module docs](self).
+///
+/// Errors: empty or non-finite series, differing feature counts, a query longer than the long series,
+/// `k = 0`, `exclusion = 0`, a bad rule parameter, a band not narrower than the query (`r ≥ n`: a match
+/// could then be empty); [`StylewarpError::Interrupted`] when the cancel flag is set (read between batches).
+///
+/// ```
+/// use ndarray::Array2;
+/// use stylewarp::search::{find, SearchParams};
+/// let long = Array2::from_shape_fn((400, 2), |(i, k)| ((i as f64) * 0.05 + k as f64).sin());
+/// let query = long.slice(ndarray::s![120..160, ..]).to_owned();
+/// let params = SearchParams { k: 1, ..Default::default() };
+/// let found = find(query.view(), long.view(), &params, &Default::default()).unwrap();
+/// assert_eq!((found.matches[0].start, found.matches[0].end), (120, 159));
+/// ```
+pub fn find(
+    query: ArrayView2<f64>,
+    long: ArrayView2<f64>,
+    params: &SearchParams,
+    control: &RunControl,
+) -> Result<SearchResult> {
+    let (n, d) = query.dim();
+    let (m, dl) = long.dim();
+    check(query, "query")?;
+    check(long, "long")?;
+    if d != dl {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "the query has {d} features per frame but the long series has {dl}; both must live in the same \
+             feature space"
+        )));
+    }
+    if n > m {
+        return Err(StylewarpError::InvalidParameter {
+            name: "query",
+            reason: format!(
+                "the query has {n} frames, more than the {m} of the series searched; search a longer series"
+            ),
+        });
+    }
+    let invalid =
+        |name: &'static str, reason: String| StylewarpError::InvalidParameter { name, reason };
+    if params.k == 0 {
+        return Err(invalid("k", "must be at least 1".into()));
+    }
+    if params.exclusion == Some(0) {
+        return Err(invalid("exclusion", "must be at least 1 frame".into()));
+    }
+    let r = params.band_for(n);
+    if r >= n {
+        return Err(invalid(
+            "band",
+            format!(
+                "must be less than the query's {n} frames (a match spans n ± band frames), got {r}"
+            ),
+        ));
+    }
+    crate::method::DtwParams::default()
+        .rule(params.rule)
+        .validate()?;
+    control.check()?;
+    let exclusion = params.exclusion_for(n);
+    let (query_c, long_c) = (query.as_standard_layout(), long.as_standard_layout());
+    let (qs, ls) = (
+        query_c.as_slice().expect("standard layout"),
+        long_c.as_slice().expect("standard layout"),
+    );
+    let bounds = Bounds::new(qs, ls, d, r, query_c.view(), long_c.view());
+    let candidates = m - n + r + 1;
+    let mut order: Vec<(f64, usize)> = (0..candidates)
+        .into_par_iter()
+        .map(|s| (bounds.kim(s), s))
+        .collect();
+    order.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+
+    let verify = |s: usize| -> Result<f64> {
+        Ok(candidate_alignment(query_c.view(), long_c.view(), s, r, params.rule, control)?.cost)
+    };
+    let mut scored: Vec<Scored> = Vec::new();
+    let mut threshold = f64::INFINITY;
+    let (mut pruned_kim, mut pruned_keogh, mut pruned_reverse) = (0, 0, 0);
+    let batch = 16 * rayon::current_num_threads().max(1);
+    let mut next = 0;
+    while next < order.len() {
+        if control.cancelled() {
+            return Err(StylewarpError::Interrupted);
+        }
+        if params.prune && exceeds(order[next].0, threshold) {
+            pruned_kim += order.len() - next;
+            break;
+        }
+        let chunk = &order[next..(next + batch).min(order.len())];
+        next += chunk.len();
+        let limit = threshold;
+        let outcomes: Vec<(usize, Outcome)> = chunk
+            .par_iter()
+            .map(|&(kim, s)| -> Result<(usize, Outcome)> {
+                if params.prune {
+                    if exceeds(kim, limit) {
+                        return Ok((s, Outcome::Kim));
+                    }
+                    let slack = limit * (1.0 + 1e-12);
+                    if exceeds(bounds.keogh(s, slack), limit) {
+                        return Ok((s, Outcome::Keogh));
+                    }
+                    if exceeds(bounds.keogh_reverse(s, slack), limit) {
+                        return Ok((s, Outcome::KeoghReverse));
+                    }
+                }
+                Ok((s, Outcome::Verified(verify(s)?)))
+            })
+            .collect::<Result<_>>()?;
+        for (start, outcome) in outcomes {
+            match outcome {
+                Outcome::Kim => pruned_kim += 1,
+                Outcome::Keogh => pruned_keogh += 1,
+                Outcome::KeoghReverse => pruned_reverse += 1,
+                Outcome::Verified(cost) => scored.push(Scored { start, cost }),
+            }
+        }
+        if params.prune {
+            let seeds = params.k.saturating_mul(2) - 1;
+            let picks = select(&mut scored, seeds, exclusion);
+            if picks.len() == seeds {
+                threshold = picks[picks.len() - 1].cost;
+            }
+        }
+    }
+    let verified = scored.len();
+    let picks = select(&mut scored, params.k, exclusion);
+    let mut matches = Vec::with_capacity(picks.len());
+    for pick in picks {
+        let a = candidate_alignment(
+            query_c.view(),
+            long_c.view(),
+            pick.start,
+            r,
+            params.rule,
+            control,
+        )?;
+        let path: Vec<(usize, usize)> = a.path.iter().map(|&(i, j)| (i, j + pick.start)).collect();
+        matches.push(Match {
+            start: pick.start,
+            end: path.last().map_or(pick.start, |c| c.1),
+            cost: a.cost,
+            path,
+        });
+    }
+    Ok(SearchResult {
+        matches,
+        candidates,
+        pruned_kim,
+        pruned_keogh,
+        pruned_keogh_reverse: pruned_reverse,
+        verified,
+        band: r,
+        exclusion,
+    })
+}
+
+/// Whether a lower bound `bound` exceeds the threshold, with a relative slack for rounding (a bound equal
+/// to a cost in exact arithmetic may come out a few ulps above it).
+#[inline]
+fn exceeds(bound: f64, threshold: f64) -> bool {
+    bound > threshold * (1.0 + 1e-12) + 1e-300
+}
+
+/// The greedy non-overlapping selection of at most `count` candidates by cost (ties: the earlier start);
+/// sorts `scored`.
+fn select(scored: &mut [Scored], count: usize, exclusion: usize) -> Vec<Scored> {
+    scored.sort_unstable_by(|a, b| a.cost.total_cmp(&b.cost).then(a.start.cmp(&b.start)));
+    let mut picks: Vec<Scored> = Vec::with_capacity(count);
+    for c in scored.iter() {
+        if picks.len() == count {
+            break;
+        }
+        if picks.iter().all(|p| p.start.abs_diff(c.start) >= exclusion) {
+            picks.push(*c);
+        }
+    }
+    picks
+}
+
+/// The banded open-end DTW of the query against the long series from `start` on (path in the candidate's
+/// own columns, 0 at `start`).
+fn candidate_alignment(
+    query: ArrayView2<f64>,
+    long: ArrayView2<f64>,
+    start: usize,
+    r: usize,
+    rule: DtwRule,
+    control: &RunControl,
+) -> Result<Alignment> {
+    let n = query.nrows();
+    let width = (n + r).min(long.nrows() - start);
+    let lo = (0..n).map(|i| i.saturating_sub(r)).collect();
+    let hi = (0..n).map(|i| (i + r).min(width - 1)).collect();
+    let window = Window::from_ranges(lo, hi, width)?.with_ends(Ends {
+        begin: false,
+        end: true,
+    });
+    let candidate = long.slice(s![start..start + width, ..]);
+    dtw_with(query, candidate, &window, &rule.for_size(n, width), control)
+}
+
+/// Rejects empty and non-finite series.
+fn check(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
+    if a.nrows() == 0 || a.ncols() == 0 {
+        return Err(StylewarpError::EmptyInput { what });
+    }
+    match a.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        Some(((row, col), _)) => Err(StylewarpError::NonFinite { what, row, col }),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests;
