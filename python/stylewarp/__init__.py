@@ -28,6 +28,7 @@ from stylewarp.linearization import delinearize, linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
+from stylewarp.search import SearchResult, find
 from stylewarp.warp import warp_motion
 
 __all__ = [
@@ -42,6 +43,7 @@ __all__ = [
     "MalformedFileError",
     "Motion",
     "MotionAlignment",
+    "SearchResult",
     "NotConvergedError",
     "StyleComparison",
     "StylewarpError",
@@ -54,6 +56,7 @@ __all__ = [
     "delinearize",
     "dtw",
     "fastdtw",
+    "find",
     "linearize",
     "method_from_dict",
     "read_amass",

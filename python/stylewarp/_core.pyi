@@ -244,3 +244,15 @@ class Velocity:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Velocity: ...
     def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
+
+def find_subsequence(
+    query: NDArray[np.float64],
+    long: NDArray[np.float64],
+    k: int,
+    band: int | None = None,
+    exclusion: int | None = None,
+    method: Dtw | None = None,
+    prune: bool | None = None,
+    memory_limit: int | None = None,
+) -> dict[str, Any]:
+    """The k best non-overlapping banded open-end DTW matches of query inside long, and pruning counts."""

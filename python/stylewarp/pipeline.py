@@ -102,6 +102,45 @@ def _align_pair(
     return method.align(x, y)
 
 
+def _with_open_ends(method: Any, open_begin: bool, open_end: bool) -> Any:
+    """``method`` with free ends for :func:`align` (a Dtw with ``open_begin``/``open_end`` set); the other
+    methods cannot honour them and are refused by name."""
+    for name, value in (("open_begin", open_begin), ("open_end", open_end)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise InvalidInputError(f"{name} must be True or False, got {value!r}")
+    if not (open_begin or open_end):
+        return method
+    if method.name != "dtw":
+        reason = (
+            "it already plays idle lead-in and lead-out in real time, but its velocity DTW and refinements are "
+            "closed-ended"
+            if method.name == "velocity"
+            else "its multi-level recursion projects closed-ended paths"
+        )
+        raise InvalidInputError(
+            f"open_begin/open_end need the Dtw method; the {method.name!r} method cannot honour them ({reason}). "
+            "Use method=stylewarp.Dtw(band=...) or stylewarp.find to locate the gesture first"
+        )
+    data = method.to_dict()
+    data["open_begin"] = bool(open_begin or data.get("open_begin"))
+    data["open_end"] = bool(open_end or data.get("open_end"))
+    return _core.method_from_dict(data)
+
+
+def _cropped_to_match(
+    other: Any, y: np.ndarray, alignment: Any
+) -> tuple[Any, np.ndarray, Any, tuple[int, int] | None]:
+    """With open ends the path covers frames ``j0..j1`` of the other take only: that span of the take and of
+    its coordinates, the path shifted to start at ``(0, 0)``, and ``(j0, j1)`` (``None`` for the whole take)."""
+    from stylewarp._alignment import Alignment
+
+    j0, j1 = alignment.span
+    if (j0, j1) == (0, len(y) - 1):
+        return other, y, alignment, None
+    shifted = Alignment(alignment.path - np.array([0, j0]), alignment.cost, alignment.distance)
+    return other[j0 : j1 + 1], y[j0 : j1 + 1], shifted, (j0, j1)
+
+
 def _emit(result: MotionAlignment) -> MotionAlignment:
     for line in result.warnings:
         warnings.warn(line, AlignmentWarning, stacklevel=3)
@@ -115,6 +154,8 @@ def align(
     n_components: int = 4,
     basis: EigenpostureBasis | None = None,
     whiten: bool = False,
+    open_begin: bool = False,
+    open_end: bool = False,
 ) -> MotionAlignment:
     """Aligns ``other`` to ``reference`` in the eigenposture space and warps it onto the reference timeline.
 
@@ -132,6 +173,13 @@ def align(
             default: whitening amplifies the low-variance eigenpostures, where the style change and the noise
             live, and every method lands further from the true timing; the README's evaluation has the
             numbers). Ignored when ``basis`` is given.
+        open_begin, open_end: the reference's gesture is a part of the other take, which may have extra
+            frames before it (``open_begin``) or after it (``open_end``): the reference is matched whole
+            inside the other take, whose unmatched lead-in / lead-out is dropped (the result's ``other`` is
+            the matched span, and ``other_span`` its first and last frame in the take given). Exact DTW only (``"dtw"`` or a
+            ``stylewarp.Dtw``); the other methods raise :class:`InvalidInputError` (Velocity already plays
+            idle lead-in and lead-out in real time, but not a different gesture before or after). To align
+            a reference that is the longer take, swap the two.
 
     Returns:
         a :class:`MotionAlignment` (path, cost, time_map, tempo, warped, ...).
@@ -149,7 +197,7 @@ def align(
         >>> result.method.name, result.duration_ratio > 1.8
         ('velocity', True)
     """
-    method = _core.as_method(method)
+    method = _with_open_ends(_core.as_method(method), open_begin, open_end)
     reference = load_motion(reference, "reference")
     other = load_motion(other, "other")
     check_same_skeleton(reference, other)
@@ -161,7 +209,9 @@ def align(
     x = basis._project(reference_features)
     y = basis.transform(other)
     alignment = _align_pair(method, reference, other, basis, x, y)
+    other, y, alignment, span = _cropped_to_match(other, y, alignment)
     result = MotionAlignment(reference, other, alignment, basis, method, x, y, reference_features)
+    result.other_span = span
     if note:
         result._notes.append(note)
     return _emit(result)

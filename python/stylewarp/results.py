@@ -155,6 +155,9 @@ class MotionAlignment:
         self.other_coords = other_coords
         self._reference_features = reference_features
         self._notes: list[str] = []
+        #: ``(j0, j1)``: with ``align(..., open_begin=True/open_end=True)`` the frames of the original other
+        #: take that matched the reference (``other`` is then that span); ``None`` for closed ends.
+        self.other_span: tuple[int, int] | None = None
 
     @cached_property
     def warnings(self) -> list[str]:

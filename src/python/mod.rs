@@ -12,6 +12,7 @@ mod linearize;
 mod methods;
 mod multilevel;
 mod path;
+mod search;
 mod table;
 
 /// The `stylewarp._core` module.
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dtw::register(m)?;
     multilevel::register(m)?;
     bvh::register(m)?;
+    search::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,218 @@
+"""``stylewarp.find``: where does a gesture occur inside a long take?
+
+The query and the long take are projected on the query's eigenposture basis (PCA scores of a basis fitted
+on the query, as :func:`stylewarp.align` does for its reference), and the engine searches the long take for
+the ``k`` best non-overlapping matches: every start frame is a candidate, scored by the banded DTW of the
+query against the long take from there on with an open end (a match spans the query's length ± the band).
+Lower bounds prune the candidates as the UCR suite does (LB_Kim, then LB_Keogh in both directions; only
+the survivors get the exact DTW), best-first and in parallel, in Rust; the result is exactly that of an
+exhaustive search, and says how many candidates the bounds pruned.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from stylewarp import _core
+from stylewarp._arguments import as_series
+from stylewarp._core import Dtw, InvalidInputError
+
+__all__ = ["Match", "SearchResult", "find"]
+
+
+class Match:
+    """One match of the query inside the long take.
+
+    Attributes:
+        start, end: the first and last frame of the long take on the path (inclusive).
+        cost: the banded DTW cost of the match (the DP objective; lower is better).
+        path: ``(K, 2)`` int64 warping path ``(query frame, long-take frame)``, from ``(0, start)`` to
+            ``(n - 1, end)``.
+        frame_time: seconds per frame of the long take (``None`` for plain arrays).
+    """
+
+    __slots__ = ("start", "end", "cost", "path", "frame_time")
+
+    def __init__(self, start: int, end: int, cost: float, path: np.ndarray, frame_time: float | None) -> None:
+        self.start, self.end, self.cost = int(start), int(end), float(cost)
+        path = np.asarray(path, dtype=np.int64)
+        path.setflags(write=False)
+        self.path = path
+        self.frame_time = frame_time
+
+    @property
+    def n_frames(self) -> int:
+        """Frames of the long take in the match (``end - start + 1``)."""
+        return self.end - self.start + 1
+
+    @property
+    def start_time(self) -> float | None:
+        """``start`` in seconds (``None`` without a frame time)."""
+        return None if self.frame_time is None else self.start * self.frame_time
+
+    def to_dict(self, path: bool = True) -> dict[str, Any]:
+        """Plain values: ``start``, ``end``, ``cost``, ``start_time`` and (with ``path``) the path as lists."""
+        out: dict[str, Any] = {"start": self.start, "end": self.end, "cost": self.cost, "start_time": self.start_time}
+        if path:
+            out["path"] = self.path.tolist()
+        return out
+
+    def __repr__(self) -> str:
+        when = "" if self.frame_time is None else f" ({self.start * self.frame_time:.2f} s)"
+        return f"Match(start={self.start}{when}, end={self.end}, cost={self.cost:.6g})"
+
+
+class SearchResult:
+    """What :func:`find` returns: the matches, best first, and the work the lower bounds saved.
+
+    Attributes:
+        matches: list of :class:`Match`, by increasing cost (at most ``k``).
+        candidates: start frames considered (``m - n + band + 1``).
+        pruned_kim, pruned_keogh, pruned_keogh_reverse: candidates dropped by each lower bound.
+        verified: candidates whose exact DTW was computed.
+        band, exclusion: the band half-width and the exclusion zone used, in frames.
+
+    A result is a sequence of its matches (``len``, indexing, iteration).
+    """
+
+    def __init__(self, raw: dict[str, Any], frame_time: float | None) -> None:
+        self.matches = [Match(s, e, c, p, frame_time) for s, e, c, p in raw["matches"]]
+        self.candidates = int(raw["candidates"])
+        self.pruned_kim = int(raw["pruned_kim"])
+        self.pruned_keogh = int(raw["pruned_keogh"])
+        self.pruned_keogh_reverse = int(raw["pruned_keogh_reverse"])
+        self.verified = int(raw["verified"])
+        self.band = int(raw["band"])
+        self.exclusion = int(raw["exclusion"])
+
+    @property
+    def pruned_share(self) -> float:
+        """Share of the candidates the lower bounds pruned (``1 - verified / candidates``)."""
+        return 1.0 - self.verified / self.candidates if self.candidates else 0.0
+
+    def __len__(self) -> int:
+        return len(self.matches)
+
+    def __getitem__(self, index: int) -> Match:
+        return self.matches[index]
+
+    def __iter__(self) -> Any:
+        return iter(self.matches)
+
+    def to_dict(self, paths: bool = True) -> dict[str, Any]:
+        """Plain values (JSON-ready): the matches (with their paths unless ``paths=False``) and the counts."""
+        return {
+            "matches": [m.to_dict(path=paths) for m in self.matches],
+            "candidates": self.candidates,
+            "verified": self.verified,
+            "pruned_share": self.pruned_share,
+            "pruned_kim": self.pruned_kim,
+            "pruned_keogh": self.pruned_keogh,
+            "pruned_keogh_reverse": self.pruned_keogh_reverse,
+            "band": self.band,
+            "exclusion": self.exclusion,
+        }
+
+    def __repr__(self) -> str:
+        shown = ", ".join(repr(m) for m in self.matches)
+        return (
+            f"SearchResult({len(self.matches)} matches [{shown}], {self.candidates} candidates, "
+            f"{100 * self.pruned_share:.1f}% pruned, band={self.band}, exclusion={self.exclusion})"
+        )
+
+
+def _search_method(method: Any) -> Any:
+    """The Dtw whose step rule the search uses; any other method is refused by name."""
+    if method is None:
+        return Dtw()
+    method = _core.as_method(method)
+    if method.name != "dtw":
+        raise InvalidInputError(
+            f"find searches with banded DTW on candidate windows; the {method.name!r} method cannot search "
+            "inside a long take. Give a stylewarp.Dtw (e.g. Dtw(max_run=2) or Dtw(slope_weight=1.5))"
+        )
+    return method
+
+
+def _series_pair(query: Any, long: Any, n_components: int, basis: Any) -> tuple[np.ndarray, np.ndarray, float | None]:
+    """The two series searched: eigenposture coordinates for takes, the arrays themselves otherwise."""
+    from stylewarp.basis import EigenpostureBasis
+    from stylewarp.motion import Motion
+    from stylewarp.pipeline import _check_basis, _is_pathlike, check_same_skeleton, load_motion
+
+    take_like = [isinstance(v, Motion) or _is_pathlike(v) for v in (query, long)]
+    if take_like[0] != take_like[1]:
+        raise InvalidInputError(
+            "query and long must both be takes (Motions or BVH paths) or both be feature arrays (n_frames, d)"
+        )
+    if not take_like[0]:
+        if basis is not None:
+            raise InvalidInputError("basis applies to takes (Motions or BVH paths), not to feature arrays")
+        return as_series(query, "query"), as_series(long, "long"), None
+    query, long = load_motion(query, "query"), load_motion(long, "long")
+    check_same_skeleton(query, long, "long")
+    if abs(float(query.frame_time) - float(long.frame_time)) > 1e-9 * float(query.frame_time):
+        raise InvalidInputError(
+            f"query and long have different frame rates ({1 / query.frame_time:.4g} and "
+            f"{1 / long.frame_time:.4g} fps); resample one (stylewarp.warp_motion) first"
+        )
+    if basis is None:
+        basis, weighted = EigenpostureBasis._fit_weighted(query, n_components=n_components, whiten=False)
+        x = basis._project(weighted)
+    else:
+        x = _check_basis(basis).transform(query)
+    return np.ascontiguousarray(x), np.ascontiguousarray(basis.transform(long)), float(long.frame_time)
+
+
+def find(
+    query: Any,
+    long: Any,
+    *,
+    k: int = 5,
+    method: Any = None,
+    exclusion: int | None = None,
+    band: int | None = None,
+    n_components: int = 4,
+    basis: Any = None,
+    prune: bool = True,
+    memory_limit: int | None = None,
+) -> SearchResult:
+    """The ``k`` best non-overlapping matches of ``query`` inside ``long``.
+
+    Args:
+        query, long: two takes (:class:`stylewarp.Motion` or BVH paths, same skeleton and frame rate), both
+            projected on the query's eigenposture basis; or two feature arrays ``(n, d)`` / ``(m, d)``
+            (1-D: univariate) searched as they are.
+        k: matches to return (at least 1).
+        method: a :class:`stylewarp.Dtw` (or ``"dtw"``) whose step rule scores the candidates (classic DTW by
+            default; ``Dtw(max_run=2)``, ``Dtw(slope_weight=...)``); its ``band`` is used when ``band`` is
+            not given. Other methods raise :class:`InvalidInputError`.
+        exclusion: two matches start at least this many frames apart (default: half the query's length).
+        band: half-width ``r`` of the band in frames, less than the query's length (default: 10 % of it,
+            rounded up); a match spans ``n - r`` to ``n + r`` frames of the long take.
+        n_components: eigenpostures of the basis fitted on the query (takes only).
+        basis: an :class:`stylewarp.EigenpostureBasis` to project both takes on instead.
+        prune: use the lower bounds (default); ``False`` computes every candidate's DTW (same result).
+        memory_limit: bytes each candidate's programme may allocate (default 1 GiB).
+
+    Returns:
+        a :class:`SearchResult` (``.matches``, ``.pruned_share``, ``.to_dict()``).
+
+    Raises:
+        InvalidInputError: a query longer than the long take, ``k < 1``, a negative or too wide band,
+            ``exclusion < 1``, a method other than Dtw, different skeletons or frame rates, bad arrays.
+
+    >>> import numpy as np, stylewarp
+    >>> long = np.sin(np.arange(600) * 0.05) + np.arange(600) * 0.01
+    >>> result = stylewarp.find(long[200:260], long, k=1)
+    >>> result[0].start, result[0].end, result[0].cost
+    (200, 259, 0.0)
+    """
+    method = _search_method(method)
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise InvalidInputError(f"k must be a whole number of matches ≥ 1, got {k!r}")
+    x, y, frame_time = _series_pair(query, long, n_components, basis)
+    raw = _core.find_subsequence(x, y, k, band, exclusion, method, prune, memory_limit)
+    return SearchResult(raw, frame_time)

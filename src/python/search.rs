@@ -1,0 +1,85 @@
+//! Bindings of the subsequence search ([`crate::search::find`]): `_core.find_subsequence`, used by
+//! `stylewarp.find`.
+
+use numpy::{IntoPyArray, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::args::{opt_count, opt_flag};
+use super::interrupt::interruptible;
+use super::methods::{memory_budget, PyDtw};
+use crate::control::RunControl;
+use crate::search::{find, SearchParams};
+use crate::StylewarpError;
+
+/// The `k` best non-overlapping matches of `query` (n × d) inside `long` (m × d) under `method`'s step
+/// rule (its band and open ends must be unset: the search sets both); a dict with `matches` (a list of
+/// `(start, end, cost, path)`), the candidate and pruning counts, `band` and `exclusion`. The GIL is
+/// released while it runs and Ctrl-C stops it.
+#[pyfunction]
+#[pyo3(signature = (query, long, k, band=None, exclusion=None, method=None, prune=None, memory_limit=None))]
+#[allow(clippy::too_many_arguments)]
+fn find_subsequence<'py>(
+    py: Python<'py>,
+    query: PyReadonlyArray2<'py, f64>,
+    long: PyReadonlyArray2<'py, f64>,
+    k: &Bound<'py, PyAny>,
+    band: Option<&Bound<'py, PyAny>>,
+    exclusion: Option<&Bound<'py, PyAny>>,
+    method: Option<&Bound<'py, PyDtw>>,
+    prune: Option<&Bound<'py, PyAny>>,
+    memory_limit: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let limit = memory_budget(memory_limit)?;
+    let k = opt_count(Some(k), "k")?.unwrap_or(0);
+    let mut params = SearchParams {
+        k,
+        band: opt_count(band, "band")?,
+        exclusion: opt_count(exclusion, "exclusion")?,
+        prune: prune.is_none_or(|p| p.is_none()) || opt_flag(prune, "prune")?,
+        ..Default::default()
+    };
+    if let Some(method) = method {
+        let dtw = method.get().0;
+        if dtw.open_begin || dtw.open_end {
+            return Err(StylewarpError::InvalidParameter {
+                name: "method",
+                reason: "find sets the ends itself; give a Dtw without open_begin/open_end".into(),
+            }
+            .into());
+        }
+        params.rule = dtw.rule;
+        if params.band.is_none() {
+            params.band = dtw.band;
+        }
+    }
+    let (q, l) = (query.as_array(), long.as_array());
+    let cells = l.nrows().saturating_mul(q.nrows());
+    let result = interruptible(py, cells, |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        find(q, l, &params, &control)
+    })??;
+    let out = PyDict::new(py);
+    let mut matches = Vec::with_capacity(result.matches.len());
+    for m in &result.matches {
+        let path = ndarray::Array2::from_shape_fn((m.path.len(), 2), |(r, c)| {
+            let (i, j) = m.path[r];
+            (if c == 0 { i } else { j }) as i64
+        });
+        matches.push((m.start, m.end, m.cost, path.into_pyarray(py)));
+    }
+    out.set_item("matches", matches)?;
+    out.set_item("candidates", result.candidates)?;
+    out.set_item("pruned_kim", result.pruned_kim)?;
+    out.set_item("pruned_keogh", result.pruned_keogh)?;
+    out.set_item("pruned_keogh_reverse", result.pruned_keogh_reverse)?;
+    out.set_item("verified", result.verified)?;
+    out.set_item("band", result.band)?;
+    out.set_item("exclusion", result.exclusion)?;
+    Ok(out)
+}
+
+/// Adds the search functions to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(find_subsequence, m)?)
+}
