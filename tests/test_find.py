@@ -152,7 +152,8 @@ def test_the_bounds_prune_most_candidates_of_a_long_random_walk():
     result = stylewarp.find(q, y, k=3)
     assert result[0].start == 2500
     assert result.pruned_share > 0.9
-    assert result.pruned_kim + result.pruned_keogh + result.pruned_keogh_reverse + result.verified == result.candidates
+    pruned = result.pruned_kim + result.pruned_keogh + result.pruned_keogh_reverse
+    assert pruned + result.abandoned + result.verified == result.candidates
     assert "pruned" in repr(result) and result.to_dict()["matches"][0]["start"] == 2500
 
 

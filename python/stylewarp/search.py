@@ -71,7 +71,8 @@ class SearchResult:
         matches: list of :class:`Match`, by increasing cost (at most ``k``).
         candidates: start frames considered (``m - n + band + 1``).
         pruned_kim, pruned_keogh, pruned_keogh_reverse: candidates dropped by each lower bound.
-        verified: candidates whose exact DTW was computed.
+        abandoned: candidates whose exact DTW stopped early (a whole row above the current threshold).
+        verified: candidates whose exact DTW was computed to the end.
         band, exclusion: the band half-width and the exclusion zone used, in frames.
 
     A result is a sequence of its matches (``len``, indexing, iteration).
@@ -83,14 +84,16 @@ class SearchResult:
         self.pruned_kim = int(raw["pruned_kim"])
         self.pruned_keogh = int(raw["pruned_keogh"])
         self.pruned_keogh_reverse = int(raw["pruned_keogh_reverse"])
+        self.abandoned = int(raw["abandoned"])
         self.verified = int(raw["verified"])
         self.band = int(raw["band"])
         self.exclusion = int(raw["exclusion"])
 
     @property
     def pruned_share(self) -> float:
-        """Share of the candidates the lower bounds pruned (``1 - verified / candidates``)."""
-        return 1.0 - self.verified / self.candidates if self.candidates else 0.0
+        """Share of the candidates the lower bounds pruned before any DTW (the abandoned ones not included)."""
+        pruned = self.pruned_kim + self.pruned_keogh + self.pruned_keogh_reverse
+        return pruned / self.candidates if self.candidates else 0.0
 
     def __len__(self) -> int:
         return len(self.matches)
@@ -111,6 +114,7 @@ class SearchResult:
             "pruned_kim": self.pruned_kim,
             "pruned_keogh": self.pruned_keogh,
             "pruned_keogh_reverse": self.pruned_keogh_reverse,
+            "abandoned": self.abandoned,
             "band": self.band,
             "exclusion": self.exclusion,
         }
@@ -119,7 +123,8 @@ class SearchResult:
         shown = ", ".join(repr(m) for m in self.matches)
         return (
             f"SearchResult({len(self.matches)} matches [{shown}], {self.candidates} candidates, "
-            f"{100 * self.pruned_share:.1f}% pruned, band={self.band}, exclusion={self.exclusion})"
+            f"{100 * self.pruned_share:.1f}% pruned, {self.abandoned} abandoned, band={self.band}, "
+            f"exclusion={self.exclusion})"
         )
 
 

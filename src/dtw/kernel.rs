@@ -1,6 +1,6 @@
 //! The one windowed dynamic programme behind every step rule.
 //!
-//! [`run`] walks the window in strips of consecutive rows ([`Recurrence::STRIP`] of them) and hands each strip
+//! [`run_below`] walks the window in strips of consecutive rows ([`Recurrence::STRIP`] of them) and hands each strip
 //! to the rule's [`Recurrence`], which takes the local distances from the [`SeriesPair`] (by default one row
 //! at a time, `δ(i, lo..=hi)` in one vectorisable pass of [`super::distance`]), updates its rolling cost rows
 //! and writes one traceback code per window cell; finally it traces the path back from the codes (stored row
@@ -78,6 +78,9 @@ pub(crate) trait Recurrence {
     /// The DP objective at cell `(n−1, j)` of the last computed row (`j` inside its range); `+inf` if no
     /// path reaches it.
     fn final_cost(&self, j: usize) -> f64;
+    /// The smallest cost of the last computed row, whose range is `span` (the early-abandoning test of
+    /// [`run_below`]: costs never decrease along a path, so the end costs at least this much).
+    fn row_min(&self, span: RowSpan) -> f64;
     /// The selector the traceback starts with at the end cell.
     fn end_selector(&self) -> Self::Selector;
     /// Given the selector of the current cell and the cell's code: the step that entered the cell and the
@@ -99,13 +102,18 @@ pub(crate) struct Solution {
 ///
 /// Inputs must already be validated (same `d`, finite, window of shape `n × m`) and the memory budget
 /// checked; every buffer is allocated fallibly, and `control`'s cancel flag is read between strips.
-pub(crate) fn run<R: Recurrence>(
+///
+/// With a finite `limit` (in the scaled inputs' units) the programme is abandoned (`None`) as soon as every
+/// cell of a strip's last row costs more: the end would then cost more too (early abandoning, for the
+/// subsequence search).
+pub(crate) fn run_below<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     scale: f64,
     window: &Window,
     rec: &mut R,
     control: &RunControl,
+    limit: f64,
 ) -> Result<Option<Solution>> {
     let pair = SeriesPair::new(x, y, scale)?;
     let n = window.n_rows();
@@ -118,9 +126,10 @@ pub(crate) fn run<R: Recurrence>(
     let mut codes = code_buffer::<R::Code>(offsets[n])?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
     rec.set_open_begin(window.ends().begin);
-    fill_rows(
-        &pair, window, &offsets, &mut codes, &mut delta, rec, control,
-    )?;
+    let steps = Steps { control, limit };
+    if !fill_rows(&pair, window, &offsets, &mut codes, &mut delta, rec, &steps)? {
+        return Ok(None);
+    }
     let (end, cost) = end_cell(window, rec);
     if !cost.is_finite() {
         return Ok(None);
@@ -145,8 +154,8 @@ fn fill_rows<R: Recurrence>(
     codes: &mut [R::Code],
     delta: &mut [f64],
     rec: &mut R,
-    control: &RunControl,
-) -> Result<()> {
+    control: &Steps,
+) -> Result<bool> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -164,13 +173,31 @@ unsafe fn fill_rows_avx2<R: Recurrence>(
     codes: &mut [R::Code],
     delta: &mut [f64],
     rec: &mut R,
-    control: &RunControl,
-) -> Result<()> {
+    control: &Steps,
+) -> Result<bool> {
     fill_rows_generic(pair, window, offsets, codes, delta, rec, control)
 }
 
+/// What the strip loop checks between strips: the cancel flag and the abandoning limit.
+struct Steps<'a, 'b> {
+    control: &'a RunControl<'b>,
+    limit: f64,
+}
+
+impl Steps<'_, '_> {
+    fn cancelled(&self) -> bool {
+        self.control.cancelled()
+    }
+
+    /// Whether the row just computed (range `span`) already costs more than the limit everywhere.
+    #[inline]
+    fn abandon<R: Recurrence>(&self, rec: &R, span: RowSpan) -> bool {
+        self.limit < f64::INFINITY && rec.row_min(span) > self.limit
+    }
+}
+
 /// The strip loop; the cancel flag is read before every strip (one relaxed atomic load per
-/// [`Recurrence::STRIP`] rows).
+/// [`Recurrence::STRIP`] rows); `false` when abandoned (see [`run_below`]).
 #[inline(always)]
 fn fill_rows_generic<R: Recurrence>(
     pair: &SeriesPair,
@@ -179,8 +206,8 @@ fn fill_rows_generic<R: Recurrence>(
     codes: &mut [R::Code],
     delta: &mut [f64],
     rec: &mut R,
-    control: &RunControl,
-) -> Result<()> {
+    control: &Steps,
+) -> Result<bool> {
     let n = window.n_rows();
     let mut spans = Vec::with_capacity(R::STRIP);
     for first in (0..n).step_by(R::STRIP) {
@@ -204,8 +231,11 @@ fn fill_rows_generic<R: Recurrence>(
             delta,
             &mut codes[offsets[first]..offsets[last + 1]],
         );
+        if control.abandon(rec, spans[spans.len() - 1]) {
+            return Ok(false);
+        }
     }
-    Ok(())
+    Ok(true)
 }
 
 /// The end column of the path and its cost: `m − 1`, or with an open end the cheapest column of the last

@@ -471,6 +471,12 @@ impl<C: PackedCode> Recurrence for MaxRunRows<C> {
         self.prev_all[j - self.last_lo + 1]
     }
 
+    fn row_min(&self, span: RowSpan) -> f64 {
+        self.prev_all[1..=span.hi - span.lo + 1]
+            .iter()
+            .fold(f64::INFINITY, |a, &b| if b < a { b } else { a })
+    }
+
     fn end_selector(&self) -> Selector {
         Selector::Overall
     }

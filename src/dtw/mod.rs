@@ -48,7 +48,7 @@ pub use rule::{RunLimits, SlopeMode, StepRule};
 use crate::control::{sat_mul, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
-use kernel::{run, Solution};
+use kernel::{run_below, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 
@@ -113,6 +113,20 @@ pub fn dtw_with(
     rule: &StepRule,
     control: &RunControl,
 ) -> Result<Alignment> {
+    dtw_below(x, y, window, rule, f64::INFINITY, control)?.ok_or_else(|| infeasible(window, rule))
+}
+
+/// [`dtw_with`] with early abandoning: `Ok(None)` as soon as the cost is certain to exceed `limit` (every
+/// cell of a row costs more; costs never decrease along a path), and when no path fits the window. The
+/// subsequence search's exact check of a candidate.
+pub(crate) fn dtw_below(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    limit: f64,
+    control: &RunControl,
+) -> Result<Option<Alignment>> {
     check_series(x, "x")?;
     check_series(y, "y")?;
     let ((n, d), (m, dy)) = (x.dim(), y.dim());
@@ -143,16 +157,18 @@ pub fn dtw_with(
         )
     };
     let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
+    let limit = limit * scale;
     let solution = match rule {
         StepRule::Symmetric => {
             guard(1, slope_rows)?;
-            run(
+            run_below(
                 x,
                 y,
                 scale,
                 window,
                 &mut SlopeRows::new(Symmetric, m)?,
                 control,
+                limit,
             )?
         }
         StepRule::SlopeWeight {
@@ -161,7 +177,7 @@ pub fn dtw_with(
         } => {
             guard(1, slope_rows)?;
             let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
-            run(x, y, scale, window, &mut rows, control)?
+            run_below(x, y, scale, window, &mut rows, control, limit)?
         }
         StepRule::SlopeWeight {
             k,
@@ -169,9 +185,11 @@ pub fn dtw_with(
         } => {
             guard(1, slope_rows)?;
             let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
-            run(x, y, scale, window, &mut rows, control)?
+            run_below(x, y, scale, window, &mut rows, control, limit)?
         }
-        StepRule::MaxRun(limits) => run_max_run(x, y, scale, window, limits, control, guard)?,
+        StepRule::MaxRun(limits) => {
+            run_max_run(x, y, scale, window, limits, control, guard, limit)?
+        }
     };
     match solution {
         Some(Solution {
@@ -185,8 +203,9 @@ pub fn dtw_with(
                 distance,
             },
             scale,
-        ),
-        None => Err(infeasible(window, rule)),
+        )
+        .map(Some),
+        None => Ok(None),
     }
 }
 
@@ -325,6 +344,7 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
 
 /// The `max_run` programme with the narrowest code type that holds its traceback codes; `guard(code bytes,
 /// rolling-row bytes)` checks the memory budget before anything is allocated.
+#[allow(clippy::too_many_arguments)]
 fn run_max_run(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -333,6 +353,7 @@ fn run_max_run(
     limits: &RunLimits,
     control: &RunControl,
     guard: impl Fn(usize, usize) -> Result<()>,
+    limit: f64,
 ) -> Result<Option<Solution>> {
     let (horizontal, vertical) = clamp_limits(window, limits);
     let h_max = horizontal.iter().copied().max().unwrap_or(0);
@@ -347,37 +368,41 @@ fn run_max_run(
     })?;
     guard(code_bytes, MaxRunRows::<u8>::row_bytes(window, v_max))?;
     match code_bytes {
-        1 => run(
+        1 => run_below(
             x,
             y,
             scale,
             window,
             &mut MaxRunRows::<u8>::new(horizontal, vertical, window)?,
             control,
+            limit,
         ),
-        2 => run(
+        2 => run_below(
             x,
             y,
             scale,
             window,
             &mut MaxRunRows::<u16>::new(horizontal, vertical, window)?,
             control,
+            limit,
         ),
-        4 => run(
+        4 => run_below(
             x,
             y,
             scale,
             window,
             &mut MaxRunRows::<u32>::new(horizontal, vertical, window)?,
             control,
+            limit,
         ),
-        _ => run(
+        _ => run_below(
             x,
             y,
             scale,
             window,
             &mut MaxRunRows::<u64>::new(horizontal, vertical, window)?,
             control,
+            limit,
         ),
     }
 }

@@ -300,3 +300,37 @@ fn an_embedded_copy_is_found_at_zero_cost() {
         }
     }
 }
+
+#[test]
+fn early_abandoning_only_drops_programmes_that_cost_more_than_the_limit() {
+    let mut rng = Rng(0xabad_cafe);
+    for case in 0..80 {
+        let (n, m, d) = (1 + rng.below(30), 1 + rng.below(30), 1 + rng.below(3));
+        let (x, y) = (rng.series(n, d), rng.series(m, d));
+        let rule = if case % 2 == 0 {
+            StepRule::Symmetric
+        } else {
+            StepRule::MaxRun(RunLimits::uniform(2, n, m))
+        };
+        let window = Window::full(n, m).unwrap().with_ends(Ends {
+            begin: false,
+            end: case % 3 == 0,
+        });
+        let control = RunControl::default();
+        let Ok(full) = dtw_with(x.view(), y.view(), &window, &rule, &control) else {
+            continue;
+        };
+        let limit = full.cost * (0.2 + 1.6 * rng.next());
+        match dtw_below(x.view(), y.view(), &window, &rule, limit, &control).unwrap() {
+            Some(a) => assert_eq!(a, full),
+            None => assert!(
+                full.cost > limit,
+                "abandoned at {limit} but costs {}",
+                full.cost
+            ),
+        }
+        // Never abandoned at or above its own cost.
+        let at = dtw_below(x.view(), y.view(), &window, &rule, full.cost, &control).unwrap();
+        assert_eq!(at, Some(full));
+    }
+}

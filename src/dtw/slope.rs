@@ -406,6 +406,12 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
         self.prev[j + OFF]
     }
 
+    fn row_min(&self, span: RowSpan) -> f64 {
+        self.prev[span.lo + OFF..=span.hi + OFF]
+            .iter()
+            .fold(f64::INFINITY, |a, &b| if b < a { b } else { a })
+    }
+
     fn end_selector(&self) {}
 
     #[inline]

@@ -627,12 +627,28 @@ fn every_code_width_gives_the_same_programme() {
     let control = RunControl::default();
     let mut narrow = MaxRunRows::<u8>::new(h.clone(), v.clone(), &window).unwrap();
     let mut wide = MaxRunRows::<u64>::new(h, v, &window).unwrap();
-    let a = run(x.view(), y.view(), 1.0, &window, &mut narrow, &control)
-        .unwrap()
-        .unwrap();
-    let b = run(x.view(), y.view(), 1.0, &window, &mut wide, &control)
-        .unwrap()
-        .unwrap();
+    let a = run_below(
+        x.view(),
+        y.view(),
+        1.0,
+        &window,
+        &mut narrow,
+        &control,
+        f64::INFINITY,
+    )
+    .unwrap()
+    .unwrap();
+    let b = run_below(
+        x.view(),
+        y.view(),
+        1.0,
+        &window,
+        &mut wide,
+        &control,
+        f64::INFINITY,
+    )
+    .unwrap()
+    .unwrap();
     assert_eq!((a.path, a.cost), (b.path, b.cost));
 }
 

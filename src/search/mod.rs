@@ -11,12 +11,14 @@
 //! Candidates are visited best-first by LB_Kim, in batches verified in parallel (rayon). Each goes through
 //! the cascade LB_Kim → LB_Keogh (query against the long series' envelope) → reverse LB_Keogh (the
 //! candidate against the query's envelope), each bound abandoning early, and only the survivors get the
-//! exact banded DTW of the engine ([`crate::dtw_with`] with an open end). A candidate is dropped when a bound
-//! exceeds the threshold `T`: the cost of the `(2k − 1)`-th pick of the greedy non-overlapping selection
-//! among the candidates verified so far. That is safe: each of the final `k − 1` better picks excludes at
-//! most two of those `2k − 1` mutually separated candidates, so the final `k`-th pick costs at most `T`,
-//! and a candidate whose lower bound exceeds `T` can be none of the final picks. The result is therefore
-//! exactly that of an exhaustive search ([`SearchParams::prune`] `= false` verifies every candidate).
+//! exact banded DTW of the engine (`dtw_below`, an open end), itself abandoned as soon as a whole row costs
+//! more than the threshold. The threshold `T` is the cost of the `k`-th pick of the greedy non-overlapping
+//! selection among the candidates verified so far; a candidate is dropped when a bound exceeds it, and the
+//! bound is kept. `T` can rise as candidates are added (a cheap newcomer may exclude two earlier picks), so
+//! after the scan every dropped candidate whose bound does not exceed the final `T` is verified, until
+//! none is left. Then every unverified candidate costs more than the `k`-th pick, the greedy selection over
+//! all candidates visits none of them, and the result is exactly that of an exhaustive search
+//! ([`SearchParams::prune`] `= false` verifies every candidate).
 //!
 //! # Selection
 //! The matches are picked greedily by cost (ties: the earlier start): a candidate is skipped when its start
@@ -28,7 +30,7 @@ use ndarray::{s, ArrayView2};
 use rayon::prelude::*;
 
 use crate::control::RunControl;
-use crate::dtw::{dtw_with, Alignment};
+use crate::dtw::{dtw_below, Alignment};
 use crate::method::DtwRule;
 use crate::window::{Ends, Window};
 use crate::{Result, StylewarpError};
@@ -101,7 +103,9 @@ pub struct SearchResult {
     pub pruned_keogh: usize,
     /// See [`SearchResult::pruned_kim`].
     pub pruned_keogh_reverse: usize,
-    /// Candidates whose exact DTW was computed.
+    /// Candidates whose exact DTW was abandoned early (every cell of a row above the threshold).
+    pub abandoned: usize,
+    /// Candidates whose exact DTW was computed to the end.
     pub verified: usize,
     /// The band half-width used.
     pub band: usize,
@@ -110,12 +114,14 @@ pub struct SearchResult {
 }
 
 impl SearchResult {
-    /// Share of the candidates that the lower bounds pruned (0 when nothing was pruned).
+    /// Share of the candidates that the lower bounds pruned before any DTW (LB_Kim, LB_Keogh and the
+    /// reverse LB_Keogh together); the abandoned ones are counted apart ([`SearchResult::abandoned`]).
     pub fn pruned_share(&self) -> f64 {
         if self.candidates == 0 {
             return 0.0;
         }
-        1.0 - self.verified as f64 / self.candidates as f64
+        (self.pruned_kim + self.pruned_keogh + self.pruned_keogh_reverse) as f64
+            / self.candidates as f64
     }
 }
 
@@ -128,9 +134,10 @@ struct Scored {
 
 /// Outcome of one candidate in the cascade.
 enum Outcome {
-    Kim,
-    Keogh,
-    KeoghReverse,
+    /// Dropped at a stage (0: LB_Kim, 1: LB_Keogh, 2: reverse LB_Keogh, 3: abandoned DTW) with a lower
+    /// bound of its cost.
+    Pruned(usize, f64),
+    /// Its exact cost.
     Verified(f64),
 }
 
@@ -209,12 +216,24 @@ pub fn find(
         .collect();
     order.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
 
-    let verify = |s: usize| -> Result<f64> {
-        Ok(candidate_alignment(query_c.view(), long_c.view(), s, r, params.rule, control)?.cost)
+    // Best-first by LB_Kim, in parallel batches; a candidate's exact DTW is abandoned above the threshold.
+    let verify = |s: usize, limit: f64| -> Result<Option<f64>> {
+        let a = candidate_alignment(
+            query_c.view(),
+            long_c.view(),
+            s,
+            r,
+            params.rule,
+            limit,
+            control,
+        )?;
+        Ok(a.map(|a| a.cost))
     };
     let mut scored: Vec<Scored> = Vec::new();
+    // Per candidate: the lower bound it was dropped at (+inf once verified, NaN before it is reached).
+    let mut dropped = vec![f64::NAN; candidates];
     let mut threshold = f64::INFINITY;
-    let (mut pruned_kim, mut pruned_keogh, mut pruned_reverse) = (0, 0, 0);
+    let mut counts = [0usize; 4]; // LB_Kim, LB_Keogh, reverse LB_Keogh, abandoned DTW
     let batch = 16 * rayon::current_num_threads().max(1);
     let mut next = 0;
     while next < order.len() {
@@ -222,46 +241,84 @@ pub fn find(
             return Err(StylewarpError::Interrupted);
         }
         if params.prune && exceeds(order[next].0, threshold) {
-            pruned_kim += order.len() - next;
+            for &(kim, s) in &order[next..] {
+                dropped[s] = kim;
+            }
+            counts[0] += order.len() - next;
             break;
         }
         let chunk = &order[next..(next + batch).min(order.len())];
         next += chunk.len();
-        let limit = threshold;
+        let limit = if params.prune {
+            threshold
+        } else {
+            f64::INFINITY
+        };
         let outcomes: Vec<(usize, Outcome)> = chunk
             .par_iter()
             .map(|&(kim, s)| -> Result<(usize, Outcome)> {
                 if params.prune {
                     if exceeds(kim, limit) {
-                        return Ok((s, Outcome::Kim));
+                        return Ok((s, Outcome::Pruned(0, kim)));
                     }
-                    let slack = limit * (1.0 + 1e-12);
-                    if exceeds(bounds.keogh(s, slack), limit) {
-                        return Ok((s, Outcome::Keogh));
+                    let keogh = bounds.keogh(s, limit);
+                    if exceeds(keogh, limit) {
+                        return Ok((s, Outcome::Pruned(1, keogh)));
                     }
-                    if exceeds(bounds.keogh_reverse(s, slack), limit) {
-                        return Ok((s, Outcome::KeoghReverse));
+                    let reverse = bounds.keogh_reverse(s, limit);
+                    if exceeds(reverse, limit) {
+                        return Ok((s, Outcome::Pruned(2, reverse)));
                     }
                 }
-                Ok((s, Outcome::Verified(verify(s)?)))
+                Ok((
+                    s,
+                    match verify(s, slack(limit))? {
+                        Some(cost) => Outcome::Verified(cost),
+                        None => Outcome::Pruned(3, slack(limit)),
+                    },
+                ))
             })
             .collect::<Result<_>>()?;
         for (start, outcome) in outcomes {
             match outcome {
-                Outcome::Kim => pruned_kim += 1,
-                Outcome::Keogh => pruned_keogh += 1,
-                Outcome::KeoghReverse => pruned_reverse += 1,
-                Outcome::Verified(cost) => scored.push(Scored { start, cost }),
+                Outcome::Pruned(stage, bound) => {
+                    counts[stage] += 1;
+                    dropped[start] = bound;
+                }
+                Outcome::Verified(cost) => {
+                    dropped[start] = f64::INFINITY;
+                    scored.push(Scored { start, cost });
+                }
             }
         }
         if params.prune {
-            let seeds = params.k.saturating_mul(2) - 1;
-            let picks = select(&mut scored, seeds, exclusion);
-            if picks.len() == seeds {
-                threshold = picks[picks.len() - 1].cost;
-            }
+            threshold = kth_cost(&mut scored, params.k, exclusion);
         }
     }
+    // The scan's threshold moved; verify (without abandoning) every dropped candidate whose bound does not
+    // exceed the final k-th pick's cost, until none is left: then every unverified candidate costs more
+    // than the k-th pick and the selection is that of an exhaustive search (see the module docs).
+    loop {
+        let threshold = kth_cost(&mut scored, params.k, exclusion);
+        let recheck: Vec<usize> = (0..dropped.len())
+            .filter(|&s| dropped[s] < f64::INFINITY && !exceeds(dropped[s], threshold))
+            .collect();
+        if recheck.is_empty() {
+            break;
+        }
+        let costs: Vec<Option<f64>> = recheck
+            .par_iter()
+            .map(|&s| verify(s, f64::INFINITY))
+            .collect::<Result<_>>()?;
+        for (&start, cost) in recheck.iter().zip(costs) {
+            dropped[start] = f64::INFINITY;
+            scored.push(Scored {
+                start,
+                cost: cost.unwrap_or(f64::INFINITY),
+            });
+        }
+    }
+    let [pruned_kim, pruned_keogh, pruned_reverse, abandoned] = counts;
     let verified = scored.len();
     let picks = select(&mut scored, params.k, exclusion);
     let mut matches = Vec::with_capacity(picks.len());
@@ -272,8 +329,12 @@ pub fn find(
             pick.start,
             r,
             params.rule,
+            f64::INFINITY,
             control,
-        )?;
+        )?
+        .ok_or_else(|| {
+            StylewarpError::Infeasible(format!("no path fits the candidate at {}", pick.start))
+        })?;
         let path: Vec<(usize, usize)> = a.path.iter().map(|&(i, j)| (i, j + pick.start)).collect();
         matches.push(Match {
             start: pick.start,
@@ -288,17 +349,34 @@ pub fn find(
         pruned_kim,
         pruned_keogh,
         pruned_keogh_reverse: pruned_reverse,
+        abandoned,
         verified,
         band: r,
         exclusion,
     })
 }
 
-/// Whether a lower bound `bound` exceeds the threshold, with a relative slack for rounding (a bound equal
-/// to a cost in exact arithmetic may come out a few ulps above it).
+/// The threshold with a relative slack for rounding (a bound equal to a cost in exact arithmetic may come
+/// out a few ulps above it).
+#[inline]
+fn slack(threshold: f64) -> f64 {
+    threshold * (1.0 + 1e-12) + 1e-300
+}
+
+/// Whether a lower bound `bound` exceeds the threshold (with [`slack`]).
 #[inline]
 fn exceeds(bound: f64, threshold: f64) -> bool {
-    bound > threshold * (1.0 + 1e-12) + 1e-300
+    bound > slack(threshold)
+}
+
+/// The cost of the `k`-th greedy pick among `scored` (+inf when there are fewer than `k` picks).
+fn kth_cost(scored: &mut [Scored], k: usize, exclusion: usize) -> f64 {
+    let picks = select(scored, k, exclusion);
+    if picks.len() == k {
+        picks[k - 1].cost
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// The greedy non-overlapping selection of at most `count` candidates by cost (ties: the earlier start);
@@ -318,15 +396,16 @@ fn select(scored: &mut [Scored], count: usize, exclusion: usize) -> Vec<Scored> 
 }
 
 /// The banded open-end DTW of the query against the long series from `start` on (path in the candidate's
-/// own columns, 0 at `start`).
+/// own columns, 0 at `start`); `None` when its cost certainly exceeds `limit` (abandoned) or no path fits.
 fn candidate_alignment(
     query: ArrayView2<f64>,
     long: ArrayView2<f64>,
     start: usize,
     r: usize,
     rule: DtwRule,
+    limit: f64,
     control: &RunControl,
-) -> Result<Alignment> {
+) -> Result<Option<Alignment>> {
     let n = query.nrows();
     let width = (n + r).min(long.nrows() - start);
     let lo = (0..n).map(|i| i.saturating_sub(r)).collect();
@@ -336,7 +415,14 @@ fn candidate_alignment(
         end: true,
     });
     let candidate = long.slice(s![start..start + width, ..]);
-    dtw_with(query, candidate, &window, &rule.for_size(n, width), control)
+    dtw_below(
+        query,
+        candidate,
+        &window,
+        &rule.for_size(n, width),
+        limit,
+        control,
+    )
 }
 
 /// Rejects empty and non-finite series.
