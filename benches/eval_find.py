@@ -6,12 +6,11 @@
    joint's deviation from its mean rotation scaled by 1.25 plus smooth noise of 0.05 rad, as the known-warp
    evaluation does), then searched for in the whole take with ``stylewarp.find`` (query's basis, r = 4,
    band 15 %). Recall@1: the best match starts within 0.2 s of the true start.
-2. **Concatenated real takes**: the normal takes of ``bye``, ``byebye``, ``walk`` and ``dance-short`` (one take
-   each, then ``--styles`` other-style takes of ``bye``/``byebye``/``walk``) concatenated in a shuffled order;
-   each normal take is searched for (query = the take itself, restyled as in 1., band 15 %) and must be found
-   at its own place; and each gesture's *other-style* takes are searched with the normal take of that gesture
-   as the query (k = number of other-style takes, band 40 %, as styles change durations): the share of the
-   top-k matches that start inside a take of the same gesture.
+2. **Concatenated real takes**: the normal takes of ``bye``, ``byebye``, ``walk`` and ``dance-short`` concatenated
+   in a shuffled order. Each is searched for (the take restyled and warped as in 1., band 15 %) and must be
+   found at its own place (start within 0.2 s); then every *other-style* take of ``bye``, ``byebye`` and
+   ``walk`` (14–29 real styles each: tired, proud, childish, ...) is searched for with a 50 % band (styles
+   change durations up to about 2×), and its best match must lie in the normal take of its gesture.
 3. **Speed**: a ``--long``-frame (100 000) series of concatenated takes projected on the basis of a 200-frame
    query cut from the dance, searched with a 10 % band (k = 5); best of 3 wall times, the pruned share and
    the counts of each bound.
@@ -97,34 +96,37 @@ def cut_segments(trials: int, seed: int) -> dict:
     }
 
 
-def concatenated_takes(styles: int, seed: int) -> dict:
+def concatenated_takes(seed: int) -> dict:
+    """The normal takes of the four dataset-1 gestures concatenated; each found back (restyled, 15 % band),
+    and every other-style take of bye, byebye and walk searched for (50 % band: styles change durations up
+    to about 2×): the best match must lie in that gesture's take."""
     rng = np.random.default_rng(seed)
     names = [f"dataset-1_{g}_normal_001.bvh" for g in GESTURES] + [DANCE]
-    other = {g: sorted(f for f in os.listdir(DATA) if f.startswith(f"dataset-1_{g}_") and "_normal_" not in f
-                       and f.endswith("_001.bvh"))[:styles] for g in GESTURES}
-    pieces = [(n.split("_")[1], n) for n in names] + [(g, f) for g in GESTURES for f in other[g]]
-    order = rng.permutation(len(pieces))
-    pieces = [pieces[i] for i in order]
-    takes = [load(f) for _, f in pieces]
+    order = rng.permutation(len(names))
+    names = [names[i] for i in order]
+    takes = [load(f) for f in names]
     long = concatenate(takes)
     bounds = np.cumsum([0] + [len(t) for t in takes])
     fps = 1.0 / long.frame_time
-    found_own, rows = 0, []
-    for gesture, name in [(n.split("_")[1], n) for n in names]:
-        query_take = load(name)
-        means = stylewarp.EigenpostureBasis.fit(query_take, whiten=False).means_
-        query = warped_and_styled(rng, query_take, means)
-        own = bounds[[f for _, f in pieces].index(name)]
+    own = 0
+    for name, take, at in zip(names, takes, bounds):
+        means = stylewarp.EigenpostureBasis.fit(take, whiten=False).means_
+        query = warped_and_styled(rng, take, means)
         best = stylewarp.find(query, long, k=1, band=int(np.ceil(0.15 * len(query))))[0]
-        found_own += abs(best.start - own) <= 0.2 * fps
-        if gesture in other:
-            k = len(other[gesture])
-            result = stylewarp.find(query_take, long, k=k, band=int(0.4 * len(query_take)))
-            segment = np.searchsorted(bounds, [m.start for m in result], side="right") - 1
-            same = sum(pieces[s][0] == gesture for s in segment)
-            rows.append((gesture, k, same / k, result.pruned_share))
-    return {"takes": len(pieces), "frames": len(long), "own_found": found_own, "own_total": len(names),
-            "styles": rows}
+        own += abs(best.start - at) <= 0.2 * fps
+    rows = []
+    for gesture in GESTURES:
+        index = [n.split("_")[1] for n in names].index(gesture)
+        styles = sorted(f for f in os.listdir(DATA) if f.startswith(f"dataset-1_{gesture}_") and "_normal_" not in f)
+        hits, pruned = 0, []
+        for f in styles:
+            query = load(f)
+            result = stylewarp.find(query, long, k=1, band=len(query) // 2)
+            segment = int(np.searchsorted(bounds, result[0].start, side="right") - 1)
+            hits += segment == index
+            pruned.append(result.pruned_share + result.abandoned / result.candidates)
+        rows.append((gesture, len(styles), hits / len(styles), float(np.mean(pruned))))
+    return {"frames": len(long), "own_found": own, "own_total": len(names), "styles": rows}
 
 
 def long_series(total: int, query_len: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -210,7 +212,6 @@ def peers(total: int, seed: int) -> list[tuple]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--trials", type=int, default=40)
-    parser.add_argument("--styles", type=int, default=3, help="other-style takes per gesture in the concatenation")
     parser.add_argument("--long", type=int, default=100_000)
     parser.add_argument("--peer-long", type=int, default=20_000)
     parser.add_argument("--seed", type=int, default=0)
@@ -220,14 +221,15 @@ def main() -> None:
     load_avg = os.getloadavg()[0]
     cut = cut_segments(args.trials, args.seed)
     print(f"cut segments: {cut}")
-    concat = concatenated_takes(args.styles, args.seed)
+    concat = concatenated_takes(args.seed)
     print(f"concatenated takes: {concat}")
     fast = speed(args.long, args.seed)
     r = fast["result"]
     print(
         f"speed: {fast['frames']} frames, query {fast['query']}, band {fast['band']}: {fast['best_s']:.3f} s, "
         f"{r.candidates} candidates, pruned {100 * r.pruned_share:.2f} % (LB_Kim {r.pruned_kim}, LB_Keogh "
-        f"{r.pruned_keogh}, reverse {r.pruned_keogh_reverse}), verified {r.verified}; threads "
+        f"{r.pruned_keogh}, reverse {r.pruned_keogh_reverse}), abandoned {r.abandoned}, verified {r.verified} (rechecked {r.rechecked}); "
+        "threads "
         f"{os.environ.get('RAYON_NUM_THREADS', os.cpu_count())}"
     )
     rows = peers(args.peer_long, args.seed)
@@ -237,10 +239,10 @@ def main() -> None:
         print("|---|---|---:|---:|---|")
         for label, name, t, ratio, agree in rows:
             print(f"| {label} | {name} | {t:.3f} | {ratio:.1f} | {agree} |")
-        print("\n| gesture | other-style takes | top-k in the right gesture | pruned |")
+        print("\n| gesture | other-style queries | best match in the right take | pruned + abandoned |")
         print("|---|---:|---:|---:|")
-        for gesture, k, share, pruned in concat["styles"]:
-            print(f"| {gesture} | {k} | {share:.2f} | {100 * pruned:.1f} % |")
+        for gesture, count, share, pruned in concat["styles"]:
+            print(f"| {gesture} | {count} | {share:.2f} | {100 * pruned:.1f} % |")
     else:
         for row in rows:
             print(row)

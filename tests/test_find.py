@@ -216,3 +216,24 @@ def test_align_with_open_ends_matches_a_segment_inside_the_longer_take():
         stylewarp.align(segment, take, open_end=True)
     with pytest.raises(InvalidInputError, match="adaptive"):
         stylewarp.align(segment, take, method="adaptive", open_begin=True)
+
+
+def test_cli_find_prints_the_matches_and_writes_json(tmp_path, capsys):
+    import json
+
+    from stylewarp.cli import main
+
+    query = tmp_path / "query.bvh"
+    stylewarp.write_bvh(stylewarp.read_bvh(WAVE)[50:130], query)
+    out = tmp_path / "matches.json"
+    assert main(["find", str(query), str(WAVE), "--k", "2", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "1. frames 50-129" in printed and "pruned" in printed
+    data = json.loads(out.read_text())
+    assert data["matches"][0]["start"] == 50 and len(data["matches"]) == 2
+    assert data["method"]["method"] == "dtw"
+    # Outputs are checked before any work: an input as output, a missing folder.
+    assert main(["find", str(query), str(WAVE), "--json", str(query)]) == 2
+    assert main(["find", str(query), str(WAVE), "--json", str(tmp_path / "no" / "m.json")]) == 2
+    assert main(["find", str(WAVE), str(query)]) == 1  # the query is longer than the take searched
+    assert "more than the" in capsys.readouterr().err

@@ -176,6 +176,21 @@ def _build_parser() -> argparse.ArgumentParser:
     engine.add_argument("--workers", type=_positive_int, help="local worker processes (default: all cores)")
     corpus.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
+    find = commands.add_parser(
+        "find",
+        help="find where a gesture occurs inside a long take",
+        description="Search LONG for the K best non-overlapping matches of QUERY (both projected on QUERY's "
+        "eigenposture basis; banded DTW with lower-bound pruning) and print each match's frames, time and cost.",
+    )
+    find.add_argument("query", metavar="QUERY", help="the gesture to look for (BVH)")
+    find.add_argument("long", metavar="LONG", help="the take to search (BVH, same skeleton and frame rate)")
+    find.add_argument("--k", type=_positive_int, default=5, help="matches to report (default 5)")
+    find.add_argument("--band", type=_non_negative_int, help="band half-width in frames (default 10%% of QUERY)")
+    find.add_argument("--exclusion", type=_positive_int, help="minimum frames between match starts (default: half QUERY)")
+    find.add_argument("--max-run", type=_positive_int, dest="max_run", help="at most this many holds or skips in a row")
+    find.add_argument("--components", type=_positive_int, default=4, help="eigenpostures of QUERY's basis (default 4)")
+    find.add_argument("--json", metavar="MATCHES.json", help="write the matches (with paths) and the pruning counts")
+
     demo = commands.add_parser(
         "demo",
         help="compare the sample takes shipped with stylewarp (bye: normal vs angry, old, tired)",
@@ -523,8 +538,36 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
     return 1 if failed == len(table) else 0  # some takes failing is data to report; all failing is an error
 
 
+def _cmd_find(args: argparse.Namespace) -> int:
+    from stylewarp import Dtw
+    from stylewarp.search import find
+
+    requested = [("--json", Path(args.json), "json")] if args.json else []
+    existed = _check_outputs(requested, [args.query, args.long])
+    method = Dtw(max_run=args.max_run)
+    result = find(
+        args.query, args.long, k=args.k, method=method, band=args.band, exclusion=args.exclusion,
+        n_components=args.components,
+    )
+    print(
+        f"searched {args.long} for {args.query}: {len(result)} matches, {result.candidates} candidates, "
+        f"{result.pruned_share:.1%} pruned by the lower bounds, {result.abandoned} abandoned "
+        f"(band {result.band}, exclusion {result.exclusion} frames)"
+    )
+    for rank, match in enumerate(result, start=1):
+        seconds = "" if match.start_time is None else f" ({match.start_time:.2f} s)"
+        print(f"{rank}. frames {match.start}-{match.end}{seconds}, cost {match.cost:.4g}")
+    if args.json:
+        data = {"query": os.fspath(args.query), "long": os.fspath(args.long), "method": method.to_dict(),
+                **result.to_dict()}
+        _write_json(Path(args.json), data)
+        print(_wrote(Path(args.json), "matches", existed[Path(args.json)]))
+    return 0
+
+
 _COMMANDS = {
     "align": _cmd_align,
+    "find": _cmd_find,
     "view": _cmd_view,
     "compare": _cmd_compare,
     "corpus": _cmd_corpus,

@@ -72,6 +72,7 @@ class SearchResult:
         candidates: start frames considered (``m - n + band + 1``).
         pruned_kim, pruned_keogh, pruned_keogh_reverse: candidates dropped by each lower bound.
         abandoned: candidates whose exact DTW stopped early (a whole row above the current threshold).
+        rechecked: dropped candidates verified after the scan because the threshold rose above their bound.
         verified: candidates whose exact DTW was computed to the end.
         band, exclusion: the band half-width and the exclusion zone used, in frames.
 
@@ -85,6 +86,7 @@ class SearchResult:
         self.pruned_keogh = int(raw["pruned_keogh"])
         self.pruned_keogh_reverse = int(raw["pruned_keogh_reverse"])
         self.abandoned = int(raw["abandoned"])
+        self.rechecked = int(raw["rechecked"])
         self.verified = int(raw["verified"])
         self.band = int(raw["band"])
         self.exclusion = int(raw["exclusion"])
@@ -115,6 +117,7 @@ class SearchResult:
             "pruned_keogh": self.pruned_keogh,
             "pruned_keogh_reverse": self.pruned_keogh_reverse,
             "abandoned": self.abandoned,
+            "rechecked": self.rechecked,
             "band": self.band,
             "exclusion": self.exclusion,
         }

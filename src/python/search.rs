@@ -74,6 +74,7 @@ fn find_subsequence<'py>(
     out.set_item("pruned_keogh", result.pruned_keogh)?;
     out.set_item("pruned_keogh_reverse", result.pruned_keogh_reverse)?;
     out.set_item("abandoned", result.abandoned)?;
+    out.set_item("rechecked", result.rechecked)?;
     out.set_item("verified", result.verified)?;
     out.set_item("band", result.band)?;
     out.set_item("exclusion", result.exclusion)?;

@@ -8,17 +8,18 @@
 //! run over `0 ..= m − n + r`; near the end a candidate's columns are clipped to the series.
 //!
 //! # Pruning (as the UCR suite)
-//! Candidates are visited best-first by LB_Kim, in batches verified in parallel (rayon). Each goes through
-//! the cascade LB_Kim → LB_Keogh (query against the long series' envelope) → reverse LB_Keogh (the
-//! candidate against the query's envelope), each bound abandoning early, and only the survivors get the
-//! exact banded DTW of the engine (`dtw_below`, an open end), itself abandoned as soon as a whole row costs
-//! more than the threshold. The threshold `T` is the cost of the `k`-th pick of the greedy non-overlapping
-//! selection among the candidates verified so far; a candidate is dropped when a bound exceeds it, and the
-//! bound is kept. `T` can rise as candidates are added (a cheap newcomer may exclude two earlier picks), so
-//! after the scan every dropped candidate whose bound does not exceed the final `T` is verified, until
-//! none is left. Then every unverified candidate costs more than the `k`-th pick, the greedy selection over
-//! all candidates visits none of them, and the result is exactly that of an exhaustive search
-//! ([`SearchParams::prune`] `= false` verifies every candidate).
+//! The threshold `T` is the cost of the `k`-th pick of the greedy non-overlapping selection among the
+//! candidates verified so far; it starts as that of `k` seeds (the best mutually non-overlapping starts by
+//! LB_Kim, verified). Every candidate then goes through the cheap cascade in parallel (rayon): LB_Kim, then
+//! LB_Keogh (the query against the long series' envelope, abandoning early). The survivors are visited
+//! best-first by LB_Keogh, in parallel batches, against the shrinking `T`: the reverse LB_Keogh (the
+//! candidate against the query's envelope), then the exact banded DTW of the engine (`dtw_below`, an open
+//! end), itself abandoned as soon as a whole row costs more than `T`. A dropped candidate keeps its bound.
+//! `T` can rise as candidates are added (a cheap newcomer may exclude two earlier picks), so after the scan
+//! every dropped candidate whose bound does not exceed the final `T` is verified, until none is left
+//! ([`SearchResult::rechecked`]). Then every unverified candidate costs more than the `k`-th pick, the
+//! greedy selection over all candidates visits none of them, and the result is exactly that of an
+//! exhaustive search ([`SearchParams::prune`] `= false` verifies every candidate).
 //!
 //! # Selection
 //! The matches are picked greedily by cost (ties: the earlier start): a candidate is skipped when its start
@@ -105,6 +106,9 @@ pub struct SearchResult {
     pub pruned_keogh_reverse: usize,
     /// Candidates whose exact DTW was abandoned early (every cell of a row above the threshold).
     pub abandoned: usize,
+    /// Dropped candidates verified after the scan because the threshold rose above their bound (counted
+    /// in `verified` too, and still in the stage that first dropped them).
+    pub rechecked: usize,
     /// Candidates whose exact DTW was computed to the end.
     pub verified: usize,
     /// The band half-width used.
@@ -210,13 +214,6 @@ pub fn find(
     );
     let bounds = Bounds::new(qs, ls, d, r, query_c.view(), long_c.view());
     let candidates = m - n + r + 1;
-    let mut order: Vec<(f64, usize)> = (0..candidates)
-        .into_par_iter()
-        .map(|s| (bounds.kim(s), s))
-        .collect();
-    order.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-
-    // Best-first by LB_Kim, in parallel batches; a candidate's exact DTW is abandoned above the threshold.
     let verify = |s: usize, limit: f64| -> Result<Option<f64>> {
         let a = candidate_alignment(
             query_c.view(),
@@ -230,21 +227,83 @@ pub fn find(
         Ok(a.map(|a| a.cost))
     };
     let mut scored: Vec<Scored> = Vec::new();
-    // Per candidate: the lower bound it was dropped at (+inf once verified, NaN before it is reached).
-    let mut dropped = vec![f64::NAN; candidates];
-    let mut threshold = f64::INFINITY;
+    // Per candidate: the lower bound it was dropped at (+inf once verified).
+    let mut dropped = vec![f64::INFINITY; candidates];
     let mut counts = [0usize; 4]; // LB_Kim, LB_Keogh, reverse LB_Keogh, abandoned DTW
+    let kim: Vec<f64> = (0..candidates)
+        .into_par_iter()
+        .map(|s| bounds.kim(s))
+        .collect();
+    // Seeds: the k best starts by LB_Kim that are mutually non-overlapping, verified; the k-th pick's cost
+    // is the first threshold.
+    let mut threshold = f64::INFINITY;
+    if params.prune {
+        let mut by_kim: Vec<usize> = (0..candidates).collect();
+        by_kim.par_sort_unstable_by(|&a, &b| kim[a].total_cmp(&kim[b]).then(a.cmp(&b)));
+        let mut seeds: Vec<usize> = Vec::with_capacity(params.k);
+        for &s in &by_kim {
+            if seeds.len() == params.k {
+                break;
+            }
+            if seeds.iter().all(|p| p.abs_diff(s) >= exclusion) {
+                seeds.push(s);
+            }
+        }
+        let costs: Vec<Option<f64>> = seeds
+            .par_iter()
+            .map(|&s| verify(s, f64::INFINITY))
+            .collect::<Result<_>>()?;
+        for (&start, cost) in seeds.iter().zip(costs) {
+            scored.push(Scored {
+                start,
+                cost: cost.unwrap_or(f64::INFINITY),
+            });
+        }
+        threshold = kth_cost(&mut scored, params.k, exclusion);
+    }
+    control.check()?;
+    // The cheap cascade for every candidate against the seeds' threshold: LB_Kim, then LB_Keogh (kept as
+    // the visiting order of the survivors).
+    let seeded: Vec<bool> = {
+        let mut v = vec![false; candidates];
+        scored.iter().for_each(|c| v[c.start] = true);
+        v
+    };
+    let first: Vec<(usize, usize, f64)> = (0..candidates)
+        .into_par_iter()
+        .filter(|&s| !seeded[s])
+        .map(|s| {
+            if !params.prune {
+                return (s, 9, 0.0);
+            }
+            if exceeds(kim[s], threshold) {
+                return (s, 0, kim[s]);
+            }
+            let keogh = bounds.keogh(s, slack(threshold));
+            (s, if exceeds(keogh, threshold) { 1 } else { 9 }, keogh)
+        })
+        .collect();
+    let mut order: Vec<(f64, usize)> = Vec::with_capacity(first.len());
+    for (s, stage, bound) in first {
+        if stage < 4 {
+            counts[stage] += 1;
+            dropped[s] = bound;
+        } else {
+            order.push((bound, s));
+        }
+    }
+    order.par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    // The survivors best-first by LB_Keogh, in parallel batches, against the shrinking threshold: the
+    // reverse LB_Keogh, then the exact DTW, abandoned above the threshold.
     let batch = 16 * rayon::current_num_threads().max(1);
     let mut next = 0;
     while next < order.len() {
-        if control.cancelled() {
-            return Err(StylewarpError::Interrupted);
-        }
+        control.check()?;
         if params.prune && exceeds(order[next].0, threshold) {
-            for &(kim, s) in &order[next..] {
-                dropped[s] = kim;
+            for &(keogh, s) in &order[next..] {
+                dropped[s] = keogh;
             }
-            counts[0] += order.len() - next;
+            counts[1] += order.len() - next;
             break;
         }
         let chunk = &order[next..(next + batch).min(order.len())];
@@ -256,16 +315,12 @@ pub fn find(
         };
         let outcomes: Vec<(usize, Outcome)> = chunk
             .par_iter()
-            .map(|&(kim, s)| -> Result<(usize, Outcome)> {
+            .map(|&(keogh, s)| -> Result<(usize, Outcome)> {
                 if params.prune {
-                    if exceeds(kim, limit) {
-                        return Ok((s, Outcome::Pruned(0, kim)));
-                    }
-                    let keogh = bounds.keogh(s, limit);
                     if exceeds(keogh, limit) {
                         return Ok((s, Outcome::Pruned(1, keogh)));
                     }
-                    let reverse = bounds.keogh_reverse(s, limit);
+                    let reverse = bounds.keogh_reverse(s, slack(limit));
                     if exceeds(reverse, limit) {
                         return Ok((s, Outcome::Pruned(2, reverse)));
                     }
@@ -285,19 +340,18 @@ pub fn find(
                     counts[stage] += 1;
                     dropped[start] = bound;
                 }
-                Outcome::Verified(cost) => {
-                    dropped[start] = f64::INFINITY;
-                    scored.push(Scored { start, cost });
-                }
+                Outcome::Verified(cost) => scored.push(Scored { start, cost }),
             }
         }
         if params.prune {
             threshold = kth_cost(&mut scored, params.k, exclusion);
         }
     }
-    // The scan's threshold moved; verify (without abandoning) every dropped candidate whose bound does not
-    // exceed the final k-th pick's cost, until none is left: then every unverified candidate costs more
-    // than the k-th pick and the selection is that of an exhaustive search (see the module docs).
+    // The threshold may have risen (a cheap newcomer can exclude two earlier picks): verify, without
+    // abandoning, every dropped candidate whose bound does not exceed the final k-th pick's cost, until
+    // none is left. Then every unverified candidate costs more than the k-th pick, the greedy selection over
+    // all candidates visits none of them, and the result is that of an exhaustive search.
+    let mut rechecked = 0;
     loop {
         let threshold = kth_cost(&mut scored, params.k, exclusion);
         let recheck: Vec<usize> = (0..dropped.len())
@@ -306,6 +360,7 @@ pub fn find(
         if recheck.is_empty() {
             break;
         }
+        rechecked += recheck.len();
         let costs: Vec<Option<f64>> = recheck
             .par_iter()
             .map(|&s| verify(s, f64::INFINITY))
@@ -350,6 +405,7 @@ pub fn find(
         pruned_keogh,
         pruned_keogh_reverse: pruned_reverse,
         abandoned,
+        rechecked,
         verified,
         band: r,
         exclusion,
