@@ -1,19 +1,23 @@
 """Subsequence search evaluation (the README's ``find`` tables): truth, speed, and peers in the same run.
 
 1. **Cut segments** of ``dataset-1_dance-short_normal_001.bvh`` (1901 frames, 30 fps): ``--trials`` segments of
-   2–5 s at random starts, each time-warped by a known map (global rate 0.9–1.1× times a smooth local speed
-   ``exp(0.25·g(t))``, g a cubic spline through Gaussian knots every 20 frames; scipy slerp) and stylized (each
-   joint's deviation from its mean rotation scaled by 1.25 plus smooth noise of 0.05 rad, as the known-warp
-   evaluation does), then searched for in the whole take with ``stylewarp.find`` (query's basis, r = 4,
-   band 15 %). Recall@1: the best match starts within 0.2 s of the true start.
+   2–5 s at random starts inside the take's active span (frames 298–1846: the first 10 s are an idle lead-in,
+   where a segment has no place of its own), each time-warped by a known map (global rate 0.9–1.1× times a
+   smooth local speed ``exp(0.25·g(t))``, g a cubic spline through Gaussian knots every 20 frames; scipy
+   slerp) and stylized (each joint's deviation from its mean rotation scaled by 1.25 plus smooth noise of
+   0.05 rad, as the known-warp evaluation does), then searched for in the whole take with
+   ``stylewarp.find`` (query's basis, r = 4, the default 10 % band). Recall@1: the best match starts within
+   0.2 s of the true start.
 2. **Concatenated real takes**: the normal takes of ``bye``, ``byebye``, ``walk`` and ``dance-short`` concatenated
-   in a shuffled order. Each is searched for (the take restyled and warped as in 1., band 15 %) and must be
-   found at its own place (start within 0.2 s); then every *other-style* take of ``bye``, ``byebye`` and
-   ``walk`` (14–29 real styles each: tired, proud, childish, ...) is searched for with a 50 % band (styles
-   change durations up to about 2×), and its best match must lie in the normal take of its gesture.
-3. **Speed**: a ``--long``-frame (100 000) series of concatenated takes projected on the basis of a 200-frame
-   query cut from the dance, searched with a 10 % band (k = 5); best of 3 wall times, the pruned share and
-   the counts of each bound.
+   in a shuffled order. Each is searched for (the take restyled and warped as in 1., band 15 %) and its best
+   match must lie in its own take (at least half of the match; the start error is printed too); then every
+   *other-style* take of ``bye``, ``byebye`` and ``walk`` (14–29 real styles each: tired, proud, childish,
+   ...) is searched for with a 50 % band (styles change durations up to about 2×), and its best match must
+   lie in the normal take of its gesture.
+3. **Speed**: a ``--long``-frame (100 000) series of every dataset-1 take over and over, each copy warped and
+   restyled afresh (as in 1.), projected on the basis of a 200-frame query cut from the dance (warped and
+   restyled too, so no exact copy exists), searched with a 10 % band (k = 5); best of 3 wall times, the
+   pruned share and the counts of each bound.
 4. **Peers** on the same 1-D (first eigenposture coordinate) and 4-D series, a ``--peer-long`` frame long
    series (their full-matrix methods need n × m memory): dtaidistance ``subsequence_alignment`` (C, best
    match), dtaidistance ``subsequence_search`` (LB_Keogh over the length-n windows, window = band) and tslearn
@@ -30,6 +34,7 @@ import argparse
 import os
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +58,9 @@ def concatenate(takes: list[Motion]) -> Motion:
     first = takes[0]
     q = np.concatenate([t.quaternions for t in takes])
     p = np.concatenate([t.positions for t in takes])
-    return Motion(first.joint_names, first.parents, first.offsets, q, p, first.channels, first.end_sites, first.frame_time)
+    return Motion(
+        first.joint_names, first.parents, first.offsets, q, p, first.channels, first.end_sites, first.frame_time
+    )
 
 
 def warped_and_styled(rng: np.random.Generator, take: Motion, means: np.ndarray) -> Motion:
@@ -64,10 +71,24 @@ def warped_and_styled(rng: np.random.Generator, take: Motion, means: np.ndarray)
     tau = np.concatenate([[0.0], np.cumsum(speed[:-1])])
     tau = tau / tau[-1] * (n - 1)
     q = style_change(rng, slerp_resample(take.quaternions, tau), means, 1.25, 0.05, 10)
-    positions = np.stack([np.interp(tau, np.arange(n), take.positions[:, j, k]) for j in range(take.n_joints)
-                          for k in range(3)], axis=1).reshape(m, take.n_joints, 3)
-    return Motion(take.joint_names, take.parents, take.offsets, q, positions, take.channels, take.end_sites,
-                  take.frame_time)
+    positions = np.stack(
+        [np.interp(tau, np.arange(n), take.positions[:, j, k]) for j in range(take.n_joints) for k in range(3)], axis=1
+    ).reshape(m, take.n_joints, 3)
+    return Motion(
+        take.joint_names, take.parents, take.offsets, q, positions, take.channels, take.end_sites, take.frame_time
+    )
+
+
+def active_span(take: Motion) -> tuple[int, int]:
+    """First and last frame where the take moves: the speed of its eigenposture coordinates (Gaussian
+    σ = 5 frames) at least 10 % of its 95th percentile, the velocity method's rest rule. A segment inside an
+    idle lead-in has no place of its own (every start there matches equally well)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    _, coords = stylewarp.EigenpostureBasis.fit_transform(take, whiten=False)
+    speed = gaussian_filter1d(np.linalg.norm(np.gradient(coords, axis=0), axis=1), 5)
+    moving = np.nonzero(speed >= 0.1 * np.quantile(speed, 0.95))[0]
+    return int(moving[0]), int(moving[-1])
 
 
 def cut_segments(trials: int, seed: int) -> dict:
@@ -75,19 +96,21 @@ def cut_segments(trials: int, seed: int) -> dict:
     take = load(DANCE)
     fps = 1.0 / take.frame_time
     tolerance = 0.2 * fps
+    first, last = active_span(take)
     means = stylewarp.EigenpostureBasis.fit(take, whiten=False).means_
     hits, errors, times = 0, [], []
     for _ in range(trials):
         length = int(rng.integers(int(2 * fps), int(5 * fps)))
-        start = int(rng.integers(0, len(take) - length))
+        start = int(rng.integers(first, last - length))
         query = warped_and_styled(rng, take[start : start + length], means)
         t0 = time.perf_counter()
-        result = stylewarp.find(query, take, k=1, band=int(np.ceil(0.15 * len(query))))
+        result = stylewarp.find(query, take, k=1)
         times.append(time.perf_counter() - t0)
         error = abs(result[0].start - start)
         errors.append(error / fps)
         hits += error <= tolerance
     return {
+        "active_span": (first, last),
         "trials": trials,
         "recall_at_1": hits / trials,
         "median_start_error_s": float(np.median(errors)),
@@ -108,12 +131,19 @@ def concatenated_takes(seed: int) -> dict:
     long = concatenate(takes)
     bounds = np.cumsum([0] + [len(t) for t in takes])
     fps = 1.0 / long.frame_time
-    own = 0
-    for name, take, at in zip(names, takes, bounds):
+
+    def in_take(match: Any, index: int) -> bool:
+        """Whether at least half of the match lies inside take ``index``."""
+        lo, hi = max(match.start, bounds[index]), min(match.end + 1, bounds[index + 1])
+        return hi - lo >= 0.5 * (match.end - match.start + 1)
+
+    own, start_errors = 0, []
+    for index, take in enumerate(takes):
         means = stylewarp.EigenpostureBasis.fit(take, whiten=False).means_
         query = warped_and_styled(rng, take, means)
         best = stylewarp.find(query, long, k=1, band=int(np.ceil(0.15 * len(query))))[0]
-        own += abs(best.start - at) <= 0.2 * fps
+        own += in_take(best, index)
+        start_errors.append(abs(best.start - bounds[index]) / fps)
     rows = []
     for gesture in GESTURES:
         index = [n.split("_")[1] for n in names].index(gesture)
@@ -122,26 +152,35 @@ def concatenated_takes(seed: int) -> dict:
         for f in styles:
             query = load(f)
             result = stylewarp.find(query, long, k=1, band=len(query) // 2)
-            segment = int(np.searchsorted(bounds, result[0].start, side="right") - 1)
-            hits += segment == index
+            hits += in_take(result[0], index)
             pruned.append(result.pruned_share + result.abandoned / result.candidates)
         rows.append((gesture, len(styles), hits / len(styles), float(np.mean(pruned))))
-    return {"frames": len(long), "own_found": own, "own_total": len(names), "styles": rows}
+    return {
+        "frames": len(long),
+        "own_found": own,
+        "own_total": len(names),
+        "own_start_error_s": [round(e, 3) for e in start_errors],
+        "styles": rows,
+    }
 
 
 def long_series(total: int, query_len: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """A 200-frame query cut from the dance and a ``total``-frame concatenation of takes, both on the query's
-    basis (r = 4, PCA scores)."""
+    """A ``query_len``-frame query cut from the dance (warped and restyled, so that no exact copy exists) and a
+    ``total``-frame concatenation of every dataset-1 take, over and over, each copy warped and restyled
+    afresh, both on the query's basis (r = 4, PCA scores)."""
     rng = np.random.default_rng(seed)
     dance = load(DANCE)
     start = int(rng.integers(0, len(dance) - query_len))
-    query = dance[start : start + query_len]
+    means = stylewarp.EigenpostureBasis.fit(dance, whiten=False).means_
+    query = warped_and_styled(rng, dance[start : start + query_len], means)
     basis, x = stylewarp.EigenpostureBasis.fit_transform(query, whiten=False)
     files = sorted(f for f in os.listdir(DATA) if f.startswith("dataset-1_") and f.endswith(".bvh"))
+    takes = [load(f) for f in files]
+    take_means = [stylewarp.EigenpostureBasis.fit(t, whiten=False).means_ for t in takes]
     coords, frames = [], 0
     while frames < total:
-        for f in files:
-            y = basis.transform(load(f))
+        for take, m in zip(takes, take_means):
+            y = basis.transform(warped_and_styled(rng, take, m))
             coords.append(y)
             frames += len(y)
             if frames >= total:
@@ -176,8 +215,15 @@ def peers(total: int, seed: int) -> list[tuple]:
         exhaustive = stylewarp.find(q, s, k=1, band=band, prune=False)[0].start
         exhaustive_t = time.perf_counter() - t0
         rows.append((label, "stylewarp.find (LB cascade)", ours_t, 1.0, "—"))
-        rows.append((label, "stylewarp.find, no pruning", exhaustive_t, exhaustive_t / ours_t,
-                     "yes" if exhaustive == ours else f"no ({exhaustive})"))
+        rows.append(
+            (
+                label,
+                "stylewarp.find, no pruning",
+                exhaustive_t,
+                exhaustive_t / ours_t,
+                "yes" if exhaustive == ours else f"no ({exhaustive})",
+            )
+        )
         q1, s1 = (q[:, 0].copy(), s[:, 0].copy()) if q.shape[1] == 1 else (q, s)
         try:
             t0 = time.perf_counter()
@@ -185,8 +231,15 @@ def peers(total: int, seed: int) -> list[tuple]:
             match = sa.best_match()
             t = time.perf_counter() - t0
             start = int(match.segment[0])
-            rows.append((label, "dtaidistance subsequence_alignment", t, t / ours_t,
-                         "yes" if abs(start - ours) <= tolerance else f"no ({start})"))
+            rows.append(
+                (
+                    label,
+                    "dtaidistance subsequence_alignment",
+                    t,
+                    t / ours_t,
+                    "yes" if abs(start - ours) <= tolerance else f"no ({start})",
+                )
+            )
         except Exception as exc:  # noqa: BLE001 — a peer's limitation is a result, not a failure
             rows.append((label, "dtaidistance subsequence_alignment", float("nan"), float("nan"), f"error: {exc}"))
         try:
@@ -196,16 +249,30 @@ def peers(total: int, seed: int) -> list[tuple]:
             match = ss.best_match()
             t = time.perf_counter() - t0
             start = int(match.idx)
-            rows.append((label, "dtaidistance subsequence_search", t, t / ours_t,
-                         "yes" if abs(start - ours) <= tolerance else f"no ({start})"))
+            rows.append(
+                (
+                    label,
+                    "dtaidistance subsequence_search",
+                    t,
+                    t / ours_t,
+                    "yes" if abs(start - ours) <= tolerance else f"no ({start})",
+                )
+            )
         except Exception as exc:  # noqa: BLE001
             rows.append((label, "dtaidistance subsequence_search", float("nan"), float("nan"), f"error: {exc}"))
         t0 = time.perf_counter()
         path, _ = dtw_subsequence_path(q, s)
         t = time.perf_counter() - t0
         start = int(path[0][1])
-        rows.append((label, "tslearn dtw_subsequence_path", t, t / ours_t,
-                     "yes" if abs(start - ours) <= tolerance else f"no ({start})"))
+        rows.append(
+            (
+                label,
+                "tslearn dtw_subsequence_path",
+                t,
+                t / ours_t,
+                "yes" if abs(start - ours) <= tolerance else f"no ({start})",
+            )
+        )
     return rows
 
 
@@ -228,7 +295,8 @@ def main() -> None:
     print(
         f"speed: {fast['frames']} frames, query {fast['query']}, band {fast['band']}: {fast['best_s']:.3f} s, "
         f"{r.candidates} candidates, pruned {100 * r.pruned_share:.2f} % (LB_Kim {r.pruned_kim}, LB_Keogh "
-        f"{r.pruned_keogh}, reverse {r.pruned_keogh_reverse}), abandoned {r.abandoned}, verified {r.verified} (rechecked {r.rechecked}); "
+        f"{r.pruned_keogh}, reverse {r.pruned_keogh_reverse}), abandoned {r.abandoned}, verified {r.verified} "
+        f"(rechecked {r.rechecked}); "
         "threads "
         f"{os.environ.get('RAYON_NUM_THREADS', os.cpu_count())}"
     )

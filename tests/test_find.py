@@ -53,7 +53,7 @@ def banded_candidate(q: np.ndarray, y: np.ndarray, s: int, r: int) -> float:
 
 
 def exhaustive(q: np.ndarray, y: np.ndarray, k: int, r: int, excl: int) -> list[tuple[int, float]]:
-    costs = sorted(((banded_candidate(q, y, s, r), s) for s in range(len(y) - len(q) + r + 1)))
+    costs = sorted((banded_candidate(q, y, s, r), s) for s in range(len(y) - len(q) + r + 1))
     picks: list[tuple[int, float]] = []
     for c, s in costs:
         if len(picks) < k and all(abs(s - p) >= excl for p, _ in picks):
@@ -153,7 +153,7 @@ def test_the_bounds_prune_most_candidates_of_a_long_random_walk():
     assert result[0].start == 2500
     assert result.pruned_share > 0.9
     pruned = result.pruned_kim + result.pruned_keogh + result.pruned_keogh_reverse
-    assert pruned + result.abandoned + result.verified == result.candidates
+    assert pruned + result.abandoned + result.verified - result.rechecked == result.candidates
     assert "pruned" in repr(result) and result.to_dict()["matches"][0]["start"] == 2500
 
 

@@ -186,7 +186,9 @@ def _build_parser() -> argparse.ArgumentParser:
     find.add_argument("long", metavar="LONG", help="the take to search (BVH, same skeleton and frame rate)")
     find.add_argument("--k", type=_positive_int, default=5, help="matches to report (default 5)")
     find.add_argument("--band", type=_non_negative_int, help="band half-width in frames (default 10%% of QUERY)")
-    find.add_argument("--exclusion", type=_positive_int, help="minimum frames between match starts (default: half QUERY)")
+    find.add_argument(
+        "--exclusion", type=_positive_int, help="minimum frames between match starts (default: half QUERY)"
+    )
     find.add_argument("--max-run", type=_positive_int, dest="max_run", help="at most this many holds or skips in a row")
     find.add_argument("--components", type=_positive_int, default=4, help="eigenpostures of QUERY's basis (default 4)")
     find.add_argument("--json", metavar="MATCHES.json", help="write the matches (with paths) and the pruning counts")

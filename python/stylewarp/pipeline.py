@@ -176,10 +176,10 @@ def align(
         open_begin, open_end: the reference's gesture is a part of the other take, which may have extra
             frames before it (``open_begin``) or after it (``open_end``): the reference is matched whole
             inside the other take, whose unmatched lead-in / lead-out is dropped (the result's ``other`` is
-            the matched span, and ``other_span`` its first and last frame in the take given). Exact DTW only (``"dtw"`` or a
-            ``stylewarp.Dtw``); the other methods raise :class:`InvalidInputError` (Velocity already plays
-            idle lead-in and lead-out in real time, but not a different gesture before or after). To align
-            a reference that is the longer take, swap the two.
+            the matched span, ``other_span`` its first and last frame in the take given). Exact DTW only
+            (``"dtw"`` or a ``stylewarp.Dtw``); the other methods raise :class:`InvalidInputError`
+            (Velocity already plays idle lead-in and lead-out in real time, but not a different gesture
+            before or after). To align a reference that is the longer take, swap the two.
 
     Returns:
         a :class:`MotionAlignment` (path, cost, time_map, tempo, warped, ...).

@@ -227,8 +227,10 @@ pub fn find(
         Ok(a.map(|a| a.cost))
     };
     let mut scored: Vec<Scored> = Vec::new();
-    // Per candidate: the lower bound it was dropped at (+inf once verified).
+    // Per candidate: the lower bound it was dropped at (+inf once verified), and whether the cost is known
+    // to be strictly above it (an abandoned DTW) rather than at least it (a lower bound, up to rounding).
     let mut dropped = vec![f64::INFINITY; candidates];
+    let mut strict = vec![false; candidates];
     let mut counts = [0usize; 4]; // LB_Kim, LB_Keogh, reverse LB_Keogh, abandoned DTW
     let kim: Vec<f64> = (0..candidates)
         .into_par_iter()
@@ -329,7 +331,8 @@ pub fn find(
                     s,
                     match verify(s, slack(limit))? {
                         Some(cost) => Outcome::Verified(cost),
-                        None => Outcome::Pruned(3, slack(limit)),
+                        // Abandoned: its cost is above slack(limit) ≥ limit.
+                        None => Outcome::Pruned(3, limit),
                     },
                 ))
             })
@@ -339,6 +342,7 @@ pub fn find(
                 Outcome::Pruned(stage, bound) => {
                     counts[stage] += 1;
                     dropped[start] = bound;
+                    strict[start] = stage == 3;
                 }
                 Outcome::Verified(cost) => scored.push(Scored { start, cost }),
             }
@@ -354,8 +358,15 @@ pub fn find(
     let mut rechecked = 0;
     loop {
         let threshold = kth_cost(&mut scored, params.k, exclusion);
+        let safe = |s: usize| {
+            if strict[s] {
+                dropped[s] >= threshold
+            } else {
+                exceeds(dropped[s], threshold)
+            }
+        };
         let recheck: Vec<usize> = (0..dropped.len())
-            .filter(|&s| dropped[s] < f64::INFINITY && !exceeds(dropped[s], threshold))
+            .filter(|&s| dropped[s] < f64::INFINITY && !safe(s))
             .collect();
         if recheck.is_empty() {
             break;
