@@ -15,8 +15,8 @@
    ...) is searched for with a 50 % band (styles change durations up to about 2×), and its best match must
    lie in the normal take of its gesture.
 3. **Speed**: a ``--long``-frame (100 000) series of every dataset-1 take over and over, each copy warped and
-   restyled afresh (as in 1.), projected on the basis of a 200-frame query cut from the dance (warped and
-   restyled too, so no exact copy exists), searched with a 10 % band (k = 5); best of 3 wall times, the
+   restyled afresh (as in 1.), projected on the basis of a 200-frame query cut from the dance (restyled
+   too, so no exact copy exists), searched with a 10 % band (k = 5); best of 3 wall times, the
    pruned share and the counts of each bound.
 4. **Peers** on the same 1-D (first eigenposture coordinate) and 4-D series, a ``--peer-long`` frame long
    series (their full-matrix methods need n × m memory): dtaidistance ``subsequence_alignment`` (C, best
@@ -63,11 +63,12 @@ def concatenate(takes: list[Motion]) -> Motion:
     )
 
 
-def warped_and_styled(rng: np.random.Generator, take: Motion, means: np.ndarray) -> Motion:
-    """A known smooth time warp (global rate 0.9–1.1×) and the style-like change of the known-warp evaluation."""
+def warped_and_styled(rng: np.random.Generator, take: Motion, means: np.ndarray, warp: bool = True) -> Motion:
+    """A known smooth time warp (global rate 0.9–1.1×; none without ``warp``) and the style-like change of the
+    known-warp evaluation."""
     n = len(take)
-    m = int(round(n * rng.uniform(0.9, 1.1)))
-    speed = np.exp(0.25 * smooth_noise(rng, m, 1, 20)[:, 0])
+    m = int(round(n * rng.uniform(0.9, 1.1))) if warp else n
+    speed = np.exp(0.25 * smooth_noise(rng, m, 1, 20)[:, 0]) if warp else np.ones(m)
     tau = np.concatenate([[0.0], np.cumsum(speed[:-1])])
     tau = tau / tau[-1] * (n - 1)
     q = style_change(rng, slerp_resample(take.quaternions, tau), means, 1.25, 0.05, 10)
@@ -148,13 +149,15 @@ def concatenated_takes(seed: int) -> dict:
     for gesture in GESTURES:
         index = [n.split("_")[1] for n in names].index(gesture)
         styles = sorted(f for f in os.listdir(DATA) if f.startswith(f"dataset-1_{gesture}_") and "_normal_" not in f)
-        hits, pruned = 0, []
+        hits, pruned, landed = 0, [], {}
         for f in styles:
             query = load(f)
             result = stylewarp.find(query, long, k=1, band=len(query) // 2)
             hits += in_take(result[0], index)
             pruned.append(result.pruned_share + result.abandoned / result.candidates)
-        rows.append((gesture, len(styles), hits / len(styles), float(np.mean(pruned))))
+            where = names[int(np.searchsorted(bounds, (result[0].start + result[0].end) // 2, side="right") - 1)]
+            landed[where.split("_")[1]] = landed.get(where.split("_")[1], 0) + 1
+        rows.append((gesture, len(styles), hits / len(styles), float(np.mean(pruned)), landed))
     return {
         "frames": len(long),
         "own_found": own,
@@ -165,14 +168,14 @@ def concatenated_takes(seed: int) -> dict:
 
 
 def long_series(total: int, query_len: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """A ``query_len``-frame query cut from the dance (warped and restyled, so that no exact copy exists) and a
+    """A ``query_len``-frame query cut from the dance (restyled, so that no exact copy exists) and a
     ``total``-frame concatenation of every dataset-1 take, over and over, each copy warped and restyled
     afresh, both on the query's basis (r = 4, PCA scores)."""
     rng = np.random.default_rng(seed)
     dance = load(DANCE)
     start = int(rng.integers(0, len(dance) - query_len))
     means = stylewarp.EigenpostureBasis.fit(dance, whiten=False).means_
-    query = warped_and_styled(rng, dance[start : start + query_len], means)
+    query = warped_and_styled(rng, dance[start : start + query_len], means, warp=False)
     basis, x = stylewarp.EigenpostureBasis.fit_transform(query, whiten=False)
     files = sorted(f for f in os.listdir(DATA) if f.startswith("dataset-1_") and f.endswith(".bvh"))
     takes = [load(f) for f in files]
@@ -307,10 +310,11 @@ def main() -> None:
         print("|---|---|---:|---:|---|")
         for label, name, t, ratio, agree in rows:
             print(f"| {label} | {name} | {t:.3f} | {ratio:.1f} | {agree} |")
-        print("\n| gesture | other-style queries | best match in the right take | pruned + abandoned |")
-        print("|---|---:|---:|---:|")
-        for gesture, count, share, pruned in concat["styles"]:
-            print(f"| {gesture} | {count} | {share:.2f} | {100 * pruned:.1f} % |")
+        print("\n| gesture | other-style queries | best match in the right take | landed in | pruned + abandoned |")
+        print("|---|---:|---:|---|---:|")
+        for gesture, count, share, pruned, landed in concat["styles"]:
+            where = ", ".join(f"{k} {v}" for k, v in sorted(landed.items()))
+            print(f"| {gesture} | {count} | {share:.2f} | {where} | {100 * pruned:.1f} % |")
     else:
         for row in rows:
             print(row)

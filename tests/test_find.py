@@ -96,6 +96,7 @@ def test_dtw_method_carries_the_switches():
     assert repr(method) == "Dtw(band=5, open_begin=True, open_end=True)"
     assert Dtw.from_dict(method.to_dict()) == method
     assert Dtw().to_dict()["open_begin"] is False
+    assert Dtw(open_end=np.True_).open_end is True
     with pytest.raises(InvalidInputError, match="open_end"):
         Dtw(open_end="yes")
     with pytest.raises(InvalidInputError, match="open_begin"):

@@ -70,9 +70,10 @@ pub(crate) fn opt_flag(
         return Ok(false);
     };
     let numpy_bool = value
-        .get_type()
-        .name()
-        .map(|n| n.to_string() == "bool" || n.to_string() == "bool_")
+        .py()
+        .import("numpy")
+        .and_then(|numpy| numpy.getattr("bool_"))
+        .and_then(|bool_type| value.is_instance(&bool_type))
         .unwrap_or(false);
     if value.is_instance_of::<PyBool>() || numpy_bool {
         return value
