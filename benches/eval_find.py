@@ -208,6 +208,10 @@ def peers(total: int, seed: int) -> list[tuple]:
 
     x, y = long_series(total, 200, seed + 1)
     n, band = len(x), 20
+    # Warm-up (tslearn compiles with numba on first use; dtaidistance loads its C library).
+    dtw_subsequence_path(x[:10], y[:50])
+    dtw_subsequence_path(x[:10, :1], y[:50, :1])
+    subsequence_alignment(x[:10, 0].copy(), y[:50, 0].copy(), use_c=True).best_match()
     tolerance = 6  # 0.2 s at 30 fps
     rows = []
     for label, (q, s) in (("1-D", (x[:, :1], y[:, :1])), ("4-D", (x, y))):

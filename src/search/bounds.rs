@@ -13,8 +13,10 @@ use ndarray::{Array2, ArrayView2};
 /// The per-feature minimum and maximum of `a` over rows `t − r ..= t + r` (clipped to the series), for
 /// every row `t`: a sliding window of monotone queues, O(rows · d).
 pub(crate) struct Envelope {
-    lower: Array2<f64>,
-    upper: Array2<f64>,
+    /// Row-major `rows × d` minima and maxima (flat, for tight inner loops).
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    d: usize,
 }
 
 impl Envelope {
@@ -49,15 +51,20 @@ impl Envelope {
                 }
             }
         }
-        Envelope { lower, upper }
+        Envelope {
+            lower: lower.into_raw_vec_and_offset().0,
+            upper: upper.into_raw_vec_and_offset().0,
+            d,
+        }
     }
 
     /// Euclidean distance from `x` to the envelope's box at row `t`.
     #[inline]
     pub(crate) fn distance(&self, x: &[f64], t: usize) -> f64 {
-        let (lo, hi) = (self.lower.row(t), self.upper.row(t));
+        let range = t * self.d..(t + 1) * self.d;
+        let (lo, hi) = (&self.lower[range.clone()], &self.upper[range]);
         let mut sum = 0.0;
-        for ((&v, &l), &h) in x.iter().zip(lo.iter()).zip(hi.iter()) {
+        for ((&v, &l), &h) in x.iter().zip(lo).zip(hi) {
             let e = if v < l {
                 l - v
             } else if v > h {
@@ -185,7 +192,7 @@ mod tests {
                     let min = window.clone().fold(f64::INFINITY, f64::min);
                     let max = window.fold(f64::NEG_INFINITY, f64::max);
                     assert_eq!(
-                        (env.lower[[t, k]], env.upper[[t, k]]),
+                        (env.lower[t * 2 + k], env.upper[t * 2 + k]),
                         (min, max),
                         "r={r} t={t}"
                     );
