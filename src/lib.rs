@@ -20,6 +20,7 @@ pub mod linearize;
 pub mod method;
 pub mod multilevel;
 pub mod path;
+pub mod search;
 pub mod table;
 pub mod window;
 
@@ -31,7 +32,7 @@ pub use method::{DtwParams, DtwRule, FastDtwParams, Method, VelocityParams};
 pub use multilevel::{
     adaptive_dtw, adaptive_dtw_with, fastdtw, fastdtw_with, AdaptiveParams, Schedule,
 };
-pub use window::Window;
+pub use window::{Ends, Window};
 
 #[cfg(feature = "python")]
 mod python;

@@ -29,6 +29,7 @@ from stylewarp.linearization import delinearize, linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
+from stylewarp.search import SearchResult, find
 from stylewarp.warp import warp_motion
 
 __all__ = [
@@ -44,6 +45,7 @@ __all__ = [
     "MalformedFileError",
     "Motion",
     "MotionAlignment",
+    "SearchResult",
     "NotConvergedError",
     "StyleComparison",
     "StylewarpError",
@@ -57,6 +59,7 @@ __all__ = [
     "delinearize",
     "dtw",
     "fastdtw",
+    "find",
     "linearize",
     "method_from_dict",
     "read_amass",

@@ -39,11 +39,17 @@ class Dtw:
         max_run: int | None = None,
         slope_weight: float | None = None,
         slope_weight_mode: str | None = None,
+        open_begin: bool | None = None,
+        open_end: bool | None = None,
     ) -> None: ...
     @property
     def name(self) -> str: ...
     @property
     def band(self) -> int | None: ...
+    @property
+    def open_begin(self) -> bool: ...
+    @property
+    def open_end(self) -> bool: ...
     @property
     def max_run(self) -> int | None: ...
     @property
@@ -245,3 +251,15 @@ class Velocity:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Velocity: ...
     def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
+
+def find_subsequence(
+    query: NDArray[np.float64],
+    long: NDArray[np.float64],
+    k: int,
+    band: int | None = None,
+    exclusion: int | None = None,
+    method: Dtw | None = None,
+    prune: bool | None = None,
+    memory_limit: int | None = None,
+) -> dict[str, Any]:
+    """The k best non-overlapping banded open-end DTW matches of query inside long, and pruning counts."""

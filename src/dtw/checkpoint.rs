@@ -39,7 +39,7 @@ use std::ops::Range;
 use ndarray::ArrayView2;
 
 use super::distance::SeriesPair;
-use super::kernel::{step_back, Recurrence, RowSpan, Solution};
+use super::kernel::{end_cell, step_back, Recurrence, RowSpan, Solution};
 use crate::control::{sat_mul, try_vec, try_with_capacity, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
@@ -214,11 +214,12 @@ pub(crate) fn run<R: Recurrence>(
         cursor: (n - 1, m - 1),
         selector: None,
     };
+    rec.set_open_begin(window.ends().begin);
     rec.restore_state(None);
     let Some(cost) = ctx.segment(rec, &mut stores, 0, n - 1, None)? else {
         return Ok(None);
     };
-    if ctx.cursor != (0, 0) {
+    if ctx.cursor.0 != 0 || (ctx.cursor.1 != 0 && !window.ends().begin) {
         let (i, j) = ctx.cursor;
         return Err(StylewarpError::Infeasible(format!(
             "internal traceback error at cell ({i}, {j}); please report this with the inputs"
@@ -326,10 +327,12 @@ impl<'a, R: Recurrence> Context<'a, R> {
         })?;
         let mut cost = f64::INFINITY;
         if top {
-            cost = rec.end_cost();
+            let end;
+            (end, cost) = end_cell(self.window, rec);
             if !cost.is_finite() {
                 return Ok(None);
             }
+            self.cursor = (self.window.n_rows() - 1, end);
             self.selector = Some(rec.end_selector());
             self.path.push(self.cursor);
         }
@@ -367,7 +370,8 @@ impl<'a, R: Recurrence> Context<'a, R> {
         fill(&pass, rec, out, |_, _, _| {})?;
         let mut selector = self.selector.expect("the forward pass sets the selector");
         let (mut i, mut j) = self.cursor;
-        while (i, j) != (0, 0) && i >= s {
+        let open_begin = window.ends().begin;
+        while (i > 0 || (j > 0 && !open_begin)) && i >= s {
             let code = self.codes[self.offsets[i - s] + j - window.row(i).0];
             let (step, next) = rec.back(selector, code);
             (i, j) = step_back(window, (i, j), step)?;

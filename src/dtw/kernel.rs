@@ -1,6 +1,6 @@
 //! The one windowed dynamic programme behind every step rule.
 //!
-//! [`run`] walks the window in strips of consecutive rows ([`Recurrence::STRIP`] of them) and hands each strip
+//! [`run_below`] walks the window in strips of consecutive rows ([`Recurrence::STRIP`] of them) and hands each strip
 //! to the rule's [`Recurrence`], which takes the local distances from the [`SeriesPair`] (by default one row
 //! at a time, `δ(i, lo..=hi)` in one vectorisable pass of [`super::distance`]), updates its rolling cost rows
 //! and writes one traceback code per window cell; finally it traces the path back from the codes (stored row
@@ -118,14 +118,21 @@ pub(crate) trait Recurrence: Send {
     }
 
     /// Takes the last row of the programme from the link of the last strip ([`Link::read_published`]), so
-    /// that [`Recurrence::end_cost`] and the traceback work as after a serial run.
+    /// that [`Recurrence::final_cost`] and the traceback work as after a serial run.
     fn adopt_last_row(&mut self, _link: &Link) {
         unreachable!("adopt_last_row of a recurrence without a wavefront form")
     }
 
-    /// The DP objective at the last computed cell `(n−1, m−1)`; `+inf` if no path reaches it.
-    fn end_cost(&self) -> f64;
-    /// The selector the traceback starts with at `(n−1, m−1)`.
+    /// Makes row 0 a fresh start at every column (open begin: no accumulated cost from the left), or only
+    /// at column 0 (the default). Called before the first row; a wavefront's forks inherit it.
+    fn set_open_begin(&mut self, open: bool);
+    /// The DP objective at cell `(n−1, j)` of the last computed row (`j` inside its range); `+inf` if no
+    /// path reaches it.
+    fn final_cost(&self, j: usize) -> f64;
+    /// The smallest cost of the last computed row, whose range is `span` (the early-abandoning test of
+    /// [`run_below`]: costs never decrease along a path, so the end costs at least this much).
+    fn row_min(&self, span: RowSpan) -> f64;
+    /// The selector the traceback starts with at the end cell.
     fn end_selector(&self) -> Self::Selector;
     /// Given the selector of the current cell and the cell's code: the step that entered the cell and the
     /// selector of the predecessor cell.
@@ -151,25 +158,33 @@ pub(crate) struct Solution {
 }
 
 /// Runs `rec` over `window` on the inputs multiplied by `scale` (cost and distance are those of the scaled
-/// inputs); `None` if no path reaches the end cell.
+/// inputs); `None` if no path reaches the end cell. The window's [`crate::Ends`] decide the start (row 0
+/// seeded at column 0 or at every column) and the end (`(n−1, m−1)` or the cheapest cell of the last row,
+/// the leftmost on ties); the traceback stops at `(0, 0)`, or at row 0 with an open begin.
 ///
 /// Inputs must already be validated (same `d`, finite, window of shape `n × m`) and the memory budget
 /// checked; every buffer is allocated fallibly, and `control`'s cancel flag is read between strips.
-pub(crate) fn run<R: Recurrence>(
+///
+/// With a finite `limit` (in the scaled inputs' units) the programme is
+/// abandoned (`None`) as soon as every cell of a strip's last row costs more, since the end would then cost
+/// more too (the subsequence search's exact checks). A finite limit runs serially (the search is parallel
+/// across candidates already).
+pub(crate) fn run_below<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     scale: f64,
     window: &Window,
     rec: &mut R,
     control: &RunControl,
+    limit: f64,
 ) -> Result<Option<Solution>> {
-    run_scheduled(x, y, scale, window, rec, control, Schedule::Auto)
+    run_scheduled(x, y, scale, window, rec, control, Schedule::Auto, limit)
 }
 
 /// How [`run_scheduled`] orders the strips.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Schedule {
-    /// A wavefront where it pays ([`wavefront_workers`]), else serial: what [`run`] does.
+    /// A wavefront where it pays ([`wavefront_workers`]), else serial: what [`run_below`] does.
     Auto,
     /// Strip after strip on the calling thread.
     #[cfg(test)]
@@ -180,7 +195,8 @@ pub(crate) enum Schedule {
     Wavefront { workers: usize, block: usize },
 }
 
-/// [`run`] with a given [`Schedule`] (the tests force both).
+/// [`run_below`] with a given [`Schedule`] (the tests force both).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn run_scheduled<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -189,6 +205,7 @@ pub(crate) fn run_scheduled<R: Recurrence>(
     rec: &mut R,
     control: &RunControl,
     schedule: Schedule,
+    limit: f64,
 ) -> Result<Option<Solution>> {
     let pair = SeriesPair::new(x, y, scale)?;
     let n = window.n_rows();
@@ -200,21 +217,26 @@ pub(crate) fn run_scheduled<R: Recurrence>(
     }
     let mut codes = code_buffer::<R::Code>(offsets[n])?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
+    rec.set_open_begin(window.ends().begin);
     let workers = match schedule {
+        Schedule::Auto if limit < f64::INFINITY => None,
         Schedule::Auto => wavefront_workers(window, rec).map(|w| (w, WAVEFRONT_BLOCK)),
         #[cfg(test)]
         Schedule::Serial => None,
         #[cfg(test)]
         Schedule::Wavefront { workers, block } => Some((workers, block)),
     };
-    fill_rows(
-        &pair, window, &offsets, &mut codes, &mut delta, rec, control, workers,
-    )?;
-    let cost = rec.end_cost();
+    let steps = Steps { control, limit };
+    if !fill_rows(
+        &pair, window, &offsets, &mut codes, &mut delta, rec, &steps, workers,
+    )? {
+        return Ok(None);
+    }
+    let (end, cost) = end_cell(window, rec);
     if !cost.is_finite() {
         return Ok(None);
     }
-    let path = trace_back(window, &offsets, &codes, rec)?;
+    let path = trace_back(window, &offsets, &codes, rec, end)?;
     let distance = path.iter().map(|&(i, j)| pair.cell(i, j)).sum();
     Ok(Some(Solution {
         path,
@@ -236,11 +258,21 @@ fn fill_rows<R: Recurrence>(
     codes: &mut [R::Code],
     delta: &mut [f64],
     rec: &mut R,
-    control: &RunControl,
+    control: &Steps,
     workers: Option<(usize, usize)>,
-) -> Result<()> {
+) -> Result<bool> {
     if let Some((workers, block)) = workers {
-        return wavefront(pair, window, offsets, codes, rec, control, workers, block);
+        wavefront(
+            pair,
+            window,
+            offsets,
+            codes,
+            rec,
+            control.control,
+            workers,
+            block,
+        )?;
+        return Ok(true);
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -259,13 +291,31 @@ unsafe fn fill_rows_avx2<R: Recurrence>(
     codes: &mut [R::Code],
     delta: &mut [f64],
     rec: &mut R,
-    control: &RunControl,
-) -> Result<()> {
+    control: &Steps,
+) -> Result<bool> {
     fill_rows_generic(pair, window, offsets, codes, delta, rec, control)
 }
 
+/// What the strip loop checks between strips: the cancel flag and the abandoning limit.
+struct Steps<'a, 'b> {
+    control: &'a RunControl<'b>,
+    limit: f64,
+}
+
+impl Steps<'_, '_> {
+    fn cancelled(&self) -> bool {
+        self.control.cancelled()
+    }
+
+    /// Whether the row just computed (range `span`) already costs more than the limit everywhere.
+    #[inline]
+    fn abandon<R: Recurrence>(&self, rec: &R, span: RowSpan) -> bool {
+        self.limit < f64::INFINITY && rec.row_min(span) > self.limit
+    }
+}
+
 /// The strip loop; the cancel flag is read before every strip (one relaxed atomic load per
-/// [`Recurrence::STRIP`] rows).
+/// [`Recurrence::STRIP`] rows); `false` when abandoned (see [`run_below`]).
 #[inline(always)]
 fn fill_rows_generic<R: Recurrence>(
     pair: &SeriesPair,
@@ -274,8 +324,8 @@ fn fill_rows_generic<R: Recurrence>(
     codes: &mut [R::Code],
     delta: &mut [f64],
     rec: &mut R,
-    control: &RunControl,
-) -> Result<()> {
+    control: &Steps,
+) -> Result<bool> {
     let n = window.n_rows();
     let mut spans = Vec::with_capacity(R::STRIP);
     for first in (0..n).step_by(R::STRIP) {
@@ -290,8 +340,11 @@ fn fill_rows_generic<R: Recurrence>(
             delta,
             &mut codes[offsets[first]..offsets[last + 1]],
         );
+        if control.abandon(rec, spans[spans.len() - 1]) {
+            return Ok(false);
+        }
     }
-    Ok(())
+    Ok(true)
 }
 
 /// The spans of rows `first ..= last`.
@@ -566,18 +619,38 @@ fn wavefront<R: Recurrence>(
     Ok(())
 }
 
-/// Follows the codes from `(n−1, m−1)` back to `(0, 0)`.
+/// The end column of the path and its cost: `m − 1`, or with an open end the cheapest column of the last
+/// row (the leftmost on ties).
+pub(crate) fn end_cell<R: Recurrence>(window: &Window, rec: &R) -> (usize, f64) {
+    let m = window.n_cols();
+    if !window.ends().end {
+        return (m - 1, rec.final_cost(m - 1));
+    }
+    let (lo, hi) = window.row(window.n_rows() - 1);
+    (lo..=hi).fold((hi, f64::INFINITY), |(best_j, best), j| {
+        let cost = rec.final_cost(j);
+        if cost < best {
+            (j, cost)
+        } else {
+            (best_j, best)
+        }
+    })
+}
+
+/// Follows the codes from `(n−1, end)` back to `(0, 0)`, or to row 0 with an open begin.
 fn trace_back<R: Recurrence>(
     window: &Window,
     offsets: &[usize],
     codes: &[R::Code],
     rec: &R,
+    end: usize,
 ) -> Result<Vec<(usize, usize)>> {
-    let (mut i, mut j) = (window.n_rows() - 1, window.n_cols() - 1);
+    let (mut i, mut j) = (window.n_rows() - 1, end);
+    let open_begin = window.ends().begin;
     let mut selector = rec.end_selector();
     let mut path = try_with_capacity(window.n_rows() + window.n_cols(), "the warping path")?;
     path.push((i, j));
-    while (i, j) != (0, 0) {
+    while i > 0 || (j > 0 && !open_begin) {
         let code = codes[offsets[i] + j - window.row(i).0];
         let (step, next) = rec.back(selector, code);
         (i, j) = step_back(window, (i, j), step)?;

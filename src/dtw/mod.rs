@@ -67,7 +67,7 @@ use crate::error::human_bytes;
 use crate::window::Window;
 use crate::{Result, StylewarpError};
 pub(crate) use kernel::serially;
-use kernel::{run, Recurrence, Solution};
+use kernel::{run_below, Recurrence, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 
@@ -134,11 +134,26 @@ pub fn dtw_with(
     rule: &StepRule,
     control: &RunControl,
 ) -> Result<Alignment> {
-    align(x, y, window, rule, control, None)
+    dtw_below(x, y, window, rule, f64::INFINITY, control)?.ok_or_else(|| infeasible(window, rule))
 }
 
-/// [`dtw_with`]; with `strides`, the low-memory programme runs with these checkpoint strides whatever the
+/// [`dtw_with`] with early abandoning: `Ok(None)` as soon as the cost is certain to exceed `limit` (every
+/// cell of a row costs more; costs never decrease along a path), and when no path fits the window. The
+/// subsequence search's exact check of a candidate.
+pub(crate) fn dtw_below(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    limit: f64,
+    control: &RunControl,
+) -> Result<Option<Alignment>> {
+    solve_rule(x, y, window, rule, limit, control, None)
+}
+
+/// [`dtw_with`] with the low-memory programme forced to run with the checkpoint `strides` whatever the
 /// budget (the tests' way to exercise every depth).
+#[cfg(test)]
 fn align(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -147,6 +162,20 @@ fn align(
     control: &RunControl,
     strides: Option<&[usize]>,
 ) -> Result<Alignment> {
+    solve_rule(x, y, window, rule, f64::INFINITY, control, strides)?
+        .ok_or_else(|| infeasible(window, rule))
+}
+
+/// [`dtw_below`], the low-memory programme's strides optionally forced (see [`align`]).
+fn solve_rule(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    limit: f64,
+    control: &RunControl,
+    strides: Option<&[usize]>,
+) -> Result<Option<Alignment>> {
     check_series(x, "x")?;
     check_series(y, "y")?;
     let ((n, d), (m, dy)) = (x.dim(), y.dim());
@@ -181,6 +210,7 @@ fn align(
         }
     };
     let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
+    let limit = limit * scale;
     let slope_plan = || {
         plan(
             1,
@@ -193,7 +223,7 @@ fn align(
         StepRule::Symmetric => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(Symmetric, m)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)?
         }
         StepRule::SlopeWeight {
             k,
@@ -201,7 +231,7 @@ fn align(
         } => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)?
         }
         StepRule::SlopeWeight {
             k,
@@ -209,7 +239,7 @@ fn align(
         } => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)?
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)?
         }
         StepRule::MaxRun(limits) => {
             let plan = |code_bytes, row_bytes, v_max| {
@@ -217,7 +247,7 @@ fn align(
                     MaxRunRows::<u8>::state_values(width, MaxRunRows::<u8>::vertical_rows(v_max));
                 plan(code_bytes, row_bytes, values, 1)
             };
-            run_max_run(x, y, scale, window, limits, control, plan)?
+            run_max_run(x, y, scale, window, limits, control, plan, limit)?
         }
     };
     match solution {
@@ -232,8 +262,9 @@ fn align(
                 distance,
             },
             scale,
-        ),
-        None => Err(infeasible(window, rule)),
+        )
+        .map(Some),
+        None => Ok(None),
     }
 }
 
@@ -348,7 +379,10 @@ fn memory_plan(
     })
 }
 
-/// Runs `rec` as `memory` says: the full-matrix programme or the checkpointed one (the same solution).
+/// Runs `rec` as `memory` says: the full-matrix programme or the checkpointed one (the same solution);
+/// `limit` as in [`dtw_below`] (the checkpointed programme does not abandon early, but a cost above the
+/// limit is `None` all the same).
+#[allow(clippy::too_many_arguments)]
 fn solve<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -357,10 +391,12 @@ fn solve<R: Recurrence>(
     rec: &mut R,
     memory: &Memory,
     control: &RunControl,
+    limit: f64,
 ) -> Result<Option<Solution>> {
     match memory {
-        Memory::Full => run(x, y, scale, window, rec, control),
-        Memory::Low(plan) => checkpoint::run(x, y, scale, window, rec, plan, control),
+        Memory::Full => run_below(x, y, scale, window, rec, control, limit),
+        Memory::Low(plan) => Ok(checkpoint::run(x, y, scale, window, rec, plan, control)?
+            .filter(|solution| solution.cost <= limit)),
     }
 }
 
@@ -453,6 +489,7 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
 
 /// The `max_run` programme with the narrowest code type that holds its traceback codes; `plan(code bytes,
 /// rolling-row bytes, largest vertical limit)` plans the memory before anything is allocated.
+#[allow(clippy::too_many_arguments)]
 fn run_max_run(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
@@ -461,6 +498,7 @@ fn run_max_run(
     limits: &RunLimits,
     control: &RunControl,
     plan: impl Fn(usize, usize, usize) -> Result<Memory>,
+    limit: f64,
 ) -> Result<Option<Solution>> {
     let (horizontal, vertical) = clamp_limits(window, limits);
     let h_max = horizontal.iter().copied().max().unwrap_or(0);
@@ -482,19 +520,19 @@ fn run_max_run(
     match code_bytes {
         1 => {
             let mut rows = MaxRunRows::<u8>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)
         }
         2 => {
             let mut rows = MaxRunRows::<u16>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)
         }
         4 => {
             let mut rows = MaxRunRows::<u32>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)
         }
         _ => {
             let mut rows = MaxRunRows::<u64>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control)
+            solve(x, y, scale, window, &mut rows, &memory, control, limit)
         }
     }
 }
@@ -591,3 +629,6 @@ fn infeasible(window: &Window, rule: &StepRule) -> StylewarpError {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod open_end_tests;

@@ -642,12 +642,28 @@ fn every_code_width_gives_the_same_programme() {
     let control = RunControl::default();
     let mut narrow = MaxRunRows::<u8>::new(h.clone(), v.clone(), &window).unwrap();
     let mut wide = MaxRunRows::<u64>::new(h, v, &window).unwrap();
-    let a = run(x.view(), y.view(), 1.0, &window, &mut narrow, &control)
-        .unwrap()
-        .unwrap();
-    let b = run(x.view(), y.view(), 1.0, &window, &mut wide, &control)
-        .unwrap()
-        .unwrap();
+    let a = run_below(
+        x.view(),
+        y.view(),
+        1.0,
+        &window,
+        &mut narrow,
+        &control,
+        f64::INFINITY,
+    )
+    .unwrap()
+    .unwrap();
+    let b = run_below(
+        x.view(),
+        y.view(),
+        1.0,
+        &window,
+        &mut wide,
+        &control,
+        f64::INFINITY,
+    )
+    .unwrap()
+    .unwrap();
     assert_eq!((a.path, a.cost), (b.path, b.cost));
 }
 
@@ -746,7 +762,16 @@ fn one_state(
         control: &RunControl,
     ) -> Result<Option<Solution>> {
         let mut rec = SlopeRows::on_backend(weighting, y.nrows(), backend)?;
-        kernel::run_scheduled(x.view(), y.view(), 1.0, window, &mut rec, control, schedule)
+        kernel::run_scheduled(
+            x.view(),
+            y.view(),
+            1.0,
+            window,
+            &mut rec,
+            control,
+            schedule,
+            f64::INFINITY,
+        )
     }
     let xy = (x, y);
     match *rule {
@@ -795,7 +820,11 @@ fn every_backend_and_schedule_gives_the_same_bits() {
             y.mapv_inplace(|v| (v * 3.0).round());
         }
         let window = match case % 3 {
-            0 => Window::full(n, m).unwrap(),
+            // Open ends on some full windows: row 0 seeded everywhere, whichever worker takes strip 0.
+            0 => Window::full(n, m).unwrap().with_ends(crate::Ends {
+                begin: case % 4 == 0,
+                end: case % 8 == 0,
+            }),
             1 => Window::band(n, m, Window::min_connected_band(n, m) + rng.below(6)).unwrap(),
             _ => random_window(&mut rng, n, m),
         };
@@ -816,20 +845,24 @@ fn every_backend_and_schedule_gives_the_same_bits() {
             )
             .unwrap()
             .unwrap();
-            let want = naive(&x, &y, &window, &rule);
-            assert_eq!(
-                reference.cost.to_bits(),
-                want.to_bits(),
-                "{rule:?} {n}x{m}x{d} vs naive"
-            );
-            check_path(
-                &Alignment {
-                    path: reference.path.clone(),
-                    cost: reference.cost,
-                    distance: reference.distance,
-                },
-                &window,
-            );
+            // (Open ends are checked against brute force in `open_end_tests`; here they only have to agree
+            // across backends and schedules.)
+            if window.ends() == crate::Ends::default() {
+                let want = naive(&x, &y, &window, &rule);
+                assert_eq!(
+                    reference.cost.to_bits(),
+                    want.to_bits(),
+                    "{rule:?} {n}x{m}x{d} vs naive"
+                );
+                check_path(
+                    &Alignment {
+                        path: reference.path.clone(),
+                        cost: reference.cost,
+                        distance: reference.distance,
+                    },
+                    &window,
+                );
+            }
             for &backend in &backends {
                 for schedule in [
                     Schedule::Serial,

@@ -7,7 +7,7 @@ use ndarray::Array2;
 
 use super::{plan, Footprint, MAX_LEVELS};
 use crate::dtw::{align, dtw_with, RunLimits, SlopeMode, StepRule};
-use crate::{RunControl, StylewarpError, Window};
+use crate::{Ends, RunControl, StylewarpError, Window};
 
 /// Deterministic xorshift generator.
 struct Rng(u64);
@@ -139,10 +139,14 @@ fn every_rule_gives_the_full_matrix_path_and_cost_bits() {
             } else {
                 (rng.reals(n, 3), rng.reals(m, 3))
             };
+            let open = |begin, end| Window::full(n, m).unwrap().with_ends(Ends { begin, end });
             let windows = [
                 Window::full(n, m).unwrap(),
                 Window::band(n, m, 3.max(Window::min_connected_band(n, m))).unwrap(),
                 random_window(&mut rng, n, m),
+                open(true, false),
+                open(false, true),
+                open(true, true),
             ];
             for window in &windows {
                 for rule in rules(&mut rng, n, m) {
