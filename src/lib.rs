@@ -25,7 +25,9 @@ pub mod window;
 
 pub use batch::{align_batch, align_batch_with};
 pub use control::RunControl;
-pub use dtw::{dtw, dtw_band, dtw_full, dtw_with, Alignment, RunLimits, SlopeMode, StepRule};
+pub use dtw::{
+    dtw, dtw_band, dtw_full, dtw_with, Alignment, JumpRule, RunLimits, SlopeMode, StepRule,
+};
 pub use error::{Result, StylewarpError};
 pub use method::{DtwParams, DtwRule, FastDtwParams, Method, VelocityParams};
 pub use multilevel::{

@@ -24,6 +24,9 @@ pub(crate) enum Step {
     Vertical,
     /// From `(i, j−1)`: a horizontal step (0,1), the first sequence holds.
     Horizontal,
+    /// From `(i−1, column)`: a jump of the second sequence to another of its frames (the repetition-aware
+    /// rule, module `jump`).
+    Jump(usize),
 }
 
 /// The column range of the row being computed and of the row before it.
@@ -219,6 +222,7 @@ fn trace_back<R: Recurrence>(
             Step::Diagonal => i.checked_sub(1).zip(j.checked_sub(1)),
             Step::Vertical => i.checked_sub(1).map(|i| (i, j)),
             Step::Horizontal => j.checked_sub(1).map(|j| (i, j)),
+            Step::Jump(column) => i.checked_sub(1).map(|i| (i, column)),
         };
         match moved {
             Some((pi, pj)) if window.contains(pi, pj) => (i, j) = (pi, pj),

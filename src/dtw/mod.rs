@@ -7,7 +7,9 @@
 //! * [`StepRule::SlopeWeight`] — non-diagonal steps weighted by `k` in [`SlopeMode::Local`] or
 //!   [`SlopeMode::Accumulated`] (the paper's literal) mode;
 //! * [`StepRule::MaxRun`] — at most `L` consecutive horizontal or vertical steps, solved **exactly** by a
-//!   state-augmented programme (module `max_run`).
+//!   state-augmented programme (module `max_run`);
+//! * [`StepRule::Jump`] — repetition-aware JumpDTW: at the second series' cycle boundaries the path may jump
+//!   to the start of any cycle, skipping or repeating whole cycles (module `jump`).
 //!
 //! # Memory
 //! The programme keeps rolling cost rows only and one traceback code per window cell, stored row after row;
@@ -35,6 +37,7 @@
 //! ```
 
 mod distance;
+mod jump;
 mod kernel;
 mod lanes;
 mod max_run;
@@ -43,11 +46,12 @@ mod slope;
 
 use ndarray::ArrayView2;
 
-pub use rule::{RunLimits, SlopeMode, StepRule};
+pub use rule::{JumpRule, RunLimits, SlopeMode, StepRule};
 
 use crate::control::{sat_mul, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
+use jump::JumpRows;
 use kernel::{run, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
@@ -55,7 +59,8 @@ use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 /// The result of an alignment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Alignment {
-    /// The warping path `(i, j)`, from `(0, 0)` to `(n−1, m−1)`, steps (1,0), (0,1), (1,1).
+    /// The warping path `(i, j)`, from `(0, 0)` to `(n−1, m−1)`, steps (1,0), (0,1), (1,1) (and, under
+    /// [`StepRule::Jump`], jumps `(i−1, cycle end) → (i, cycle start)`).
     pub path: Vec<(usize, usize)>,
     /// The DP objective at the end cell (for weighted rules it includes the weights).
     pub cost: f64,
@@ -172,6 +177,11 @@ pub fn dtw_with(
             run(x, y, scale, window, &mut rows, control)?
         }
         StepRule::MaxRun(limits) => run_max_run(x, y, scale, window, limits, control, guard)?,
+        StepRule::Jump(jump) => {
+            guard(1, jump.row_bytes(n, m))?;
+            let mut rows = JumpRows::new(jump, window, scale)?;
+            run(x, y, scale, window, &mut rows, control)?
+        }
     };
     match solution {
         Some(Solution {

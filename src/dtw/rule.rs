@@ -1,5 +1,6 @@
 //! Step rules: which moves a warping path may make and what they cost.
 
+pub use super::jump::JumpRule;
 use crate::{Result, StylewarpError};
 
 /// How a slope weight `k ≥ 1` penalises the non-diagonal steps (1,0) and (0,1).
@@ -60,6 +61,11 @@ pub enum StepRule {
     /// Symmetric costs, but no more than the given number of consecutive horizontal or vertical steps;
     /// solved exactly by a state-augmented programme (see [`mod@crate::dtw`]).
     MaxRun(RunLimits),
+    /// Repetition-aware (JumpDTW): inside the second series' cycles the steps of
+    /// [`SlopeMode::Local`]; at cycle boundaries the column may also jump from the end of one cycle to the
+    /// start of any cycle (skipping or repeating whole cycles). The path is then monotone in the first
+    /// coordinate only. See [`JumpRule`].
+    Jump(JumpRule),
 }
 
 impl StepRule {
@@ -90,6 +96,7 @@ impl StepRule {
                 }
                 Ok(())
             }
+            StepRule::Jump(rule) => rule.validate(m),
         }
     }
 }

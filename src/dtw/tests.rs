@@ -60,7 +60,7 @@ fn naive(x: &Array2<f64>, y: &Array2<f64>, window: &Window, rule: &StepRule) -> 
                     k,
                     mode: SlopeMode::Accumulated,
                 } => d + diag.min(k * up).min(k * left),
-                StepRule::MaxRun(_) => unreachable!(),
+                StepRule::MaxRun(_) | StepRule::Jump(_) => unreachable!(),
             };
         }
     }
