@@ -24,6 +24,7 @@ from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.corpus import align_corpus
+from stylewarp.cycles import Cycles, cycles
 from stylewarp.linearization import delinearize, linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
@@ -34,6 +35,7 @@ __all__ = [
     "Adaptive",
     "Alignment",
     "AlignmentWarning",
+    "Cycles",
     "Dtw",
     "EigenpostureBasis",
     "FastDtw",
@@ -51,6 +53,7 @@ __all__ = [
     "align_batch",
     "align_corpus",
     "compare_styles",
+    "cycles",
     "delinearize",
     "dtw",
     "fastdtw",

@@ -1,0 +1,125 @@
+"""Cycle detection (`stylewarp.cycles`): known periods of synthetic series, none for one-shot gestures, and the
+wave cycles of real takes against the period of the waving hand's own rotation (an independent signal)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
+from scipy.spatial.transform import Rotation
+
+import stylewarp
+from stylewarp.cycles import Cycles, cycles_of_series
+
+DATA = Path(__file__).parent / "data"
+
+
+def periodic_series(period: float, n: int, seed: int = 0, noise: float = 0.02) -> np.ndarray:
+    """A 3-D series repeating one non-sinusoidal cycle of ``period`` frames, with a slow drift and noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / period * 2 * np.pi
+    x = np.stack((np.sin(t) + 0.4 * np.sin(2 * t + 0.5), np.cos(t) ** 3, 0.5 * np.sin(3 * t)), axis=1)
+    drift = np.linspace(0, 1.5, n)[:, None]
+    return x + drift + noise * rng.standard_normal(x.shape)
+
+
+@pytest.mark.parametrize("period", [12, 20, 31.5])
+def test_finds_the_known_period_of_a_synthetic_series(period):
+    n = int(7.3 * period)
+    found = cycles_of_series(periodic_series(period, n), 5, 60)
+    assert isinstance(found, Cycles)
+    assert abs(found.period - period) <= 1.0
+    gaps = np.diff(found.boundaries)
+    assert np.all(np.abs(gaps - period) <= 0.25 * period + 1)
+    # every whole cycle that fits in the series is found, but for one at each end whose pose is distorted by
+    # the edge of the high-pass
+    assert len(found) >= int(n / period) - 2
+    # the boundaries are the same phase of the cycle: similar poses
+    series = periodic_series(period, n, noise=0.0)
+    poses = series[found.boundaries] - np.linspace(0, 1.5, n)[found.boundaries][:, None]
+    assert np.max(np.linalg.norm(poses - poses[0], axis=1)) < 0.4
+    assert 0.9 <= found.strength <= 1.0
+
+
+def test_a_periodic_stretch_inside_rest_is_found_where_it_is():
+    period, rest = 16, 60
+    wave = periodic_series(period, 5 * period)
+    x = np.concatenate((np.repeat(wave[:1], rest, axis=0), wave, np.repeat(wave[-1:], rest, axis=0)))
+    found = cycles_of_series(x, 5, 60)
+    assert found is not None and abs(found.period - period) <= 1
+    assert found.boundaries[0] >= rest - period // 2 and found.boundaries[-1] <= rest + 5 * period + period // 2
+    assert len(found) >= 4
+
+
+def test_noise_and_a_random_walk_are_not_rhythmic():
+    rng = np.random.default_rng(3)
+    assert cycles_of_series(rng.standard_normal((300, 4)), 5, 60) is None
+    assert cycles_of_series(np.cumsum(rng.standard_normal((300, 4)), axis=0), 5, 60) is None
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_a_one_shot_gesture_has_no_cycles(k):
+    take = stylewarp.read_bvh(DATA / "bandai" / f"dataset-2_raise-up-left-hand_normal_00{k}.bvh")
+    assert stylewarp.cycles(take) is None
+
+
+def hand_period(take, joint: str) -> tuple[float, np.ndarray]:
+    """The waving period from the peaks of the hand's own local rotation (scipy rotation vectors, high-passed):
+    the median spacing and the peak frames."""
+    j = list(take.joint_names).index(joint)
+    rv = Rotation.from_quat(take.quaternions[:, j]).as_rotvec()
+    hp = rv - gaussian_filter1d(rv, 6, axis=0, mode="nearest")
+    s = hp[:, int(np.argmax(hp.var(axis=0)))]
+    peaks, _ = find_peaks(s, prominence=0.25 * np.ptp(s))
+    return float(np.median(np.diff(peaks))), peaks
+
+
+@pytest.mark.parametrize(
+    "path, joint",
+    [
+        (DATA / "dataset-1_bye_normal_001.bvh", "Hand_R"),
+        (DATA / "dataset-1_byebye_normal_001.bvh", "Hand_R"),
+        (DATA / "bandai" / "dataset-2_wave-right-hand_normal_001.bvh", "LowerArm_R"),
+    ],
+)
+def test_finds_the_wave_cycles_of_real_takes(path, joint):
+    take = stylewarp.read_bvh(path)
+    found = stylewarp.cycles(take)
+    assert found is not None, "no cycles found in a wave"
+    period, peaks = hand_period(take, joint)
+    assert abs(found.period - period) <= 0.15 * period, (found.period, period)
+    assert len(found) >= 4
+    # the cycles lie where the hand waves (within a period of its first and last peak)
+    assert found.boundaries[0] >= peaks[0] - period and found.boundaries[0] <= peaks[-1]
+    assert found.period_seconds == pytest.approx(found.period * take.frame_time)
+
+
+def test_walk_cycles_are_strides():
+    take = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
+    found = stylewarp.cycles(take)
+    assert found is not None and len(found) >= 5
+    # a stride (two steps) lasts about a second; the cycle map covers every frame inside the cycles once
+    assert 0.8 < found.period_seconds < 1.4
+    inside = found.cycle_of(np.arange(len(take)))
+    assert np.all(np.diff(inside[inside >= 0]) >= 0)
+    assert (inside >= 0).sum() == found.boundaries[-1] - found.boundaries[0]
+
+
+def test_bad_parameters_are_named():
+    x = periodic_series(10, 100)
+    for kwargs, word in [
+        ({"min_period": 1}, "min_period"),
+        ({"max_period": 4}, "max_period"),
+        ({"threshold": 1.5}, "threshold"),
+        ({"min_cycles": 1}, "min_cycles"),
+    ]:
+        args = {"min_period": 5, "max_period": 40, **kwargs}
+        with pytest.raises(stylewarp.InvalidInputError, match=word):
+            cycles_of_series(x, **args)
+    with pytest.raises(stylewarp.InvalidInputError, match="non-finite"):
+        cycles_of_series(np.full((50, 2), np.nan), 5, 20)
+    with pytest.raises(stylewarp.InvalidInputError):
+        stylewarp.cycles(42)
