@@ -29,7 +29,7 @@ pub use dtw::{
     dtw, dtw_band, dtw_full, dtw_with, Alignment, JumpRule, RunLimits, SlopeMode, StepRule,
 };
 pub use error::{Result, StylewarpError};
-pub use method::{DtwParams, DtwRule, FastDtwParams, Method, VelocityParams};
+pub use method::{DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, VelocityParams};
 pub use multilevel::{
     adaptive_dtw, adaptive_dtw_with, fastdtw, fastdtw_with, AdaptiveParams, Schedule,
 };

@@ -1,7 +1,8 @@
 //! The aligners as values: one parameter type per method, each with its defaults in its `Default` impl, and
 //! [`Method`], the enum that names a method and its parameters. This is the single place where the methods'
 //! parameters, defaults and checks live; the Python method objects (`stylewarp.Dtw`, `stylewarp.FastDtw`,
-//! `stylewarp.Adaptive`) wrap these types and read their defaults from here.
+//! `stylewarp.Adaptive`, `stylewarp.Velocity`, `stylewarp.Repetitions`) wrap these types and read their
+//! defaults from here.
 
 use ndarray::ArrayView2;
 
@@ -297,6 +298,113 @@ impl VelocityParams {
                 name: "max_run",
                 reason: "must be at least 1 (or None for no run limit)".into(),
             });
+        }
+        Ok(())
+    }
+}
+
+/// Parameters of the repetition-aware method (`stylewarp.Repetitions`), for takes that repeat a rhythmic
+/// pattern a different number of times (steps of a walk, strokes of a wave): the other take's cycles are
+/// detected (`stylewarp.cycles`), and one exact programme ([`StepRule::Jump`]) aligns the velocity features
+/// of the two takes (as [`VelocityParams`]' first step), letting the path skip whole cycles of the other
+/// take or repeat them at cycle boundaries, where the poses match. The time map is smoothed between the
+/// jumps. The pipeline runs in the Python package (cycle detection and forward kinematics); its parameters
+/// and defaults live here. The defaults were chosen on the gait benchmark (`benches/eval_gait.py`).
+///
+/// ```
+/// use stylewarp::method::RepetitionParams;
+/// let params = RepetitionParams::default();
+/// assert!(params.validate().is_ok());
+/// assert!(RepetitionParams { jump_penalty: -1.0, ..params }.validate().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RepetitionParams {
+    /// Standard deviation in frames of the Gaussian derivative of the velocity features. Default 2.
+    pub velocity_sigma: f64,
+    /// Cost of one jump, in units of the features' mean frame distance (the features have unit mean
+    /// spread). Default 8.
+    pub jump_penalty: f64,
+    /// Weight `k ≥ 1` of the non-diagonal steps inside a cycle (1: classic DTW). Default 1.
+    pub slope_weight: f64,
+    /// Standard deviation in reference frames of the smoothing of the time map between jumps. Default 3.
+    pub map_sigma: f64,
+    /// Shortest and longest cycle searched, seconds. Default 0.2 and 2.5.
+    pub min_period: f64,
+    /// See `min_period`.
+    pub max_period: f64,
+    /// Smallest autocorrelation at the period that counts as rhythmic, in (0, 1). Default 0.3.
+    pub cycle_threshold: f64,
+}
+
+impl Default for RepetitionParams {
+    fn default() -> Self {
+        RepetitionParams {
+            velocity_sigma: 2.0,
+            jump_penalty: 8.0,
+            slope_weight: 1.0,
+            map_sigma: 3.0,
+            min_period: 0.2,
+            max_period: 2.5,
+            cycle_threshold: 0.3,
+        }
+    }
+}
+
+impl RepetitionParams {
+    /// Checks every parameter; the error names the bad one and what is allowed.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &'static str, reason: String| {
+            Err(StylewarpError::InvalidParameter { name, reason })
+        };
+        for (name, value) in [
+            ("velocity_sigma", self.velocity_sigma),
+            ("map_sigma", self.map_sigma),
+        ] {
+            if !(value >= 0.0 && value <= MAX_SIGMA_FRAMES) {
+                return bad(
+                    name,
+                    format!("must be a number of frames in [0, {MAX_SIGMA_FRAMES}], got {value}"),
+                );
+            }
+        }
+        if !(self.jump_penalty.is_finite() && self.jump_penalty >= 0.0) {
+            return bad(
+                "jump_penalty",
+                format!("must be a finite number ≥ 0, got {}", self.jump_penalty),
+            );
+        }
+        if !(self.slope_weight.is_finite() && self.slope_weight >= 1.0) {
+            return bad(
+                "slope_weight",
+                format!(
+                    "must be a finite number ≥ 1 (1 is classic DTW), got {}",
+                    self.slope_weight
+                ),
+            );
+        }
+        if !(self.min_period.is_finite() && self.min_period > 0.0) {
+            return bad(
+                "min_period",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.min_period
+                ),
+            );
+        }
+        if !(self.max_period.is_finite() && self.max_period > self.min_period) {
+            return bad(
+                "max_period",
+                format!(
+                    "must be a number of seconds above min_period ({}), got {}",
+                    self.min_period, self.max_period
+                ),
+            );
+        }
+        if !(self.cycle_threshold > 0.0 && self.cycle_threshold < 1.0) {
+            return bad(
+                "cycle_threshold",
+                format!("must be in (0, 1), got {}", self.cycle_threshold),
+            );
         }
         Ok(())
     }

@@ -13,6 +13,7 @@ from stylewarp._core import (
     InvalidInputError,
     MalformedFileError,
     NotConvergedError,
+    Repetitions,
     StylewarpError,
     Velocity,
     method_from_dict,
@@ -20,6 +21,7 @@ from stylewarp._core import (
 from stylewarp._core import __version__ as __version__
 from stylewarp._dtw import dtw
 from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
+from stylewarp._repetitions import RepetitionAlignment
 from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
@@ -45,6 +47,8 @@ __all__ = [
     "Motion",
     "MotionAlignment",
     "NotConvergedError",
+    "RepetitionAlignment",
+    "Repetitions",
     "StyleComparison",
     "StylewarpError",
     "Velocity",

@@ -55,6 +55,42 @@ class Dtw:
     def from_dict(cls, data: dict[str, Any]) -> Dtw: ...
     def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
 
+class Repetitions:
+    """Repetition-aware alignment: JumpDTW over the other take's cycles (skip or repeat whole cycles)."""
+
+    parameters: ClassVar[list[str]]
+    def __init__(
+        self,
+        *,
+        velocity_sigma: float | None = None,
+        jump_penalty: float | None = None,
+        slope_weight: float | None = None,
+        map_sigma: float | None = None,
+        min_period: float | None = None,
+        max_period: float | None = None,
+        cycle_threshold: float | None = None,
+    ) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def velocity_sigma(self) -> float: ...
+    @property
+    def jump_penalty(self) -> float: ...
+    @property
+    def slope_weight(self) -> float: ...
+    @property
+    def map_sigma(self) -> float: ...
+    @property
+    def min_period(self) -> float: ...
+    @property
+    def max_period(self) -> float: ...
+    @property
+    def cycle_threshold(self) -> float: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Repetitions: ...
+    def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
+
 class FastDtw:
     """FastDTW with a search radius."""
 
@@ -114,10 +150,12 @@ class Adaptive:
     def from_dict(cls, data: dict[str, Any]) -> Adaptive: ...
     def align(self, x: ArrayLike, y: ArrayLike, *, memory_limit: int | None = None) -> Alignment: ...
 
-def as_method(value: Velocity | Dtw | FastDtw | Adaptive | str) -> Velocity | Dtw | FastDtw | Adaptive:
+def as_method(
+    value: Velocity | Dtw | FastDtw | Adaptive | Repetitions | str,
+) -> Velocity | Dtw | FastDtw | Adaptive | Repetitions:
     """The method object of a method object (itself) or of a method name (with its defaults)."""
 
-def method_from_dict(data: dict[str, Any]) -> Velocity | Dtw | FastDtw | Adaptive:
+def method_from_dict(data: dict[str, Any]) -> Velocity | Dtw | FastDtw | Adaptive | Repetitions:
     """The method object a method's ``to_dict()`` describes."""
 
 def linearize(
@@ -176,6 +214,16 @@ def dtw_window(
     memory_limit: int | None = None,
 ) -> Alignment:
     """DTW inside explicit per-row column ranges; use ``stylewarp.dtw(..., window=(lo, hi))``."""
+
+def jump_dtw(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    boundaries: NDArray[np.int64],
+    penalty: float,
+    slope_weight: float,
+    memory_limit: int | None = None,
+) -> Alignment:
+    """Repetition-aware DTW (JumpDTW) over ``y``'s cycle boundaries; use ``stylewarp.Repetitions``."""
 
 def align_batch(
     xs: list[NDArray[np.float64]],

@@ -9,10 +9,10 @@ from typing import Any, Union
 from stylewarp import _core
 from stylewarp._alignment import Alignment
 from stylewarp._arguments import as_series
-from stylewarp._core import Adaptive, Dtw, FastDtw, InvalidInputError, Velocity
+from stylewarp._core import Adaptive, Dtw, FastDtw, InvalidInputError, Repetitions, Velocity
 
 #: A method object, or the name of a method with its default parameters.
-MethodLike = Union[Velocity, Dtw, FastDtw, Adaptive, str]
+MethodLike = Union[Velocity, Dtw, FastDtw, Adaptive, Repetitions, str]
 #: The methods the parallel Rust engine runs (every one but Velocity, whose pipeline needs the takes).
 BatchMethod = Union[Dtw, FastDtw, Adaptive, str]
 

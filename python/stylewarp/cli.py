@@ -64,7 +64,7 @@ _non_negative_int = _int_at_least(0, "a whole number >= 0")
 
 
 #: The method names of ``--method`` (the default first).
-_METHOD_NAMES = ("velocity", "adaptive", "fastdtw", "dtw")
+_METHOD_NAMES = ("velocity", "adaptive", "fastdtw", "dtw", "repetitions")
 #: The options that set a method parameter, by parameter name; the method object refuses those it lacks.
 _METHOD_OPTIONS = ("radius", "max_run", "band")
 
@@ -98,9 +98,10 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
 
 def _method(args: argparse.Namespace) -> Any:
     """The method object the options describe; an option the method does not take is a usage error."""
-    from stylewarp import Adaptive, Dtw, FastDtw, StylewarpError, Velocity, method_from_dict
+    from stylewarp import Adaptive, Dtw, FastDtw, Repetitions, StylewarpError, Velocity, method_from_dict
 
     classes: dict[str, Any] = {"velocity": Velocity, "adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}
+    classes["repetitions"] = Repetitions
     parameters = classes[args.method].parameters
     given = {name: getattr(args, name) for name in _METHOD_OPTIONS if getattr(args, name) is not None}
     for name in given:

@@ -99,6 +99,10 @@ def _align_pair(
         from stylewarp._velocity import velocity_alignment
 
         return velocity_alignment(method, reference, other, basis, x, y, **precomputed)
+    if method.name == "repetitions":
+        from stylewarp._repetitions import repetition_alignment
+
+        return repetition_alignment(method, reference, other, basis, x, y)
     return method.align(x, y)
 
 
@@ -123,8 +127,9 @@ def align(
         method: a method object (``stylewarp.Velocity()``, the default with its default parameters: it
             follows the timing of real style pairs best, see the README's phase-event evaluation;
             ``stylewarp.Adaptive()``, ``stylewarp.FastDtw(radius=10)``, ``stylewarp.Dtw(max_run=2)``,
-            ``stylewarp.Adaptive.paper()``) or the name of one (``"velocity"``, ``"adaptive"``, ``"fastdtw"``,
-            ``"dtw"``).
+            ``stylewarp.Adaptive.paper()``, ``stylewarp.Repetitions()`` for takes that repeat a rhythmic pattern
+            a different number of times) or the name of one (``"velocity"``, ``"adaptive"``, ``"fastdtw"``,
+            ``"dtw"``, ``"repetitions"``).
         n_components: ``r``, eigenpostures of the basis fitted on the reference (ignored when ``basis``
             is given).
         basis: a basis to reuse (e.g. fitted once for many takes); it must have the reference's joints.
@@ -253,7 +258,7 @@ def compare_styles(
     try:
         for start in range(0, total, chunk):
             part = ys[start : start + chunk]
-            if method.name == "velocity":  # per pair (about 5 ms each), on the takes themselves
+            if method.name in ("velocity", "repetitions"):  # per pair, on the takes themselves
                 takes = [take for _, take in named[start : start + chunk]]
                 results.extend(
                     _align_pair(method, reference, t, basis, x, y, **precomputed) for t, y in zip(takes, part)

@@ -68,10 +68,13 @@ def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
     gestures (up to 2.8× the reference's spread) from style pairs of one gesture (up to 4.1×)."""
     out: list[str] = []
     ref_dt, other_dt = float(result.reference.frame_time), float(result.other.frame_time)
-    for kind, start, steps in _core.path_runs(np.ascontiguousarray(result.path)).tolist():
+    # a repetition-aware path is monotone between its jumps: the runs of each piece
+    pieces = result.alignment.segments() if hasattr(result.alignment, "segments") else [result.path]
+    runs = [(piece, run) for piece in pieces for run in _core.path_runs(np.ascontiguousarray(piece - piece[0]))]
+    for piece, (kind, start, steps) in runs:
         what, dt = ("skips", other_dt) if kind == 1 else ("holds a frame of the other take", ref_dt)
         if steps * dt > SATURATION_SECONDS:
-            i0, j0 = result.path[start]
+            i0, j0 = piece[start]
             out.append(
                 f"the path {what} for {steps * dt:.2f} s at {i0 * ref_dt:.2f} s of the reference "
                 f"({j0 * other_dt:.2f} s of the other take)"
@@ -166,7 +169,7 @@ class MotionAlignment:
     @cached_property
     def time_map(self) -> np.ndarray:
         """``(n,)`` fractional frame of ``other`` for every reference frame: the map the warped take uses
-        (:meth:`stylewarp.Alignment.time_map`; monotone)."""
+        (:meth:`stylewarp.Alignment.time_map`; monotone but where a repetition-aware path jumps)."""
         tau = self.alignment.time_map()
         tau.setflags(write=False)
         return tau
@@ -174,18 +177,28 @@ class MotionAlignment:
     @cached_property
     def tempo(self) -> np.ndarray:
         """``(n,)`` smoothed local time-scale, seconds of ``other`` per reference second
-        (:func:`stylewarp.warp.tempo_curve`, ``sigma`` = :data:`TEMPO_SIGMA`)."""
-        return tempo_curve(
-            self.time_map,
-            sigma=TEMPO_SIGMA,
-            reference_frame_time=float(self.reference.frame_time),
-            other_frame_time=float(self.other.frame_time),
-        )
+        (:func:`stylewarp.warp.tempo_curve`, ``sigma`` = :data:`TEMPO_SIGMA`; a repetition-aware map piece by
+        piece between its jumps, which are splices, not tempo)."""
+        jumps = getattr(self.alignment, "jumps", None)
+        cuts = [] if jumps is None else sorted(int(r) for r in jumps[:, 0])
+        pieces = np.split(np.asarray(self.time_map), cuts)
+        return np.concatenate([
+            tempo_curve(
+                piece,
+                sigma=TEMPO_SIGMA,
+                reference_frame_time=float(self.reference.frame_time),
+                other_frame_time=float(self.other.frame_time),
+            )
+            for piece in pieces
+        ])
 
     @cached_property
     def warped(self) -> Any:
         """``other`` resampled at :attr:`time_map`: the reference's frame count and frame time, the other's
-        skeleton."""
+        skeleton (a method whose path jumps between cycles continues the root trajectory across its jumps:
+        ``stylewarp.RepetitionAlignment.warp_motion``)."""
+        if hasattr(self.alignment, "warp_motion"):
+            return self.alignment.warp_motion(self.other, frame_time=float(self.reference.frame_time))
         return warp_motion(self.other, self.time_map, frame_time=float(self.reference.frame_time))
 
     @cached_property
@@ -273,6 +286,9 @@ class MotionAlignment:
             "residual_shares": {g: (e / total if total > 0 else 0.0) for g, e in energy.items()},
             "warnings": list(self.warnings),
         }
+        if hasattr(self.alignment, "cycle_report"):  # stylewarp.Repetitions: which cycles were matched
+            out["cycles"] = jsonable(self.alignment.cycle_report())
+            out["jumps"] = self.alignment.jumps.tolist()
         if arrays:
             out["path"] = self.path.tolist()
             out["time_map"] = self.time_map.tolist()

@@ -1,5 +1,6 @@
 //! Bindings of the DTW engine with an explicit window: `_core.dtw_window`, used by `stylewarp.dtw(...,
-//! window=(lo, hi))`. Every other alignment goes through a method object's `align`
+//! window=(lo, hi))`, and of the repetition-aware rule: `_core.jump_dtw`, used by `stylewarp.Repetitions`
+//! (`stylewarp._repetitions`). Every other alignment goes through a method object's `align`
 //! ([`super::methods`]).
 
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
@@ -9,7 +10,7 @@ use super::args::to_alignment;
 use super::interrupt::interruptible;
 use super::methods::{memory_budget, PyDtw};
 use crate::control::RunControl;
-use crate::{StylewarpError, Window};
+use crate::{JumpRule, StepRule, StylewarpError, Window};
 
 /// The window of explicit per-row column ranges `lo[i]..=hi[i]`.
 fn explicit_window(
@@ -83,7 +84,55 @@ fn dtw_window<'py>(
     to_alignment(py, alignment)
 }
 
+/// Repetition-aware DTW ([`StepRule::Jump`]) of `x` (n × d) and `y` (m × d) over the full matrix: `y`'s cycles
+/// are `boundaries[k] .. boundaries[k+1]`; a jump costs `penalty`; non-diagonal steps inside a cycle are
+/// weighted by `slope_weight`. A `stylewarp.Alignment` whose path may jump in its second column. The GIL is
+/// released while the kernel runs (Ctrl-C stops it).
+#[pyfunction]
+#[pyo3(signature = (x, y, boundaries, penalty, slope_weight, memory_limit=None))]
+fn jump_dtw<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray2<'py, f64>,
+    y: PyReadonlyArray2<'py, f64>,
+    boundaries: PyReadonlyArray1<'py, i64>,
+    penalty: f64,
+    slope_weight: f64,
+    memory_limit: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let limit = memory_budget(memory_limit)?;
+    let (xv, yv) = (x.as_array(), y.as_array());
+    let (n, m) = (xv.nrows(), yv.nrows());
+    if n == 0 || m == 0 {
+        return Err(StylewarpError::EmptyInput {
+            what: if n == 0 { "x" } else { "y" },
+        }
+        .into());
+    }
+    let boundaries = boundaries
+        .as_array()
+        .iter()
+        .map(|&b| {
+            usize::try_from(b).map_err(|_| StylewarpError::InvalidParameter {
+                name: "boundaries",
+                reason: format!("cycle boundaries are frames ≥ 0, got {b}"),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let rule = StepRule::Jump(JumpRule {
+        boundaries,
+        penalty,
+        slope_weight,
+    });
+    let window = Window::full(n, m)?;
+    let alignment = interruptible(py, n.saturating_mul(m), |cancel| {
+        let control = RunControl::default().memory_limit(limit).cancel(cancel);
+        crate::dtw_with(xv, yv, &window, &rule, &control)
+    })??;
+    to_alignment(py, alignment)
+}
+
 /// Adds the DTW functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(dtw_window, m)?)
+    m.add_function(wrap_pyfunction!(dtw_window, m)?)?;
+    m.add_function(wrap_pyfunction!(jump_dtw, m)?)
 }

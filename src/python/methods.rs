@@ -12,7 +12,9 @@ use super::args::{
 };
 use super::interrupt::interruptible;
 use crate::control::{RunControl, DEFAULT_MEMORY_LIMIT};
-use crate::method::{DtwParams, DtwRule, FastDtwParams, Method, VelocityFeatures, VelocityParams};
+use crate::method::{
+    DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, VelocityFeatures, VelocityParams,
+};
 use crate::multilevel::{AdaptiveParams, Schedule};
 use crate::{SlopeMode, StylewarpError};
 
@@ -915,6 +917,202 @@ impl PyVelocity {
     }
 }
 
+/// The parameter names of `Repetitions`.
+const REPETITION_PARAMETERS: &[&str] = &[
+    "velocity_sigma",
+    "jump_penalty",
+    "slope_weight",
+    "map_sigma",
+    "min_period",
+    "max_period",
+    "cycle_threshold",
+];
+
+/// The repetition-aware method (`stylewarp.Repetitions`): JumpDTW over the other take's detected cycles.
+/// Its pipeline runs in Python (`stylewarp._repetitions`); its parameters and defaults are
+/// [`RepetitionParams`].
+#[pyclass(frozen, eq, module = "stylewarp", name = "Repetitions")]
+#[derive(Clone, PartialEq)]
+pub(crate) struct PyRepetitions(pub(crate) RepetitionParams);
+
+impl PyRepetitions {
+    /// The method from its optional arguments (`None` keeps the default), in [`REPETITION_PARAMETERS`] order.
+    fn build(values: [Option<&Bound<'_, PyAny>>; 7]) -> Result<Self, StylewarpError> {
+        let mut p = RepetitionParams::default();
+        let fields: [(&'static str, &mut f64); 7] = [
+            ("velocity_sigma", &mut p.velocity_sigma),
+            ("jump_penalty", &mut p.jump_penalty),
+            ("slope_weight", &mut p.slope_weight),
+            ("map_sigma", &mut p.map_sigma),
+            ("min_period", &mut p.min_period),
+            ("max_period", &mut p.max_period),
+            ("cycle_threshold", &mut p.cycle_threshold),
+        ];
+        for ((name, field), value) in fields.into_iter().zip(values) {
+            if let Some(v) = opt_real(value, name)? {
+                *field = v;
+            }
+        }
+        p.validate()?;
+        Ok(PyRepetitions(p))
+    }
+
+    /// The parameters in [`REPETITION_PARAMETERS`] order.
+    fn values(&self) -> [f64; 7] {
+        let p = &self.0;
+        [
+            p.velocity_sigma,
+            p.jump_penalty,
+            p.slope_weight,
+            p.map_sigma,
+            p.min_period,
+            p.max_period,
+            p.cycle_threshold,
+        ]
+    }
+}
+
+#[pymethods]
+impl PyRepetitions {
+    /// `Repetitions(*, velocity_sigma=None, jump_penalty=None, slope_weight=None, map_sigma=None,
+    /// min_period=None, max_period=None, cycle_threshold=None)`: for takes that repeat a rhythmic pattern a
+    /// different number of times. (1) The other take's cycles (`stylewarp.cycles` with `min_period`,
+    /// `max_period` seconds and `cycle_threshold`). (2) The velocity features of both takes (as
+    /// `Velocity`'s, `velocity_sigma` frames). (3) One exact programme (JumpDTW): inside a cycle the steps of
+    /// DTW, non-diagonal ones weighted by `slope_weight`; at a cycle boundary the path may jump from the end
+    /// of one cycle of the other take to the start of any cycle, at the cost `jump_penalty` — skipping
+    /// cycles, or repeating them. (4) The time map smoothed by `map_sigma` reference frames between jumps.
+    /// A take without cycles is aligned by the same programme without jumps. `None` keeps a parameter's
+    /// default (see `repr(Repetitions())`).
+    #[new]
+    #[pyo3(signature = (*, velocity_sigma=None, jump_penalty=None, slope_weight=None, map_sigma=None,
+        min_period=None, max_period=None, cycle_threshold=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        velocity_sigma: Option<&Bound<'_, PyAny>>,
+        jump_penalty: Option<&Bound<'_, PyAny>>,
+        slope_weight: Option<&Bound<'_, PyAny>>,
+        map_sigma: Option<&Bound<'_, PyAny>>,
+        min_period: Option<&Bound<'_, PyAny>>,
+        max_period: Option<&Bound<'_, PyAny>>,
+        cycle_threshold: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        Ok(Self::build([
+            velocity_sigma,
+            jump_penalty,
+            slope_weight,
+            map_sigma,
+            min_period,
+            max_period,
+            cycle_threshold,
+        ])?)
+    }
+
+    /// The names of the parameters (the keys of `to_dict` besides `"method"`).
+    #[classattr]
+    fn parameters() -> Vec<&'static str> {
+        REPETITION_PARAMETERS.to_vec()
+    }
+
+    /// `"repetitions"`.
+    #[getter]
+    fn name(&self) -> &'static str {
+        "repetitions"
+    }
+
+    /// Gaussian-derivative width of the velocity features, frames.
+    #[getter]
+    fn velocity_sigma(&self) -> f64 {
+        self.0.velocity_sigma
+    }
+
+    /// Cost of one jump (units of the features' mean frame distance).
+    #[getter]
+    fn jump_penalty(&self) -> f64 {
+        self.0.jump_penalty
+    }
+
+    /// Weight of the non-diagonal steps inside a cycle.
+    #[getter]
+    fn slope_weight(&self) -> f64 {
+        self.0.slope_weight
+    }
+
+    /// Smoothing of the time map between jumps, reference frames.
+    #[getter]
+    fn map_sigma(&self) -> f64 {
+        self.0.map_sigma
+    }
+
+    /// Shortest cycle searched, seconds.
+    #[getter]
+    fn min_period(&self) -> f64 {
+        self.0.min_period
+    }
+
+    /// Longest cycle searched, seconds.
+    #[getter]
+    fn max_period(&self) -> f64 {
+        self.0.max_period
+    }
+
+    /// Smallest autocorrelation at the period that counts as rhythmic.
+    #[getter]
+    fn cycle_threshold(&self) -> f64 {
+        self.0.cycle_threshold
+    }
+
+    /// The parameters as a dict (``"method": "repetitions"`` and every parameter).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("method", "repetitions")?;
+        for (name, value) in REPETITION_PARAMETERS.iter().zip(self.values()) {
+            d.set_item(name, value)?;
+        }
+        Ok(d)
+    }
+
+    /// The method that :meth:`to_dict` describes.
+    #[classmethod]
+    fn from_dict(_cls: &Bound<'_, PyType>, data: &Bound<'_, PyDict>) -> PyResult<Self> {
+        check_keys(data, "repetitions", REPETITION_PARAMETERS)?;
+        let mut values = Vec::with_capacity(REPETITION_PARAMETERS.len());
+        for name in REPETITION_PARAMETERS {
+            values.push(item(data, name)?);
+        }
+        let refs: Vec<Option<&Bound<'_, PyAny>>> = values.iter().map(Option::as_ref).collect();
+        Ok(Self::build([
+            refs[0], refs[1], refs[2], refs[3], refs[4], refs[5], refs[6],
+        ])?)
+    }
+
+    /// `align(x, y, *, memory_limit=None)`: the method on two series (one frame per row): cycles of `y`
+    /// from the series itself, velocities of the series; a `stylewarp.Alignment` (a
+    /// `stylewarp.RepetitionAlignment`) whose path may jump between `y`'s cycles.
+    #[pyo3(signature = (x, y, *, memory_limit=None))]
+    fn align<'py>(
+        slf: &Bound<'py, Self>,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        memory_limit: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        memory_budget(memory_limit)?;
+        slf.py()
+            .import("stylewarp._repetitions")?
+            .getattr("align_series")?
+            .call1((slf, x, y, memory_limit))
+    }
+
+    fn __repr__(&self) -> String {
+        let fields: Vec<String> = REPETITION_PARAMETERS
+            .iter()
+            .zip(self.values())
+            .map(|(name, value)| format!("{name}={}", float_repr(value)))
+            .collect();
+        format!("Repetitions({})", fields.join(", "))
+    }
+}
+
 /// The core method of a method object or a method name (`"adaptive"`, `"fastdtw"`, `"dtw"`, each with its
 /// defaults).
 pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
@@ -926,6 +1124,17 @@ pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
     }
     if let Ok(m) = value.cast::<PyAdaptive>() {
         return Ok(Method::Adaptive(m.get().0));
+    }
+    if value.cast::<PyRepetitions>().is_ok()
+        || value.extract::<String>().ok().as_deref() == Some("repetitions")
+    {
+        return Err(StylewarpError::InvalidParameter {
+            name: "method",
+            reason: "Repetitions runs on motions (stylewarp.align, stylewarp.compare_styles) or one pair at a \
+                     time (Repetitions().align(x, y)), not in the parallel engine"
+                .into(),
+        }
+        .into());
     }
     if value.cast::<PyVelocity>().is_ok()
         || value.extract::<String>().ok().as_deref() == Some("velocity")
@@ -945,7 +1154,8 @@ pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
         name: "method",
         reason: format!(
             "must be a method object (stylewarp.Velocity(), stylewarp.Adaptive(), stylewarp.FastDtw(), \
-             stylewarp.Dtw()) or one of \"velocity\", \"adaptive\", \"fastdtw\", \"dtw\"; got {}",
+             stylewarp.Dtw(), stylewarp.Repetitions()) or one of \"velocity\", \"adaptive\", \"fastdtw\", \
+             \"dtw\", \"repetitions\"; got {}",
             short_repr(value)
         ),
     }
@@ -965,9 +1175,13 @@ pub(crate) fn method_object<'py>(py: Python<'py>, method: Method) -> PyResult<Bo
 #[pyfunction]
 fn as_method<'py>(value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     if value.cast::<PyVelocity>().is_ok()
+        || value.cast::<PyRepetitions>().is_ok()
         || (value.cast::<PyString>().is_err() && extract_method(value).is_ok())
     {
         return Ok(value.clone());
+    }
+    if value.extract::<String>().ok().as_deref() == Some("repetitions") {
+        return Ok(Bound::new(value.py(), PyRepetitions(RepetitionParams::default()))?.into_any());
     }
     if value.extract::<String>().ok().as_deref() == Some("velocity") {
         return Ok(Bound::new(value.py(), PyVelocity(VelocityParams::default()))?.into_any());
@@ -987,11 +1201,13 @@ fn method_from_dict<'py>(data: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny
         Some("fastdtw") => py.get_type::<PyFastDtw>(),
         Some("adaptive") => py.get_type::<PyAdaptive>(),
         Some("velocity") => py.get_type::<PyVelocity>(),
+        Some("repetitions") => py.get_type::<PyRepetitions>(),
         _ => {
             return Err(StylewarpError::InvalidParameter {
                 name: "method",
                 reason: format!(
-                    "a method dict names its method as \"velocity\", \"adaptive\", \"fastdtw\" or \"dtw\" \
+                    "a method dict names its method as \"velocity\", \"adaptive\", \"fastdtw\", \"dtw\" or \
+                     \"repetitions\" \
                      under the key \"method\"; got {}",
                     short_repr(data.as_any())
                 ),
@@ -1008,6 +1224,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyFastDtw>()?;
     m.add_class::<PyAdaptive>()?;
     m.add_class::<PyVelocity>()?;
+    m.add_class::<PyRepetitions>()?;
     m.add_function(wrap_pyfunction!(as_method, m)?)?;
     m.add_function(wrap_pyfunction!(method_from_dict, m)?)?;
     Ok(())

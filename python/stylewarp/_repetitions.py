@@ -1,0 +1,300 @@
+"""The repetition-aware method ``stylewarp.Repetitions``: JumpDTW over the other take's cycles.
+
+When two takes repeat a rhythmic pattern a different number of times (a walk of four strides against one of
+six, a wave of three strokes against five), classic DTW squeezes or stretches whole cycles and a run-limited
+path cannot absorb them at all. Here:
+
+1. **Cycles** of the other take: :func:`stylewarp.cycles` (boundaries at similar poses).
+2. **Features**: the velocity features of both takes (:func:`stylewarp._velocity.velocity_features`,
+   joint positions relative to the hips, ``velocity_sigma`` frames), as the default method's first step.
+3. **One exact programme** (the Rust ``StepRule::Jump``): the reference's frames advance monotonically;
+   inside a cycle of the other take the usual steps apply (non-diagonal ones weighted by ``slope_weight``),
+   and from the end of any cycle the path may jump to the start of any cycle, at the cost
+   ``jump_penalty``: forward it skips whole cycles of the other take, backward it repeats them. Without
+   cycles it is the same programme without jumps.
+4. **Time map**: the path cut at its jumps into monotone pieces; each piece's map
+   (:func:`stylewarp.warp.time_map_from_path`) smoothed by ``map_sigma`` reference frames on its own
+   (:func:`stylewarp._smoothing.smooth_time_map`), so the map jumps exactly where the path does.
+5. **Warped take** (:meth:`RepetitionAlignment.warp_motion`): the other take sampled at the map; after each
+   jump the root's horizontal trajectory is shifted so that it continues where it was (a repeated stride
+   walks on instead of stepping back).
+
+:class:`RepetitionAlignment` reports which cycles of the other take were matched, skipped or repeated
+(:meth:`RepetitionAlignment.cycle_report`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from stylewarp import _core
+from stylewarp._alignment import Alignment
+from stylewarp._core import InvalidInputError
+from stylewarp.cycles import Cycles, cycles, cycles_of_series
+
+__all__ = ["RepetitionAlignment", "align_series", "repetition_alignment"]
+
+
+class RepetitionAlignment(Alignment):
+    """The :class:`stylewarp.Alignment` of ``stylewarp.Repetitions``: a path that is monotone in the reference
+    (column 0) and may jump in the other take (column 1) between its cycles.
+
+    Attributes (besides :class:`stylewarp.Alignment`'s):
+        cycles: the other take's :class:`stylewarp.Cycles` (``None`` when it has none: then no jumps).
+        jumps: ``(J, 3)`` int64 ``(reference frame, from frame, to frame)``: the reference frame the jump
+            enters, the other take's frame before it (the end of a cycle) and after it (the start of one).
+    """
+
+    __slots__ = ("_cycles", "_jumps")
+
+    def __init__(
+        self, path: np.ndarray, cost: float, distance: float, time_map: np.ndarray, found: Cycles | None
+    ) -> None:
+        super().__init__(path, cost, distance, time_map=time_map)
+        self._cycles = found
+        self._jumps = _jumps(self.path)
+
+    @property
+    def cycles(self) -> Cycles | None:
+        """The other take's cycles, or ``None``."""
+        return self._cycles
+
+    @property
+    def jumps(self) -> np.ndarray:
+        """``(J, 3)`` ``(reference frame, from frame, to frame)`` of every jump (a copy)."""
+        return self._jumps.copy()
+
+    def segments(self) -> list[np.ndarray]:
+        """The path cut at its jumps: monotone pieces, each a ``(K_s, 2)`` array of cells."""
+        return _segments(self.path)
+
+    def cycle_visits(self) -> np.ndarray:
+        """``(K,)`` how many times the path traverses each cycle of the other take (0: skipped, 1: matched, 2+:
+        repeated); empty without cycles."""
+        if self._cycles is None:
+            return np.zeros(0, dtype=np.int64)
+        return np.array([len(v) for v in self._visits()], dtype=np.int64)
+
+    def _visits(self) -> list[list[tuple[int, int]]]:
+        """Per cycle, the reference frames ``(first, last)`` of each traversal (the cells of one monotone piece
+        whose column lies in the cycle, when the piece covers the whole cycle)."""
+        assert self._cycles is not None
+        b = self._cycles.boundaries
+        out: list[list[tuple[int, int]]] = [[] for _ in range(len(b) - 1)]
+        for seg in self.segments():
+            j0, j1 = int(seg[0, 1]), int(seg[-1, 1])
+            for k in range(len(b) - 1):
+                if j0 <= b[k] and b[k + 1] - 1 <= j1:
+                    rows = seg[(seg[:, 1] >= b[k]) & (seg[:, 1] < b[k + 1]), 0]
+                    out[k].append((int(rows.min()), int(rows.max())))
+        return out
+
+    def cycle_report(self) -> list[dict[str, Any]]:
+        """One dict per cycle of the other take: ``cycle`` (index), ``frames`` (first, last frame of the other
+        take), ``status`` (``"matched"``, ``"skipped"`` or ``"repeated"``), ``visits`` and
+        ``reference_frames`` (the reference frames ``(first, last)`` of each traversal)."""
+        if self._cycles is None:
+            return []
+        b = self._cycles.boundaries
+        report = []
+        for k, visits in enumerate(self._visits()):
+            status = "skipped" if not visits else "matched" if len(visits) == 1 else "repeated"
+            report.append(
+                {
+                    "cycle": k,
+                    "frames": (int(b[k]), int(b[k + 1]) - 1),
+                    "status": status,
+                    "visits": len(visits),
+                    "reference_frames": visits,
+                }
+            )
+        return report
+
+    def statistics(self) -> dict[str, Any]:
+        """:meth:`stylewarp.Alignment.statistics` summed over the monotone pieces, plus ``jump_steps`` (the
+        number of jumps, also counted in ``n_steps``)."""
+        if self._statistics is None:
+            total = {"n_steps": 0, "diagonal_steps": 0, "vertical_steps": 0, "horizontal_steps": 0}
+            longest = {"longest_hold": 0, "longest_skip": 0, "longest_run": 0}
+            for seg in self.segments():
+                s = dict(_core.path_statistics(np.ascontiguousarray(seg - seg[0])))
+                for key in total:
+                    total[key] += int(s[key])
+                for key in longest:
+                    longest[key] = max(longest[key], int(s[key]))
+            jumps = len(self._jumps)
+            total["n_steps"] += jumps
+            non_diagonal = total["vertical_steps"] + total["horizontal_steps"]
+            self._statistics = {
+                **total,
+                **longest,
+                "jump_steps": jumps,
+                "non_diagonal_share": non_diagonal / total["n_steps"] if total["n_steps"] else 0.0,
+            }
+        return dict(self._statistics)
+
+    def warp_motion(self, other: Any, frame_time: float | None = None) -> Any:
+        """``other`` sampled at :meth:`time_map` (:func:`stylewarp.warp_motion`), with the root's horizontal
+        trajectory continued across every jump: after a jump from frame ``f`` to frame ``g`` the root
+        translations are shifted by ``p(f + 1) − p(g)`` in the ground plane (the BVH's X and Z), so a repeated
+        or skipped cycle neither steps back nor leaps ahead."""
+        from stylewarp.warp import warp_motion
+
+        warped = warp_motion(other, self.time_map(), frame_time=frame_time)
+        if len(self._jumps) == 0:
+            return warped
+        positions = np.array(warped.positions)
+        source = np.asarray(other.positions, dtype=np.float64)
+        m = len(source)
+        movers = _translated_joints(other)
+        offset = np.zeros((len(movers), 3))
+        start = 0
+        shifts = np.zeros((len(positions), len(movers), 3))
+        for row, frm, to in self._jumps.tolist():
+            shifts[start:row] = offset
+            nxt = frm + 1 if frm + 1 < m else frm
+            step = source[nxt, movers] - source[to, movers]
+            step[:, 1] = 0.0  # heights are not shifted
+            offset = offset + step
+            start = row
+        shifts[start:] = offset
+        positions[:, movers] += shifts
+        return warped.with_quaternions(warped.quaternions, positions=positions, frame_time=warped.frame_time)
+
+
+def _translated_joints(motion: Any) -> list[int]:
+    """The joints whose translation changes over the take and whose ancestors' does not (the root trajectory:
+    the root's or the hips' position channels)."""
+    pos = np.asarray(motion.positions, dtype=np.float64)
+    moving = np.ptp(pos, axis=0).max(axis=1) > 0
+    parents = list(motion.parents)
+    out = []
+    for j in np.flatnonzero(moving).tolist():
+        p, covered = parents[j], False
+        while p != -1:
+            covered = covered or bool(moving[p])
+            p = parents[p]
+        if not covered:
+            out.append(j)
+    return out
+
+
+def _jumps(path: np.ndarray) -> np.ndarray:
+    """``(J, 3)`` ``(row entered, from column, to column)`` of the steps that are not (1,0), (0,1), (1,1)."""
+    d = np.diff(path, axis=0)
+    ordinary = ((d[:, 0] == 1) & ((d[:, 1] == 0) | (d[:, 1] == 1))) | ((d[:, 0] == 0) & (d[:, 1] == 1))
+    k = np.flatnonzero(~ordinary)
+    return np.stack((path[k + 1, 0], path[k, 1], path[k + 1, 1]), axis=1).astype(np.int64).reshape(-1, 3)
+
+
+def _segments(path: np.ndarray) -> list[np.ndarray]:
+    """The path cut before every jump."""
+    d = np.diff(path, axis=0)
+    ordinary = ((d[:, 0] == 1) & ((d[:, 1] == 0) | (d[:, 1] == 1))) | ((d[:, 0] == 0) & (d[:, 1] == 1))
+    cuts = np.flatnonzero(~ordinary) + 1
+    return np.split(path, cuts)
+
+
+def segment_time_map(path: np.ndarray, n: int, m: int, sigma: float) -> np.ndarray:
+    """The time map of a path with jumps: each monotone piece's map (rows of the piece → fractional frames
+    of its columns), smoothed by ``sigma`` reference frames on its own; ``(n,)`` in ``[0, m - 1]``."""
+    from stylewarp._smoothing import smooth_time_map
+
+    tau = np.empty(n, dtype=np.float64)
+    for seg in _segments(np.asarray(path, dtype=np.int64)):
+        base = seg[0]
+        local = np.ascontiguousarray(seg - base)
+        ns, ms = int(local[-1, 0]) + 1, int(local[-1, 1]) + 1
+        piece = _core.time_map(local, ns, ms) + float(base[1])
+        lo, hi = float(base[1]), float(seg[-1, 1])
+        tau[base[0] : base[0] + ns] = np.clip(smooth_time_map(piece, sigma), lo, hi)
+    return np.clip(tau, 0.0, m - 1.0)
+
+
+def _jump_path(method: Any, fx: np.ndarray, fy: np.ndarray, found: Cycles | None, memory_limit: Any) -> Any:
+    """The engine's alignment of the features: the jump programme over ``found``'s boundaries, or the same
+    rule without jumps when there are fewer than two cycles (one cycle's only jump would repeat it whole)."""
+    if found is None or len(found) < 2:
+        return _plain(method, fx, fy, memory_limit)
+    return _core.jump_dtw(
+        np.ascontiguousarray(fx),
+        np.ascontiguousarray(fy),
+        np.ascontiguousarray(found.boundaries, dtype=np.int64),
+        float(method.jump_penalty),
+        float(method.slope_weight),
+        memory_limit,
+    )
+
+
+def _plain(method: Any, fx: np.ndarray, fy: np.ndarray, memory_limit: Any) -> Any:
+    """DTW with ``method``'s slope weight and no jumps."""
+    import stylewarp
+
+    k = float(method.slope_weight)
+    if k == 1.0:
+        return stylewarp.dtw(fx, fy, memory_limit=memory_limit)
+    return stylewarp.dtw(fx, fy, slope_weight=k, memory_limit=memory_limit)
+
+
+def _result(
+    method: Any, fx: np.ndarray, fy: np.ndarray, x: np.ndarray, y: np.ndarray, found: Cycles | None,
+    memory_limit: Any = None,
+) -> RepetitionAlignment:
+    a = _jump_path(method, fx, fy, found, memory_limit)
+    path = np.asarray(a.path, dtype=np.int64)
+    n, m = len(fx), len(fy)
+    tau = segment_time_map(path, n, m, float(method.map_sigma))
+    distance = float(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())
+    return RepetitionAlignment(path, float(a.cost), distance, tau, found)
+
+
+def _cycle_keywords(method: Any) -> dict[str, float]:
+    return {
+        "min_period": float(method.min_period),
+        "max_period": float(method.max_period),
+        "threshold": float(method.cycle_threshold),
+    }
+
+
+def repetition_alignment(method: Any, reference: Any, other: Any, basis: Any, x: np.ndarray, y: np.ndarray) -> Any:
+    """``method`` (a ``stylewarp.Repetitions``) on two takes whose eigenposture coordinates in ``basis`` are
+    ``x`` and ``y``: a :class:`RepetitionAlignment` (its ``distance`` is the plain distance of ``x`` and
+    ``y`` along the path)."""
+    from stylewarp._velocity import velocity_features
+
+    sigma = float(method.velocity_sigma)
+    fx = velocity_features(reference, "positions", sigma)
+    fy = velocity_features(other, "positions", sigma)
+    kw = _cycle_keywords(method)
+    found = cycles(other, min_period=kw["min_period"], max_period=kw["max_period"], threshold=kw["threshold"])
+    return _result(method, fx, fy, x, y, found)
+
+
+#: Frames per second a plain series is taken at by :func:`align_series` (the method's periods are seconds):
+#: the rate of the public motion-capture takes.
+SERIES_FPS = 30.0
+
+
+def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -> Any:
+    """``method`` (a ``stylewarp.Repetitions``) on two series, one frame per row: the cycles of ``y`` from the
+    series itself (:func:`stylewarp.cycles.cycles_of_series`; the method's periods in seconds at
+    :data:`SERIES_FPS` frames per second), the velocities of the series, the jump programme."""
+    from stylewarp._arguments import as_series
+    from stylewarp.features import gaussian_velocity
+
+    xs, ys = as_series(x, "x"), as_series(y, "y")
+    for name, s in (("x", xs), ("y", ys)):
+        if len(s) < 2:
+            raise InvalidInputError(f"{name} has {len(s)} frame(s); the repetitions method needs at least 2")
+        if not np.all(np.isfinite(s)):
+            raise InvalidInputError(f"{name} contains a non-finite value (NaN or inf); clean the data first")
+    if xs.shape[1] != ys.shape[1]:
+        raise InvalidInputError(f"x has {xs.shape[1]} features per frame but y has {ys.shape[1]}")
+    sigma = float(method.velocity_sigma)
+    fx, fy = gaussian_velocity(xs, sigma), gaussian_velocity(ys, sigma)
+    kw = _cycle_keywords(method)
+    lo, hi = max(2.0, kw["min_period"] * SERIES_FPS), kw["max_period"] * SERIES_FPS
+    found = cycles_of_series(ys, lo, hi, threshold=kw["threshold"]) if hi > lo else None
+    return _result(method, fx, fy, xs, ys, found, memory_limit)
