@@ -174,6 +174,7 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
         "max_run=2": _align("dtw", max_run=2),
         "adaptive": _align("adaptive"),
         "velocity (align's default, stylewarp.Velocity())": _align("velocity"),
+        "repetitions (stylewarp.Repetitions())": _align("repetitions"),
         "eig-vel, raw": _velocity("eigenpostures", refine_passes=0, map_sigma=0.0, ends="fixed"),
         "eig-vel, smooth 6, free rests": _velocity("eigenpostures", refine_passes=0, map_sigma=6.0),
         "pos-vel, raw": _velocity(refine_passes=0, map_sigma=0.0, ends="fixed"),
