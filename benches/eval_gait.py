@@ -12,7 +12,10 @@ every take of every other style, and 001 against 002 within each style. Per pair
    local minimum of the height) and the foot's speed is below 25 % of its 95th percentile (near zero).
 2. **Phase error** at each heel strike ``s`` of the reference: ``|τ(s) − nearest strike of the same foot in the
    other take|`` in ms of the other take, where ``τ`` is the time map the warped motion uses
-   (``MotionAlignment.time_map``); the mean over both feet's strikes is the pair's error.
+   (``MotionAlignment.time_map``); the mean over both feet's strikes is the pair's error. A take starts and
+   ends mid-stride, so the other take's strikes are extended by one median stride before its first and after
+   its last (where the foot would have struck had the walk gone on): a reference strike mapped before the
+   other take's first strike is scored against that one, not against a strike a stride away.
 3. **Smoothness** of the warped take: the largest tempo ``τ(i+1) − τ(i)`` (other seconds per reference
    second; the repetition-aware method's jumps are splices, measured by the next number instead), and the
    largest pose change between consecutive warped frames (mean joint displacement of the hip-relative joint
@@ -91,10 +94,14 @@ def phase_error_ms(tau: np.ndarray, ref: dict[str, np.ndarray], other: dict[str,
     strike of the same foot in the other take."""
     errors = []
     for foot in FEET:
-        if len(other[foot]) == 0:
+        strikes = other[foot]
+        if len(strikes) == 0:
             continue
+        if len(strikes) >= 2:  # the strikes one stride before and after the take, had the walk gone on
+            stride = float(np.median(np.diff(strikes)))
+            strikes = np.concatenate(([strikes[0] - stride], strikes, [strikes[-1] + stride]))
         for s in ref[foot]:
-            errors.append(np.min(np.abs(tau[s] - other[foot])) * dt * 1000.0)
+            errors.append(np.min(np.abs(tau[s] - strikes)) * dt * 1000.0)
     return float(np.mean(errors)) if errors else float("nan")
 
 
@@ -245,7 +252,11 @@ def waves(data: str, markdown: bool) -> str:
     sys.path.insert(0, os.path.dirname(__file__))
     import eval_phase_events as epe
 
-    only = ["velocity (align's default, stylewarp.Velocity())", "repetitions (stylewarp.Repetitions())"]
+    only = [
+        "velocity (align's default, stylewarp.Velocity())",
+        "repetitions (stylewarp.Repetitions())",
+        "repetitions without jumps",
+    ]
     results, _, seconds = epe.evaluate(data, ["wave-right-hand"], only=only)
     out.append(epe.summarize(results, markdown))
     return "\n".join(out)

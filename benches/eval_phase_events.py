@@ -175,6 +175,7 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
         "adaptive": _align("adaptive"),
         "velocity (align's default, stylewarp.Velocity())": _align("velocity"),
         "repetitions (stylewarp.Repetitions())": _align("repetitions"),
+        "repetitions without jumps": _align("repetitions", jump_penalty=1e9),
         "eig-vel, raw": _velocity("eigenpostures", refine_passes=0, map_sigma=0.0, ends="fixed"),
         "eig-vel, smooth 6, free rests": _velocity("eigenpostures", refine_passes=0, map_sigma=6.0),
         "pos-vel, raw": _velocity(refine_passes=0, map_sigma=0.0, ends="fixed"),

@@ -334,6 +334,10 @@ pub struct RepetitionParams {
     pub max_period: f64,
     /// Smallest autocorrelation at the period that counts as rhythmic, in (0, 1). Default 0.3.
     pub cycle_threshold: f64,
+    /// Free rests as [`VelocityParams::rest_share`]: only the span between each take's first and last frame
+    /// whose mean joint speed reaches this share of its 95th percentile is aligned, the idle lead-in and
+    /// lead-out play in real time; 0 aligns the whole takes. Default 0.1.
+    pub rest_share: f64,
 }
 
 impl Default for RepetitionParams {
@@ -346,6 +350,7 @@ impl Default for RepetitionParams {
             min_period: 0.2,
             max_period: 2.5,
             cycle_threshold: 0.3,
+            rest_share: 0.1,
         }
     }
 }
@@ -360,7 +365,7 @@ impl RepetitionParams {
             ("velocity_sigma", self.velocity_sigma),
             ("map_sigma", self.map_sigma),
         ] {
-            if !(value >= 0.0 && value <= MAX_SIGMA_FRAMES) {
+            if !(0.0..=MAX_SIGMA_FRAMES).contains(&value) {
                 return bad(
                     name,
                     format!("must be a number of frames in [0, {MAX_SIGMA_FRAMES}], got {value}"),
@@ -397,6 +402,15 @@ impl RepetitionParams {
                 format!(
                     "must be a number of seconds above min_period ({}), got {}",
                     self.min_period, self.max_period
+                ),
+            );
+        }
+        if !(0.0..1.0).contains(&self.rest_share) {
+            return bad(
+                "rest_share",
+                format!(
+                    "must be a fraction in [0, 1) (0 aligns whole takes), got {}",
+                    self.rest_share
                 ),
             );
         }

@@ -80,7 +80,7 @@ def test_equal_cycle_counts_do_not_jump():
 def test_a_series_without_cycles_is_aligned_without_jumps():
     rng = np.random.default_rng(0)
     x, y = np.cumsum(rng.standard_normal((80, 2)), axis=0), np.cumsum(rng.standard_normal((90, 2)), axis=0)
-    a = stylewarp.Repetitions().align(x, y)
+    a = stylewarp.Repetitions(rest_share=0).align(x, y)
     assert a.cycles is None and len(a.jumps) == 0 and a.cycle_report() == []
     plain = stylewarp.dtw(stylewarp.features.gaussian_velocity(x), stylewarp.features.gaussian_velocity(y))
     assert np.array_equal(a.path, plain.path)
@@ -100,6 +100,7 @@ def test_method_object():
         ({"max_period": 0.1}, "max_period"),
         ({"cycle_threshold": 1.0}, "cycle_threshold"),
         ({"map_sigma": "x"}, "map_sigma"),
+        ({"rest_share": 1.0}, "rest_share"),
     ]:
         with pytest.raises(stylewarp.InvalidInputError, match=name):
             stylewarp.Repetitions(**kwargs)

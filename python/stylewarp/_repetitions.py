@@ -4,7 +4,11 @@ When two takes repeat a rhythmic pattern a different number of times (a walk of 
 six, a wave of three strokes against five), classic DTW squeezes or stretches whole cycles and a run-limited
 path cannot absorb them at all. Here:
 
-1. **Cycles** of the other take: :func:`stylewarp.cycles` (boundaries at similar poses).
+0. **Free rests** (as the default's): only the span between each take's first and last frame whose mean
+   joint speed reaches ``rest_share`` of its 95th percentile is aligned; the idle lead-in and lead-out play at
+   tempo 1 (``rest_share=0``: whole takes).
+1. **Cycles** of the other take: :func:`stylewarp.cycles` (boundaries at similar poses; those inside its
+   aligned span).
 2. **Features**: the velocity features of both takes (:func:`stylewarp._velocity.velocity_features`,
    joint positions relative to the hips, ``velocity_sigma`` frames), as the default method's first step.
 3. **One exact programme** (the Rust ``StepRule::Jump``): the reference's frames advance monotonically;
@@ -238,16 +242,56 @@ def _plain(method: Any, fx: np.ndarray, fy: np.ndarray, memory_limit: Any) -> An
     return stylewarp.dtw(fx, fy, slope_weight=k, memory_limit=memory_limit)
 
 
+def _in_span(found: Cycles | None, span: tuple[int, int]) -> Cycles | None:
+    """``found``'s boundaries that lie in the other take's aligned span ``(first, last)``, shifted to it; ``None``
+    when fewer than two whole cycles remain."""
+    if found is None:
+        return None
+    b = found.boundaries
+    keep = b[(b >= span[0]) & (b <= span[1] + 1)] - span[0]
+    if len(keep) < 3:
+        return None
+    return Cycles(keep.astype(np.int64), found.period, found.strength, found.frame_time)
+
+
 def _result(
-    method: Any, fx: np.ndarray, fy: np.ndarray, x: np.ndarray, y: np.ndarray, found: Cycles | None,
+    method: Any,
+    fx: np.ndarray,
+    fy: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    found: Cycles | None,
     memory_limit: Any = None,
+    spans: tuple[tuple[int, int], tuple[int, int]] | None = None,
 ) -> RepetitionAlignment:
-    a = _jump_path(method, fx, fy, found, memory_limit)
-    path = np.asarray(a.path, dtype=np.int64)
+    """The alignment of the features of the spans ``(reference span, other span)`` (default: the whole takes),
+    the rests outside them at tempo 1 (skipped or held where they differ in length), as the default's."""
+    from stylewarp._velocity import _full_path
+
     n, m = len(fx), len(fy)
-    tau = segment_time_map(path, n, m, float(method.map_sigma))
+    (r0, r1), (o0, o1) = spans if spans is not None else ((0, n - 1), (0, m - 1))
+    inner = _in_span(found, (o0, o1))
+    a = _jump_path(method, fx[r0 : r1 + 1], fy[o0 : o1 + 1], inner, memory_limit)
+    core = np.asarray(a.path, dtype=np.int64)
+    tau = np.empty(n)
+    mid = segment_time_map(core, r1 - r0 + 1, o1 - o0 + 1, float(method.map_sigma)) + o0
+    tau[r0 : r1 + 1] = mid
+    tau[:r0] = mid[0] - np.arange(r0, 0, -1)
+    tau[r1 + 1 :] = mid[-1] + np.arange(1, n - r1)
+    tau = np.clip(tau, 0.0, m - 1.0)
+    path = _full_path(core + np.array([r0, o0]), n, m)
     distance = float(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())
     return RepetitionAlignment(path, float(a.cost), distance, tau, found)
+
+
+def _spans(method: Any, speed_x: np.ndarray, speed_y: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """The active spans of the two takes (``None``: whole takes, ``rest_share`` 0)."""
+    from stylewarp.features import active_span
+
+    share = float(method.rest_share)
+    if share == 0:
+        return None
+    return active_span(speed_x, share), active_span(speed_y, share)
 
 
 def _cycle_keywords(method: Any) -> dict[str, float]:
@@ -262,14 +306,16 @@ def repetition_alignment(method: Any, reference: Any, other: Any, basis: Any, x:
     """``method`` (a ``stylewarp.Repetitions``) on two takes whose eigenposture coordinates in ``basis`` are
     ``x`` and ``y``: a :class:`RepetitionAlignment` (its ``distance`` is the plain distance of ``x`` and
     ``y`` along the path)."""
-    from stylewarp._velocity import velocity_features
+    from stylewarp.features import joint_speed, motion_kinematics, position_velocity_features
 
     sigma = float(method.velocity_sigma)
-    fx = velocity_features(reference, "positions", sigma)
-    fy = velocity_features(other, "positions", sigma)
+    kx, ky = motion_kinematics(reference), motion_kinematics(other)
+    fx = position_velocity_features(reference, sigma, kinematics=kx)
+    fy = position_velocity_features(other, sigma, kinematics=ky)
+    spans = _spans(method, joint_speed(reference, sigma, kinematics=kx), joint_speed(other, sigma, kinematics=ky))
     kw = _cycle_keywords(method)
     found = cycles(other, min_period=kw["min_period"], max_period=kw["max_period"], threshold=kw["threshold"])
-    return _result(method, fx, fy, x, y, found)
+    return _result(method, fx, fy, x, y, found, spans=spans)
 
 
 #: Frames per second a plain series is taken at by :func:`align_series` (the method's periods are seconds):
@@ -297,4 +343,5 @@ def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -
     kw = _cycle_keywords(method)
     lo, hi = max(2.0, kw["min_period"] * SERIES_FPS), kw["max_period"] * SERIES_FPS
     found = cycles_of_series(ys, lo, hi, threshold=kw["threshold"]) if hi > lo else None
-    return _result(method, fx, fy, xs, ys, found, memory_limit)
+    speed = [np.linalg.norm(gaussian_velocity(s, sigma, normalize=False), axis=1) for s in (xs, ys)]
+    return _result(method, fx, fy, xs, ys, found, memory_limit, _spans(method, speed[0], speed[1]))

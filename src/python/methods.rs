@@ -926,6 +926,7 @@ const REPETITION_PARAMETERS: &[&str] = &[
     "min_period",
     "max_period",
     "cycle_threshold",
+    "rest_share",
 ];
 
 /// The repetition-aware method (`stylewarp.Repetitions`): JumpDTW over the other take's detected cycles.
@@ -937,9 +938,9 @@ pub(crate) struct PyRepetitions(pub(crate) RepetitionParams);
 
 impl PyRepetitions {
     /// The method from its optional arguments (`None` keeps the default), in [`REPETITION_PARAMETERS`] order.
-    fn build(values: [Option<&Bound<'_, PyAny>>; 7]) -> Result<Self, StylewarpError> {
+    fn build(values: [Option<&Bound<'_, PyAny>>; 8]) -> Result<Self, StylewarpError> {
         let mut p = RepetitionParams::default();
-        let fields: [(&'static str, &mut f64); 7] = [
+        let fields: [(&'static str, &mut f64); 8] = [
             ("velocity_sigma", &mut p.velocity_sigma),
             ("jump_penalty", &mut p.jump_penalty),
             ("slope_weight", &mut p.slope_weight),
@@ -947,6 +948,7 @@ impl PyRepetitions {
             ("min_period", &mut p.min_period),
             ("max_period", &mut p.max_period),
             ("cycle_threshold", &mut p.cycle_threshold),
+            ("rest_share", &mut p.rest_share),
         ];
         for ((name, field), value) in fields.into_iter().zip(values) {
             if let Some(v) = opt_real(value, name)? {
@@ -958,7 +960,7 @@ impl PyRepetitions {
     }
 
     /// The parameters in [`REPETITION_PARAMETERS`] order.
-    fn values(&self) -> [f64; 7] {
+    fn values(&self) -> [f64; 8] {
         let p = &self.0;
         [
             p.velocity_sigma,
@@ -968,6 +970,7 @@ impl PyRepetitions {
             p.min_period,
             p.max_period,
             p.cycle_threshold,
+            p.rest_share,
         ]
     }
 }
@@ -975,8 +978,9 @@ impl PyRepetitions {
 #[pymethods]
 impl PyRepetitions {
     /// `Repetitions(*, velocity_sigma=None, jump_penalty=None, slope_weight=None, map_sigma=None,
-    /// min_period=None, max_period=None, cycle_threshold=None)`: for takes that repeat a rhythmic pattern a
-    /// different number of times. (1) The other take's cycles (`stylewarp.cycles` with `min_period`,
+    /// min_period=None, max_period=None, cycle_threshold=None, rest_share=None)`: for takes that repeat a
+    /// rhythmic pattern a different number of times. (0) Free rests as `Velocity`'s: only the spans where
+    /// each take moves (`rest_share`; 0 aligns whole takes) are aligned. (1) The other take's cycles (`stylewarp.cycles` with `min_period`,
     /// `max_period` seconds and `cycle_threshold`). (2) The velocity features of both takes (as
     /// `Velocity`'s, `velocity_sigma` frames). (3) One exact programme (JumpDTW): inside a cycle the steps of
     /// DTW, non-diagonal ones weighted by `slope_weight`; at a cycle boundary the path may jump from the end
@@ -986,7 +990,7 @@ impl PyRepetitions {
     /// default (see `repr(Repetitions())`).
     #[new]
     #[pyo3(signature = (*, velocity_sigma=None, jump_penalty=None, slope_weight=None, map_sigma=None,
-        min_period=None, max_period=None, cycle_threshold=None))]
+        min_period=None, max_period=None, cycle_threshold=None, rest_share=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         velocity_sigma: Option<&Bound<'_, PyAny>>,
@@ -996,6 +1000,7 @@ impl PyRepetitions {
         min_period: Option<&Bound<'_, PyAny>>,
         max_period: Option<&Bound<'_, PyAny>>,
         cycle_threshold: Option<&Bound<'_, PyAny>>,
+        rest_share: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         Ok(Self::build([
             velocity_sigma,
@@ -1005,6 +1010,7 @@ impl PyRepetitions {
             min_period,
             max_period,
             cycle_threshold,
+            rest_share,
         ])?)
     }
 
@@ -1062,6 +1068,12 @@ impl PyRepetitions {
         self.0.cycle_threshold
     }
 
+    /// The rest threshold (share of the 95th-percentile speed; 0: whole takes are aligned).
+    #[getter]
+    fn rest_share(&self) -> f64 {
+        self.0.rest_share
+    }
+
     /// The parameters as a dict (``"method": "repetitions"`` and every parameter).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -1082,7 +1094,7 @@ impl PyRepetitions {
         }
         let refs: Vec<Option<&Bound<'_, PyAny>>> = values.iter().map(Option::as_ref).collect();
         Ok(Self::build([
-            refs[0], refs[1], refs[2], refs[3], refs[4], refs[5], refs[6],
+            refs[0], refs[1], refs[2], refs[3], refs[4], refs[5], refs[6], refs[7],
         ])?)
     }
 
