@@ -133,6 +133,14 @@ def test_real_walks_with_different_stride_counts_splice_invisibly():
     # no visible splice: the warped take changes pose between frames no more than the takes themselves
     own = max(largest_pose_change(reference), largest_pose_change(other))
     assert largest_pose_change(result.warped) <= 1.5 * own
+    rel = hip_relative_positions(result.warped, heading=False)
+    change = np.linalg.norm(np.diff(rel, axis=0), axis=2).mean(axis=1)
+    for row in a.jumps[:, 0]:
+        assert change[row - 1] <= own  # the step into the jump's row
+    # cut without the cross-fade, the warped take is the plain resampling at the map (but for the root)
+    cut = a.warp_motion(other, frame_time=float(reference.frame_time), blend=0)
+    plain = stylewarp.warp_motion(other, result.time_map, frame_time=float(reference.frame_time))
+    assert np.allclose(cut.quaternions, plain.quaternions)
     # the root walks on across a backward jump instead of stepping back (the ground-plane displacement per
     # frame stays within the other take's own)
     root = np.asarray(result.warped.positions)[:, 0, [0, 2]]

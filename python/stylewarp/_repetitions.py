@@ -21,7 +21,8 @@ path cannot absorb them at all. Here:
    (:func:`stylewarp._smoothing.smooth_time_map`), so the map jumps exactly where the path does.
 5. **Warped take** (:meth:`RepetitionAlignment.warp_motion`): the other take sampled at the map; after each
    jump the root's horizontal trajectory is shifted so that it continues where it was (a repeated stride
-   walks on instead of stepping back).
+   walks on instead of stepping back), and the two sides are cross-faded over :data:`SPLICE_BLEND` frames
+   on each side of the jump.
 
 :class:`RepetitionAlignment` reports which cycles of the other take were matched, skipped or repeated
 (:meth:`RepetitionAlignment.cycle_report`).
@@ -38,7 +39,11 @@ from stylewarp._alignment import Alignment
 from stylewarp._core import InvalidInputError
 from stylewarp.cycles import Cycles, cycles, cycles_of_series
 
-__all__ = ["RepetitionAlignment", "align_series", "repetition_alignment"]
+__all__ = ["SPLICE_BLEND", "RepetitionAlignment", "align_series", "repetition_alignment"]
+
+#: Reference frames on each side of a jump over which :meth:`RepetitionAlignment.warp_motion` cross-fades the
+#: two pieces (about 0.13 s at 30 fps).
+SPLICE_BLEND = 4.0
 
 
 class RepetitionAlignment(Alignment):
@@ -139,33 +144,58 @@ class RepetitionAlignment(Alignment):
             }
         return dict(self._statistics)
 
-    def warp_motion(self, other: Any, frame_time: float | None = None) -> Any:
-        """``other`` sampled at :meth:`time_map` (:func:`stylewarp.warp_motion`), with the root's horizontal
-        trajectory continued across every jump: after a jump from frame ``f`` to frame ``g`` the root
-        translations are shifted by ``p(f + 1) − p(g)`` in the ground plane (the BVH's X and Z), so a repeated
-        or skipped cycle neither steps back nor leaps ahead."""
-        from stylewarp.warp import warp_motion
+    def warp_motion(self, other: Any, frame_time: float | None = None, blend: float = SPLICE_BLEND) -> Any:
+        """``other`` sampled at :meth:`time_map` (:func:`stylewarp.warp_motion`), spliced at every jump.
 
-        warped = warp_motion(other, self.time_map(), frame_time=frame_time)
-        if len(self._jumps) == 0:
-            return warped
-        positions = np.array(warped.positions)
-        source = np.asarray(other.positions, dtype=np.float64)
-        m = len(source)
+        * The root's horizontal trajectory continues across a jump from frame ``f`` to frame ``g``: the root
+          translations after it are shifted by ``p(f + 1) − p(g)`` in the ground plane (the BVH's X and Z), so
+          a repeated or skipped cycle neither steps back nor leaps ahead.
+        * The two sides are cross-faded over ``blend`` reference frames before and after the jump (at most
+          half the way to the next jump): the piece before it, continued at its own tempo, and the piece
+          after it, extended backwards, are mixed by slerp (rotations) and lerp (translations) with a weight
+          ramping from 0 to 1, so the boundary poses' residual difference is spread over ``2 · blend``
+          frames instead of showing in one. ``blend=0`` cuts.
+        """
+        from stylewarp._quaternion import lerp_at, slerp, slerp_at
+
+        tau = self.time_map()
+        q_src = np.asarray(other.quaternions, dtype=np.float64)
+        p_src = np.asarray(other.positions, dtype=np.float64)
+        m, n = len(q_src), len(tau)
+        quaternions = slerp_at(q_src, tau)
+        positions = lerp_at(p_src, tau)
         movers = _translated_joints(other)
-        offset = np.zeros((len(movers), 3))
-        start = 0
-        shifts = np.zeros((len(positions), len(movers), 3))
-        for row, frm, to in self._jumps.tolist():
-            shifts[start:row] = offset
-            nxt = frm + 1 if frm + 1 < m else frm
-            step = source[nxt, movers] - source[to, movers]
+        rows = [int(r) for r in self._jumps[:, 0]]
+        offsets = [np.zeros((len(movers), 3))]
+        for _, frm, to in self._jumps.tolist():
+            step = p_src[min(frm + 1, m - 1), movers] - p_src[to, movers]
             step[:, 1] = 0.0  # heights are not shifted
-            offset = offset + step
-            start = row
-        shifts[start:] = offset
-        positions[:, movers] += shifts
-        return warped.with_quaternions(warped.quaternions, positions=positions, frame_time=warped.frame_time)
+            offsets.append(offsets[-1] + step)
+        bounds = [0, *rows, n]
+        for k in range(len(bounds) - 1):
+            positions[bounds[k] : bounds[k + 1], movers] += offsets[k]
+        width = int(round(blend))
+        for k, r in enumerate(rows):
+            b = min(width, (r - bounds[k]) // 2, (bounds[k + 2] - r) // 2)
+            if b < 1:
+                continue
+            win = np.arange(r - b, r + b)
+            before = tau[r - 1] - tau[r - 2] if r >= 2 and bounds[k] <= r - 2 else 1.0
+            after = tau[r + 1] - tau[r] if r + 1 < bounds[k + 2] else 1.0
+            t_a = np.where(win < r, tau[win], tau[r - 1] + (win - r + 1) * before).clip(0, m - 1)
+            t_b = np.where(win >= r, tau[win], tau[r] - (r - win) * after).clip(0, m - 1)
+            w = ((win - (r - b) + 0.5) / (2 * b))[:, None]
+            q_a, q_b = slerp_at(q_src, t_a), slerp_at(q_src, t_b)
+            p_a, p_b = lerp_at(p_src, t_a), lerp_at(p_src, t_b)
+            p_a[:, movers] += offsets[k]
+            p_b[:, movers] += offsets[k + 1]
+            quaternions[win] = slerp(q_a, q_b, w)
+            positions[win] = (1 - w[:, :, None]) * p_a + w[:, :, None] * p_b
+        return other.with_quaternions(
+            quaternions,
+            positions=positions,
+            frame_time=float(other.frame_time if frame_time is None else frame_time),
+        )
 
 
 def _translated_joints(motion: Any) -> list[int]:
