@@ -49,6 +49,10 @@ import stylewarp
 from stylewarp.features import hip_relative_positions
 from stylewarp.kinematics import joint_positions
 
+sys.path.insert(0, os.path.dirname(__file__))
+import eval_phase_events as epe  # noqa: E402
+from eval_phase_events import _format  # noqa: E402
+
 DEFAULT_DATA = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "mocap", "bandai")
 FEET = ("Foot_L", "Foot_R")
 REFERENCE = ("normal", "001")
@@ -186,17 +190,6 @@ def evaluate(data: str) -> tuple[list[dict[str, Any]], dict[str, float]]:
     return records, seconds
 
 
-def _format(header: list[str], rows: list[list[str]], markdown: bool) -> str:
-    if markdown:
-        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
-    else:
-        widths = [max(len(str(c)) for c in col) for col in zip(header, *rows)]
-        lines = ["  ".join(str(c).ljust(w) if i == 0 else str(c).rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
-                 for r in [header, *rows]]
-    return "\n".join(lines)
-
-
 def summarize(records: list[dict[str, Any]], markdown: bool) -> str:
     header = ["method", "pairs", "phase error ms", f"× {BASE.split()[0]}", "max tempo (median)",
               "pose change × own (median / max)", "≤ default's pose change", "jumps"]
@@ -249,9 +242,6 @@ def waves(data: str, markdown: bool) -> str:
             f"{np.median(periods):.2f}" if periods else "—",
         ])
     out = [_format(["gesture", "takes", "takes with cycles", "median cycles", "median period s"], rows, markdown)]
-    sys.path.insert(0, os.path.dirname(__file__))
-    import eval_phase_events as epe
-
     only = [
         "velocity (align's default, stylewarp.Velocity())",
         "repetitions (stylewarp.Repetitions())",

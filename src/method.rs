@@ -338,6 +338,9 @@ pub struct RepetitionParams {
     /// whose mean joint speed reaches this share of its 95th percentile is aligned, the idle lead-in and
     /// lead-out play in real time; 0 aligns the whole takes. Default 0.1.
     pub rest_share: f64,
+    /// Reference frames on each side of a jump over which the warped take cross-fades the two pieces (0:
+    /// a cut). Default 4.
+    pub splice_blend: f64,
 }
 
 impl Default for RepetitionParams {
@@ -351,6 +354,7 @@ impl Default for RepetitionParams {
             max_period: 2.5,
             cycle_threshold: 0.3,
             rest_share: 0.1,
+            splice_blend: 4.0,
         }
     }
 }
@@ -364,6 +368,7 @@ impl RepetitionParams {
         for (name, value) in [
             ("velocity_sigma", self.velocity_sigma),
             ("map_sigma", self.map_sigma),
+            ("splice_blend", self.splice_blend),
         ] {
             if !(0.0..=MAX_SIGMA_FRAMES).contains(&value) {
                 return bad(

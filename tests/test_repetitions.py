@@ -101,6 +101,7 @@ def test_method_object():
         ({"cycle_threshold": 1.0}, "cycle_threshold"),
         ({"map_sigma": "x"}, "map_sigma"),
         ({"rest_share": 1.0}, "rest_share"),
+        ({"splice_blend": -1}, "splice_blend"),
     ]:
         with pytest.raises(stylewarp.InvalidInputError, match=name):
             stylewarp.Repetitions(**kwargs)

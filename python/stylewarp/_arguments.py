@@ -47,3 +47,17 @@ def as_series(a: Any, name: str) -> np.ndarray:
             f"ndim={arr.ndim} with shape {arr.shape}; reshape it, e.g. motion features to (n_frames, -1)"
         )
     return np.ascontiguousarray(arr)
+
+
+def as_series_pair(x: Any, y: Any, method: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`as_series` of both, each with at least 2 frames and finite, of one feature dimension (the
+    checks of a velocity-based method's ``align(x, y)``; ``method`` names it in the messages)."""
+    xs, ys = as_series(x, "x"), as_series(y, "y")
+    for name, s in (("x", xs), ("y", ys)):
+        if len(s) < 2:
+            raise InvalidInputError(f"{name} has {len(s)} frame(s); the {method} method needs at least 2")
+        if not np.all(np.isfinite(s)):
+            raise InvalidInputError(f"{name} contains a non-finite value (NaN or inf); clean the data first")
+    if xs.shape[1] != ys.shape[1]:
+        raise InvalidInputError(f"x has {xs.shape[1]} features per frame but y has {ys.shape[1]}")
+    return xs, ys

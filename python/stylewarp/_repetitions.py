@@ -21,7 +21,7 @@ path cannot absorb them at all. Here:
    (:func:`stylewarp._smoothing.smooth_time_map`), so the map jumps exactly where the path does.
 5. **Warped take** (:meth:`RepetitionAlignment.warp_motion`): the other take sampled at the map; after each
    jump the root's horizontal trajectory is shifted so that it continues where it was (a repeated stride
-   walks on instead of stepping back), and the two sides are cross-faded over :data:`SPLICE_BLEND` frames
+   walks on instead of stepping back), and the two sides are cross-faded over ``splice_blend`` frames
    on each side of the jump.
 
 :class:`RepetitionAlignment` reports which cycles of the other take were matched, skipped or repeated
@@ -36,14 +36,9 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._alignment import Alignment
-from stylewarp._core import InvalidInputError
 from stylewarp.cycles import Cycles, cycles, cycles_of_series
 
-__all__ = ["SPLICE_BLEND", "RepetitionAlignment", "align_series", "repetition_alignment"]
-
-#: Reference frames on each side of a jump over which :meth:`RepetitionAlignment.warp_motion` cross-fades the
-#: two pieces (about 0.13 s at 30 fps).
-SPLICE_BLEND = 4.0
+__all__ = ["RepetitionAlignment", "align_series", "repetition_alignment"]
 
 
 class RepetitionAlignment(Alignment):
@@ -56,14 +51,21 @@ class RepetitionAlignment(Alignment):
             enters, the other take's frame before it (the end of a cycle) and after it (the start of one).
     """
 
-    __slots__ = ("_cycles", "_jumps")
+    __slots__ = ("_cycles", "_jumps", "_blend")
 
     def __init__(
-        self, path: np.ndarray, cost: float, distance: float, time_map: np.ndarray, found: Cycles | None
+        self,
+        path: np.ndarray,
+        cost: float,
+        distance: float,
+        time_map: np.ndarray,
+        found: Cycles | None,
+        splice_blend: float = 0.0,
     ) -> None:
         super().__init__(path, cost, distance, time_map=time_map)
         self._cycles = found
         self._jumps = _jumps(self.path)
+        self._blend = float(splice_blend)
 
     @property
     def cycles(self) -> Cycles | None:
@@ -144,7 +146,7 @@ class RepetitionAlignment(Alignment):
             }
         return dict(self._statistics)
 
-    def warp_motion(self, other: Any, frame_time: float | None = None, blend: float = SPLICE_BLEND) -> Any:
+    def warp_motion(self, other: Any, frame_time: float | None = None, blend: float | None = None) -> Any:
         """``other`` sampled at :meth:`time_map` (:func:`stylewarp.warp_motion`), spliced at every jump.
 
         * The root's horizontal trajectory continues across a jump from frame ``f`` to frame ``g``: the root
@@ -154,7 +156,7 @@ class RepetitionAlignment(Alignment):
           half the way to the next jump): the piece before it, continued at its own tempo, and the piece
           after it, extended backwards, are mixed by slerp (rotations) and lerp (translations) with a weight
           ramping from 0 to 1, so the boundary poses' residual difference is spread over ``2 · blend``
-          frames instead of showing in one. ``blend=0`` cuts.
+          frames instead of showing in one. ``blend=None`` takes the method's ``splice_blend``; 0 cuts.
         """
         from stylewarp._quaternion import lerp_at, slerp, slerp_at
 
@@ -174,7 +176,7 @@ class RepetitionAlignment(Alignment):
         bounds = [0, *rows, n]
         for k in range(len(bounds) - 1):
             positions[bounds[k] : bounds[k + 1], movers] += offsets[k]
-        width = int(round(blend))
+        width = int(round(self._blend if blend is None else blend))
         for k, r in enumerate(rows):
             b = min(width, (r - bounds[k]) // 2, (bounds[k + 2] - r) // 2)
             if b < 1:
@@ -311,7 +313,7 @@ def _result(
     tau = np.clip(tau, 0.0, m - 1.0)
     path = _full_path(core + np.array([r0, o0]), n, m)
     distance = float(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())
-    return RepetitionAlignment(path, float(a.cost), distance, tau, found)
+    return RepetitionAlignment(path, float(a.cost), distance, tau, found, float(method.splice_blend))
 
 
 def _spans(method: Any, speed_x: np.ndarray, speed_y: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
@@ -357,17 +359,10 @@ def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -
     """``method`` (a ``stylewarp.Repetitions``) on two series, one frame per row: the cycles of ``y`` from the
     series itself (:func:`stylewarp.cycles.cycles_of_series`; the method's periods in seconds at
     :data:`SERIES_FPS` frames per second), the velocities of the series, the jump programme."""
-    from stylewarp._arguments import as_series
+    from stylewarp._arguments import as_series_pair
     from stylewarp.features import gaussian_velocity
 
-    xs, ys = as_series(x, "x"), as_series(y, "y")
-    for name, s in (("x", xs), ("y", ys)):
-        if len(s) < 2:
-            raise InvalidInputError(f"{name} has {len(s)} frame(s); the repetitions method needs at least 2")
-        if not np.all(np.isfinite(s)):
-            raise InvalidInputError(f"{name} contains a non-finite value (NaN or inf); clean the data first")
-    if xs.shape[1] != ys.shape[1]:
-        raise InvalidInputError(f"x has {xs.shape[1]} features per frame but y has {ys.shape[1]}")
+    xs, ys = as_series_pair(x, y, "repetitions")
     sigma = float(method.velocity_sigma)
     fx, fy = gaussian_velocity(xs, sigma), gaussian_velocity(ys, sigma)
     kw = _cycle_keywords(method)

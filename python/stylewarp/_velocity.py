@@ -350,17 +350,10 @@ def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -
     """``method`` (a ``stylewarp.Velocity``) on two series, one frame per row: the velocities of the series
     themselves, rests where a series' speed is below ``rest_share`` of its 95th percentile, refinement on the
     series."""
-    from stylewarp._arguments import as_series
+    from stylewarp._arguments import as_series_pair
     from stylewarp.features import gaussian_velocity
 
-    xs, ys = as_series(x, "x"), as_series(y, "y")
-    for name, s in (("x", xs), ("y", ys)):
-        if len(s) < 2:
-            raise InvalidInputError(f"{name} has {len(s)} frame(s); the velocity method needs at least 2")
-        if not np.all(np.isfinite(s)):
-            raise InvalidInputError(f"{name} contains a non-finite value (NaN or inf); clean the data first")
-    if xs.shape[1] != ys.shape[1]:
-        raise InvalidInputError(f"x has {xs.shape[1]} features per frame but y has {ys.shape[1]}")
+    xs, ys = as_series_pair(x, y, "velocity")
     p = _keywords(method)
     fx, fy = gaussian_velocity(xs, p["velocity_sigma"]), gaussian_velocity(ys, p["velocity_sigma"])
     if p["ends"] == "rest":

@@ -242,20 +242,9 @@ impl Recurrence for JumpRows {
 mod tests {
     use ndarray::Array2;
 
+    use super::super::tests::Rng;
     use super::super::{dtw, StepRule};
     use super::*;
-
-    /// Deterministic xorshift numbers in [0, 1).
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
 
     fn delta(x: &Array2<f64>, y: &Array2<f64>, i: usize, j: usize) -> f64 {
         (&x.row(i) - &y.row(j)).mapv(|v| v * v).sum().sqrt()

@@ -4,11 +4,11 @@ use ndarray::Array2;
 
 use super::*;
 
-/// Deterministic xorshift generator (no test dependency needed).
-struct Rng(u64);
+/// Deterministic xorshift generator (no test dependency needed; the jump rule's tests use it too).
+pub(super) struct Rng(pub(super) u64);
 
 impl Rng {
-    fn next(&mut self) -> f64 {
+    pub(super) fn next(&mut self) -> f64 {
         self.0 ^= self.0 << 13;
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;

@@ -927,6 +927,7 @@ const REPETITION_PARAMETERS: &[&str] = &[
     "max_period",
     "cycle_threshold",
     "rest_share",
+    "splice_blend",
 ];
 
 /// The repetition-aware method (`stylewarp.Repetitions`): JumpDTW over the other take's detected cycles.
@@ -938,9 +939,9 @@ pub(crate) struct PyRepetitions(pub(crate) RepetitionParams);
 
 impl PyRepetitions {
     /// The method from its optional arguments (`None` keeps the default), in [`REPETITION_PARAMETERS`] order.
-    fn build(values: [Option<&Bound<'_, PyAny>>; 8]) -> Result<Self, StylewarpError> {
+    fn build(values: [Option<&Bound<'_, PyAny>>; 9]) -> Result<Self, StylewarpError> {
         let mut p = RepetitionParams::default();
-        let fields: [(&'static str, &mut f64); 8] = [
+        let fields: [(&'static str, &mut f64); 9] = [
             ("velocity_sigma", &mut p.velocity_sigma),
             ("jump_penalty", &mut p.jump_penalty),
             ("slope_weight", &mut p.slope_weight),
@@ -949,6 +950,7 @@ impl PyRepetitions {
             ("max_period", &mut p.max_period),
             ("cycle_threshold", &mut p.cycle_threshold),
             ("rest_share", &mut p.rest_share),
+            ("splice_blend", &mut p.splice_blend),
         ];
         for ((name, field), value) in fields.into_iter().zip(values) {
             if let Some(v) = opt_real(value, name)? {
@@ -960,7 +962,7 @@ impl PyRepetitions {
     }
 
     /// The parameters in [`REPETITION_PARAMETERS`] order.
-    fn values(&self) -> [f64; 8] {
+    fn values(&self) -> [f64; 9] {
         let p = &self.0;
         [
             p.velocity_sigma,
@@ -971,6 +973,7 @@ impl PyRepetitions {
             p.max_period,
             p.cycle_threshold,
             p.rest_share,
+            p.splice_blend,
         ]
     }
 }
@@ -978,7 +981,8 @@ impl PyRepetitions {
 #[pymethods]
 impl PyRepetitions {
     /// `Repetitions(*, velocity_sigma=None, jump_penalty=None, slope_weight=None, map_sigma=None,
-    /// min_period=None, max_period=None, cycle_threshold=None, rest_share=None)`: for takes that repeat a
+    /// min_period=None, max_period=None, cycle_threshold=None, rest_share=None, splice_blend=None)`: for
+    /// takes that repeat a
     /// rhythmic pattern a different number of times. (0) Free rests as `Velocity`'s: only the spans where
     /// each take moves (`rest_share`; 0 aligns whole takes) are aligned. (1) The other take's cycles (`stylewarp.cycles` with `min_period`,
     /// `max_period` seconds and `cycle_threshold`). (2) The velocity features of both takes (as
@@ -986,11 +990,12 @@ impl PyRepetitions {
     /// DTW, non-diagonal ones weighted by `slope_weight`; at a cycle boundary the path may jump from the end
     /// of one cycle of the other take to the start of any cycle, at the cost `jump_penalty` — skipping
     /// cycles, or repeating them. (4) The time map smoothed by `map_sigma` reference frames between jumps.
+    /// (5) The warped take cross-fades the two sides of a jump over `splice_blend` frames each.
     /// A take without cycles is aligned by the same programme without jumps. `None` keeps a parameter's
     /// default (see `repr(Repetitions())`).
     #[new]
     #[pyo3(signature = (*, velocity_sigma=None, jump_penalty=None, slope_weight=None, map_sigma=None,
-        min_period=None, max_period=None, cycle_threshold=None, rest_share=None))]
+        min_period=None, max_period=None, cycle_threshold=None, rest_share=None, splice_blend=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         velocity_sigma: Option<&Bound<'_, PyAny>>,
@@ -1001,6 +1006,7 @@ impl PyRepetitions {
         max_period: Option<&Bound<'_, PyAny>>,
         cycle_threshold: Option<&Bound<'_, PyAny>>,
         rest_share: Option<&Bound<'_, PyAny>>,
+        splice_blend: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         Ok(Self::build([
             velocity_sigma,
@@ -1011,6 +1017,7 @@ impl PyRepetitions {
             max_period,
             cycle_threshold,
             rest_share,
+            splice_blend,
         ])?)
     }
 
@@ -1074,6 +1081,12 @@ impl PyRepetitions {
         self.0.rest_share
     }
 
+    /// Cross-fade of the warped take at a jump, reference frames on each side.
+    #[getter]
+    fn splice_blend(&self) -> f64 {
+        self.0.splice_blend
+    }
+
     /// The parameters as a dict (``"method": "repetitions"`` and every parameter).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -1094,7 +1107,7 @@ impl PyRepetitions {
         }
         let refs: Vec<Option<&Bound<'_, PyAny>>> = values.iter().map(Option::as_ref).collect();
         Ok(Self::build([
-            refs[0], refs[1], refs[2], refs[3], refs[4], refs[5], refs[6], refs[7],
+            refs[0], refs[1], refs[2], refs[3], refs[4], refs[5], refs[6], refs[7], refs[8],
         ])?)
     }
 
