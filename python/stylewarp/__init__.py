@@ -13,6 +13,7 @@ from stylewarp._core import (
     InvalidInputError,
     MalformedFileError,
     NotConvergedError,
+    Repetitions,
     StylewarpError,
     Velocity,
     method_from_dict,
@@ -20,11 +21,13 @@ from stylewarp._core import (
 from stylewarp._core import __version__ as __version__
 from stylewarp._dtw import dtw
 from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
+from stylewarp._repetitions import RepetitionAlignment
 from stylewarp.amass import read_amass
 from stylewarp.average import AverageMotion, average_motion
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.corpus import align_corpus
+from stylewarp.cycles import Cycles, cycles
 from stylewarp.linearization import delinearize, linearize
 from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
@@ -37,6 +40,7 @@ __all__ = [
     "Alignment",
     "AlignmentWarning",
     "AverageMotion",
+    "Cycles",
     "Dtw",
     "EigenpostureBasis",
     "FastDtw",
@@ -47,6 +51,8 @@ __all__ = [
     "MotionAlignment",
     "SearchResult",
     "NotConvergedError",
+    "RepetitionAlignment",
+    "Repetitions",
     "StyleComparison",
     "StylewarpError",
     "Velocity",
@@ -56,6 +62,7 @@ __all__ = [
     "align_corpus",
     "average_motion",
     "compare_styles",
+    "cycles",
     "delinearize",
     "dtw",
     "fastdtw",

@@ -7,7 +7,9 @@
 //! * [`StepRule::SlopeWeight`] — non-diagonal steps weighted by `k` in [`SlopeMode::Local`] or
 //!   [`SlopeMode::Accumulated`] (the paper's literal) mode;
 //! * [`StepRule::MaxRun`] — at most `L` consecutive horizontal or vertical steps, solved **exactly** by a
-//!   state-augmented programme (module `max_run`).
+//!   state-augmented programme (module `max_run`);
+//! * [`StepRule::Jump`] — repetition-aware JumpDTW: at the second series' cycle boundaries the path may jump
+//!   to the start of any cycle, skipping or repeating whole cycles (module `jump`).
 //!
 //! # Memory
 //! The programme keeps rolling cost rows only and one traceback code per window cell, stored row after row;
@@ -52,6 +54,7 @@
 
 mod checkpoint;
 mod distance;
+mod jump;
 mod kernel;
 mod lanes;
 mod max_run;
@@ -60,12 +63,13 @@ mod slope;
 
 use ndarray::ArrayView2;
 
-pub use rule::{RunLimits, SlopeMode, StepRule};
+pub use rule::{JumpRule, RunLimits, SlopeMode, StepRule};
 
 use crate::control::{sat_mul, RunControl};
 use crate::error::human_bytes;
 use crate::window::Window;
 use crate::{Result, StylewarpError};
+use jump::JumpRows;
 pub(crate) use kernel::serially;
 use kernel::{run_below, Recurrence, Solution};
 use max_run::MaxRunRows;
@@ -74,7 +78,8 @@ use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 /// The result of an alignment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Alignment {
-    /// The warping path `(i, j)`, from `(0, 0)` to `(n−1, m−1)`, steps (1,0), (0,1), (1,1).
+    /// The warping path `(i, j)`, from `(0, 0)` to `(n−1, m−1)`, steps (1,0), (0,1), (1,1) (and, under
+    /// [`StepRule::Jump`], jumps `(i−1, cycle end) → (i, cycle start)`).
     pub path: Vec<(usize, usize)>,
     /// The DP objective at the end cell (for weighted rules it includes the weights).
     pub cost: f64,
@@ -248,6 +253,21 @@ fn solve_rule(
                 plan(code_bytes, row_bytes, values, 1)
             };
             run_max_run(x, y, scale, window, limits, control, plan, limit)?
+        }
+        StepRule::Jump(jump) => {
+            // Jumps reach back across columns, so the checkpointed programme's column cut does not apply.
+            control.reserve(
+                common_bytes(window, d, 1).saturating_add(jump.row_bytes(n, m)),
+                || {
+                    format!(
+                        "repetition-aware DTW over {n} × {m} frames ({} window cells; its jumps go back \
+                         across columns, so it has no low-memory form: shorten the takes or raise the limit)",
+                        window.n_cells()
+                    )
+                },
+            )?;
+            let mut rows = JumpRows::new(jump, window, scale)?;
+            run_below(x, y, scale, window, &mut rows, control, limit)?
         }
     };
     match solution {

@@ -61,7 +61,7 @@ fn closed(x: ArrayView2<f64>, y: ArrayView2<f64>, rule: &StepRule) -> f64 {
                     k,
                     mode: SlopeMode::Accumulated,
                 } => d + diag.min(k * up).min(k * left),
-                StepRule::MaxRun(_) => unreachable!(),
+                StepRule::MaxRun(_) | StepRule::Jump(_) => unreachable!(),
             };
         }
     }
@@ -131,6 +131,7 @@ fn path_cost(
                 }
                 cost + d
             }
+            StepRule::Jump(_) => unreachable!("the jump rule is checked in its own module"),
         };
     }
     Some(cost)
