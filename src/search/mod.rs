@@ -206,6 +206,14 @@ pub fn find(
         .rule(params.rule)
         .validate()?;
     control.check()?;
+    // The search's own tables: per candidate its bounds, state and order (about 64 bytes), and the
+    // contiguous copies and envelopes of both series.
+    let candidates = m - n + r + 1;
+    let table_bytes = crate::control::sat_mul(candidates, 64)
+        .saturating_add(crate::control::sat_mul((n + m).saturating_mul(d), 8 * 6));
+    control.reserve(table_bytes, || {
+        format!("the subsequence search over {candidates} candidates")
+    })?;
     let exclusion = params.exclusion_for(n);
     let (query_c, long_c) = (query.as_standard_layout(), long.as_standard_layout());
     let (qs, ls) = (
@@ -213,7 +221,6 @@ pub fn find(
         long_c.as_slice().expect("standard layout"),
     );
     let bounds = Bounds::new(qs, ls, d, r, query_c.view(), long_c.view());
-    let candidates = m - n + r + 1;
     let verify = |s: usize, limit: f64| -> Result<Option<f64>> {
         let a = candidate_alignment(
             query_c.view(),

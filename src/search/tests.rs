@@ -226,4 +226,7 @@ fn bad_inputs_are_named() {
         ..p
     };
     assert!(run(q.view(), y.view(), bad_rule).contains("slope_weight"));
+    let tight = RunControl::default().memory_limit(1000);
+    let err = find(q.view(), y.view(), &p, &tight).unwrap_err();
+    assert!(matches!(err, StylewarpError::MemoryLimit { .. }), "{err}");
 }
