@@ -236,13 +236,18 @@ fn open_ends_equal_the_best_closed_dtw_over_every_sub_range() {
 }
 
 #[test]
-fn open_ends_inside_a_band_stay_inside_it_and_match_a_masked_recursion() {
+fn open_ends_inside_a_window_stay_inside_it_and_match_a_masked_recursion() {
     let mut rng = Rng(0x0ddb_a11c_afe5_1234);
     for _ in 0..120 {
-        let (n, m, d) = (2 + rng.below(20), 2 + rng.below(40), 1 + rng.below(3));
+        let (n, m, d) = (2 + rng.below(40), 2 + rng.below(60), 1 + rng.below(3));
         let (x, y) = (rng.series(n, d), rng.series(m, d));
         let r = Window::min_connected_band(n, m) + rng.below(4);
-        let window = Window::band(n, m, r).unwrap().with_ends(Ends::OPEN);
+        let cells = if rng.below(3) == 0 {
+            Window::full(n, m).unwrap()
+        } else {
+            Window::band(n, m, r).unwrap()
+        };
+        let window = cells.with_ends(Ends::OPEN);
         let a = dtw(x.view(), y.view(), &window, &StepRule::Symmetric).unwrap();
         // Masked recursion with a fresh start on every window cell of row 0, best window cell of the last row.
         let mut g = Array2::from_elem((n, m), f64::INFINITY);

@@ -311,7 +311,8 @@ impl<W: Weighting> SlopeRows<W> {
             offset += w;
         }
         if spans[0].prev.is_none() {
-            let seeded = if self.open_begin { spans[0].hi } else { 0 };
+            // Undo the seeding of `prepare_prev` (columns −1 .. top − 1 with an open begin).
+            let seeded = if self.open_begin { top } else { 0 };
             self.prev[OFF - 1..OFF + seeded].fill(inf);
         }
         std::mem::swap(&mut self.prev, &mut self.cur);
