@@ -238,3 +238,17 @@ def test_cli_find_prints_the_matches_and_writes_json(tmp_path, capsys):
     assert main(["find", str(query), str(WAVE), "--json", str(tmp_path / "no" / "m.json")]) == 2
     assert main(["find", str(WAVE), str(query)]) == 1  # the query is longer than the take searched
     assert "more than the" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "method", [Dtw(max_run=2), Dtw(slope_weight=1.5), Dtw(slope_weight=1.3, slope_weight_mode="accumulated")]
+)
+def test_pruning_is_exact_under_every_step_rule(method):
+    rng = np.random.default_rng(21)
+    y = np.cumsum(rng.normal(size=(900, 2)), axis=0)
+    q = y[300:360] + 0.1 * rng.normal(size=(60, 2))
+    pruned = stylewarp.find(q, y, k=3, method=method)
+    full = stylewarp.find(q, y, k=3, method=method, prune=False)
+    assert [m.start for m in pruned] == [m.start for m in full] and pruned[0].start == 300
+    np.testing.assert_allclose([m.cost for m in pruned], [m.cost for m in full], rtol=1e-12)
+    assert pruned.verified < full.verified
