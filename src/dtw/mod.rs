@@ -26,8 +26,8 @@
 //! included) and the cost bits are identical**, for every step rule. Memory is about `2·m·√(8n)` bytes with
 //! one checkpoint level (180 MB at 100 000 × 100 000), about `3·m·(64n)^(1/3)` with two (56 MB), at most
 //! three levels; the plan with the fewest levels that fits the budget is taken. Time: one forward pass plus
-//! one pass per level over the part of the matrix left of the path, about 1.5–2.5× the full-matrix
-//! programme. This was chosen over a Hirschberg split (forward and backward passes, as linmdtw): a backward
+//! one pass per level over the part of the matrix left of the path: measured 0.8–2.1× the full-matrix
+//! programme's time per cell (which writes a code per cell to memory; the ratio is lowest on wide rows). This was chosen over a Hirschberg split (forward and backward passes, as linmdtw): a backward
 //! pass sums the costs in another order, so among equal-cost paths it cannot promise the full-matrix
 //! programme's choice (nor its cost bits), and the accumulated slope rule and the state-augmented `max_run`
 //! programme have no simple reversed recurrence. When even the smallest plan does not fit,
