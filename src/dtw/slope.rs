@@ -211,21 +211,24 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
         let above = &prev[j0 + OFF..j1 + OFF];
         let out = &mut cur[j0 + OFF + 1 - STRIP_ROWS..j1 + OFF + 1 - STRIP_ROWS];
         let codes = &mut codes[from..to];
+        // The loop-carried vectors live in locals, not in `self`, so they stay in registers (a store and
+        // reload through memory would sit on the step's dependency chain).
+        let (mut values, mut uppers) = (self.value, self.upper);
         for (((j, &above), out), slot) in (j0..j1).zip(above).zip(out).zip(codes) {
             let d = delta.at(j);
             let mut upper = [S::splat(0.0); NV];
-            upper[0] = S::shift_in(self.value[0], above);
+            upper[0] = S::shift_in(values[0], above);
             for v in 1..NV {
-                upper[v] = S::shift_in(self.value[v], S::last(self.value[v - 1]));
+                upper[v] = S::shift_in(values[v], S::last(values[v - 1]));
             }
             let column = S::splat(j as f64);
             let mut word = 0u64;
             for v in 0..NV {
-                let (entry, diag_wins) = weighting.entry::<S>(self.upper[v], upper[v], d[v]);
-                let left = weighting.left::<S>(self.value[v], d[v]);
+                let (entry, diag_wins) = weighting.entry::<S>(uppers[v], upper[v], d[v]);
+                let left = weighting.left::<S>(values[v], d[v]);
                 let horizontal = S::lt(left, entry);
                 let mut value =
-                    weighting.value::<S>(self.upper[v], upper[v], self.value[v], d[v], entry, left);
+                    weighting.value::<S>(uppers[v], upper[v], values[v], d[v], entry, left);
                 if MASK {
                     let col = S::sub(column, self.lag[v]);
                     let outside = S::or(S::lt(col, self.lo[v]), S::lt(self.hi[v], col));
@@ -233,12 +236,13 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
                     value = S::select(self.phantom[v], upper[v], value);
                 }
                 word |= S::codes(diag_wins, horizontal) << (8 * S::LANES * v);
-                self.value[v] = value;
+                values[v] = value;
             }
             *slot = word;
-            self.upper = upper;
-            *out = S::last(self.value[NV - 1]);
+            uppers = upper;
+            *out = S::last(values[NV - 1]);
         }
+        (self.value, self.upper) = (values, uppers);
     }
 }
 
