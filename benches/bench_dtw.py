@@ -127,6 +127,7 @@ def main() -> None:
 
     t = {name: r[0] for name, r in results.items()}
     ns = lambda s: s / cells * 1e9  # noqa: E731
+    missed = lambda met: "" if met else " (missed)"  # noqa: E731
     ratio = t["tslearn"] / t["ours"]
     kernel = cpu_kernel()
     rows = [
@@ -136,13 +137,13 @@ def main() -> None:
         "| workload | stylewarp | peer, same run | ratio | target |",
         "|---|---|---|---|---|",
         f"| full DTW + path, wavefront on {os.cpu_count()} cores | {t['ours']:.4f} s ({ns(t['ours']):.2f} ns/cell) "
-        f"| tslearn `dtw_path` {t['tslearn']:.3f} s | {ratio:.1f}× | ≥ 15× (aim 20×){'' if ratio >= 15 else ' (missed)'} |",
+        f"| tslearn `dtw_path` {t['tslearn']:.3f} s | {ratio:.1f}× | ≥ 15× (aim 20×){missed(ratio >= 15)} |",
         f"| same, one core (`RAYON_NUM_THREADS=1`) | {one_core:.4f} s ({ns(one_core):.2f} ns/cell) "
         f"| tslearn `dtw_path` | {t['tslearn'] / one_core:.1f}× | — |",
         f"| same, one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
         f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× the time | — |",
         f"| full DTW + path | {t['ours']:.4f} s | dtaidistance C distance only, no path, {t['dtai_distance']:.3f} s "
-        f"| {t['dtai_distance'] / t['ours']:.1f}× | ≥ 2.5× |",
+        f"| {t['dtai_distance'] / t['ours']:.1f}× | ≥ 2.5×{missed(t['dtai_distance'] / t['ours'] >= 2.5)} |",
         f"| same | {t['ours']:.4f} s | dtaidistance C `warping_paths` {t['dtai_paths']:.3f} s "
         f"| {t['dtai_paths'] / t['ours']:.0f}× | — |",
         f"| exact `max_run=2`, full matrix (serial) | {t['max_run']:.3f} s ({ns(t['max_run']):.1f} ns/cell) "
