@@ -5,11 +5,12 @@
   numpy's default format (``%.18e``, round-trip precision like ours) and in ``%.10g`` (the old writer's),
   on the 1901-frame dance-short take of ``../shared/mocap/bandai`` and on a 7000-frame tiling of it; and on a
   generated 7000-frame, 63-joint motion. Also the old writer's path (scipy ``as_euler`` + ``savetxt``).
-- ``read_bvh`` of the generated file against ``numpy.loadtxt`` of just its MOTION numbers (which does no
-  hierarchy parsing, validation or Euler conversion).
+- ``read_bvh`` of the generated file and of the tiled dance-short take against ``numpy.loadtxt`` of just
+  their MOTION numbers (which does no hierarchy parsing, validation or Euler conversion; target ≥ 5×).
 
 Timings are the best of ``--repeats`` rounds, the contenders interleaved in each round, so that the ratios are
-same-run ratios even on a loaded machine. Run: ``python benches/bench_io.py [--repeats 7]``.
+same-run ratios even on a loaded machine. Run: ``python benches/bench_io.py [--repeats 7] [--readme]``;
+``--readme`` rewrites the README's ``bench_io`` block with the table.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _readme import load_average, markdown_table, replace_block
 from scipy.spatial.transform import Rotation
 
 import stylewarp
@@ -52,7 +54,8 @@ def legacy_write(motion: stylewarp.Motion, path: Path) -> None:
     np.savetxt(path, np.column_stack(columns), fmt="%.10g", delimiter=" ")
 
 
-def compare_write(label: str, motion: stylewarp.Motion, folder: Path, repeats: int) -> None:
+def compare_write(label: str, motion: stylewarp.Motion, folder: Path, repeats: int) -> list[str]:
+    """Times write_bvh against savetxt of as many values; prints them and returns the README table row."""
     n_values = len(motion) * sum(len(c) for c in motion.channels)
     table = np.random.default_rng(0).normal(scale=100.0, size=(len(motion), n_values // len(motion)))
     out, txt = folder / "out.bvh", folder / "out.txt"
@@ -63,27 +66,56 @@ def compare_write(label: str, motion: stylewarp.Motion, folder: Path, repeats: i
         "old writer": lambda: legacy_write(motion, txt),
     }, repeats)
     ours = times["write_bvh"]
-    print(f"{label}: {len(motion)} frames x {motion.n_joints} joints = {n_values} values, "
-          f"{out.stat().st_size / 1e6:.1f} MB")
+    size = out.stat().st_size / 1e6
+    print(f"{label}: {len(motion)} frames x {motion.n_joints} joints = {n_values} values, {size:.1f} MB")
     for name, seconds in times.items():
         ratio = "" if name == "write_bvh" else f"  -> write_bvh is {seconds / ours:.1f}x faster"
         print(f"  {name:14s} {seconds * 1e3:8.1f} ms{ratio}")
+    g, e = times["savetxt %.10g"], times["savetxt %.18e"]
+    return [f"write_bvh {label}, {len(motion)} frames × {motion.n_joints} joints ({n_values / 1e6:.2f} M values, "
+            f"{size:.1f} MB)", f"{ours * 1e3:.1f} ms",
+            f"`numpy.savetxt` of as many values: `%.10g` {g * 1e3:.1f} ms, `%.18e` {e * 1e3:.1f} ms; "
+            f"old scipy + `savetxt` writer {times['old writer'] * 1e3:.1f} ms",
+            f"{g / ours:.1f}× / {e / ours:.1f}×", "≥ 4×"]
+
+
+def compare_read(label: str, path: Path, repeats: int) -> list[str]:
+    """Times read_bvh against numpy.loadtxt of the file's MOTION numbers; prints them, returns the table row."""
+    lines = path.read_text().splitlines()
+    skip = next(i for i, line in enumerate(lines) if line.startswith("Frame Time")) + 1
+    motion = stylewarp.read_bvh(path)
+    times = interleaved_best({
+        "read_bvh": lambda: stylewarp.read_bvh(path),
+        "loadtxt": lambda: np.loadtxt(path, np.float64, "#", None, None, skip),
+    }, repeats)
+    ours, peer = times["read_bvh"], times["loadtxt"]
+    size = path.stat().st_size / 1e6
+    print(f"read {label} ({size:.1f} MB): read_bvh {ours * 1e3:.1f} ms, numpy.loadtxt of the numbers "
+          f"{peer * 1e3:.1f} ms, speed-up {peer / ours:.1f}x")
+    return [f"read_bvh {label}, {len(motion)} frames × {motion.n_joints} joints ({size:.1f} MB)",
+            f"{ours * 1e3:.1f} ms", f"`numpy.loadtxt` of its numbers {peer * 1e3:.1f} ms", f"{peer / ours:.1f}×",
+            "≥ 5×"]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
-    repeats = parser.parse_args().repeats
+    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_io block")
+    args = parser.parse_args()
+    repeats = args.repeats
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         dance = sorted(MOCAP.glob("*dance-short*.bvh"))
+        tiled_path = folder / "tiled.bvh"
         if dance:
             take = stylewarp.read_bvh(dance[0])
-            compare_write(f"{dance[0].name}", take, folder, repeats)
+            rows.append(compare_write("dance-short", take, folder, repeats))
             tiles = -(-N_FRAMES // len(take))
             index = np.tile(np.arange(len(take)), tiles)[:N_FRAMES]
             tiled = take.with_quaternions(take.quaternions[index], take.positions[index])
-            compare_write("dance-short tiled", tiled, folder, repeats)
+            rows.append(compare_write("dance-short tiled", tiled, folder, repeats))
+            stylewarp.write_bvh(tiled, tiled_path)
         else:
             print(f"no dance-short take in {MOCAP}: skipping the real-take comparison")
 
@@ -94,19 +126,18 @@ def main() -> None:
             q.reshape(N_FRAMES, N_JOINTS, 4), parents=parents, offsets=rng.normal(size=(N_JOINTS, 3)),
             positions=rng.normal(size=(N_FRAMES, 3)),
         )
-        compare_write("generated", motion, folder, repeats)
+        rows.append(compare_write("generated, random rotations", motion, folder, repeats))
 
         path = folder / "big.bvh"
         stylewarp.write_bvh(motion, path)
-        lines = path.read_text().splitlines()
-        skip = next(i for i, line in enumerate(lines) if line.startswith("Frame Time")) + 1
-        times = interleaved_best({
-            "read_bvh": lambda: stylewarp.read_bvh(path),
-            "loadtxt": lambda: np.loadtxt(path, np.float64, "#", None, None, skip),
-        }, max(3, repeats // 2))
-        print(f"read of the generated file ({path.stat().st_size / 1e6:.1f} MB): read_bvh "
-              f"{times['read_bvh'] * 1e3:.1f} ms, numpy.loadtxt of the numbers {times['loadtxt'] * 1e3:.1f} ms, "
-              f"speed-up {times['loadtxt'] / times['read_bvh']:.1f}x")
+        rows.append(compare_read("generated, random rotations (17 digits)", path, max(3, repeats // 2)))
+        if dance:
+            rows.append(compare_read("dance-short tiled", tiled_path, max(3, repeats // 2)))
+    table = markdown_table(["workload", "stylewarp", "peer, same run", "ratio", "target"], rows)
+    print(table)
+    if args.readme:
+        replace_block("bench_io", f"BVH input and output (`python benches/bench_io.py --readme`, best of "
+                      f"{repeats} interleaved rounds, load average {load_average()}):\n\n{table}")
 
 
 if __name__ == "__main__":

@@ -62,15 +62,24 @@ pub fn intrinsic_euler_to_quaternions(
     Zip::from(out.axis_iter_mut(NdAxis(0)))
         .and(angles_deg.axis_iter(NdAxis(0)))
         .par_for_each(|mut q_out, a| {
-            let q = axes
-                .iter()
-                .zip(a.iter())
-                .fold(DQuat::IDENTITY, |q, (axis, deg)| {
-                    q * DQuat::from_axis_angle(*axis, deg.to_radians())
-                });
+            let q = compose_intrinsic_degrees(&axes, a.iter().copied());
             q_out.assign(&ndarray::aview1(&q.to_array()));
         });
     Ok(out)
+}
+
+/// The rotation `q₁(a₁)·q₂(a₂)·…` about the unit `axes` by the angles `degrees` (one per axis, in
+/// degrees): the one conversion of BVH rotation channels, shared by [`intrinsic_euler_to_quaternions`]
+/// and the reader's [`crate::bvh_read::read_motion_block`] (so both give the same bits).
+pub(crate) fn compose_intrinsic_degrees(
+    axes: &[DVec3],
+    degrees: impl Iterator<Item = f64>,
+) -> DQuat {
+    axes.iter()
+        .zip(degrees)
+        .fold(DQuat::IDENTITY, |q, (axis, deg)| {
+            q * DQuat::from_axis_angle(*axis, deg.to_radians())
+        })
 }
 
 /// An axis of a joint's local frame, as BVH channel names spell it (`Xrotation`, `Yposition`, …).

@@ -12,6 +12,7 @@
 
 pub mod batch;
 pub mod bvh_motion;
+pub mod bvh_read;
 pub mod control;
 pub mod dtw;
 pub mod error;

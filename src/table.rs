@@ -17,7 +17,8 @@ pub const MAX_TABLE_VALUES: usize = 1 << 27;
 
 /// Parses `text` into an `(n_rows, n_cols)` array: each non-blank line is one row of exactly `n_cols`
 /// finite numbers separated by any ASCII whitespace (spaces, tabs, `\r`). Line numbers in errors count
-/// from `first_line` (the 1-based number of the first line of `text` in its file).
+/// from `first_line` (the 1-based number of the first line of `text` in its file). The same as
+/// [`parse_number_table_bytes`] of the text's bytes.
 ///
 /// # Errors
 /// [`StylewarpError::MalformedFile`] naming the line: a row with too few or too many values, a value that
@@ -38,14 +39,68 @@ pub fn parse_number_table(
     n_rows: usize,
     n_cols: usize,
 ) -> Result<Array2<f64>> {
-    let lines: Vec<(usize, &str)> = text
-        .split('\n')
-        .enumerate()
-        .filter(|(_, line)| !line.trim_ascii().is_empty())
-        .map(|(k, line)| (first_line + k, line))
+    parse_number_table_bytes(text.as_bytes(), first_line, n_rows, n_cols)
+}
+
+/// [`parse_number_table`] of raw bytes (e.g. the MOTION block of a file read as bytes, whatever its
+/// encoding: numbers and separators are ASCII, and a token that is not is reported as not a number, shown
+/// with invalid UTF-8 replaced). Each number is parsed with `fast-float2` (the same correctly rounded
+/// values and the same grammar as Rust's `str::parse::<f64>`: an optional sign, digits with an optional
+/// point and exponent, `inf`/`infinity`/`nan` in any case, the last refused as not finite).
+///
+/// # Errors
+/// As [`parse_number_table`].
+pub fn parse_number_table_bytes(
+    text: &[u8],
+    first_line: usize,
+    n_rows: usize,
+    n_cols: usize,
+) -> Result<Array2<f64>> {
+    let lines = data_lines(text, first_line, n_rows, n_cols)?;
+    let values = try_vec(n_rows * n_cols, 0.0, "the motion table")?;
+    let mut table = Array2::from_shape_vec((n_rows, n_cols), values)
+        .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
+    let outcomes: Vec<Result<()>> = table
+        .axis_iter_mut(Axis(0))
+        .into_par_iter()
+        .zip(lines.par_iter())
+        .map(|(mut row, &(line, content))| {
+            let row = row
+                .as_slice_mut()
+                .expect("rows of a standard-layout array are contiguous");
+            parse_line(line, content, row)
+        })
         .collect();
+    outcomes.into_iter().collect::<Result<Vec<()>>>()?;
+    Ok(table)
+}
+
+/// The non-blank lines of `text` with their 1-based line numbers (the first is `first_line`), checked to be
+/// `n_rows` lines that may hold `n_cols` values each, within the limits: everything
+/// [`parse_number_table_bytes`] checks before it allocates the table. Parse each with [`parse_line`].
+///
+/// # Errors
+/// [`StylewarpError::MalformedFile`] as [`parse_number_table`] for the row count, the limits and lines too
+/// short for `n_cols` values.
+pub(crate) fn data_lines(
+    text: &[u8],
+    first_line: usize,
+    n_rows: usize,
+    n_cols: usize,
+) -> Result<Vec<(usize, &[u8])>> {
+    let mut lines: Vec<(usize, &[u8])> = Vec::new();
+    let mut begin = 0;
+    let mut number = first_line;
+    for end in memchr::memchr_iter(b'\n', text).chain([text.len()]) {
+        let line = &text[begin..end];
+        if line.iter().any(|b| !b.is_ascii_whitespace()) {
+            lines.push((number, line));
+        }
+        begin = end + 1;
+        number += 1;
+    }
     if lines.len() != n_rows {
-        let last_line = first_line + text.split('\n').count().saturating_sub(1);
+        let last_line = number - 1;
         let problem = if lines.len() < n_rows {
             format!("the header announces {n_rows} frames but only {} data lines follow (truncated file?)", lines.len())
         } else {
@@ -75,48 +130,69 @@ pub fn parse_number_table(
         .iter()
         .find(|(_, content)| content.len() < (2 * n_cols).saturating_sub(1))
     {
-        let count = content.split_ascii_whitespace().count();
         return Err(StylewarpError::MalformedFile {
             line,
-            problem: format!("{count} values where the channels need {n_cols}"),
+            problem: format!(
+                "{} values where the channels need {n_cols}",
+                count_tokens(content)
+            ),
         });
     }
-    let values = try_vec(n_rows * n_cols, 0.0, "the motion table")?;
-    let mut table = Array2::from_shape_vec((n_rows, n_cols), values)
-        .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
-    let outcomes: Vec<Result<()>> = table
-        .axis_iter_mut(Axis(0))
-        .into_par_iter()
-        .zip(lines.par_iter())
-        .map(|(mut row, &(line, content))| {
-            let mut count = 0;
-            for token in content.split_ascii_whitespace() {
-                let value: f64 = token.parse().map_err(|_| StylewarpError::MalformedFile {
-                    line,
-                    problem: format!("value {} ({token:?}) is not a number", count + 1),
-                })?;
-                if !value.is_finite() {
-                    return Err(StylewarpError::MalformedFile {
-                        line,
-                        problem: format!("value {} ({token:?}) is not finite", count + 1),
-                    });
-                }
-                if count < n_cols {
-                    row[count] = value;
-                }
-                count += 1;
-            }
-            if count != n_cols {
-                return Err(StylewarpError::MalformedFile {
-                    line,
-                    problem: format!("{count} values where the channels need {n_cols}"),
-                });
-            }
-            Ok(())
-        })
-        .collect();
-    outcomes.into_iter().collect::<Result<Vec<()>>>()?;
-    Ok(table)
+    Ok(lines)
+}
+
+/// Parses data line number `line` (`content`, without its line break) into `row`: exactly `row.len()`
+/// finite numbers, or [`StylewarpError::MalformedFile`] naming the line and the problem.
+pub(crate) fn parse_line(line: usize, content: &[u8], row: &mut [f64]) -> Result<()> {
+    parse_row(content, row).map_err(|problem| StylewarpError::MalformedFile { line, problem })
+}
+
+/// The number of whitespace-separated tokens of a line.
+fn count_tokens(content: &[u8]) -> usize {
+    content
+        .split(u8::is_ascii_whitespace)
+        .filter(|token| !token.is_empty())
+        .count()
+}
+
+/// Parses one line into `row` (exactly `row.len()` finite numbers), or says what is wrong with it.
+fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String> {
+    let n_cols = row.len();
+    let mut count = 0;
+    let mut at = 0;
+    loop {
+        while at < content.len() && content[at].is_ascii_whitespace() {
+            at += 1;
+        }
+        if at == content.len() {
+            break;
+        }
+        let rest = &content[at..];
+        let parsed = fast_float2::parse_partial::<f64, _>(rest)
+            .ok()
+            .filter(|&(_, used)| used == rest.len() || rest[used].is_ascii_whitespace());
+        let Some((value, used)) = parsed else {
+            let end = rest
+                .iter()
+                .position(u8::is_ascii_whitespace)
+                .unwrap_or(rest.len());
+            let token = String::from_utf8_lossy(&rest[..end]);
+            return Err(format!("value {} ({token:?}) is not a number", count + 1));
+        };
+        if !value.is_finite() {
+            let token = String::from_utf8_lossy(&rest[..used]);
+            return Err(format!("value {} ({token:?}) is not finite", count + 1));
+        }
+        if count < n_cols {
+            row[count] = value;
+        }
+        count += 1;
+        at += used;
+    }
+    if count != n_cols {
+        return Err(format!("{count} values where the channels need {n_cols}"));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -147,6 +223,116 @@ mod tests {
         assert_eq!(
             line_of(parse_number_table("1 2\n3\n", 1, 2, 2).unwrap_err()),
             2
+        );
+    }
+
+    /// What Rust's own `str::parse::<f64>` makes of a token in a table: its value, or the error's kind.
+    fn std_outcome(token: &str) -> std::result::Result<u64, &'static str> {
+        match token.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v.to_bits()),
+            Ok(_) => Err("is not finite"),
+            Err(_) => Err("is not a number"),
+        }
+    }
+
+    fn table_outcome(token: &str) -> std::result::Result<u64, &'static str> {
+        match parse_number_table(&format!("1 {token} 2"), 1, 1, 3) {
+            Ok(t) => Ok(t[[0, 1]].to_bits()),
+            Err(e) if e.to_string().contains("is not finite") => Err("is not finite"),
+            Err(e) if e.to_string().contains("is not a number") => Err("is not a number"),
+            Err(e) => panic!("{token:?}: {e}"),
+        }
+    }
+
+    #[test]
+    fn tokens_parse_exactly_as_std_does() {
+        let tricky = [
+            "0",
+            "-0",
+            "+0",
+            "1.",
+            ".5",
+            "+.5",
+            "-.5",
+            ".",
+            "+",
+            "-",
+            "+-1",
+            "e5",
+            "1e",
+            "1e+",
+            "1e-",
+            "1E5",
+            "1e+05",
+            "1e-400",
+            "1e400",
+            "-1e400",
+            "2.2250738585072011e-308",
+            "4.9e-324",
+            "1.7976931348623157e308",
+            "1.7976931348623159e308",
+            "0.1",
+            "0.30000000000000004",
+            "123456789012345678901234567890",
+            "0x10",
+            "1_0",
+            "1,5",
+            "١",
+            "inf",
+            "-inf",
+            "+INF",
+            "infinity",
+            "Infinity",
+            "infinit",
+            "infx",
+            "nan",
+            "NaN",
+            "-nan",
+            "nan(1)",
+            "1..2",
+            "1.2.3",
+            "--1",
+            "1e5.5",
+            "00012",
+            "0.000000000000000000000000000001e30",
+            "\u{a0}1",
+            "1\u{a0}",
+            "9007199254740993",
+            "2.47032822920623272e-324",
+        ];
+        for token in tricky {
+            assert_eq!(table_outcome(token), std_outcome(token), "{token:?}");
+        }
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..20_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let token = match seed % 3 {
+                0 => format!("{}", f64::from_bits(seed >> 2)),
+                1 => format!(
+                    "{:e}",
+                    (seed % 1_000_003) as f64 * 10f64.powi((seed >> 40) as i32 % 60 - 30)
+                ),
+                _ => format!(
+                    "{}.{}e{}",
+                    seed % 1000,
+                    (seed >> 20) % 100_000,
+                    (seed >> 50) as i64 % 700 - 350
+                ),
+            };
+            assert_eq!(table_outcome(&token), std_outcome(&token), "{token:?}");
+        }
+    }
+
+    #[test]
+    fn bytes_that_are_not_utf8_are_named_not_a_number() {
+        let err = parse_number_table_bytes(b"1 2\n3 \xe94\n", 4, 2, 2).unwrap_err();
+        assert_eq!(line_of(err.clone()), 5);
+        assert!(
+            err.to_string()
+                .contains("value 2 (\"\u{fffd}4\") is not a number"),
+            "{err}"
         );
     }
 

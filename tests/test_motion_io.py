@@ -264,3 +264,53 @@ def test_bad_amass_files(tmp_path, override, pattern):
     write_amass(tmp_path / "bad.npz", **override)
     with pytest.raises(ValueError, match=pattern):
         stylewarp.read_amass(tmp_path / "bad.npz")
+
+
+def chain_file(n_joints: int, name_suffix: str = "", frames: int = 3) -> str:
+    """A chain of `n_joints` joints (ZXY rotations, the root with positions), angles from a fixed generator."""
+    lines = ["HIERARCHY"]
+    for j in range(n_joints):
+        lines += [("ROOT" if j == 0 else "JOINT") + f" joint_{j}{name_suffix}", "{", f"OFFSET {j} 1 0"]
+        lines.append("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if j == 0
+                     else "CHANNELS 3 Zrotation Xrotation Yrotation")
+    lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * n_joints
+    values = np.random.default_rng(n_joints).uniform(-180, 180, size=(frames, 3 + 3 * n_joints))
+    lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.05"]
+    lines += [" ".join(repr(float(v)) for v in row) for row in values]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("n_joints", [3, 3000])
+@pytest.mark.parametrize("encoding", ["utf-8", "latin-1"])
+def test_headers_longer_than_the_first_decoded_head_read_like_the_text(n_joints, encoding, tmp_path):
+    # 3000 joints make a ~100 kB header: the reader decodes the file's head in growing pieces until the
+    # MOTION data start; "é" is one byte in Latin-1 (not UTF-8, so the file is read as Latin-1).
+    text = chain_file(n_joints, name_suffix="_é")
+    path = tmp_path / "chain.bvh"
+    path.write_bytes(text.encode(encoding))
+    motion = stylewarp.read_bvh(path)
+    assert len(text.encode(encoding)) > (1 << 16) or n_joints == 3
+    assert motion.joint_names[-1] == f"joint_{n_joints - 1}_é"
+    lines = text.splitlines()
+    numbers = np.array([[float(x) for x in line.split()] for line in lines[lines.index("MOTION") + 3:]])
+    for j in (0, n_joints // 2, n_joints - 1):
+        expected = Rotation.from_euler("ZXY", numbers[:, 3 + 3 * j:6 + 3 * j], degrees=True).as_quat()
+        assert same_rotations(motion.quaternions[:, j], expected) < 1e-12
+    np.testing.assert_array_equal(motion.root_positions, numbers[:, :3])
+    # The same as parsing the decoded text, bit for bit, and as a Motion that checks and normalises them.
+    again = stylewarp.bvh.parse_bvh(path.read_bytes().decode(encoding))
+    np.testing.assert_array_equal(again.quaternions, motion.quaternions)
+    checked = Motion(motion.joint_names, motion.parents, motion.offsets, np.array(motion.quaternions),
+                     motion.positions, motion.channels, motion.end_sites, motion.frame_time)
+    np.testing.assert_array_equal(checked.quaternions, motion.quaternions)
+
+
+def test_a_long_header_cut_short_names_the_missing_part(tmp_path):
+    text = chain_file(3000)
+    path = tmp_path / "cut.bvh"
+    path.write_text(text[: text.index("MOTION")])
+    with pytest.raises(stylewarp.MalformedFileError, match="no MOTION section"):
+        stylewarp.read_bvh(path)
+    path.write_text(text[: text.index("Frame Time")])
+    with pytest.raises(stylewarp.MalformedFileError, match="no 'Frame Time:' line"):
+        stylewarp.read_bvh(path)

@@ -135,6 +135,18 @@ def delinearize(features: ArrayLike, means: ArrayLike) -> NDArray[np.float64]:
 def parse_number_table(text: str, first_line: int, n_rows: int, n_cols: int) -> NDArray[np.float64]:
     """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts."""
 
+def read_motion_block(
+    data: bytes,
+    start: int,
+    first_line: int,
+    n_frames: int,
+    channels: list[list[str]],
+    offsets: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Local quaternions (n_frames, J, 4), scalar last, and translations (n_frames, J, 3) of the MOTION data
+    lines ``data[start:]`` (no copy), first line ``first_line``, and the quaternions' largest |norm - 1|;
+    MalformedFileError names a bad line."""
+
 def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> NDArray[np.float64]:
     """Quaternions (m, 4), scalar last, of intrinsic Euler angles (m, len(order)) in degrees."""
 

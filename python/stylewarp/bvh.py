@@ -2,8 +2,10 @@
 
 Rotation channels in any order are intrinsic Euler angles in degrees (a ``Zrotation Xrotation Yrotation``
 joint is ``Rotation.from_euler("ZXY", angles, degrees=True)``); position channels may sit on any joint and
-any subset of axes; End Sites are kept; tabs, CRLF and odd whitespace are accepted. The hierarchy is parsed
-in Python, the MOTION block by the Rust core in parallel (``_core.parse_number_table``). Malformed files raise
+any subset of axes; End Sites are kept; tabs, CRLF and odd whitespace are accepted. The file is read once as
+bytes; the hierarchy is parsed in Python from its decoded head, and the MOTION block is handed to the Rust core
+without a copy, which parses the numbers and converts the channels to quaternions and translations in parallel
+(``_core.read_motion_block``). Malformed files raise
 :class:`stylewarp.MalformedFileError` (a ValueError) naming the file, the line and the problem. Writing
 (:func:`write_bvh`) is the inverse: the header in Python, the MOTION block converted and formatted in Rust
 (``_core.format_motion_block``), written atomically.
@@ -24,11 +26,10 @@ from stylewarp._core import (
     MalformedFileError,
     StylewarpError,
     format_motion_block,
-    intrinsic_euler_to_quaternions,
-    parse_number_table,
+    read_motion_block,
 )
 from stylewarp._files import check_input_file
-from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS, Motion
+from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS, UNIT_TO_ROUNDING, Motion
 
 _CHANNEL_NAMES = {name.lower(): name for name in POSITION_CHANNELS + ROTATION_CHANNELS}
 #: Rotation residual (degrees) that is rounding, not projection: a representable rotation is never refused.
@@ -60,13 +61,35 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     with open(path, "rb") as handle:
         raw = handle.read()
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-    try:
-        return parse_bvh(text)
+        return _parse_bvh_bytes(raw)
     except StylewarpError as err:  # the Motion's own checks (e.g. duplicate joint names) are file errors here
         raise MalformedFileError(f"{os.fspath(path)}: {err}") from None
+
+
+#: Bytes of a file decoded at first to parse its header; a longer header is decoded in ever larger heads.
+_HEAD_BYTES = 1 << 16
+
+
+class _NeedMore(Exception):
+    """The head of the file given to the header parser ends before the MOTION data does."""
+
+
+def _parse_bvh_bytes(raw: bytes) -> Motion:
+    """Parses a BVH file's bytes: the header from a decoded head of the file (UTF-8, else Latin-1), the MOTION
+    data lines straight from `raw` (no copy of the numbers is made in Python)."""
+    size = _HEAD_BYTES
+    while True:
+        # The head ends at a line break, so that every line the header parser sees is whole.
+        end = len(raw) if size >= len(raw) else raw.rfind(b"\n", 0, size) + 1
+        head = raw[:end]
+        try:
+            text, encoding = head.decode("utf-8"), "utf-8"
+        except UnicodeDecodeError:
+            text, encoding = head.decode("latin-1"), "latin-1"
+        try:
+            return _parse(text, end == len(raw), raw, encoding)
+        except _NeedMore:
+            size *= 4
 
 
 def _fail(line: int, problem: str) -> MalformedFileError:
@@ -87,6 +110,13 @@ def _floats(tokens: list[str], count: int, line: int, what: str) -> list[float]:
 
 def parse_bvh(text: str) -> Motion:
     """Parses the text of a BVH file (see :func:`read_bvh`); errors name the line but not the file."""
+    return _parse(text, True, None, "utf-8")
+
+
+def _parse(text: str, complete: bool, data: bytes | None, encoding: str) -> Motion:
+    """Parses a BVH file whose head (whole lines) is `text`, the whole file if `complete` (else _NeedMore is
+    raised when the header runs past it); the MOTION data lines are read from `data`, the file's bytes, whose
+    head is `text` in `encoding`, or from `text` when `data` is None."""
     nodes: list[_Node] = []
     stack: list[int] = []  # indices into nodes of the open blocks
     pending: int | None = None  # a ROOT/JOINT/End Site waiting for its "{"
@@ -169,6 +199,8 @@ def parse_bvh(text: str) -> Motion:
             top.channels = channels
         else:
             raise _fail(line_no, f"unknown keyword {keyword!r} in the HIERARCHY section")
+    if motion_line is None and not complete:
+        raise _NeedMore
     if not seen_hierarchy:
         raise _fail(max(line_no, 1), "empty file: no HIERARCHY section")
     if motion_line is None:
@@ -187,7 +219,7 @@ def parse_bvh(text: str) -> Motion:
         if not node.is_end_site and node.channels is None:
             raise _fail(node.line, f"joint {node.name!r} has no CHANNELS line")
 
-    n_frames, frame_time, data_start, position = _motion_header(text, position, line_no)
+    n_frames, frame_time, data_start, position = _motion_header(text, position, line_no, complete)
     if n_frames * len(joints) > MAX_JOINT_FRAMES:
         raise _fail(
             motion_line,
@@ -195,23 +227,33 @@ def parse_bvh(text: str) -> Motion:
             "file may hold (about 1.1 GB of rotations and translations); split the take",
         )
     layout = [nodes[k].channels or () for k in joints]  # every joint has its CHANNELS (checked above)
-    n_channels = sum(len(c) for c in layout)
-    table = parse_number_table(text[position:], data_start, n_frames, n_channels)
     offsets = np.array([nodes[k].offset for k in joints])
+    if data is None:
+        data, start = text[position:].encode("utf-8", "surrogatepass"), 0
+    else:  # the data lines start after `position` characters of the head, or at the end of a file without them
+        start = len(text[:position].encode(encoding)) if position <= len(text) else len(data)
+    quaternions, positions, deviation = read_motion_block(
+        data, start, data_start, n_frames, [list(c) for c in layout], offsets
+    )
     parents = np.array([-1 if nodes[k].parent < 0 else index_of[nodes[k].parent] for k in joints])
     end_sites = [(index_of[node.parent], np.asarray(node.offset)) for node in nodes if node.is_end_site]
-    quaternions, positions = _channels_to_pose(table, layout, offsets)
     names = [nodes[k].name for k in joints]
     if len(set(names)) != len(names):
         raise _fail(motion_line, f"joint names must be unique: {names}")
-    return Motion(names, parents, offsets, quaternions, positions, layout, end_sites, frame_time)
+    unit = bool(deviation <= UNIT_TO_ROUNDING)  # products of unit rotations: the norm check would change nothing
+    return Motion(
+        names, parents, offsets, quaternions, positions, layout, end_sites, frame_time, _unit_quaternions=unit
+    )
 
 
-def _motion_header(text: str, position: int, line_no: int) -> tuple[int, float, int, int]:
-    """Parses ``Frames:`` and ``Frame Time:``; returns them, the next line number and text position."""
+def _motion_header(text: str, position: int, line_no: int, complete: bool) -> tuple[int, float, int, int]:
+    """Parses ``Frames:`` and ``Frame Time:``; returns them, the next line number and text position (_NeedMore
+    when `text` is not `complete` and ends before them)."""
     found: dict[str, tuple[list[str], int]] = {}
     while len(found) < 2:
         if position >= len(text):
+            if not complete:
+                raise _NeedMore
             missing = "Frames" if "frames" not in found else "Frame Time"
             raise _fail(line_no, f"the MOTION section has no '{missing}:' line (truncated file?)")
         end = text.find("\n", position)
@@ -242,45 +284,6 @@ def _motion_header(text: str, position: int, line_no: int) -> tuple[int, float, 
     if frame_time <= 0:
         raise _fail(time_line, f"'Frame Time:' must be positive; got {frame_time}")
     return n_frames, frame_time, line_no + 1, position
-
-
-def _rotation_columns(
-    channels: list[tuple[str, ...]],
-) -> tuple[dict[str, list[tuple[int, list[int]]]], list[int]]:
-    """Per rotation order, (joint, table columns of its rotation channels); and each joint's first column."""
-    by_order: dict[str, list[tuple[int, list[int]]]] = defaultdict(list)
-    starts = []
-    column = 0
-    for j, joint_channels in enumerate(channels):
-        starts.append(column)
-        cols = [column + k for k, c in enumerate(joint_channels) if c in ROTATION_CHANNELS]
-        order = "".join(joint_channels[k - column][0] for k in cols)
-        by_order[order].append((j, cols))
-        column += len(joint_channels)
-    return by_order, starts
-
-
-def _channels_to_pose(
-    table: np.ndarray, channels: list[tuple[str, ...]], offsets: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Quaternions ``(n, J, 4)`` and translations ``(n, J, 3)`` from the MOTION table."""
-    n_frames, n_joints = table.shape[0], len(channels)
-    quaternions = np.zeros((n_frames, n_joints, 4))
-    quaternions[..., 3] = 1.0
-    positions = np.broadcast_to(offsets, (n_frames, n_joints, 3)).copy()
-    by_order, starts = _rotation_columns(channels)
-    for order, members in by_order.items():
-        if not order:
-            continue
-        joints = [j for j, _ in members]
-        angles = table[:, [c for _, cols in members for c in cols]].reshape(n_frames, len(joints), len(order))
-        q = intrinsic_euler_to_quaternions(np.ascontiguousarray(angles.reshape(-1, len(order))), order)
-        quaternions[:, joints] = q.reshape(n_frames, len(joints), 4)
-    for j, joint_channels in enumerate(channels):
-        for k, name in enumerate(joint_channels):
-            if name in POSITION_CHANNELS:
-                positions[:, j, POSITION_CHANNELS.index(name)] = table[:, starts[j] + k]
-    return quaternions, positions
 
 
 def _number(value: float) -> str:

@@ -47,15 +47,24 @@ def _frozen(array: ArrayLike, dtype=np.float64) -> NDArray:
     return out
 
 
-def normalized_quaternions(quaternions: Any, n_joints: int | None = None) -> NDArray[np.float64]:
+#: Largest |norm - 1| of quaternions that :func:`normalized_quaternions` is told need no check (``unit=True``):
+#: half its rescaling threshold, so that no way of rounding the norm could make it rescale them.
+UNIT_TO_ROUNDING = 2 * np.finfo(np.float64).eps
+
+
+def normalized_quaternions(quaternions: Any, n_joints: int | None = None, unit: bool = False) -> NDArray[np.float64]:
     """Validated `(n, J, 4)` unit quaternions (normalised) from an array or scipy ``Rotation`` objects
     (:func:`stylewarp.linearization.as_quaternion_array`); InvalidInputError names the first bad frame and
-    joint."""
+    joint. With ``unit=True`` the caller has checked that every norm is within :data:`UNIT_TO_ROUNDING` of 1
+    (e.g. ``read_bvh``, whose quaternions are products of unit rotations): the shape is checked, the values
+    are returned as they are (what the norm check would leave them)."""
     q = as_quaternion_array(quaternions, n_joints)
     if q.ndim != 3 or q.shape[2] != 4:
         raise InvalidInputError(f"quaternions must have shape (n_frames, n_joints, 4), (x, y, z, w); got {q.shape}")
     if n_joints is not None and q.shape[1] != n_joints:
         raise InvalidInputError(f"quaternions have {q.shape[1]} joints but the skeleton has {n_joints}")
+    if unit:
+        return q
     norms = np.linalg.norm(q, axis=2)
     bad = ~(np.abs(norms - 1.0) <= UNIT_NORM_TOLERANCE)
     if bad.any():
@@ -100,7 +109,11 @@ class Motion:
         channels: Sequence[Sequence[str]],
         end_sites: Sequence[tuple[int, ArrayLike]] = (),
         frame_time: float = 1.0 / 30.0,
+        *,
+        _unit_quaternions: bool = False,
     ):
+        # `_unit_quaternions` (internal, for readers such as read_bvh): every quaternion's norm is known to be
+        # within UNIT_TO_ROUNDING of 1, so the norm check is skipped (it would leave them as they are).
         names = [str(name) for name in joint_names]
         n_joints = len(names)
         if n_joints == 0:
@@ -121,7 +134,7 @@ class Motion:
         offsets_arr = np.asarray(offsets, dtype=np.float64)
         if offsets_arr.shape != (n_joints, 3):
             raise InvalidInputError(f"offsets must have shape ({n_joints}, 3); got {offsets_arr.shape}")
-        q = normalized_quaternions(quaternions, n_joints)
+        q = normalized_quaternions(quaternions, n_joints, unit=_unit_quaternions)
         n_frames = q.shape[0]
         pos = np.asarray(positions, dtype=np.float64)
         if pos.shape != (n_frames, n_joints, 3):

@@ -1,13 +1,69 @@
-//! Bindings of the BVH writer: [`crate::bvh_motion::format_motion_block`] (the MOTION data lines) and
-//! [`crate::euler::quaternions_to_intrinsic_euler`].
+//! Bindings of the BVH reader's and writer's MOTION blocks: [`crate::bvh_read::read_motion_block`],
+//! [`crate::bvh_motion::format_motion_block`] and [`crate::euler::quaternions_to_intrinsic_euler`].
 
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArray3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
 use super::errors::to_py;
 use crate::bvh_motion::{self, Channel, JointLayout, WriteOptions};
-use crate::{euler, StylewarpError};
+use crate::{bvh_read, euler, StylewarpError};
+
+/// Parses BVH channel names (case-insensitively) into channels; InvalidParameter names an unknown one.
+fn parse_channels(name: &str, names_of: &[String]) -> crate::Result<Vec<Channel>> {
+    names_of
+        .iter()
+        .map(|c| {
+            Channel::parse(c).ok_or_else(|| StylewarpError::InvalidParameter {
+                name: "channels",
+                reason: format!("joint {name:?}: unknown channel name {c:?}"),
+            })
+        })
+        .collect()
+}
+
+/// Quaternions and translations (n, J, 4) and (n, J, 3) and the quaternions' largest |norm − 1|, as
+/// returned to Python.
+type PoseArrays<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray3<f64>>, f64);
+
+/// Local rotations (n_frames, J, 4) (unit quaternions, scalar last) and translations (n_frames, J, 3) of the
+/// MOTION data lines in `data[start:]` (the file's bytes, read once: no copy is made), whose first line is line
+/// `first_line` of the file. `channels` lists each joint's BVH channel names in file order (rotation
+/// channels are intrinsic Euler angles in degrees), `offsets` (J, 3) the translations of the axes without a
+/// position channel. Also returns the quaternions' largest |norm − 1| (rounding: they are composed of unit
+/// rotations). The GIL is released; a malformed line is a MalformedFileError naming it.
+#[pyfunction]
+fn read_motion_block<'py>(
+    py: Python<'py>,
+    data: &[u8],
+    start: usize,
+    first_line: usize,
+    n_frames: usize,
+    channels: Vec<Vec<String>>,
+    offsets: PyReadonlyArray2<'py, f64>,
+) -> PyResult<PoseArrays<'py>> {
+    let block = data.get(start..).ok_or_else(|| {
+        to_py(StylewarpError::ShapeMismatch(format!(
+            "start {start} is past the end of the {} bytes",
+            data.len()
+        )))
+    })?;
+    let parsed = channels
+        .iter()
+        .enumerate()
+        .map(|(j, names_of)| parse_channels(&format!("{j}"), names_of))
+        .collect::<crate::Result<Vec<_>>>()
+        .map_err(to_py)?;
+    let offsets = offsets.as_array();
+    let motion = py
+        .detach(|| bvh_read::read_motion_block(block, first_line, n_frames, &parsed, offsets))
+        .map_err(to_py)?;
+    Ok((
+        motion.quaternions.into_pyarray(py),
+        motion.positions.into_pyarray(py),
+        motion.max_norm_deviation,
+    ))
+}
 
 /// The MOTION data lines of a BVH file as bytes, and the largest rotation dropped to write them (degrees).
 ///
@@ -47,15 +103,7 @@ fn format_motion_block<'py>(
                     names.len()
                 ))
             })?;
-            let parsed = names_of
-                .iter()
-                .map(|c| {
-                    Channel::parse(c).ok_or_else(|| StylewarpError::InvalidParameter {
-                        name: "channels",
-                        reason: format!("joint {name:?}: unknown channel name {c:?}"),
-                    })
-                })
-                .collect::<crate::Result<Vec<_>>>()?;
+            let parsed = parse_channels(name, names_of)?;
             Ok(JointLayout {
                 index,
                 name: name.clone(),
@@ -116,6 +164,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DEFAULT_POSITION_TOLERANCE",
         bvh_motion::DEFAULT_POSITION_TOLERANCE,
     )?;
+    m.add_function(wrap_pyfunction!(read_motion_block, m)?)?;
     m.add_function(wrap_pyfunction!(format_motion_block, m)?)?;
     m.add_function(wrap_pyfunction!(quaternions_to_intrinsic_euler, m)?)
 }

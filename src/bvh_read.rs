@@ -1,0 +1,249 @@
+//! Reading the MOTION block of a BVH file: the data lines parsed from the file's bytes
+//! (as [`crate::table::parse_number_table_bytes`] does, without building the table) and each joint's channels turned into its local rotation
+//! (a unit quaternion, from the rotation channels as intrinsic Euler angles in degrees, in file order) and
+//! translation (the position channels, the joint's OFFSET on the axes without one), frames in parallel.
+//!
+//! The inverse of [`crate::bvh_motion::format_motion_block`]; the hierarchy is parsed by the caller.
+
+use glam::DVec3;
+use ndarray::{Array3, ArrayView2};
+use rayon::prelude::*;
+
+use crate::bvh_motion::Channel;
+use crate::control::try_vec;
+use crate::euler::compose_intrinsic_degrees;
+use crate::table::{data_lines, parse_line};
+use crate::{Result, StylewarpError};
+
+/// Frames per parallel work item of the conversion.
+const CHUNK_FRAMES: usize = 64;
+
+/// The MOTION block of a BVH file as [`read_motion_block`] returns it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionArrays {
+    /// Local rotations `(n_frames, J, 4)`, unit quaternions, scalar last.
+    pub quaternions: Array3<f64>,
+    /// Local translations `(n_frames, J, 3)`.
+    pub positions: Array3<f64>,
+    /// The largest `|‖q‖ − 1|` of the quaternions as composed (≤ 1.5 ε on every take tried: a product of
+    /// three unit rotations), so that a caller can tell that they need no normalisation.
+    pub max_norm_deviation: f64,
+}
+
+/// Local rotations `(n_frames, J, 4)` (unit quaternions, scalar last) and translations `(n_frames, J, 3)`
+/// of the MOTION data lines `data` (whose first line is line `first_line` of the file) for the joints whose
+/// channels (file order) are `channels` and whose OFFSETs are `offsets` `(J, 3)`.
+///
+/// Each data line holds every joint's channel values in turn. A joint's rotation channels, in file order,
+/// are intrinsic Euler angles in degrees (`Zrotation Xrotation Yrotation` is `q_z·q_x·q_y`, scipy's
+/// `Rotation.from_euler("ZXY", angles, degrees=True)`); a joint without one keeps the identity. A position
+/// channel sets its axis of the translation; the other axes keep the OFFSET.
+///
+/// # Errors
+/// Those of [`crate::table::parse_number_table_bytes`] (naming the line: wrong counts, a value that is not a finite
+/// number, a table beyond the limits); [`StylewarpError::ShapeMismatch`] when `offsets` is not `(J, 3)`;
+/// [`StylewarpError::InvalidParameter`] for a joint with a repeated channel;
+/// [`StylewarpError::OutOfMemory`] when the system refuses the arrays' memory.
+///
+/// ```
+/// use stylewarp::bvh_motion::Channel;
+/// use stylewarp::bvh_read::read_motion_block;
+/// use stylewarp::euler::Axis;
+/// let channels = vec![vec![Channel::Position(Axis::Y), Channel::Rotation(Axis::Z)]];
+/// let offsets = ndarray::array![[1.0, 2.0, 3.0]];
+/// let motion = read_motion_block(b"5 90\n7 0\n", 9, 2, &channels, offsets.view()).unwrap();
+/// let (q, p) = (motion.quaternions, motion.positions);
+/// assert!((q[[0, 0, 2]] - 0.5f64.sqrt()).abs() < 1e-15 && q[[1, 0, 3]] == 1.0);
+/// assert_eq!(p.row(0).to_vec(), vec![1.0, 5.0, 3.0]);
+/// ```
+pub fn read_motion_block(
+    data: &[u8],
+    first_line: usize,
+    n_frames: usize,
+    channels: &[Vec<Channel>],
+    offsets: ArrayView2<f64>,
+) -> Result<MotionArrays> {
+    let n_joints = channels.len();
+    if offsets.dim() != (n_joints, 3) {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "offsets must have shape ({n_joints}, 3), one row per joint; got {:?}",
+            offsets.shape()
+        )));
+    }
+    let mut plans = Vec::with_capacity(n_joints);
+    let mut column = 0;
+    for (j, joint) in channels.iter().enumerate() {
+        let mut plan = JointPlan {
+            axes: Vec::new(),
+            rotation_columns: Vec::new(),
+            offset: [offsets[[j, 0]], offsets[[j, 1]], offsets[[j, 2]]],
+            position_columns: Vec::new(),
+        };
+        for (k, &channel) in joint.iter().enumerate() {
+            if joint[..k].contains(&channel) {
+                return Err(StylewarpError::InvalidParameter {
+                    name: "channels",
+                    reason: format!("joint {j} repeats the channel {}", channel.name()),
+                });
+            }
+            match channel {
+                Channel::Rotation(axis) => {
+                    plan.axes.push([DVec3::X, DVec3::Y, DVec3::Z][axis.index()]);
+                    plan.rotation_columns.push(column + k);
+                }
+                Channel::Position(axis) => plan.position_columns.push((axis.index(), column + k)),
+            }
+        }
+        column += joint.len();
+        plans.push(plan);
+    }
+    let lines = data_lines(data, first_line, n_frames, column)?;
+    let mut quaternions = try_vec(n_frames * n_joints * 4, 0.0, "the rotations")?;
+    let mut positions = try_vec(n_frames * n_joints * 3, 0.0, "the translations")?;
+    let mut max_norm_deviation = 0.0f64;
+    if column == 0 {
+        // Without any channel, only `n_frames = 0` is a valid table: a non-blank line holds a value.
+        for &(line, content) in &lines {
+            parse_line(line, content, &mut [])?;
+        }
+    } else {
+        // Each work item parses its lines one at a time into a small buffer and converts it at once: the
+        // table of numbers is never built.
+        let outcomes: Vec<Result<f64>> = quaternions
+            .par_chunks_mut(CHUNK_FRAMES * n_joints * 4)
+            .zip(positions.par_chunks_mut(CHUNK_FRAMES * n_joints * 3))
+            .zip(lines.par_chunks(CHUNK_FRAMES))
+            .map(|((q_chunk, p_chunk), chunk_lines)| {
+                let mut row = vec![0.0; column];
+                let mut deviation = 0.0f64;
+                let frames = q_chunk
+                    .chunks_exact_mut(n_joints * 4)
+                    .zip(p_chunk.chunks_exact_mut(n_joints * 3))
+                    .zip(chunk_lines);
+                for ((q_frame, p_frame), &(line, content)) in frames {
+                    parse_line(line, content, &mut row)?;
+                    for ((plan, q), p) in plans
+                        .iter()
+                        .zip(q_frame.chunks_exact_mut(4))
+                        .zip(p_frame.chunks_exact_mut(3))
+                    {
+                        deviation = deviation.max(plan.convert(&row, q, p));
+                    }
+                }
+                Ok(deviation)
+            })
+            .collect();
+        for outcome in outcomes {
+            max_norm_deviation = max_norm_deviation.max(outcome?);
+        }
+    }
+    let quaternions = Array3::from_shape_vec((n_frames, n_joints, 4), quaternions)
+        .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
+    let positions = Array3::from_shape_vec((n_frames, n_joints, 3), positions)
+        .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
+    Ok(MotionArrays {
+        quaternions,
+        positions,
+        max_norm_deviation,
+    })
+}
+
+/// Where one joint's values sit in a data line.
+struct JointPlan {
+    /// The rotation channels' axes, in file order.
+    axes: Vec<DVec3>,
+    /// The table columns of the rotation channels, in file order.
+    rotation_columns: Vec<usize>,
+    /// The OFFSET, the translation on axes without a position channel.
+    offset: [f64; 3],
+    /// (axis, table column) of each position channel.
+    position_columns: Vec<(usize, usize)>,
+}
+
+impl JointPlan {
+    /// Writes the joint's quaternion `q` (4) and translation `p` (3) of one data line `row`; returns the
+    /// quaternion's `|‖q‖ − 1|`.
+    fn convert(&self, row: &[f64], q: &mut [f64], p: &mut [f64]) -> f64 {
+        let rotation =
+            compose_intrinsic_degrees(&self.axes, self.rotation_columns.iter().map(|&c| row[c]));
+        q.copy_from_slice(&rotation.to_array());
+        p.copy_from_slice(&self.offset);
+        for &(axis, c) in &self.position_columns {
+            p[axis] = row[c];
+        }
+        (rotation.length() - 1.0).abs()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::euler::{intrinsic_euler_to_quaternions, Axis};
+    use ndarray::{array, s};
+
+    #[test]
+    fn each_joint_gets_its_channels_in_file_order() {
+        use Axis::{X, Y, Z};
+        let channels = vec![
+            vec![
+                Channel::Position(X),
+                Channel::Position(Z),
+                Channel::Rotation(Y),
+                Channel::Rotation(X),
+            ],
+            vec![],
+            vec![
+                Channel::Rotation(Z),
+                Channel::Position(Y),
+                Channel::Rotation(X),
+                Channel::Rotation(Y),
+            ],
+        ];
+        let offsets = array![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]];
+        let text = b"10 11 30 -40 50 12 60 70\r\n\n-1 -2 0 0 170 -3 -80 5\n";
+        let motion = read_motion_block(text, 3, 2, &channels, offsets.view()).unwrap();
+        assert!(motion.max_norm_deviation <= 2.0 * f64::EPSILON);
+        let (q, p) = (motion.quaternions, motion.positions);
+        assert_eq!(
+            p.slice(s![.., 0, ..]),
+            array![[10.0, 2.0, 11.0], [-1.0, 2.0, -2.0]]
+        );
+        assert_eq!(
+            p.slice(s![.., 1, ..]),
+            array![[4.0, 5.0, 6.0], [4.0, 5.0, 6.0]]
+        );
+        assert_eq!(
+            p.slice(s![.., 2, ..]),
+            array![[7.0, 12.0, 9.0], [7.0, -3.0, 9.0]]
+        );
+        assert_eq!(
+            q.slice(s![.., 1, ..]),
+            array![[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0]]
+        );
+        // The same bits as the array conversion of the angles in each joint's order.
+        let yx = intrinsic_euler_to_quaternions(array![[30.0, -40.0], [0.0, 0.0]].view(), "YX");
+        assert_eq!(q.slice(s![.., 0, ..]), yx.unwrap());
+        let zxy = intrinsic_euler_to_quaternions(
+            array![[50.0, 60.0, 70.0], [170.0, -80.0, 5.0]].view(),
+            "ZXY",
+        );
+        assert_eq!(q.slice(s![.., 2, ..]), zxy.unwrap());
+    }
+
+    #[test]
+    fn errors_name_the_line_or_the_layout() {
+        let one = vec![vec![Channel::Rotation(Axis::X)]];
+        let offsets = array![[0.0, 0.0, 0.0]];
+        let err = read_motion_block(b"1\n2 3\n", 20, 2, &one, offsets.view()).unwrap_err();
+        assert!(err.to_string().contains("line 21"), "{err}");
+        let err = read_motion_block(b"1\n", 1, 1, &one, array![[0.0, 0.0]].view()).unwrap_err();
+        assert!(matches!(err, StylewarpError::ShapeMismatch(_)), "{err}");
+        let twice = vec![vec![Channel::Rotation(Axis::X), Channel::Rotation(Axis::X)]];
+        let err = read_motion_block(b"1 2\n", 1, 1, &twice, offsets.view()).unwrap_err();
+        assert!(err.to_string().contains("repeats"), "{err}");
+        let none: Vec<Vec<Channel>> = vec![vec![]];
+        assert!(read_motion_block(b"1\n", 1, 1, &none, offsets.view()).is_err());
+        let empty = read_motion_block(b"", 1, 0, &none, offsets.view()).unwrap();
+        assert_eq!(empty.quaternions.dim(), (0, 1, 4));
+    }
+}
