@@ -196,10 +196,24 @@ pub fn dtw_with(
 /// power of two is exact for normal numbers, so paths and (rescaled) costs are those of exact arithmetic.
 pub(crate) fn overflow_scale(x: ArrayView2<f64>, y: ArrayView2<f64>) -> f64 {
     const BOUND: i32 = 400;
-    let max_abs = x
-        .iter()
-        .chain(y.iter())
-        .fold(0.0f64, |acc, v| if v.abs() > acc { v.abs() } else { acc });
+    // Only floor(log2(largest magnitude)) matters, and the upper 32 bits of |v| hold the exponent and the
+    // leading mantissa bits, in the same order as |v| (inputs are finite; a NaN would rank above infinity
+    // and end, like it, in no scaling): their maximum, an integer one that vectorises where a float
+    // comparison chain does not, gives the same power of two. Only magnitudes below 2^-1042 (all in the
+    // lower word) need the full scan.
+    let high = |v: &f64| ((v.to_bits() >> 32) as i32) & i32::MAX;
+    let largest_high = |a: ArrayView2<f64>| match a.as_slice_memory_order() {
+        Some(values) => values.iter().map(high).fold(0, i32::max),
+        None => a.iter().map(high).fold(0, i32::max),
+    };
+    let top = largest_high(x).max(largest_high(y));
+    let max_abs = if top > 0 {
+        f64::from_bits((top as u64) << 32)
+    } else {
+        x.iter()
+            .chain(y.iter())
+            .fold(0.0f64, |acc, v| if v.abs() > acc { v.abs() } else { acc })
+    };
     if max_abs == 0.0 || !max_abs.is_finite() {
         return 1.0;
     }

@@ -711,3 +711,56 @@ fn an_accumulated_weight_that_overflows_is_named() {
         "{err}"
     );
 }
+
+#[test]
+fn overflow_scale_picks_the_power_of_two_of_the_largest_magnitude() {
+    // The reference: the plain maximum of |v| and the documented rule.
+    let reference = |values: &[f64]| {
+        let max_abs = values.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+        let exponent = if max_abs == 0.0 {
+            0
+        } else {
+            max_abs.log2().floor() as i32
+        };
+        if exponent > 400 {
+            2f64.powi(400 - exponent)
+        } else if exponent < -400 {
+            2f64.powi(-400 - exponent)
+        } else {
+            1.0
+        }
+    };
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    for case in 0..2000 {
+        let values: Vec<f64> = (0..7)
+            .map(|_| {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let v = f64::from_bits(seed & !(0x7ff << 52) | ((seed % 2047) << 52));
+                if case % 5 == 0 {
+                    v * 1e-300 * 1e-20
+                } else {
+                    v
+                }
+            })
+            .collect();
+        let x = ndarray::Array2::from_shape_vec((3, 1), values[..3].to_vec()).unwrap();
+        let y = ndarray::Array2::from_shape_vec(
+            (2, 2),
+            values[3..].iter().copied().chain([0.0]).take(4).collect(),
+        )
+        .unwrap();
+        let all: Vec<f64> = x.iter().chain(y.iter()).copied().collect();
+        assert_eq!(
+            crate::dtw::overflow_scale(x.view(), y.view()),
+            reference(&all),
+            "{all:?}"
+        );
+    }
+    let tiny = ndarray::array![[5e-324, -1e-320]];
+    assert_eq!(
+        crate::dtw::overflow_scale(tiny.view(), tiny.view()),
+        reference(&[1e-320])
+    );
+}

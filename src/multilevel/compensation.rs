@@ -136,6 +136,35 @@ pub(crate) fn gaussian_smooth(v: &[f64], sigma: f64) -> Result<Vec<f64>> {
     // stores until the block is done), the taps in kernel order as a plain sliding dot product would.
     let weights: Vec<f64> = weights.iter().map(|w| w / total).collect();
     let mut out = vec![0.0; v.len()];
+    let done = smooth_blocks(&weights, &padded, &mut out);
+    for (t, o) in out.iter_mut().enumerate().skip(done) {
+        *o = weights.iter().zip(&padded[t..]).map(|(w, p)| w * p).sum();
+    }
+    Ok(out)
+}
+
+/// The whole blocks of [`SMOOTH_BLOCK`] outputs of [`gaussian_smooth`] (`out[t] = Σ_k weights[k] ·
+/// padded[t + k]`, the taps in kernel order); returns how many outputs it wrote (the rest is left to the
+/// caller). Compiled twice, like the DTW kernel: for the baseline target and, picked at run time, with AVX2
+/// (four lanes instead of two; the same operations in the same order, so the same bits: no fused multiply-add).
+fn smooth_blocks(weights: &[f64], padded: &[f64], out: &mut [f64]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { smooth_blocks_avx2(weights, padded, out) };
+    }
+    smooth_blocks_generic(weights, padded, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn smooth_blocks_avx2(weights: &[f64], padded: &[f64], out: &mut [f64]) -> usize {
+    smooth_blocks_generic(weights, padded, out)
+}
+
+/// The block loop of [`smooth_blocks`].
+#[inline(always)]
+fn smooth_blocks_generic(weights: &[f64], padded: &[f64], out: &mut [f64]) -> usize {
     let mut blocks = out.chunks_exact_mut(SMOOTH_BLOCK);
     for (b, block) in blocks.by_ref().enumerate() {
         let mut acc = [0.0; SMOOTH_BLOCK];
@@ -147,11 +176,8 @@ pub(crate) fn gaussian_smooth(v: &[f64], sigma: f64) -> Result<Vec<f64>> {
         }
         block.copy_from_slice(&acc);
     }
-    let done = v.len() - blocks.into_remainder().len();
-    for (t, o) in out.iter_mut().enumerate().skip(done) {
-        *o = weights.iter().zip(&padded[t..]).map(|(w, p)| w * p).sum();
-    }
-    Ok(out)
+    let remainder = blocks.into_remainder().len();
+    out.len() - remainder
 }
 
 /// Output frames per register block in [`gaussian_smooth`]: enough independent sums to hide the add latency.
@@ -160,6 +186,33 @@ const SMOOTH_BLOCK: usize = 16;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_vector_block_loop_gives_the_bits_of_the_baseline_loop() {
+        let weights: Vec<f64> = (0..65)
+            .map(|k| ((k as f64 - 32.0) / 8.0).powi(2))
+            .map(|t| (-0.5 * t).exp() / 20.0)
+            .collect();
+        let padded: Vec<f64> = (0..700)
+            .map(|t| (t as f64 * 0.37).sin() * 1e3 + (t as f64 * 0.011).cos())
+            .collect();
+        let mut baseline = vec![0.0; padded.len() - 64];
+        let mut dispatched = baseline.clone();
+        let done = smooth_blocks_generic(&weights, &padded, &mut baseline);
+        assert_eq!(smooth_blocks(&weights, &padded, &mut dispatched), done);
+        assert_eq!(done, baseline.len() / SMOOTH_BLOCK * SMOOTH_BLOCK);
+        for (a, b) in baseline.iter().zip(&dispatched) {
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+        // And both are the plain sliding dot product.
+        for t in (0..done).step_by(37) {
+            let direct = weights
+                .iter()
+                .zip(&padded[t..])
+                .fold(0.0, |acc, (w, p)| acc + w * p);
+            assert_eq!(direct.to_bits(), baseline[t].to_bits(), "t = {t}");
+        }
+    }
 
     #[test]
     fn gaussian_matches_scipy_reference_values() {
