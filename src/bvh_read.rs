@@ -18,6 +18,11 @@ use crate::{Result, StylewarpError};
 /// Frames per parallel work item of the conversion.
 const CHUNK_FRAMES: usize = 64;
 
+/// Tables of fewer values (a take of a few hundred frames: well under a millisecond of work) are read on the
+/// calling thread: handing them to the thread pool costs more than it saves, and on a busy machine waking a
+/// worker can take milliseconds.
+const PARALLEL_MIN_VALUES: usize = 1 << 16;
+
 /// The MOTION block of a BVH file as [`read_motion_block`] returns it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MotionArrays {
@@ -109,11 +114,8 @@ pub fn read_motion_block(
     } else {
         // Each work item parses its lines one at a time into a small buffer and converts it at once: the
         // table of numbers is never built.
-        let outcomes: Vec<Result<f64>> = quaternions
-            .par_chunks_mut(CHUNK_FRAMES * n_joints * 4)
-            .zip(positions.par_chunks_mut(CHUNK_FRAMES * n_joints * 3))
-            .zip(lines.par_chunks(CHUNK_FRAMES))
-            .map(|((q_chunk, p_chunk), chunk_lines)| {
+        let convert =
+            |((q_chunk, p_chunk), chunk_lines): ((&mut [f64], &mut [f64]), &[(usize, &[u8])])| {
                 let mut row = vec![0.0; column];
                 let mut deviation = 0.0f64;
                 let frames = q_chunk
@@ -131,8 +133,23 @@ pub fn read_motion_block(
                     }
                 }
                 Ok(deviation)
-            })
-            .collect();
+            };
+        let (q_len, p_len) = (CHUNK_FRAMES * n_joints * 4, CHUNK_FRAMES * n_joints * 3);
+        let outcomes: Vec<Result<f64>> = if n_frames * column < PARALLEL_MIN_VALUES {
+            quaternions
+                .chunks_mut(q_len)
+                .zip(positions.chunks_mut(p_len))
+                .zip(lines.chunks(CHUNK_FRAMES))
+                .map(convert)
+                .collect()
+        } else {
+            quaternions
+                .par_chunks_mut(q_len)
+                .zip(positions.par_chunks_mut(p_len))
+                .zip(lines.par_chunks(CHUNK_FRAMES))
+                .map(convert)
+                .collect()
+        };
         for outcome in outcomes {
             max_norm_deviation = max_norm_deviation.max(outcome?);
         }
