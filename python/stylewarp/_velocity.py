@@ -226,10 +226,15 @@ def velocity_time_map(
     if basis is None and (need_coords or features == "eigenpostures"):
         basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4, whiten=False)
     fx = reference_features
+    # each take's forward kinematics once, for its velocity features and its speed
+    need_reference = (fx is None and features == "positions") or (ends == "rest" and reference_span is None)
+    reference_kinematics = motion_kinematics(reference) if need_reference else None
     if fx is None:
-        fx = velocity_features(reference, features, velocity_sigma, basis)
+        if features == "positions":
+            fx = position_velocity_features(reference, velocity_sigma, kinematics=reference_kinematics)
+        else:
+            fx = velocity_features(reference, features, velocity_sigma, basis)
     fy = other_features
-    # the other take's forward kinematics once, for its velocity features and its speed
     need = (fy is None and features == "positions") or ends == "rest"
     other_kinematics = motion_kinematics(other) if need else None
     if fy is None:
@@ -239,7 +244,7 @@ def velocity_time_map(
             fy = velocity_features(other, features, velocity_sigma, basis)
     if ends == "rest":
         ra = (
-            active_span(joint_speed(reference, velocity_sigma), rest_share)
+            active_span(joint_speed(reference, velocity_sigma, kinematics=reference_kinematics), rest_share)
             if reference_span is None
             else reference_span
         )

@@ -92,15 +92,31 @@ def forward_kinematics(
     local_q = normalize(quaternions)
     world_q = np.empty_like(local_q)
     world_x = np.empty((n_frames, n_joints, 3))
-    for j in _parents_first(parents):
-        p = parents[j]
-        if p == -1:
-            world_q[:, j] = local_q[:, j]
-            world_x[:, j] = local_t[:, j]
+    # All joints of one depth at once (their parents are all done): the same element-wise products as joint
+    # by joint, in a handful of array operations.
+    for joints, joint_parents in _depth_levels(parents):
+        if joint_parents is None:
+            world_q[:, joints] = local_q[:, joints]
+            world_x[:, joints] = local_t[:, joints]
         else:
-            world_q[:, j] = multiply(world_q[:, p], local_q[:, j])
-            world_x[:, j] = world_x[:, p] + rotate(world_q[:, p], local_t[:, j])
+            parent_q = world_q[:, joint_parents]
+            world_q[:, joints] = multiply(parent_q, local_q[:, joints])
+            world_x[:, joints] = world_x[:, joint_parents] + rotate(parent_q, local_t[:, joints])
     return world_x, world_q
+
+
+def _depth_levels(parents: list[int]) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """The joints grouped by depth in the tree, roots first: per depth, the joint indices and their parents'
+    (``None`` for the roots)."""
+    depth: dict[int, int] = {}
+    for j in _parents_first(parents):
+        depth[j] = 0 if parents[j] == -1 else depth[parents[j]] + 1
+    levels: list[list[int]] = [[] for _ in range(max(depth.values(), default=-1) + 1)]
+    for j in sorted(depth):
+        levels[depth[j]].append(j)
+    return [
+        (np.array(js), None if d == 0 else np.array([parents[j] for j in js])) for d, js in enumerate(levels)
+    ]
 
 
 def joint_positions(motion: Any) -> np.ndarray:
