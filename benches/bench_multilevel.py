@@ -1,12 +1,13 @@
 """Speed of the multi-level aligners, as same-run ratios (the README's speed tables).
 
-Run: ``python benches/bench_multilevel.py`` (after ``maturin develop --release``). Series: smooth random 4-D
+Run: ``python benches/bench_multilevel.py [--readme]`` (after ``maturin develop --release``; ``--readme``
+rewrites the README's ``bench_multilevel`` block with the table). Series: smooth random 4-D
 signals; the second of each pair is a known warp of the first (local speed 0.6–1.6), scaled by 1.25, plus
 noise.
 
 * our ``fastdtw(radius=10)`` vs PyPI ``fastdtw.fastdtw(x, y, radius=10, dist=2)`` at 7000 frames
   (target ≥ 300×; PyPI is run once, it takes seconds);
-* ``adaptive_dtw`` (defaults) vs our ``fastdtw(10)`` (target ≤ 4×);
+* ``adaptive_dtw`` (defaults) vs our ``fastdtw(10)`` (target ≤ 2×), and without its compensation passes;
 * linearity: ``adaptive_dtw`` at 28000 vs 7000 frames (target ≤ 5.5× the time for 4× the frames);
 * ``align_batch`` of 16 pairs (1000 frames), ``threads=None`` vs ``threads=1`` (target ≥ 0.75 × cores);
 * peak memory of ``adaptive_dtw`` at 100 000 frames: in a fresh subprocess that has loaded the inputs, the
@@ -16,12 +17,14 @@ noise.
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
 import tempfile
 
 import numpy as np
+from _readme import load_average, markdown_table, replace_block
 from _timing import best_time
 from scipy.ndimage import gaussian_filter1d
 
@@ -78,49 +81,54 @@ def peak_memory_mb(n: int, workdir: str) -> tuple[float, int]:
 def main() -> None:
     import fastdtw as pypi_fastdtw
 
-    rows: list[tuple[str, str, str, str]] = []
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_multilevel block")
+    args = parser.parse_args()
+    rows: list[list[str]] = []
     x, y = warped_pair(7000, 1)
 
     ours_fast = best_time(lambda: stylewarp.fastdtw(x, y, radius=10), repeats=15)
     pypi = best_time(lambda: pypi_fastdtw.fastdtw(x, y, radius=10, dist=2), repeats=1)
-    rows.append(
-        ("fastdtw r=10, 7000×5950×4", f"{ours_fast * 1e3:.2f} ms", f"PyPI fastdtw {pypi:.2f} s",
-         f"{pypi / ours_fast:.0f}× faster (target ≥ 300×)")
-    )
+    rows.append(["fastdtw radius 10, 7000×5950×4", f"{ours_fast * 1e3:.2f} ms",
+                 f"PyPI `fastdtw(radius=10, dist=2)` {pypi:.2f} s", f"{pypi / ours_fast:.0f}×", "≥ 300×"])
 
-    adaptive = best_time(lambda: stylewarp.adaptive_dtw(x, y), repeats=15)
-    rows.append(
-        ("adaptive_dtw (defaults), 7000", f"{adaptive * 1e3:.2f} ms", f"fastdtw(10) {ours_fast * 1e3:.2f} ms",
-         f"{adaptive / ours_fast:.2f}× (target ≤ 4×)")
-    )
+    # Interleaved rounds, so that the ratio is a same-run one on a loaded machine.
+    adaptive = plain = fast = float("inf")
+    for _ in range(15):
+        adaptive = min(adaptive, best_time(lambda: stylewarp.adaptive_dtw(x, y), repeats=1))
+        plain = min(plain, best_time(lambda: stylewarp.adaptive_dtw(x, y, compensation_passes=0), repeats=1))
+        fast = min(fast, best_time(lambda: stylewarp.fastdtw(x, y, radius=10), repeats=1))
+    rows.append(["adaptive_dtw (defaults), 7000 frames", f"{adaptive * 1e3:.2f} ms",
+                 f"our fastdtw(10) {fast * 1e3:.2f} ms", f"{adaptive / fast:.2f}×", "≤ 2×"])
+    rows.append(["adaptive_dtw without compensation passes", f"{plain * 1e3:.2f} ms",
+                 f"our fastdtw(10) {fast * 1e3:.2f} ms", f"{plain / fast:.2f}×", "—"])
 
     x4, y4 = warped_pair(28000, 2)
     adaptive4 = best_time(lambda: stylewarp.adaptive_dtw(x4, y4), repeats=5)
     x1, y1 = warped_pair(7000, 2)
     adaptive1 = best_time(lambda: stylewarp.adaptive_dtw(x1, y1), repeats=15)
-    rows.append(("adaptive_dtw 28000 vs 7000", f"{adaptive4 * 1e3:.2f} ms", f"{adaptive1 * 1e3:.2f} ms",
-                 f"{adaptive4 / adaptive1:.2f}× time for 4× frames (target ≤ 5.5×)"))
+    rows.append(["adaptive_dtw 28000 vs 7000 frames", f"{adaptive4 * 1e3:.1f} ms vs {adaptive1 * 1e3:.2f} ms", "—",
+                 f"{adaptive4 / adaptive1:.2f}× time for 4× frames", "≤ 5.5×"])
+
+    with tempfile.TemporaryDirectory() as workdir:
+        memory, k = peak_memory_mb(100_000, workdir)
+    rows.append(["adaptive_dtw peak memory, 100 000 × 85 000 frames", f"{memory:.1f} MB (VmHWM growth)",
+                 f"path of {k} cells", "—", "O(n·radius)"])
 
     pairs = [warped_pair(1000, 10 + k) for k in range(16)]
     xs, ys = [p[0] for p in pairs], [p[1] for p in pairs]
     serial = best_time(lambda: stylewarp.align_batch(xs, ys, threads=1), repeats=5)
     parallel = best_time(lambda: stylewarp.align_batch(xs, ys, threads=None), repeats=5)
     cores = os.cpu_count() or 1
-    rows.append(
-        ("align_batch 16 × 1000 frames", f"{parallel * 1e3:.2f} ms (all)", f"{serial * 1e3:.2f} ms (1)",
-         f"{serial / parallel:.2f}× on {cores} cores = {serial / parallel / cores:.2f}×cores (target ≥ 0.75)")
-    )
+    rows.append(["align_batch 16 pairs × 1000 frames", f"{parallel * 1e3:.2f} ms all cores",
+                 f"{serial * 1e3:.2f} ms `threads=1`",
+                 f"{serial / parallel:.2f}× = {serial / parallel / cores:.2f} × cores", "≥ 0.75 × cores"])
 
-    with tempfile.TemporaryDirectory() as workdir:
-        memory, k = peak_memory_mb(100_000, workdir)
-    rows.append(("adaptive_dtw 100000×85000×4 peak", f"{memory:.1f} MB", "VmHWM growth, subprocess",
-                 f"path of {k} cells"))
-
-    widths = [max(len(r[c]) for r in rows) for c in range(4)]
-    header = ("workload", "ours", "peer", "ratio")
-    widths = [max(w, len(h)) for w, h in zip(widths, header)]
-    for row in (header, *rows):
-        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)))
+    table = markdown_table(["workload", "stylewarp", "peer, same run", "ratio", "target"], rows)
+    print(table)
+    if args.readme:
+        replace_block("bench_multilevel", "Multi-level aligners (`python benches/bench_multilevel.py --readme`, load "
+                      f"average {load_average()}):\n\n{table}")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ pub mod control;
 pub mod dtw;
 pub mod error;
 pub mod euler;
+pub mod kinematics;
 pub mod linearize;
 pub mod method;
 pub mod multilevel;

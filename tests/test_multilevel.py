@@ -3,6 +3,8 @@ dynamic programmes written here, and synthetic pairs with a known warp."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -338,3 +340,38 @@ def test_univariate_and_strided_inputs_are_accepted() -> None:
     assert_valid_path(a.path, 50, 50)
     b = stylewarp.adaptive_dtw(x[:, 0], x[::-1, 0].astype(np.float32))
     assert_valid_path(b.path, 50, 50)
+
+
+def numpy_compensation(x: np.ndarray, y: np.ndarray, path: np.ndarray, sigma: float) -> np.ndarray:
+    """The documented style compensation, written with numpy and scipy: per frame of y the mean of its matched x
+    frames, per coordinate a least-squares gain clipped to [0.5, 2] and the residual smoothed by a Gaussian
+    (``gaussian_filter1d(mode="nearest")``, support 4σ) as the slow offset; ``(y - offset) / gain``."""
+    from scipy.ndimage import gaussian_filter1d
+
+    matched = np.zeros_like(y)
+    np.add.at(matched, path[:, 1], x[path[:, 0]])
+    matched /= np.bincount(path[:, 1], minlength=len(y))[:, None]
+    gains = np.clip((matched * y).sum(axis=0) / (matched * matched).sum(axis=0), 0.5, 2.0)
+    offsets = gaussian_filter1d(y - gains * matched, sigma, axis=0, mode="nearest", truncate=4.0)
+    return (y - offsets) / gains
+
+
+def test_adaptive_on_real_takes_equals_dtw_of_the_compensated_take_when_the_radius_covers_it():
+    # Real eigenposture coordinates of two styles. With a radius above both lengths there is no coarser level,
+    # so adaptive_dtw is classic DTW, and each compensation pass is classic DTW of x against y compensated
+    # along the previous path: checked against the exact DP and the compensation written with numpy/scipy.
+    data = Path(__file__).parent / "data"
+    reference = stylewarp.read_bvh(data / "dataset-1_bye_normal_001.bvh")
+    other = stylewarp.read_bvh(data / "dataset-1_bye_tired_001.bvh")
+    basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4)
+    x, y = basis.transform(reference), basis.transform(other)
+    radius = max(len(x), len(y))
+    plain = stylewarp.adaptive_dtw(x, y, radius=radius, compensation_passes=0)
+    assert plain.cost == pytest.approx(brute_dtw(x, y), rel=1e-12)
+    path = np.asarray(stylewarp.dtw(x, y).path)
+    np.testing.assert_array_equal(np.asarray(plain.path), path)
+    for passes in (1, 2):
+        path = np.asarray(stylewarp.dtw(x, numpy_compensation(x, y, path, 8.0)).path)
+        adaptive = stylewarp.adaptive_dtw(x, y, radius=radius, compensation_passes=passes)
+        np.testing.assert_array_equal(np.asarray(adaptive.path), path)
+        assert adaptive.distance == pytest.approx(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())

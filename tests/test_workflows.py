@@ -206,6 +206,34 @@ def test_forward_kinematics_of_a_three_joint_chain_by_hand():
     np.testing.assert_allclose(positions[0], [[0, 0, 0], [0, 2, 0], [0, 2, 1]], atol=1e-12)
 
 
+def test_forward_kinematics_of_real_takes_is_scipy_composition_and_the_numpy_formulas_bit_for_bit():
+    from stylewarp._quaternion import multiply, normalize, rotate
+
+    motion = stylewarp.read_bvh(WAVE_NORMAL)
+    positions, rotations = forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
+    q, t = normalize(np.array(motion.quaternions)), np.array(motion.positions)
+    world_q, world_x = np.empty_like(q), np.empty_like(t)
+    for j, p in enumerate(motion.parents):  # parents come first in a Motion
+        if p < 0:
+            world_q[:, j], world_x[:, j] = q[:, j], t[:, j]
+        else:
+            world_q[:, j] = multiply(world_q[:, p], q[:, j])
+            world_x[:, j] = world_x[:, p] + rotate(world_q[:, p], t[:, j])
+    np.testing.assert_array_equal(positions, world_x)
+    np.testing.assert_array_equal(rotations, world_q)
+    # And the independent reference: scipy's rotation composition along the chain of the right hand.
+    j = motion.joint_names.index(next(n for n in motion.joint_names if "hand" in n.lower()))
+    chain = [j]
+    while motion.parents[chain[-1]] >= 0:
+        chain.append(int(motion.parents[chain[-1]]))
+    x = np.zeros((len(motion), 3))
+    r = Rotation.identity(len(motion))
+    for k in reversed(chain):
+        x = x + r.apply(t[:, k])
+        r = r * Rotation.from_quat(q[:, k])
+    np.testing.assert_allclose(positions[:, j], x, atol=1e-9)
+
+
 def test_forward_kinematics_rejects_a_cycle():
     with pytest.raises(ValueError, match="cycle"):
         forward_kinematics([1, 0], np.zeros((2, 3)), np.tile([0, 0, 0, 1.0], (1, 2, 1)))

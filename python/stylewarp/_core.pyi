@@ -147,6 +147,12 @@ def read_motion_block(
     lines ``data[start:]`` (no copy), first line ``first_line``, and the quaternions' largest |norm - 1|;
     MalformedFileError names a bad line."""
 
+def forward_kinematics_world(
+    parents: list[int], order: list[int], local_q: NDArray[np.float64], local_t: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World positions (n, J, 3) and rotations (n, J, 4) from local unit rotations and translations, joint by
+    joint in ``order`` (parents first)."""
+
 def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> NDArray[np.float64]:
     """Quaternions (m, 4), scalar last, of intrinsic Euler angles (m, len(order)) in degrees."""
 

@@ -8,8 +8,9 @@ translation and then rotated by its local rotation, so for a joint ``j`` with pa
 
 where ``t[j]`` is the joint's offset, or its position channels when it has any (BVH position channels replace
 the offset; on this project's data the non-root position channels equal the offsets). A root (parent ``-1``)
-has ``x_world = t`` and ``R_world = R_local``. Everything is vectorised over frames; the loop runs over joints
-in an order where parents come first (any parent list without cycles is accepted).
+has ``x_world = t`` and ``R_world = R_local``. The joints are visited in an order where parents come first (any
+parent list without cycles is accepted), frames in parallel, by the Rust core
+(``_core.forward_kinematics_world``).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from stylewarp._core import InvalidInputError
-from stylewarp._quaternion import multiply, normalize, rotate
+from stylewarp._core import InvalidInputError, forward_kinematics_world
+from stylewarp._quaternion import normalize
 
 __all__ = ["forward_kinematics", "joint_positions"]
 
@@ -89,34 +90,10 @@ def forward_kinematics(
             )
         given = np.isfinite(translations)
         local_t[given] = translations[given]
-    local_q = normalize(quaternions)
-    world_q = np.empty_like(local_q)
-    world_x = np.empty((n_frames, n_joints, 3))
-    # All joints of one depth at once (their parents are all done): the same element-wise products as joint
-    # by joint, in a handful of array operations.
-    for joints, joint_parents in _depth_levels(parents):
-        if joint_parents is None:
-            world_q[:, joints] = local_q[:, joints]
-            world_x[:, joints] = local_t[:, joints]
-        else:
-            parent_q = world_q[:, joint_parents]
-            world_q[:, joints] = multiply(parent_q, local_q[:, joints])
-            world_x[:, joints] = world_x[:, joint_parents] + rotate(parent_q, local_t[:, joints])
-    return world_x, world_q
-
-
-def _depth_levels(parents: list[int]) -> list[tuple[np.ndarray, np.ndarray | None]]:
-    """The joints grouped by depth in the tree, roots first: per depth, the joint indices and their parents'
-    (``None`` for the roots)."""
-    depth: dict[int, int] = {}
-    for j in _parents_first(parents):
-        depth[j] = 0 if parents[j] == -1 else depth[parents[j]] + 1
-    levels: list[list[int]] = [[] for _ in range(max(depth.values(), default=-1) + 1)]
-    for j in sorted(depth):
-        levels[depth[j]].append(j)
-    return [
-        (np.array(js), None if d == 0 else np.array([parents[j] for j in js])) for d, js in enumerate(levels)
-    ]
+    local_q = np.ascontiguousarray(normalize(quaternions))
+    # The products joint after joint, parents first, frames in parallel in Rust (the formulas of
+    # stylewarp._quaternion's multiply and rotate, term by term: the same bits).
+    return forward_kinematics_world(parents, _parents_first(parents), local_q, local_t)
 
 
 def joint_positions(motion: Any) -> np.ndarray:

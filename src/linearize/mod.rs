@@ -30,7 +30,7 @@ mod rotvec;
 mod sym4;
 
 use glam::{DQuat, DVec3};
-use ndarray::{Array2, Array3, ArrayView2, ArrayView3, Axis, Zip};
+use ndarray::{Array2, Array3, ArrayView2, ArrayView3, ArrayViewMut1, ArrayViewMut2, Axis, Zip};
 use rayon::prelude::*;
 
 pub use mean::{KARCHER_MAX_ITERATIONS, KARCHER_TOLERANCE};
@@ -89,28 +89,46 @@ pub fn linearize(
 
     let mut features = Array2::<f64>::zeros((n_frames, 3 * n_joints));
     let mut out_means = Array2::<f64>::zeros((n_joints, 4));
-    features
-        .axis_chunks_iter_mut(Axis(1), 3)
-        .into_par_iter()
-        .zip(out_means.axis_iter_mut(Axis(0)).into_par_iter())
-        .enumerate()
-        .map(|(joint, (mut columns, mut mean_row))| {
-            let quats = joint_quaternions(flat, n_joints, joint);
-            let (mean, logs) = match &fixed_means {
-                Some(given) => (given[joint], mean::features_about(given[joint], &quats)),
-                None => mean::karcher_mean(&quats, joint)?,
-            };
-            for (mut row, r) in columns.rows_mut().into_iter().zip(&logs) {
-                row[0] = r.x;
-                row[1] = r.y;
-                row[2] = r.z;
-            }
-            mean_row.assign(&ndarray::aview1(&mean.to_array()));
-            Ok(())
-        })
-        .collect::<Result<Vec<()>>>()?;
+    let per_joint = |(joint, (mut columns, mut mean_row)): (
+        usize,
+        (ArrayViewMut2<f64>, ArrayViewMut1<f64>),
+    )| {
+        let quats = joint_quaternions(flat, n_joints, joint);
+        let (mean, logs) = match &fixed_means {
+            Some(given) => (given[joint], mean::features_about(given[joint], &quats)),
+            None => mean::karcher_mean(&quats, joint)?,
+        };
+        for (mut row, r) in columns.rows_mut().into_iter().zip(&logs) {
+            row[0] = r.x;
+            row[1] = r.y;
+            row[2] = r.z;
+        }
+        mean_row.assign(&ndarray::aview1(&mean.to_array()));
+        Ok(())
+    };
+    if n_frames * n_joints < PARALLEL_MIN_QUATERNIONS {
+        features
+            .axis_chunks_iter_mut(Axis(1), 3)
+            .zip(out_means.axis_iter_mut(Axis(0)))
+            .enumerate()
+            .map(per_joint)
+            .collect::<Result<Vec<()>>>()?;
+    } else {
+        features
+            .axis_chunks_iter_mut(Axis(1), 3)
+            .into_par_iter()
+            .zip(out_means.axis_iter_mut(Axis(0)).into_par_iter())
+            .enumerate()
+            .map(per_joint)
+            .collect::<Result<Vec<()>>>()?;
+    }
     Ok((features, out_means))
 }
+
+/// Takes of fewer quaternions (a few hundred frames: well under a millisecond of work) are linearized on the
+/// calling thread: handing them to the thread pool costs more than it saves, and on a busy machine waking a
+/// worker can take milliseconds.
+const PARALLEL_MIN_QUATERNIONS: usize = 1 << 14;
 
 /// Quaternions `(n_frames, n_joints, 4)` from features `(n_frames, 3·n_joints)` and means `(n_joints, 4)`:
 /// `q = μ_j · exp(r)`, the exact inverse of [`linearize`] up to the (irrelevant) sign of each quaternion.

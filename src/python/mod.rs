@@ -8,6 +8,7 @@ mod bvh;
 mod dtw;
 mod errors;
 mod interrupt;
+mod kinematics;
 mod linearize;
 mod methods;
 mod multilevel;
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dtw::register(m)?;
     multilevel::register(m)?;
     bvh::register(m)?;
+    kinematics::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
