@@ -114,26 +114,25 @@ pub fn read_motion_block(
     } else {
         // Each work item parses its lines one at a time into a small buffer and converts it at once: the
         // table of numbers is never built.
-        let convert =
-            |((q_chunk, p_chunk), chunk_lines): ((&mut [f64], &mut [f64]), &[(usize, &[u8])])| {
-                let mut row = vec![0.0; column];
-                let mut deviation = 0.0f64;
-                let frames = q_chunk
-                    .chunks_exact_mut(n_joints * 4)
-                    .zip(p_chunk.chunks_exact_mut(n_joints * 3))
-                    .zip(chunk_lines);
-                for ((q_frame, p_frame), &(line, content)) in frames {
-                    parse_line(line, content, &mut row)?;
-                    for ((plan, q), p) in plans
-                        .iter()
-                        .zip(q_frame.chunks_exact_mut(4))
-                        .zip(p_frame.chunks_exact_mut(3))
-                    {
-                        deviation = deviation.max(plan.convert(&row, q, p));
-                    }
+        let convert = |((q_chunk, p_chunk), chunk_lines): (OutputChunks, &[(usize, &[u8])])| {
+            let mut row = vec![0.0; column];
+            let mut deviation = 0.0f64;
+            let frames = q_chunk
+                .chunks_exact_mut(n_joints * 4)
+                .zip(p_chunk.chunks_exact_mut(n_joints * 3))
+                .zip(chunk_lines);
+            for ((q_frame, p_frame), &(line, content)) in frames {
+                parse_line(line, content, &mut row)?;
+                for ((plan, q), p) in plans
+                    .iter()
+                    .zip(q_frame.chunks_exact_mut(4))
+                    .zip(p_frame.chunks_exact_mut(3))
+                {
+                    deviation = deviation.max(plan.convert(&row, q, p));
                 }
-                Ok(deviation)
-            };
+            }
+            Ok(deviation)
+        };
         let (q_len, p_len) = (CHUNK_FRAMES * n_joints * 4, CHUNK_FRAMES * n_joints * 3);
         let outcomes: Vec<Result<f64>> = if n_frames * column < PARALLEL_MIN_VALUES {
             quaternions
@@ -164,6 +163,9 @@ pub fn read_motion_block(
         max_norm_deviation,
     })
 }
+
+/// The rotations and translations of one work item's frames.
+type OutputChunks<'a> = (&'a mut [f64], &'a mut [f64]);
 
 /// Where one joint's values sit in a data line.
 struct JointPlan {

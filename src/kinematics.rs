@@ -76,7 +76,7 @@ pub fn forward_kinematics(
     );
     let mut world_q = try_vec(n * n_joints * 4, 0.0, "the world rotations")?;
     let mut world_x = try_vec(n * n_joints * 3, 0.0, "the world positions")?;
-    let frame = |((wq, wx), (lq, lt)): ((&mut [f64], &mut [f64]), (&[f64], &[f64]))| {
+    let frame = |((wq, wx), (lq, lt)): (WorldFrame, LocalFrame)| {
         for &j in order {
             let (a, b) = (4 * j, 3 * j);
             match usize::try_from(parents[j]) {
@@ -118,6 +118,11 @@ pub fn forward_kinematics(
             .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?,
     ))
 }
+
+/// One frame's world rotations and positions (outputs).
+type WorldFrame<'a> = (&'a mut [f64], &'a mut [f64]);
+/// One frame's local rotations and translations (inputs).
+type LocalFrame<'a> = (&'a [f64], &'a [f64]);
 
 /// Hamilton product `a · b` (scalar last), the terms in the order of `stylewarp._quaternion.multiply`.
 #[inline]
