@@ -22,6 +22,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 from _readme import load_average, markdown_table, replace_block
@@ -92,15 +93,22 @@ def main() -> None:
     rows.append(["fastdtw radius 10, 7000×5950×4", f"{ours_fast * 1e3:.2f} ms",
                  f"PyPI `fastdtw(radius=10, dist=2)` {pypi:.2f} s", f"{pypi / ours_fast:.0f}×", "≥ 300×"])
 
-    # Interleaved rounds, so that the ratio is a same-run one on a loaded machine.
-    adaptive = plain = fast = float("inf")
-    for _ in range(15):
-        adaptive = min(adaptive, best_time(lambda: stylewarp.adaptive_dtw(x, y), repeats=1))
-        plain = min(plain, best_time(lambda: stylewarp.adaptive_dtw(x, y, compensation_passes=0), repeats=1))
-        fast = min(fast, best_time(lambda: stylewarp.fastdtw(x, y, radius=10), repeats=1))
-    rows.append(["adaptive_dtw (defaults), 7000 frames", f"{adaptive * 1e3:.2f} ms",
+    # Interleaved rounds of CPU time (one thread each), so that the ratio is a same-run one on a loaded machine.
+    contenders = {
+        "adaptive": lambda: stylewarp.adaptive_dtw(x, y),
+        "plain": lambda: stylewarp.adaptive_dtw(x, y, compensation_passes=0),
+        "fast": lambda: stylewarp.fastdtw(x, y, radius=10),
+    }
+    cpu = dict.fromkeys(contenders, float("inf"))
+    for _ in range(30):
+        for name, fn in contenders.items():
+            start = time.process_time()
+            fn()
+            cpu[name] = min(cpu[name], time.process_time() - start)
+    adaptive, plain, fast = cpu["adaptive"], cpu["plain"], cpu["fast"]
+    rows.append(["adaptive_dtw (defaults), 7000 frames, CPU time", f"{adaptive * 1e3:.2f} ms",
                  f"our fastdtw(10) {fast * 1e3:.2f} ms", f"{adaptive / fast:.2f}×", "≤ 2×"])
-    rows.append(["adaptive_dtw without compensation passes", f"{plain * 1e3:.2f} ms",
+    rows.append(["adaptive_dtw without compensation passes, CPU time", f"{plain * 1e3:.2f} ms",
                  f"our fastdtw(10) {fast * 1e3:.2f} ms", f"{plain / fast:.2f}×", "—"])
 
     x4, y4 = warped_pair(28000, 2)
