@@ -35,3 +35,13 @@ def replace_block(name: str, body: str, readme: Path = README) -> None:
     text = text[: start + len(begin)] + "\n" + body.strip("\n") + "\n" + text[stop:]
     readme.write_text(text, encoding="utf-8")
     print(f"rewrote the {name} block of {readme}")
+
+
+def publish(script: str, title: str, header: list[str], rows: list[list[str]], rewrite: bool) -> None:
+    """Prints the Markdown table of `rows`; with `rewrite`, also makes it the README's `script` block, after
+    the line ``title (`python benches/SCRIPT.py --readme`, load average L):``."""
+    table = markdown_table(header, rows)
+    print(table)
+    if rewrite:
+        command = f"`python benches/{script}.py --readme`"
+        replace_block(script, f"{title} ({command}, load average {load_average()}):\n\n{table}")

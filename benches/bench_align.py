@@ -30,7 +30,7 @@ import time  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _readme import load_average, markdown_table, replace_block  # noqa: E402
+from _readme import publish  # noqa: E402
 
 import stylewarp  # noqa: E402
 from stylewarp import _core  # noqa: E402
@@ -97,15 +97,11 @@ def main() -> None:
     rows.append(["sum of the stages", f"{sums[1]:.3f} ms", f"{sums[0]:.3f} ms", f"{100 * sums[1] / total_cpu:.0f} %"])
     rows.append([f"**`align(...).warped` end to end** (target ≤ {TARGET_MS:g} ms)", f"**{total_cpu:.3f} ms**",
                  f"{total[0]:.3f} ms", "100 %"])
-    table = markdown_table(["stage", "CPU time (one core)", "wall time", "share of the CPU time"], rows)
     header = (f"`{args.reference}` ({len(reference)} frames) against `{args.other}` ({len(other)} frames), "
               f"{reference.n_joints} joints")
     print(header)
-    print(table)
-    if args.readme:
-        replace_block("bench_align", f"End-to-end `align` of a ~200-frame pair (`python benches/bench_align.py "
-                      f"--readme`, one core, best of {repeats}, load average {load_average()}): {header}.\n\n{table}")
-
+    publish("bench_align", f"End-to-end `align` of a ~200-frame pair, {header}, one core, best of {repeats}",
+            ["stage", "CPU time (one core)", "wall time", "share of the CPU time"], rows, args.readme)
 
 if __name__ == "__main__":
     main()

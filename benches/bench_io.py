@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _readme import load_average, markdown_table, replace_block
+from _readme import publish
 from scipy.spatial.transform import Rotation
 
 import stylewarp
@@ -133,12 +133,8 @@ def main() -> None:
         rows.append(compare_read("generated, random rotations (17 digits)", path, max(3, repeats // 2)))
         if dance:
             rows.append(compare_read("dance-short tiled", tiled_path, max(3, repeats // 2)))
-    table = markdown_table(["workload", "stylewarp", "peer, same run", "ratio", "target"], rows)
-    print(table)
-    if args.readme:
-        replace_block("bench_io", f"BVH input and output (`python benches/bench_io.py --readme`, best of "
-                      f"{repeats} interleaved rounds, load average {load_average()}):\n\n{table}")
-
+    publish("bench_io", f"BVH input and output, best of {repeats} interleaved rounds",
+            ["workload", "stylewarp", "peer, same run", "ratio", "target"], rows, args.readme)
 
 if __name__ == "__main__":
     main()

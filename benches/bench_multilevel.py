@@ -25,7 +25,7 @@ import tempfile
 import time
 
 import numpy as np
-from _readme import load_average, markdown_table, replace_block
+from _readme import publish
 from _timing import best_time
 from scipy.ndimage import gaussian_filter1d
 
@@ -132,12 +132,8 @@ def main() -> None:
                  f"{serial * 1e3:.2f} ms `threads=1`",
                  f"{serial / parallel:.2f}× = {serial / parallel / cores:.2f} × cores", "≥ 0.75 × cores"])
 
-    table = markdown_table(["workload", "stylewarp", "peer, same run", "ratio", "target"], rows)
-    print(table)
-    if args.readme:
-        replace_block("bench_multilevel", "Multi-level aligners (`python benches/bench_multilevel.py --readme`, load "
-                      f"average {load_average()}):\n\n{table}")
-
+    publish("bench_multilevel", "Multi-level aligners", ["workload", "stylewarp", "peer, same run", "ratio", "target"],
+            rows, args.readme)
 
 if __name__ == "__main__":
     main()
