@@ -168,6 +168,11 @@ const EXACT_POWERS_OF_TEN: [f64; 23] = [
 /// else is `None`, for the full parser.
 #[inline]
 fn plain_decimal(token: &[u8]) -> Option<(f64, usize)> {
+    // A token of more than 17 bytes (a sign, 15 digits and a point) rarely fits (16 digits need luck, shortest
+    // round-trip output has up to 17): leave it to the full parser without scanning it twice.
+    if token.get(17).is_some_and(|b| !b.is_ascii_whitespace()) {
+        return None;
+    }
     let negative = token.first() == Some(&b'-');
     let mut at = usize::from(matches!(token.first(), Some(b'-' | b'+')));
     let mut digits: u64 = 0;
