@@ -59,7 +59,7 @@ pub struct MotionArrays {
 /// let motion = read_motion_block(b"5 90\n7 0\n", 9, 2, &channels, offsets.view()).unwrap();
 /// let (q, p) = (motion.quaternions, motion.positions);
 /// assert!((q[[0, 0, 2]] - 0.5f64.sqrt()).abs() < 1e-15 && q[[1, 0, 3]] == 1.0);
-/// assert_eq!(p.row(0).to_vec(), vec![1.0, 5.0, 3.0]);
+/// assert_eq!(p.slice(ndarray::s![0, 0, ..]).to_vec(), vec![1.0, 5.0, 3.0]);
 /// ```
 pub fn read_motion_block(
     data: &[u8],
