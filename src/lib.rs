@@ -12,10 +12,12 @@
 
 pub mod batch;
 pub mod bvh_motion;
+pub mod bvh_read;
 pub mod control;
 pub mod dtw;
 pub mod error;
 pub mod euler;
+pub mod kinematics;
 pub mod linearize;
 pub mod method;
 pub mod multilevel;

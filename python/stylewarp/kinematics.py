@@ -8,8 +8,9 @@ translation and then rotated by its local rotation, so for a joint ``j`` with pa
 
 where ``t[j]`` is the joint's offset, or its position channels when it has any (BVH position channels replace
 the offset; on this project's data the non-root position channels equal the offsets). A root (parent ``-1``)
-has ``x_world = t`` and ``R_world = R_local``. Everything is vectorised over frames; the loop runs over joints
-in an order where parents come first (any parent list without cycles is accepted).
+has ``x_world = t`` and ``R_world = R_local``. The joints are visited in an order where parents come first (any
+parent list without cycles is accepted), frames in parallel, by the Rust core
+(``_core.forward_kinematics_world``).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from stylewarp._core import InvalidInputError
-from stylewarp._quaternion import multiply, normalize, rotate
+from stylewarp._core import InvalidInputError, forward_kinematics_world
+from stylewarp._quaternion import normalize
 
 __all__ = ["forward_kinematics", "joint_positions"]
 
@@ -89,18 +90,10 @@ def forward_kinematics(
             )
         given = np.isfinite(translations)
         local_t[given] = translations[given]
-    local_q = normalize(quaternions)
-    world_q = np.empty_like(local_q)
-    world_x = np.empty((n_frames, n_joints, 3))
-    for j in _parents_first(parents):
-        p = parents[j]
-        if p == -1:
-            world_q[:, j] = local_q[:, j]
-            world_x[:, j] = local_t[:, j]
-        else:
-            world_q[:, j] = multiply(world_q[:, p], local_q[:, j])
-            world_x[:, j] = world_x[:, p] + rotate(world_q[:, p], local_t[:, j])
-    return world_x, world_q
+    local_q = np.ascontiguousarray(normalize(quaternions))
+    # The products joint after joint, parents first, frames in parallel in Rust (the formulas of
+    # stylewarp._quaternion's multiply and rotate, term by term: the same bits).
+    return forward_kinematics_world(parents, _parents_first(parents), local_q, local_t)
 
 
 def joint_positions(motion: Any) -> np.ndarray:
