@@ -10,7 +10,9 @@ allocations are not, so stylewarp's Rust-side peak is reported separately as the
 RSS, ``ru_maxrss``, across its first call, which runs before any peer).
 
 Run: ``python benches/bench_dtw.py [--n 7000] [--m 5950] [--repeat 5] [--write-readme]``; ``--write-readme``
-replaces the README's table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers.
+replaces the README's table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers. On a
+busy machine the two wavefront workers are rarely scheduled at once; ``chrt -f 10 python benches/bench_dtw.py``
+(real-time priority, root) stands in for an idle machine, and the table's header then says so.
 """
 
 from __future__ import annotations
@@ -130,9 +132,11 @@ def main() -> None:
     missed = lambda met: "" if met else " (missed)"  # noqa: E731
     ratio = t["tslearn"] / t["ours"]
     kernel = cpu_kernel()
+    realtime = hasattr(os, "sched_getscheduler") and os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR)
+    priority = ", real-time priority (`chrt -f`) for every contender" if realtime else ""
     rows = [
         f"DTW engine (`python benches/bench_dtw.py --write-readme`, {args.n}×{args.m}×4 = {cells / 1e6:.1f} M "
-        f"cells, best of {args.repeat}, {kernel} kernel, {os.cpu_count()} cores, load average {load:.1f}):",
+        f"cells, best of {args.repeat}, {kernel} kernel, {os.cpu_count()} cores, load average {load:.1f}{priority}):",
         "",
         "| workload | stylewarp | peer, same run | ratio | target |",
         "|---|---|---|---|---|",

@@ -336,6 +336,11 @@ fn wavefront_workers<R: Recurrence>(window: &Window, rec: &R) -> Option<usize> {
     (worth && possible && !nested).then_some(threads)
 }
 
+/// Busy-wait rounds (`spin_loop` hints) of a waiting worker before it yields its core: a wait normally lasts
+/// about one block of the strip above (microseconds), and a yield on a busy machine can cost a whole
+/// scheduler time slice (milliseconds).
+const SPINS: u32 = 1 << 6;
+
 /// An atomic progress counter alone on its cache line.
 #[repr(align(128))]
 struct Progress(AtomicU64);
@@ -401,7 +406,7 @@ impl Link<'_> {
     }
 
     /// Waits until the previous strip has published its positions `< done`; `Err(Interrupted)` if the
-    /// wavefront stops or the cancel flag is set meanwhile. Spins briefly, then yields the core.
+    /// wavefront stops or the cancel flag is set meanwhile. Spins ([`SPINS`] rounds), then yields the core.
     fn wait(&self, done: u64) -> Result<()> {
         let (_, progress) = self.slot(self.strip - 1);
         let target = Self::stamp(self.strip - 1, done);
@@ -411,7 +416,7 @@ impl Link<'_> {
                 self.ring.stop.store(true, Ordering::Relaxed);
                 return Err(StylewarpError::Interrupted);
             }
-            if spins < 64 {
+            if spins < SPINS {
                 spins += 1;
                 std::hint::spin_loop();
             } else {
