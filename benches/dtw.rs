@@ -1,5 +1,6 @@
-//! Criterion benches of the DTW engine: full and banded classic DTW with path on 4-D series of 1k–7k frames,
-//! plus the exact `max_run = 2` rule on the full matrix.
+//! Criterion benches of the DTW engine: full and banded classic DTW with path on 4-D series of 1k–7k frames
+//! (as a wavefront on the global pool, and serially: the same call inside a one-thread pool), plus the exact
+//! `max_run = 2` rule on the full matrix. `STYLEWARP_SIMD=portable|avx2` picks a lesser kernel.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use ndarray::Array2;
@@ -24,6 +25,10 @@ fn random_walk(n: usize, seed: u64) -> Array2<f64> {
 }
 
 fn bench_dtw(c: &mut Criterion) {
+    let serial = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let mut group = c.benchmark_group("dtw");
     group.sample_size(10);
     for n in [1000usize, 3000, 7000] {
@@ -33,6 +38,10 @@ fn bench_dtw(c: &mut Criterion) {
         group.throughput(Throughput::Elements((n * m) as u64));
         group.bench_with_input(BenchmarkId::new("full", n), &full, |b, w| {
             b.iter(|| dtw(x.view(), y.view(), w, &StepRule::Symmetric).unwrap())
+        });
+        // A call on a rayon worker thread runs serially (the caller is parallel already).
+        group.bench_with_input(BenchmarkId::new("full_serial", n), &full, |b, w| {
+            b.iter(|| serial.install(|| dtw(x.view(), y.view(), w, &StepRule::Symmetric).unwrap()))
         });
         let band = Window::band(n, m, n / 10).unwrap();
         group.throughput(Throughput::Elements(band.n_cells() as u64));
