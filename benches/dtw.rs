@@ -2,27 +2,11 @@
 //! (as a wavefront on the global pool, and serially: the same call inside a one-thread pool), plus the exact
 //! `max_run = 2` rule on the full matrix. `STYLEWARP_SIMD=portable|avx2` picks a lesser kernel.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use ndarray::Array2;
-use stylewarp::{dtw, RunLimits, StepRule, Window};
+mod common;
 
-/// A 4-D random walk of `n` frames (deterministic).
-fn random_walk(n: usize, seed: u64) -> Array2<f64> {
-    let mut state = seed;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    let mut a = Array2::zeros((n, 4));
-    for i in 1..n {
-        for k in 0..4 {
-            a[[i, k]] = a[[i - 1, k]] + next();
-        }
-    }
-    a
-}
+use common::random_walk;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use stylewarp::{dtw, RunLimits, StepRule, Window};
 
 fn bench_dtw(c: &mut Criterion) {
     let serial = rayon::ThreadPoolBuilder::new()

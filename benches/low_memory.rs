@@ -4,27 +4,11 @@
 //! The full traceback of 41.7 M cells needs about 43 MB; a budget of 16 MiB forces the one-level plan
 //! (about 3.9 MB), 3 MB the two-level plan (about 2.4 MB).
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use ndarray::Array2;
-use stylewarp::{dtw_with, RunControl, RunLimits, StepRule, Window};
+mod common;
 
-/// A 4-D random walk of `n` frames (deterministic).
-fn random_walk(n: usize, seed: u64) -> Array2<f64> {
-    let mut state = seed;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    let mut a = Array2::zeros((n, 4));
-    for i in 1..n {
-        for k in 0..4 {
-            a[[i, k]] = a[[i - 1, k]] + next();
-        }
-    }
-    a
-}
+use common::random_walk;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use stylewarp::{dtw_with, RunControl, RunLimits, StepRule, Window};
 
 fn bench_low_memory(c: &mut Criterion) {
     let mut group = c.benchmark_group("dtw_memory");

@@ -22,8 +22,9 @@
 //! level is about `(n / K)·s + K·c` for rows of `s` state bytes and `c` code bytes (8·m and m for the
 //! symmetric rule at full width), smallest at `K ≈ √(n·s / c)`: 180 MB at 100 000 × 100 000; with two levels
 //! `(n / K₁)·s + (K₁ / K₂)·s + K₂·c`, 56 MB. The work is one full forward pass plus, per level, one pass over
-//! the part of the matrix left of the path (about half of it for a near-diagonal path). The plan with the
-//! fewest levels that fits the budget is taken, each level's stride chosen to minimise the memory.
+//! the part of the matrix left of the path (about half of it for a near-diagonal path). [`plan`] takes the
+//! plan with the fewest levels that fits the budget it is given, each level's stride chosen to minimise the
+//! memory (the caller gives it an eighth of the memory limit first, see `super::memory_plan`).
 //!
 //! # Why not Hirschberg
 //! A forward-backward split at the middle row (Hirschberg, as in linmdtw) sums forward and backward costs in a
@@ -314,7 +315,7 @@ impl<'a, R: Recurrence> Context<'a, R> {
             delta: &mut self.delta,
         };
         fill(&pass, rec, out, |rec, last, (lo, hi)| {
-            if (last + 1 - s) % k == 0 && last < last_start {
+            if (last + 1 - s).is_multiple_of(k) && last < last_start {
                 let t = store.rows.len();
                 let len = rec.state_len(hi - lo + 1);
                 rec.save_state(

@@ -359,6 +359,11 @@ pub(crate) fn rescale(mut alignment: Alignment, scale: f64) -> Result<Alignment>
     Ok(alignment)
 }
 
+/// The low-memory programme aims at `1 / LOW_MEMORY_SHARE` of the budget (128 MiB of the default 1 GiB), so
+/// that 100 000² frames run in about 60 MB (two checkpoint levels) rather than 190 MB (one level, about 1.3×
+/// faster); see [`memory_plan`].
+const LOW_MEMORY_SHARE: usize = 8;
+
 /// How one programme runs within the memory budget.
 enum Memory {
     /// One traceback code per window cell, traced back at the end ([`kernel::run`]).
@@ -384,6 +389,12 @@ fn memory_plan(
     let base = common_bytes(window, d, 0).saturating_add(row_bytes);
     let (n, m) = (window.n_rows(), window.n_cols());
     let budget = control.memory_limit.saturating_sub(base);
+    // A programme too large for the budget is one where memory matters: its plan keeps to a
+    // [`LOW_MEMORY_SHARE`] of the budget when some plan can (one more level costs about one more pass),
+    // and only otherwise takes the whole budget.
+    if let Ok(plan) = checkpoint::plan(footprint, budget / LOW_MEMORY_SHARE) {
+        return Ok(Memory::Low(plan));
+    }
     let smallest = match checkpoint::plan(footprint, budget) {
         Ok(plan) => return Ok(Memory::Low(plan)),
         Err(smallest) => smallest,
