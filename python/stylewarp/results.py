@@ -119,8 +119,14 @@ def jsonable(value: Any) -> Any:
 
 
 def describe_method(method: Any) -> str:
-    """``"adaptive (radius=10, max_run=2, ...)"``: a method object's name and parameters, for reports."""
-    params = {k: v for k, v in method.to_dict().items() if k != "method" and v is not None}
+    """``"adaptive (radius=10, max_run=2, ...)"``: a method object's name and parameters, for reports (switches
+    left at their default, such as ``open_begin=False``, are not named)."""
+    defaults = type(method)().to_dict()
+    params = {
+        k: v
+        for k, v in method.to_dict().items()
+        if k != "method" and v is not None and not (isinstance(v, bool) and defaults.get(k) == v)
+    }
     return method.name + (" (" + ", ".join(f"{k}={v}" for k, v in params.items()) + ")" if params else "")
 
 
