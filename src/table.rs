@@ -97,10 +97,10 @@ pub(crate) fn data_lines(
             lines.push((number, line));
         }
         begin = end + 1;
-        number += 1;
+        number = number.saturating_add(1);
     }
     if lines.len() != n_rows {
-        let last_line = number - 1;
+        let last_line = number.saturating_sub(1);
         let problem = if lines.len() < n_rows {
             format!("the header announces {n_rows} frames but only {} data lines follow (truncated file?)", lines.len())
         } else {

@@ -252,3 +252,25 @@ def test_pruning_is_exact_under_every_step_rule(method):
     assert [m.start for m in pruned] == [m.start for m in full] and pruned[0].start == 300
     np.testing.assert_allclose([m.cost for m in pruned], [m.cost for m in full], rtol=1e-12)
     assert pruned.verified < full.verified
+
+
+def test_a_k_beyond_the_candidates_gives_every_match_there_is():
+    # More matches than candidates is impossible: a huge k returns what fits, it does not allocate for k.
+    rng = np.random.default_rng(3)
+    query, long = rng.standard_normal((6, 2)), rng.standard_normal((40, 2))
+    found = stylewarp.find(query, long, k=2**62, exclusion=3)
+    starts = [m.start for m in found]
+    assert 1 <= len(starts) <= 40 - 6 + 1
+    assert all(abs(a - b) >= 3 for i, a in enumerate(starts) for b in starts[i + 1 :])
+    assert len(stylewarp.find(query, long, k=2**62, exclusion=3, prune=False)) == len(starts)
+
+
+def test_candidates_without_a_path_are_left_out_with_and_without_pruning():
+    # With max_run=1 the last candidates (4 columns for 10 rows) have no path: they are not matches, and
+    # pruning changes nothing.
+    series = np.arange(10.0)[:, None]
+    kwargs = dict(k=10, exclusion=1, band=6, method=Dtw(max_run=1))
+    pruned = stylewarp.find(series, series, **kwargs)
+    exhaustive = stylewarp.find(series, series, prune=False, **kwargs)
+    assert [(m.start, m.end, m.cost) for m in pruned] == [(m.start, m.end, m.cost) for m in exhaustive]
+    assert all(np.isfinite(m.cost) for m in pruned) and len(pruned) >= 1

@@ -174,3 +174,19 @@ def test_cli_align_reports_the_cycles(tmp_path):
     assert "repeated" in statuses and len(data["jumps"]) >= 1
     # the tempo statistics leave out the splices: no negative tempo at a backward jump
     assert data["tempo"]["min"] > 0
+
+
+def test_a_min_period_under_two_frames_is_clamped_not_refused():
+    # Repetitions validates periods in seconds; at 30 fps 0.05 s is 1.5 frames, below the 2 a cycle needs:
+    # the take path clamps to 2 frames as the plain-series path does, instead of refusing every take.
+    walk = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
+    happy = stylewarp.read_bvh(DATA / "dataset-1_walk_happy_002.bvh")
+    result = stylewarp.align(walk, happy, method=stylewarp.Repetitions(min_period=0.05))
+    assert len(result.time_map) == len(walk)
+
+
+def test_cycles_refuses_arguments_that_are_not_numbers():
+    walk = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
+    for bad in ({"min_period": "a"}, {"threshold": None}, {"min_cycles": "2"}):
+        with pytest.raises(stylewarp.InvalidInputError):
+            stylewarp.cycles(walk, **bad)

@@ -346,7 +346,9 @@ def repetition_alignment(method: Any, reference: Any, other: Any, basis: Any, x:
     fy = position_velocity_features(other, sigma, kinematics=ky)
     spans = _spans(method, joint_speed(reference, sigma, kinematics=kx), joint_speed(other, sigma, kinematics=ky))
     kw = _cycle_keywords(method)
-    found = cycles(other, min_period=kw["min_period"], max_period=kw["max_period"], threshold=kw["threshold"])
+    # A cycle has at least 2 frames whatever the method's min_period (as for plain series below).
+    lo, hi = max(kw["min_period"], 2.0 * float(other.frame_time)), kw["max_period"]
+    found = cycles(other, min_period=lo, max_period=hi, threshold=kw["threshold"]) if hi > lo else None
     return _result(method, fx, fy, x, y, found, spans=spans)
 
 

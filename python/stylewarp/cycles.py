@@ -123,6 +123,7 @@ def cycles(
     from stylewarp.basis import EigenpostureBasis
     from stylewarp.pipeline import load_motion
 
+    _numbers(min_period=min_period, max_period=max_period, threshold=threshold, min_cycles=min_cycles)
     motion = load_motion(motion, "motion")
     if basis is None:
         if len(motion) <= n_components:
@@ -135,7 +136,15 @@ def cycles(
     )
 
 
+def _numbers(**given: Any) -> None:
+    """Refuses arguments that are not real numbers (bools, strings, None) with an error naming them."""
+    for name, value in given.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise InvalidInputError(f"{name} must be a number, got {value!r}")
+
+
 def _check(min_period: float, max_period: float, threshold: float, min_cycles: int) -> None:
+    _numbers(min_period=min_period, max_period=max_period, threshold=threshold, min_cycles=min_cycles)
     if not (np.isfinite(min_period) and min_period >= 2):
         raise InvalidInputError(f"min_period must be at least 2 frames, got {min_period}")
     if not (np.isfinite(max_period) and max_period > min_period):

@@ -214,7 +214,17 @@ fn solve_rule(
             None => memory_plan(window, d, control, (code_bytes, row_bytes), footprint),
         }
     };
-    let slope_rows = sat_mul(8, m.saturating_add(64).saturating_mul(3));
+    // Rolling rows of the one-state rules; a programme large enough for a wavefront may have one set per
+    // pool thread plus the ring of rows they hand on.
+    let one_set = sat_mul(8, m.saturating_add(64).saturating_mul(3));
+    let slope_rows = if window.n_cells() >= kernel::PARALLEL_CELLS {
+        let workers = rayon::current_num_threads().max(1);
+        one_set
+            .saturating_mul(workers)
+            .saturating_add(sat_mul(8, m.saturating_add(16)).saturating_mul(workers + 1))
+    } else {
+        one_set
+    };
     let limit = limit * scale;
     let slope_plan = || {
         plan(

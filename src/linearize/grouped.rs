@@ -75,6 +75,16 @@ pub fn grouped_means(
             matches.shape()
         )));
     }
+    // Every group needs a match: more groups than matches is refused before anything is allocated for them.
+    if n_groups > matches.nrows() {
+        return Err(StylewarpError::InvalidParameter {
+            name: "n_groups",
+            reason: format!(
+                "{n_groups} groups but only {} matches; every group needs at least one matched row",
+                matches.nrows()
+            ),
+        });
+    }
     let q = q.as_standard_layout();
     let flat = q.as_slice().expect("a standard-layout array is contiguous");
     validate_quaternions(flat, n_joints)?;

@@ -249,7 +249,7 @@ pub fn find(
     if params.prune {
         let mut by_kim: Vec<usize> = (0..candidates).collect();
         by_kim.par_sort_unstable_by(|&a, &b| kim[a].total_cmp(&kim[b]).then(a.cmp(&b)));
-        let mut seeds: Vec<usize> = Vec::with_capacity(params.k);
+        let mut seeds: Vec<usize> = Vec::with_capacity(params.k.min(candidates));
         for &s in &by_kim {
             if seeds.len() == params.k {
                 break;
@@ -453,13 +453,13 @@ fn kth_cost(scored: &mut [Scored], k: usize, exclusion: usize) -> f64 {
     }
 }
 
-/// The greedy non-overlapping selection of at most `count` candidates by cost (ties: the earlier start);
-/// sorts `scored`.
+/// The greedy non-overlapping selection of at most `count` candidates by cost (ties: the earlier start),
+/// leaving out candidates without a path (infinite cost); sorts `scored`.
 fn select(scored: &mut [Scored], count: usize, exclusion: usize) -> Vec<Scored> {
     scored.sort_unstable_by(|a, b| a.cost.total_cmp(&b.cost).then(a.start.cmp(&b.start)));
-    let mut picks: Vec<Scored> = Vec::with_capacity(count);
+    let mut picks: Vec<Scored> = Vec::with_capacity(count.min(scored.len()));
     for c in scored.iter() {
-        if picks.len() == count {
+        if picks.len() == count || !c.cost.is_finite() {
             break;
         }
         if picks.iter().all(|p| p.start.abs_diff(c.start) >= exclusion) {

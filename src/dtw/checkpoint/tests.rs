@@ -227,11 +227,17 @@ fn a_small_memory_limit_switches_to_the_low_memory_programme() {
 fn the_low_memory_programme_reads_the_cancel_flag() {
     use std::sync::atomic::Ordering;
     let mut rng = Rng(9);
-    let (x, y) = (rng.reals(3000, 3), rng.reals(3000, 3));
-    let window = Window::full(3000, 3000).unwrap();
+    // Long enough that the flag is set mid-run in either profile: 9 M cells (seconds in a debug build),
+    // 144 M in a release build (about a second), neither fitting its budget, so the low-memory programme runs.
+    let (n, limit) = if cfg!(debug_assertions) {
+        (3000, 2 << 20)
+    } else {
+        (12_000, 32 << 20)
+    };
+    let (x, y) = (rng.reals(n, 3), rng.reals(n, 3));
+    let window = Window::full(n, n).unwrap();
     let flag = AtomicBool::new(false);
-    // 9 M cells do not fit in 2 MB: the low-memory programme runs (seconds in a debug build).
-    let control = RunControl::default().memory_limit(2 << 20).cancel(&flag);
+    let control = RunControl::default().memory_limit(limit).cancel(&flag);
     let start = std::time::Instant::now();
     let (result, stopped) = std::thread::scope(|s| {
         s.spawn(|| {
