@@ -27,6 +27,7 @@ pub use adaptive::{
     MAX_COMPENSATION_SIGMA,
 };
 /// Style compensation along a path, shared by Adaptive DTW and (through the bindings) the velocity method.
+#[cfg(feature = "python")]
 pub(crate) use compensation::compensate;
 pub use fastdtw::{fastdtw, fastdtw_with};
 // The building blocks, for the crate's own tests (the recursions use them through their modules).
