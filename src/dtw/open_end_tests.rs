@@ -4,68 +4,22 @@
 
 use ndarray::{s, Array2, ArrayView2};
 
+use super::tests::Rng;
 use super::*;
 use crate::window::Ends;
-
-/// Deterministic xorshift generator.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn series(&mut self, n: usize, d: usize) -> Array2<f64> {
-        Array2::from_shape_fn((n, d), |_| self.next() * 2.0 - 1.0)
-    }
-    fn below(&mut self, k: usize) -> usize {
-        (self.next() * k as f64) as usize
-    }
-}
 
 fn dist(x: ArrayView2<f64>, y: ArrayView2<f64>, i: usize, j: usize) -> f64 {
     (&x.row(i) - &y.row(j)).mapv(|v| v * v).sum().sqrt()
 }
 
-/// Closed DTW from (0, 0) to (n−1, m−1) over the full matrix, cell by cell.
+/// Closed DTW from (0, 0) to (n−1, m−1) over the full matrix: the plain recursion of the engine's tests.
 fn closed(x: ArrayView2<f64>, y: ArrayView2<f64>, rule: &StepRule) -> f64 {
     let (n, m) = (x.nrows(), y.nrows());
     if let StepRule::MaxRun(limits) = rule {
         return closed_max_run(x, y, limits.horizontal[0]);
     }
-    let mut g = Array2::from_elem((n, m), f64::INFINITY);
-    for i in 0..n {
-        for j in 0..m {
-            let d = dist(x, y, i, j);
-            if i == 0 && j == 0 {
-                g[[0, 0]] = d;
-                continue;
-            }
-            let inf = f64::INFINITY;
-            let diag = if i > 0 && j > 0 {
-                g[[i - 1, j - 1]]
-            } else {
-                inf
-            };
-            let up = if i > 0 { g[[i - 1, j]] } else { inf };
-            let left = if j > 0 { g[[i, j - 1]] } else { inf };
-            g[[i, j]] = match *rule {
-                StepRule::Symmetric => d + diag.min(up).min(left),
-                StepRule::SlopeWeight {
-                    k,
-                    mode: SlopeMode::Local,
-                } => (diag + d).min(up + k * d).min(left + k * d),
-                StepRule::SlopeWeight {
-                    k,
-                    mode: SlopeMode::Accumulated,
-                } => d + diag.min(k * up).min(k * left),
-                StepRule::MaxRun(_) | StepRule::Jump(_) => unreachable!(),
-            };
-        }
-    }
-    g[[n - 1, m - 1]]
+    let window = Window::full(n, m).expect("a non-empty matrix");
+    super::tests::naive(&x.to_owned(), &y.to_owned(), &window, rule)
 }
 
 /// Closed DTW with at most `l` consecutive holds or skips, by enumerating every path.

@@ -14,10 +14,10 @@ impl Rng {
         self.0 ^= self.0 << 17;
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
-    fn series(&mut self, n: usize, d: usize) -> Array2<f64> {
+    pub(super) fn series(&mut self, n: usize, d: usize) -> Array2<f64> {
         Array2::from_shape_fn((n, d), |_| self.next() * 2.0 - 1.0)
     }
-    fn below(&mut self, k: usize) -> usize {
+    pub(super) fn below(&mut self, k: usize) -> usize {
         (self.next() * k as f64) as usize
     }
 }
@@ -33,7 +33,7 @@ fn delta(x: &Array2<f64>, y: &Array2<f64>) -> Array2<f64> {
 }
 
 /// Full-matrix DP of the one-state rules, cells outside the window at +inf.
-fn naive(x: &Array2<f64>, y: &Array2<f64>, window: &Window, rule: &StepRule) -> f64 {
+pub(super) fn naive(x: &Array2<f64>, y: &Array2<f64>, window: &Window, rule: &StepRule) -> f64 {
     let dl = delta(x, y);
     let (n, m) = dl.dim();
     let mut g = Array2::from_elem((n, m), f64::INFINITY);

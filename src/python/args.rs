@@ -165,9 +165,8 @@ pub(crate) fn series<'py>(
     converted.extract::<PyReadonlyArray2<'py, f64>>()
 }
 
-/// The `(K, 2)` int64 path array of an alignment; column 0 indexes the first series.
-pub(crate) fn path_array(alignment: &Alignment) -> Array2<i64> {
-    let cells = &alignment.path;
+/// The `(K, 2)` int64 array of a warping path's cells; column 0 indexes the first series.
+pub(crate) fn path_array(cells: &[(usize, usize)]) -> Array2<i64> {
     Array2::from_shape_fn(
         (cells.len(), 2),
         |(r, c)| if c == 0 { cells[r].0 } else { cells[r].1 } as i64,
@@ -176,7 +175,7 @@ pub(crate) fn path_array(alignment: &Alignment) -> Array2<i64> {
 
 /// A core alignment as a `stylewarp.Alignment`.
 pub(crate) fn to_alignment(py: Python<'_>, alignment: Alignment) -> PyResult<Bound<'_, PyAny>> {
-    let path = path_array(&alignment).into_pyarray(py);
+    let path = path_array(&alignment.path).into_pyarray(py);
     py.import("stylewarp._alignment")?
         .getattr("Alignment")?
         .call1((path, alignment.cost, alignment.distance))

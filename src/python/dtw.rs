@@ -12,6 +12,16 @@ use super::methods::{memory_budget, PyDtw};
 use crate::control::RunControl;
 use crate::{JumpRule, StepRule, StylewarpError, Window};
 
+/// The frame counts `(n, m)` of `x` and `y`; an empty series is refused (before a window is built for it).
+fn frames(n: usize, m: usize) -> Result<(usize, usize), StylewarpError> {
+    if n == 0 || m == 0 {
+        return Err(StylewarpError::EmptyInput {
+            what: if n == 0 { "x" } else { "y" },
+        });
+    }
+    Ok((n, m))
+}
+
 /// The window of explicit per-row column ranges `lo[i]..=hi[i]`.
 fn explicit_window(
     n: usize,
@@ -67,13 +77,7 @@ fn dtw_window<'py>(
         .into());
     }
     let (xv, yv) = (x.as_array(), y.as_array());
-    let (n, m) = (xv.nrows(), yv.nrows());
-    if n == 0 || m == 0 {
-        return Err(StylewarpError::EmptyInput {
-            what: if n == 0 { "x" } else { "y" },
-        }
-        .into());
-    }
+    let (n, m) = frames(xv.nrows(), yv.nrows())?;
     let window = explicit_window(n, m, lo, hi)?.with_ends(params.ends());
     let rule = params.rule.for_size(n, m);
     let cells = window.n_cells();
@@ -101,13 +105,7 @@ fn jump_dtw<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let limit = memory_budget(memory_limit)?;
     let (xv, yv) = (x.as_array(), y.as_array());
-    let (n, m) = (xv.nrows(), yv.nrows());
-    if n == 0 || m == 0 {
-        return Err(StylewarpError::EmptyInput {
-            what: if n == 0 { "x" } else { "y" },
-        }
-        .into());
-    }
+    let (n, m) = frames(xv.nrows(), yv.nrows())?;
     let boundaries = boundaries
         .as_array()
         .iter()

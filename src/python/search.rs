@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::args::{opt_count, opt_flag};
+use super::args::{opt_count, opt_flag, path_array};
 use super::interrupt::interruptible;
 use super::methods::{memory_budget, PyDtw};
 use crate::control::RunControl;
@@ -62,11 +62,7 @@ fn find_subsequence<'py>(
     let out = PyDict::new(py);
     let mut matches = Vec::with_capacity(result.matches.len());
     for m in &result.matches {
-        let path = ndarray::Array2::from_shape_fn((m.path.len(), 2), |(r, c)| {
-            let (i, j) = m.path[r];
-            (if c == 0 { i } else { j }) as i64
-        });
-        matches.push((m.start, m.end, m.cost, path.into_pyarray(py)));
+        matches.push((m.start, m.end, m.cost, path_array(&m.path).into_pyarray(py)));
     }
     out.set_item("matches", matches)?;
     out.set_item("candidates", result.candidates)?;
