@@ -36,11 +36,12 @@
 //! per level).
 
 use std::ops::Range;
+use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
 use super::distance::SeriesPair;
-use super::kernel::{end_cell, step_back, Recurrence, RowSpan, Solution};
+use super::kernel::{self, end_cell, step_back, CodeSink, Recurrence, RowSpan, Solution};
 use crate::control::{sat_mul, try_vec, try_with_capacity, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
@@ -306,6 +307,7 @@ impl<'a, R: Recurrence> Context<'a, R> {
         let pieces = (e - s) / k + 1;
         let last_start = s + (pieces - 1) * k;
         store.rows.clear();
+        store.rows.resize(pieces - 1, (0, 0, 0));
         // Costs only: through the end at the first level (for the objective), else up to the last piece.
         let sweep_end = if top { e + 1 } else { last_start };
         let pass = self.pass(s..sweep_end, j_max);
@@ -314,16 +316,15 @@ impl<'a, R: Recurrence> Context<'a, R> {
             offsets: None,
             delta: &mut self.delta,
         };
-        fill(&pass, rec, out, |rec, last, (lo, hi)| {
+        // The strips of a parallel pass end on any worker, in any order: each checkpoint has its slot.
+        let saved = Mutex::new(&mut *store);
+        fill(&pass, rec, out, &|rec: &R, last, (lo, hi)| {
             if (last + 1 - s).is_multiple_of(k) && last < last_start {
-                let t = store.rows.len();
-                let len = rec.state_len(hi - lo + 1);
-                rec.save_state(
-                    lo,
-                    hi,
-                    &mut store.values[t * store.slot..t * store.slot + len],
-                );
-                store.rows.push((lo, hi, len));
+                let mut store = saved.lock().unwrap_or_else(PoisonError::into_inner);
+                let t = (last + 1 - s) / k - 1;
+                let (slot, len) = (store.slot, rec.state_len(hi - lo + 1));
+                rec.save_state(lo, hi, &mut store.values[t * slot..t * slot + len]);
+                store.rows[t] = (lo, hi, len);
             }
         })?;
         let mut cost = f64::INFINITY;
@@ -368,7 +369,7 @@ impl<'a, R: Recurrence> Context<'a, R> {
             offsets: Some(&self.offsets),
             delta: &mut self.delta,
         };
-        fill(&pass, rec, out, |_, _, _| {})?;
+        fill(&pass, rec, out, &|_: &R, _, _| {})?;
         let mut selector = self.selector.expect("the forward pass sets the selector");
         let (mut i, mut j) = self.cursor;
         let open_begin = window.ends().begin;
@@ -394,6 +395,23 @@ struct Pass<'a> {
     j_max: usize,
 }
 
+impl Pass<'_> {
+    /// Row `i` cut at the pass's column, and the row before it cut the same way.
+    fn span(&self, i: usize) -> RowSpan {
+        let cut = |i: usize| {
+            let (lo, hi) = self.window.row(i);
+            (lo, hi.min(self.j_max))
+        };
+        let (lo, hi) = cut(i);
+        RowSpan {
+            i,
+            lo,
+            hi,
+            prev: (i > 0).then(|| cut(i - 1)),
+        }
+    }
+}
+
 /// Where a pass writes: with `offsets` the codes go to `codes` row after row (`offsets[i − rows.start]`),
 /// without them every strip overwrites the start of `codes`; `delta` is scratch of the matrix's width.
 struct Buffers<'b, C> {
@@ -403,15 +421,44 @@ struct Buffers<'b, C> {
 }
 
 /// Computes the rows of `pass` from the state `rec` holds, strip by strip as the full-matrix programme does;
-/// `after(rec, last, (lo, hi))` runs after each strip (its last row and that row's columns). The loop is
-/// compiled for the baseline target and, selected at run time, with AVX2 enabled, like the full-matrix
-/// driver.
+/// `after(rec, last, (lo, hi))` runs after each strip (its last row and that row's columns) on the
+/// recurrence that computed it. A pass large enough runs as the full-matrix programme's wavefront
+/// ([`kernel::wavefront`], both cores on one pass); otherwise the loop is compiled for the baseline target
+/// and, selected at run time, with AVX2 enabled, like the full-matrix driver.
 fn fill<R: Recurrence>(
     pass: &Pass,
     rec: &mut R,
     out: Buffers<R::Code>,
-    after: impl FnMut(&R, usize, (usize, usize)),
+    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
 ) -> Result<()> {
+    let cells = pass
+        .rows
+        .clone()
+        .map(|i| pass.span(i))
+        .map(|span| span.hi + 1 - span.lo)
+        .sum();
+    if let Some(workers) = kernel::pass_workers(cells, pass.rows.len(), rec) {
+        let sink = match out.offsets {
+            Some(offsets) => CodeSink::Rows {
+                codes: out.codes,
+                offsets,
+            },
+            None => CodeSink::Discard {
+                len: out.codes.len(),
+            },
+        };
+        let span = |i: usize| pass.span(i);
+        return kernel::wavefront(
+            pass.pair,
+            pass.rows.clone(),
+            &span,
+            sink,
+            rec,
+            pass.control,
+            workers,
+            after,
+        );
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
@@ -426,7 +473,7 @@ unsafe fn fill_avx2<R: Recurrence>(
     pass: &Pass,
     rec: &mut R,
     out: Buffers<R::Code>,
-    after: impl FnMut(&R, usize, (usize, usize)),
+    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
 ) -> Result<()> {
     fill_generic(pass, rec, out, after)
 }
@@ -437,40 +484,22 @@ fn fill_generic<R: Recurrence>(
     pass: &Pass,
     rec: &mut R,
     out: Buffers<R::Code>,
-    mut after: impl FnMut(&R, usize, (usize, usize)),
+    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
 ) -> Result<()> {
-    let Pass {
-        pair,
-        window,
-        control,
-        ref rows,
-        j_max,
-    } = *pass;
     let Buffers {
         codes,
         offsets,
         delta,
     } = out;
-    let cut = |i: usize| {
-        let (lo, hi) = window.row(i);
-        (lo, hi.min(j_max))
-    };
+    let rows = &pass.rows;
     let mut spans = Vec::with_capacity(R::STRIP);
     for first in rows.clone().step_by(R::STRIP) {
-        if control.cancelled() {
+        if pass.control.cancelled() {
             return Err(StylewarpError::Interrupted);
         }
         let last = (first + R::STRIP).min(rows.end) - 1;
         spans.clear();
-        spans.extend((first..=last).map(|i| {
-            let (lo, hi) = cut(i);
-            RowSpan {
-                i,
-                lo,
-                hi,
-                prev: (i > 0).then(|| cut(i - 1)),
-            }
-        }));
+        spans.extend((first..=last).map(|i| pass.span(i)));
         let strip = match offsets {
             Some(offsets) => {
                 &mut codes[offsets[first - rows.start]..offsets[last + 1 - rows.start]]
@@ -480,8 +509,9 @@ fn fill_generic<R: Recurrence>(
                 &mut codes[..len]
             }
         };
-        rec.strip(&spans, pair, delta, strip);
-        after(rec, last, cut(last));
+        rec.strip(&spans, pass.pair, delta, strip);
+        let end = spans[spans.len() - 1];
+        after(rec, last, (end.lo, end.hi));
     }
     Ok(())
 }

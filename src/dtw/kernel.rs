@@ -17,11 +17,13 @@
 //! already parallel across pairs) or inside [`serially`] stays serial.
 
 use std::cell::Cell;
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
+use super::code_buffer::CodeBuffer;
 use super::distance::{row_distances, SeriesPair};
 use super::max_run::PackedCode;
 use crate::control::{try_vec, try_with_capacity, RunControl};
@@ -126,6 +128,12 @@ pub(crate) trait Recurrence: Send {
         unreachable!("adopt_last_row of a recurrence without a wavefront form")
     }
 
+    /// Hands the last row this recurrence computed or restored to a wavefront that starts after it: publishes
+    /// it whole to `link` (the strip before the wavefront's first) and finishes that strip.
+    fn seed_link(&self, _link: &Link) -> Result<()> {
+        unreachable!("seed_link of a recurrence without a wavefront form")
+    }
+
     /// Makes row 0 a fresh start at every column (open begin: no accumulated cost from the left), or only
     /// at column 0 (the default). Called before the first row; a wavefront's forks inherit it.
     fn set_open_begin(&mut self, open: bool);
@@ -218,16 +226,19 @@ pub(crate) fn run_scheduled<R: Recurrence>(
         let (lo, hi) = window.row(i);
         offsets.push(offsets[i] + hi - lo + 1);
     }
-    let mut codes = code_buffer::<R::Code>(offsets[n])?;
+    let mut codes = CodeBuffer::<R::Code>::new(offsets[n])?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
     rec.set_open_begin(window.ends().begin);
     let workers = match schedule {
         Schedule::Auto if limit < f64::INFINITY => None,
-        Schedule::Auto => wavefront_workers(window, rec).map(|w| (w, WAVEFRONT_BLOCK)),
+        Schedule::Auto => wavefront_workers(window, rec),
         #[cfg(test)]
         Schedule::Serial => None,
         #[cfg(test)]
-        Schedule::Wavefront { workers, block } => Some((workers, block)),
+        Schedule::Wavefront { workers, block } => Some(Workers {
+            count: workers,
+            block,
+        }),
     };
     let steps = Steps { control, limit };
     if !fill_rows(
@@ -248,8 +259,8 @@ pub(crate) fn run_scheduled<R: Recurrence>(
     }))
 }
 
-/// Computes every row of the programme, writing the traceback codes: as a wavefront of `workers = (number,
-/// block)` workers, or strip after strip.
+/// Computes every row of the programme, writing the traceback codes: as a wavefront of `workers`, or strip
+/// after strip.
 ///
 /// The serial loop is compiled twice: for the baseline target and, selected at run time, with AVX2 enabled
 /// (wider vectors for the distance and entry passes of row-wise recurrences).
@@ -262,18 +273,20 @@ fn fill_rows<R: Recurrence>(
     delta: &mut [f64],
     rec: &mut R,
     control: &Steps,
-    workers: Option<(usize, usize)>,
+    workers: Option<Workers>,
 ) -> Result<bool> {
-    if let Some((workers, block)) = workers {
+    if let Some(workers) = workers {
+        let span = |i: usize| row_span(window, i);
+        let sink = CodeSink::Rows { codes, offsets };
         wavefront(
             pair,
-            window,
-            offsets,
-            codes,
+            0..window.n_rows(),
+            &span,
+            sink,
             rec,
             control.control,
             workers,
-            block,
+            &|_, _, _| {},
         )?;
         return Ok(true);
     }
@@ -353,15 +366,18 @@ fn fill_rows_generic<R: Recurrence>(
 /// The spans of rows `first ..= last`.
 fn spans_of(window: &Window, first: usize, last: usize, spans: &mut Vec<RowSpan>) {
     spans.clear();
-    spans.extend((first..=last).map(|i| {
-        let (lo, hi) = window.row(i);
-        RowSpan {
-            i,
-            lo,
-            hi,
-            prev: (i > 0).then(|| window.row(i - 1)),
-        }
-    }));
+    spans.extend((first..=last).map(|i| row_span(window, i)));
+}
+
+/// Row `i` of the window as the recurrences see it.
+fn row_span(window: &Window, i: usize) -> RowSpan {
+    let (lo, hi) = window.row(i);
+    RowSpan {
+        i,
+        lo,
+        hi,
+        prev: (i > 0).then(|| window.row(i - 1)),
+    }
 }
 
 /// Window cells from which a programme runs as a wavefront (when the rule has one and the pool has more
@@ -394,13 +410,52 @@ pub(crate) fn serially<T>(f: impl FnOnce() -> T) -> T {
 /// The number of wavefront workers for `rec` over `window`, or `None` to run serially: serial below
 /// [`PARALLEL_CELLS`] cells or four strips of rows, for rules without a wavefront form, in a one-thread
 /// pool, on a rayon worker thread (the caller is parallel already) and inside [`serially`].
-fn wavefront_workers<R: Recurrence>(window: &Window, rec: &R) -> Option<usize> {
+fn wavefront_workers<R: Recurrence>(window: &Window, rec: &R) -> Option<Workers> {
+    pass_workers(window.n_cells(), window.n_rows(), rec)
+}
+
+/// [`wavefront_workers`] for a pass over `rows` rows and `cells` cells (the low-memory programme's passes).
+pub(crate) fn pass_workers<R: Recurrence>(cells: usize, rows: usize, rec: &R) -> Option<Workers> {
+    #[cfg(test)]
+    if let Some(forced) = FORCED.get() {
+        return (rec.link_width() > 0).then_some(forced);
+    }
     let threads = rayon::current_num_threads();
     let width = rec.link_width();
-    let worth = window.n_cells() >= PARALLEL_CELLS && window.n_rows() >= 4 * R::STRIP;
+    let worth = cells >= PARALLEL_CELLS && rows >= 4 * R::STRIP;
     let possible = width > 0 && width < Link::COMPLETE as usize && threads > 1;
     let nested = rayon::current_thread_index().is_some() || SERIAL.get();
-    (worth && possible && !nested).then_some(threads)
+    (worth && possible && !nested).then_some(Workers {
+        count: threads,
+        block: WAVEFRONT_BLOCK,
+    })
+}
+
+/// How many workers a wavefront has, and how many columns a strip computes between synchronisations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Workers {
+    pub count: usize,
+    pub block: usize,
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Set inside [`with_wavefront`].
+    static FORCED: Cell<Option<Workers>> = const { Cell::new(None) };
+}
+
+/// Runs `f` with every pass it makes on this thread of a rule that has a wavefront form run as a wavefront
+/// of `workers`, whatever its size (the tests of the low-memory programme's parallel passes).
+#[cfg(test)]
+pub(crate) fn with_wavefront<T>(workers: Workers, f: impl FnOnce() -> T) -> T {
+    struct Restore(Option<Workers>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            FORCED.set(self.0);
+        }
+    }
+    let _restore = Restore(FORCED.replace(Some(workers)));
+    f()
 }
 
 /// Busy-wait rounds (`spin_loop` hints) of a waiting worker before it yields its core: a wait normally lasts
@@ -534,35 +589,74 @@ impl Link<'_> {
     }
 }
 
-/// [`fill_rows`] as a wavefront of `workers` workers on the current rayon pool: `rec` and `workers − 1`
-/// forks of it take strips in order; each strip writes its own range of `codes` and synchronises every
-/// `block` columns. The cancel flag is read before every strip and while a worker waits for the strip above.
+/// Where the strips of a [`wavefront`] write their codes.
+pub(crate) enum CodeSink<'c, C> {
+    /// Row `i` of the pass at `codes[offsets[i − start]..]`, `start` being the pass's first row: every
+    /// strip writes its own rows, kept for the traceback.
+    Rows {
+        codes: &'c mut [C],
+        offsets: &'c [usize],
+    },
+    /// Each worker writes every strip it computes over the start of a scratch buffer of its own of `len`
+    /// codes (enough for the widest strip), discarded (the low-memory programme's costs-only passes).
+    Discard { len: usize },
+}
+
+/// Computes rows `rows` of a programme as a wavefront of `workers` on the current rayon pool: `rec` and
+/// `workers.count − 1` forks of it take the strips in order, each strip synchronising with its neighbours
+/// every `workers.block` columns; `span(i)` gives row `i`'s columns and those of the row before. The rows
+/// before `rows.start` are the state `rec` holds (the low-memory programme's restored checkpoints): it hands
+/// its last row to the first strip ([`Recurrence::seed_link`]). After each strip, `after(worker, last, (lo,
+/// hi))` runs on the worker that computed it, with the strip's last row and that row's columns; at the end
+/// `rec` holds the state after the pass's last row, as after a serial run. The cancel flag is read before
+/// every strip and while a worker waits for the strip above.
 #[allow(clippy::too_many_arguments)]
-fn wavefront<R: Recurrence>(
+pub(crate) fn wavefront<R: Recurrence>(
     pair: &SeriesPair,
-    window: &Window,
-    offsets: &[usize],
-    codes: &mut [R::Code],
+    rows: Range<usize>,
+    span: &(dyn Fn(usize) -> RowSpan + Sync),
+    codes: CodeSink<R::Code>,
     rec: &mut R,
     control: &RunControl,
-    workers: usize,
-    block: usize,
+    workers: Workers,
+    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
 ) -> Result<()> {
-    let n = window.n_rows();
-    let strips = n.div_ceil(R::STRIP);
-    let ring = Ring::new(workers + 1, rec.link_width(), block)?;
-    let mut forks = try_with_capacity(workers - 1, "the wavefront's workers")?;
-    for _ in 1..workers {
+    let strips = rows.len().div_ceil(R::STRIP);
+    let strip_rows = |s: usize| {
+        let first = rows.start + s * R::STRIP;
+        first..(first + R::STRIP).min(rows.end)
+    };
+    // Strip s of the pass is the ring's strip s + 1; strip 0 is the rows before the pass.
+    let ring = Ring::new(workers.count + 1, rec.link_width(), workers.block)?;
+    let seed = Link {
+        ring: &ring,
+        strip: 0,
+        control,
+    };
+    if rows.start > 0 {
+        rec.seed_link(&seed)?;
+    } else {
+        seed.finish()?;
+    }
+    let mut forks = try_with_capacity(workers.count - 1, "the wavefront's workers")?;
+    for _ in 1..workers.count {
         forks.push(rec.fork()?);
     }
     let mut chunks = try_with_capacity(strips, "the wavefront's strips")?;
-    let mut rest = codes;
-    for s in 0..strips {
-        let (first, end) = (s * R::STRIP, ((s + 1) * R::STRIP).min(n));
-        let (chunk, tail) = rest.split_at_mut(offsets[end] - offsets[first]);
-        chunks.push(Mutex::new(chunk));
-        rest = tail;
-    }
+    let scratch_len = match codes {
+        CodeSink::Rows { codes, offsets } => {
+            let mut rest = codes;
+            for s in 0..strips {
+                let here = strip_rows(s);
+                let len = offsets[here.end - rows.start] - offsets[here.start - rows.start];
+                let (chunk, tail) = rest.split_at_mut(len);
+                chunks.push(Mutex::new(chunk));
+                rest = tail;
+            }
+            0
+        }
+        CodeSink::Discard { len } => len,
+    };
     let next = AtomicUsize::new(0);
     let failure = Mutex::new(None);
     let work = |rec: &mut R| {
@@ -576,37 +670,45 @@ fn wavefront<R: Recurrence>(
             }
         }
         let _guard = StopOnPanic(&ring.stop);
+        let mut scratch = Vec::new();
         let mut spans = Vec::with_capacity(R::STRIP);
-        loop {
+        let mut outcome = try_vec(
+            scratch_len,
+            R::Code::default(),
+            "a strip of traceback codes",
+        )
+        .map(|buffer| scratch = buffer);
+        while outcome.is_ok() {
             let s = next.fetch_add(1, Ordering::Relaxed);
             if s >= strips {
                 return;
             }
-            let outcome = if control.cancelled() || ring.stop.load(Ordering::Relaxed) {
+            outcome = if control.cancelled() || ring.stop.load(Ordering::Relaxed) {
                 Err(StylewarpError::Interrupted)
             } else {
-                spans_of(
-                    window,
-                    s * R::STRIP,
-                    ((s + 1) * R::STRIP).min(n) - 1,
-                    &mut spans,
-                );
-                let mut chunk = chunks[s].lock().unwrap_or_else(PoisonError::into_inner);
+                spans.clear();
+                spans.extend(strip_rows(s).map(span));
                 let link = Link {
                     ring: &ring,
-                    strip: s,
+                    strip: s + 1,
                     control,
                 };
-                rec.strip_linked(&spans, pair, &mut chunk, &link)
+                let done = if scratch_len > 0 {
+                    rec.strip_linked(&spans, pair, &mut scratch, &link)
+                } else {
+                    let mut chunk = chunks[s].lock().unwrap_or_else(PoisonError::into_inner);
+                    rec.strip_linked(&spans, pair, &mut chunk, &link)
+                };
+                let last = spans[spans.len() - 1];
+                done.map(|()| after(rec, last.i, (last.lo, last.hi)))
             };
-            if let Err(error) = outcome {
-                ring.stop.store(true, Ordering::Relaxed);
-                failure
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .get_or_insert(error);
-                return;
-            }
+        }
+        if let Err(error) = outcome {
+            ring.stop.store(true, Ordering::Relaxed);
+            failure
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .get_or_insert(error);
         }
     };
     rayon::scope(|scope| {
@@ -621,7 +723,7 @@ fn wavefront<R: Recurrence>(
     }
     rec.adopt_last_row(&Link {
         ring: &ring,
-        strip: strips - 1,
+        strip: strips,
         control,
     });
     Ok(())
@@ -686,45 +788,5 @@ pub(crate) fn step_back(
         _ => Err(StylewarpError::Infeasible(format!(
             "internal traceback error at cell ({i}, {j}); please report this with the inputs"
         ))),
-    }
-}
-
-/// A buffer of `len` zero codes, allocated fallibly and zeroed lazily by the system (`alloc_zeroed` of a
-/// large block maps fresh zero pages), so the pages are faulted in by the strips that write them, which read
-/// the cancel flag, rather than by an uninterruptible fill of the whole buffer up front. On Linux a large
-/// buffer is also advised to be backed by transparent huge pages: every code is written exactly once, and
-/// faulting tens of megabytes in one 4 KiB page at a time costs about a quarter of a full-matrix run.
-fn code_buffer<C: PackedCode>(len: usize) -> Result<Vec<C>> {
-    let refused = || StylewarpError::OutOfMemory {
-        what: "the traceback codes".to_string(),
-        needed: len.saturating_mul(std::mem::size_of::<C>()),
-    };
-    let layout = std::alloc::Layout::array::<C>(len).map_err(|_| refused())?;
-    if layout.size() == 0 {
-        return Ok(Vec::new());
-    }
-    // SAFETY: the layout has a non-zero size (checked above).
-    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<C>();
-    if ptr.is_null() {
-        return Err(refused());
-    }
-    #[cfg(target_os = "linux")]
-    advise_huge_pages(ptr.cast::<u8>(), layout.size());
-    // SAFETY: `ptr` was allocated by the global allocator with the layout of `len` values of `C` (so
-    // capacity `len`), and all-zero bytes are a valid `C` (`PackedCode`'s contract), so all `len` are
-    // initialised.
-    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
-}
-
-/// Asks the kernel to back the whole 2 MiB pages inside `bytes` bytes from `start` with huge pages.
-#[cfg(target_os = "linux")]
-fn advise_huge_pages(start: *mut u8, bytes: usize) {
-    const HUGE: usize = 2 << 20;
-    let from = (start as usize).next_multiple_of(HUGE);
-    let to = (start as usize + bytes) / HUGE * HUGE;
-    if to > from {
-        // SAFETY: `madvise` only advises the kernel about pages of the allocation just made (`from..to` lies
-        // inside its capacity); it changes neither contents nor mappings, and a failure is harmless.
-        unsafe { libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE) };
     }
 }

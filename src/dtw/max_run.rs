@@ -47,8 +47,8 @@ use crate::Result;
 /// An unsigned integer that holds one packed traceback code.
 ///
 /// # Safety
-/// All-zero bytes must be a valid value of the type, equal to its `Default` (the traceback buffer is
-/// allocated zeroed, see `kernel::code_buffer`).
+/// Every bit pattern must be a valid value of the type, and all-zero bytes its `Default` (the traceback
+/// buffer is a fresh zeroed block or a previous programme's, see `code_buffer`).
 pub(crate) unsafe trait PackedCode: Copy + Default + Send + Sync {
     /// Number of bits available.
     const BITS: u32;
@@ -60,7 +60,7 @@ pub(crate) unsafe trait PackedCode: Copy + Default + Send + Sync {
 
 macro_rules! packed_code {
     ($($t:ty, $via:ty);*) => {$(
-        // SAFETY: an unsigned integer; all-zero bytes are 0, its default.
+        // SAFETY: an unsigned integer: every bit pattern is a value, all-zero bytes are 0, its default.
         unsafe impl PackedCode for $t {
             const BITS: u32 = <$t>::BITS;
             #[inline(always)]

@@ -53,9 +53,10 @@
 //! ```
 
 mod checkpoint;
+mod code_buffer;
 mod distance;
 mod jump;
-mod kernel;
+pub(crate) mod kernel;
 mod lanes;
 mod max_run;
 mod rule;

@@ -223,7 +223,7 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
             }
             let column = S::splat(j as f64);
             let mut word = 0u64;
-            for v in 0..NV {
+            values = std::array::from_fn(|v| {
                 let (entry, diag_wins) = weighting.entry::<S>(uppers[v], upper[v], d[v]);
                 let left = weighting.left::<S>(values[v], d[v]);
                 let horizontal = S::lt(left, entry);
@@ -236,8 +236,8 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
                     value = S::select(self.phantom[v], upper[v], value);
                 }
                 word |= S::codes(diag_wins, horizontal) << (8 * S::LANES * v);
-                values[v] = value;
-            }
+                value
+            });
             *slot = word;
             uppers = upper;
             *out = S::last(values[NV - 1]);
@@ -565,6 +565,11 @@ impl<W: Weighting> Recurrence for SlopeRows<W> {
     fn adopt_last_row(&mut self, link: &Link) {
         let width = self.prev.len();
         link.read_published(&mut self.prev[..width]);
+    }
+
+    fn seed_link(&self, link: &Link) -> Result<()> {
+        link.publish(0, self.prev.len(), &self.prev);
+        link.finish()
     }
 
     fn set_open_begin(&mut self, open: bool) {

@@ -6,6 +6,7 @@ use std::sync::atomic::AtomicBool;
 use ndarray::Array2;
 
 use super::{plan, Footprint, MAX_LEVELS};
+use crate::dtw::kernel::{with_wavefront, Workers};
 use crate::dtw::{align, dtw_with, RunLimits, SlopeMode, StepRule};
 use crate::{Ends, RunControl, StylewarpError, Window};
 
@@ -90,10 +91,27 @@ fn assert_same(
     rule: &StepRule,
     plans: &[&[usize]],
 ) {
+    assert_same_on(x, y, window, rule, plans, None);
+}
+
+/// [`assert_same`] with every pass of the low-memory programme run as a wavefront of `workers` when given
+/// (the full-matrix programme stays serial).
+fn assert_same_on(
+    x: &Array2<f64>,
+    y: &Array2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    plans: &[&[usize]],
+    workers: Option<Workers>,
+) {
     let control = RunControl::default();
     let full = dtw_with(x.view(), y.view(), window, rule, &control);
     for strides in plans {
-        let low = align(x.view(), y.view(), window, rule, &control, Some(strides));
+        let run = || align(x.view(), y.view(), window, rule, &control, Some(strides));
+        let low = match workers {
+            Some(workers) => with_wavefront(workers, run),
+            None => run(),
+        };
         match (&full, &low) {
             (Ok(a), Ok(b)) => {
                 assert_eq!(
@@ -151,6 +169,45 @@ fn every_rule_gives_the_full_matrix_path_and_cost_bits() {
             for window in &windows {
                 for rule in rules(&mut rng, n, m) {
                     assert_same(&x, &y, window, &rule, &PLANS);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn parallel_passes_give_the_serial_solution() {
+    // Every pass as a wavefront of 2 or 3 workers handing over every few columns (a real pass is parallel
+    // only above `PARALLEL_CELLS`): restored checkpoints seed the first strip, the checkpoints are saved by
+    // whichever worker ends a strip, and the traceback's segments are written by several workers.
+    let mut rng = Rng(0x5eed_1234);
+    let pools = [
+        Workers { count: 2, block: 1 },
+        Workers { count: 2, block: 7 },
+        Workers {
+            count: 3,
+            block: 40,
+        },
+    ];
+    for &(n, m) in &[(37, 53), (64, 64), (101, 77), (120, 9), (9, 120)] {
+        for inputs in 0..2 {
+            let (x, y) = if inputs == 0 {
+                (rng.integers(n, 2), rng.integers(m, 2))
+            } else {
+                (rng.reals(n, 3), rng.reals(m, 3))
+            };
+            let open = |begin, end| Window::full(n, m).unwrap().with_ends(Ends { begin, end });
+            let windows = [
+                Window::full(n, m).unwrap(),
+                random_window(&mut rng, n, m),
+                open(true, false),
+                open(true, true),
+            ];
+            for window in &windows {
+                for rule in rules(&mut rng, n, m).iter().take(3) {
+                    for workers in pools {
+                        assert_same_on(&x, &y, window, rule, &PLANS, Some(workers));
+                    }
                 }
             }
         }
