@@ -223,7 +223,7 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
             }
             let column = S::splat(j as f64);
             let mut word = 0u64;
-            values = std::array::from_fn(|v| {
+            for v in 0..NV {
                 let (entry, diag_wins) = weighting.entry::<S>(uppers[v], upper[v], d[v]);
                 let left = weighting.left::<S>(values[v], d[v]);
                 let horizontal = S::lt(left, entry);
@@ -236,8 +236,8 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
                     value = S::select(self.phantom[v], upper[v], value);
                 }
                 word |= S::codes(diag_wins, horizontal) << (8 * S::LANES * v);
-                value
-            });
+                values[v] = value;
+            }
             *slot = word;
             uppers = upper;
             *out = S::last(values[NV - 1]);
