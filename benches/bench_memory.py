@@ -13,7 +13,8 @@ Runs, all in one invocation so the ratios are same-run:
 * linmdtw (Tralie & Dempsey's linear-memory exact DTW, CPU) on ``--peer-n`` × ``--peer-n`` (default 10 000²;
   its CPU version is slow enough that 100 000² would take hours) against stylewarp at the same size.
 
-Run: ``python benches/bench_memory.py [--n 100000] [--budget 134217728] [--peer-n 10000]``.
+Run: ``python benches/bench_memory.py [--n 100000] [--budget 134217728] [--peer-n 10000] [--readme]``;
+``--readme`` rewrites the README's ``bench_memory`` block.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import os
 import subprocess
 import sys
 import textwrap
+
+from _readme import publish
 
 CHILD = textwrap.dedent(
     """
@@ -86,11 +89,12 @@ def main() -> None:
     parser.add_argument("--peer-n", type=int, default=10_000)
     parser.add_argument("--repeat", type=int, default=5, help="calls per run below --n (best time)")
     parser.add_argument("--skip-large", action="store_true", help="skip the --n × --n runs")
+    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_memory block")
     args = parser.parse_args()
     runs = []
     if not args.skip_large:
         runs += [
-            (f"stylewarp {args.n}² default budget (1 level)", "stylewarp", args.n, args.n, 0),
+            (f"stylewarp {args.n}² default 1 GiB budget (2 levels)", "stylewarp", args.n, args.n, 0),
             (f"stylewarp {args.n}² memory_limit={args.budget >> 20} MiB", "stylewarp", args.n, args.n, args.budget),
         ]
     runs += [
@@ -121,16 +125,27 @@ def main() -> None:
         print(json.dumps(r), file=sys.stderr, flush=True)
     fulls = {r["name"].split()[1]: r for r in rows if "full matrix" in r["name"]}
     print(f"load average at start: {load:.2f}, at end: {os.getloadavg()[0]:.2f}")
-    print("| run | wall s | ns/cell wall | ns/cell CPU | CPU × full matrix | peak RSS MB | over baseline MB | cost |")
-    print("|---|---|---|---|---|---|---|---|")
+    table = []
     for r in rows:
         # Against the full matrix of the same size where there is one, else the widest one measured.
         full = fulls.get(r["name"].split()[1], fulls.get("30000²"))
-        ratio = r["cpu_ns_cell"] / full["cpu_ns_cell"] if full else float("nan")
-        print(
-            f"| {r['name']} | {r['seconds']:.2f} | {r['ns_cell']:.2f} | {r['cpu_ns_cell']:.2f} | {ratio:.2f} | "
-            f"{r['peak_mb']:.0f} | {r['peak_mb'] - r['base_mb']:.0f} | {r['cost']:.6g} |"
-        )
+        wall_ratio = r["ns_cell"] / full["ns_cell"] if full else float("nan")
+        cpu_ratio = r["cpu_ns_cell"] / full["cpu_ns_cell"] if full else float("nan")
+        table.append([
+            r["name"], f"{r['seconds']:.2f}", f"{r['ns_cell']:.2f}", f"{wall_ratio:.2f}×", f"{r['cpu_ns_cell']:.2f}",
+            f"{cpu_ratio:.2f}×", f"{r['peak_mb']:.0f}", f"{r['peak_mb'] - r['base_mb']:.0f}", f"{r['cost']:.6g}",
+        ])
+    publish(
+        "bench_memory",
+        "Exact DTW with its path in low memory: 4-D random walks, each run a fresh process, peak = `VmHWM` of the "
+        "whole process (its interpreter with numpy and stylewarp takes about 70 MB before the call); ratios "
+        "against the full-matrix kernel of the same size, or of 30 000² for the sizes whose full matrix does not "
+        "fit; targets: 100 000² under 200 MB at ≤ 3× the full matrix's time per cell",
+        ["run", "wall s", "ns/cell wall", "wall × full matrix", "ns/cell CPU", "CPU × full matrix", "peak RSS MB",
+         "over baseline MB", "cost"],
+        table,
+        args.readme,
+    )
 
 
 if __name__ == "__main__":

@@ -41,7 +41,9 @@ use std::sync::{Mutex, PoisonError};
 use ndarray::ArrayView2;
 
 use super::distance::SeriesPair;
-use super::kernel::{self, end_cell, step_back, CodeSink, Recurrence, RowSpan, Solution};
+use super::kernel::{
+    self, end_cell, step_back, AfterStrip, CodeSink, Recurrence, RowSpan, Solution,
+};
 use crate::control::{sat_mul, try_vec, try_with_capacity, RunControl};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
@@ -429,7 +431,7 @@ fn fill<R: Recurrence>(
     pass: &Pass,
     rec: &mut R,
     out: Buffers<R::Code>,
-    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
+    after: &AfterStrip<'_, R>,
 ) -> Result<()> {
     let cells = pass
         .rows
@@ -473,7 +475,7 @@ unsafe fn fill_avx2<R: Recurrence>(
     pass: &Pass,
     rec: &mut R,
     out: Buffers<R::Code>,
-    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
+    after: &AfterStrip<'_, R>,
 ) -> Result<()> {
     fill_generic(pass, rec, out, after)
 }
@@ -484,7 +486,7 @@ fn fill_generic<R: Recurrence>(
     pass: &Pass,
     rec: &mut R,
     out: Buffers<R::Code>,
-    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
+    after: &AfterStrip<'_, R>,
 ) -> Result<()> {
     let Buffers {
         codes,

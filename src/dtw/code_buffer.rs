@@ -1,31 +1,70 @@
-//! Storage of the traceback codes, kept by each thread for its next programme.
+//! Storage of the traceback codes, kept for the process's next programmes.
 //!
 //! A full-matrix programme writes one code per window cell: 42 MB for 7000 × 5950 frames. A fresh
 //! allocation of that size is mapped page by page as the strips first touch it, and the operating system
 //! zeroes every page it maps; measured with `perf` on this kernel, that zeroing (`clear_page_erms`) took 30 %
-//! of a one-core 7000 × 5950 classic DTW. So the block a programme used goes back to its thread when the
-//! programme ends ([`KEPT`], one block per thread of at most [`RETAINED_BYTES`]), and the thread's next
-//! programme that fits in it writes its codes there. Every code the traceback reads is written by the
-//! strips first, so the old contents never show.
+//! of a one-core 7000 × 5950 classic DTW. So the block a programme used is kept when the programme ends (in
+//! [`KEPT`], shared by the process's threads: a Python call runs on a thread of its own), up to
+//! [`RETAINED_BYTES`] in all, and a later programme that fits in one of the kept blocks writes its codes
+//! there. Every code the traceback reads is written by the strips first, so the old contents never show.
 
 use std::alloc::Layout;
-use std::cell::Cell;
 use std::marker::PhantomData;
 use std::ptr::NonNull;
+use std::sync::{Mutex, PoisonError};
 
 use super::max_run::PackedCode;
 use crate::{Result, StylewarpError};
 
-/// Largest block a thread keeps after its programme ends (64 MiB: the full matrix of 8000 × 8000 frames
-/// with one-byte codes); a larger one is returned to the allocator at once.
+/// Bytes of the blocks kept between programmes, at most (64 MiB: the full matrix of 8000 × 8000 frames with
+/// one-byte codes). A larger block is returned to the allocator when its programme ends.
 pub(crate) const RETAINED_BYTES: usize = 64 << 20;
 
 /// Alignment of every block: enough for any code type, and a cache line.
 const ALIGN: usize = 64;
 
-thread_local! {
-    /// The block this thread's last programme used, if it was small enough to keep.
-    static KEPT: Cell<Option<Block>> = const { Cell::new(None) };
+/// The blocks kept for the next programmes of the process.
+static KEPT: Pool = Pool::new(RETAINED_BYTES);
+
+/// Kept blocks whose sizes add up to at most `limit` bytes.
+pub(crate) struct Pool {
+    blocks: Mutex<Vec<Block>>,
+    limit: usize,
+}
+
+impl Pool {
+    /// An empty pool that keeps up to `limit` bytes.
+    const fn new(limit: usize) -> Pool {
+        Pool {
+            blocks: Mutex::new(Vec::new()),
+            limit,
+        }
+    }
+
+    /// The smallest kept block of at least `bytes` bytes, taken out of the pool.
+    fn take(&self, bytes: usize) -> Option<Block> {
+        let mut kept = self.blocks.lock().unwrap_or_else(PoisonError::into_inner);
+        let best = (0..kept.len())
+            .filter(|&k| kept[k].bytes >= bytes)
+            .min_by_key(|&k| kept[k].bytes)?;
+        Some(kept.swap_remove(best))
+    }
+
+    /// Keeps `block`, releasing the smallest kept blocks while they exceed the limit in all (a block larger
+    /// than the limit is released at once).
+    fn keep(&self, block: Block) {
+        if block.bytes > self.limit {
+            return;
+        }
+        let mut kept = self.blocks.lock().unwrap_or_else(PoisonError::into_inner);
+        kept.push(block);
+        while kept.iter().map(|b| b.bytes).sum::<usize>() > self.limit {
+            let smallest = (0..kept.len())
+                .min_by_key(|&k| kept[k].bytes)
+                .expect("the kept blocks exceed the limit, so there is one");
+            kept.swap_remove(smallest);
+        }
+    }
 }
 
 /// One allocation of `bytes` bytes (a multiple of nothing in particular), aligned to [`ALIGN`].
@@ -65,12 +104,12 @@ impl Drop for Block {
 // SAFETY: a `Block` owns its allocation exclusively; moving it to another thread moves that ownership.
 unsafe impl Send for Block {}
 
-/// `len` traceback codes in a block taken from the calling thread ([`KEPT`]) or freshly allocated. The
-/// codes hold arbitrary values (zero in a fresh block, a previous programme's codes in a kept one) until
-/// the strips write them. Dereferences to `[C]`; dropping it gives the block back to the thread it is
-/// dropped on.
+/// `len` traceback codes in a kept block ([`KEPT`]) or a fresh one. The codes hold arbitrary values (zero
+/// in a fresh block, a previous programme's codes in a kept one) until the strips write them. Dereferences
+/// to `[C]`; dropping it keeps the block for the next programmes.
 pub(crate) struct CodeBuffer<C: PackedCode> {
     block: Option<Block>,
+    pool: &'static Pool,
     len: usize,
     codes: PhantomData<C>,
 }
@@ -78,20 +117,24 @@ pub(crate) struct CodeBuffer<C: PackedCode> {
 impl<C: PackedCode> CodeBuffer<C> {
     /// Room for `len` codes; `Err(OutOfMemory)` if the allocator refuses it.
     pub(crate) fn new(len: usize) -> Result<CodeBuffer<C>> {
+        Self::from_pool(len, &KEPT)
+    }
+
+    /// [`CodeBuffer::new`] from a given pool.
+    fn from_pool(len: usize, pool: &'static Pool) -> Result<CodeBuffer<C>> {
         let bytes = len.checked_mul(std::mem::size_of::<C>());
         let refused = || StylewarpError::OutOfMemory {
             what: "the traceback codes".to_string(),
             needed: bytes.unwrap_or(usize::MAX),
         };
         let bytes = bytes.ok_or_else(refused)?;
-        let kept = KEPT.try_with(Cell::take).ok().flatten();
-        let block = match kept {
-            Some(block) if block.bytes >= bytes => block,
-            // Too small: released before the new one is allocated, so the two never coexist.
-            _ => Block::allocate(bytes).ok_or_else(refused)?,
+        let block = match pool.take(bytes) {
+            Some(block) => block,
+            None => Block::allocate(bytes).ok_or_else(refused)?,
         };
         Ok(CodeBuffer {
             block: Some(block),
+            pool,
             len,
             codes: PhantomData,
         })
@@ -125,21 +168,9 @@ impl<C: PackedCode> std::ops::DerefMut for CodeBuffer<C> {
 
 impl<C: PackedCode> Drop for CodeBuffer<C> {
     fn drop(&mut self) {
-        let Some(block) = self.block.take() else {
-            return;
-        };
-        if block.bytes > RETAINED_BYTES {
-            return;
+        if let Some(block) = self.block.take() {
+            self.pool.keep(block);
         }
-        // Keep the larger of this block and one a nested programme may have left; during the thread's
-        // teardown (`try_with` fails) the block is simply freed.
-        let _ = KEPT.try_with(|kept| {
-            let other = kept.take();
-            kept.set(match other {
-                Some(other) if other.bytes > block.bytes => Some(other),
-                _ => Some(block),
-            });
-        });
     }
 }
 
@@ -160,44 +191,78 @@ fn advise_huge_pages(start: *mut u8, bytes: usize) {
 mod tests {
     use super::*;
 
-    /// The address of a buffer's first code.
+    /// Where a buffer's codes start.
     fn address<C: PackedCode>(buffer: &CodeBuffer<C>) -> usize {
         buffer.as_ptr() as usize
     }
 
-    #[test]
-    fn a_thread_reuses_its_block_for_a_programme_that_fits() {
-        let first = CodeBuffer::<u8>::new(10_000).unwrap();
-        let at = address(&first);
-        drop(first);
-        let mut second = CodeBuffer::<u16>::new(3_000).unwrap();
-        assert_eq!(address(&second), at, "the kept block is reused");
-        second[2_999] = 7;
-        assert_eq!(second.len(), 3_000);
-        drop(second);
-        // A programme that does not fit gets a new block, the kept one is released first.
-        let big = CodeBuffer::<u32>::new(100_000).unwrap();
-        assert_eq!(big.len(), 100_000);
-        assert!(big.iter().all(|&c| c == 0), "a fresh block is zeroed");
+    /// The starts of the blocks `pool` keeps.
+    fn kept(pool: &Pool) -> Vec<usize> {
+        let blocks = pool.blocks.lock().unwrap_or_else(PoisonError::into_inner);
+        blocks.iter().map(|b| b.ptr.as_ptr() as usize).collect()
     }
 
     #[test]
-    fn blocks_above_the_retention_limit_are_not_kept() {
-        drop(CodeBuffer::<u8>::new(RETAINED_BYTES + 1).unwrap());
-        assert!(KEPT.with(|kept| {
-            let block = kept.take();
-            let none = block.is_none();
-            kept.set(block);
-            none
-        }));
+    fn a_block_is_kept_and_reused_by_a_programme_that_fits_on_any_thread() {
+        static POOL: Pool = Pool::new(1 << 20);
+        let first = CodeBuffer::<u8>::from_pool(100_000, &POOL).unwrap();
+        assert!(first.iter().all(|&c| c == 0), "a fresh block is zeroed");
+        let at = address(&first);
+        drop(first);
+        assert_eq!(kept(&POOL), vec![at]);
+        let mut second = CodeBuffer::<u16>::from_pool(50_000, &POOL).unwrap();
+        assert_eq!((address(&second), second.len()), (at, 50_000));
+        second[49_999] = 7;
+        assert!(kept(&POOL).is_empty(), "taken out while in use");
+        // A programme that does not fit the kept block gets a new one; both are kept afterwards.
+        let third = CodeBuffer::<u8>::from_pool(200_000, &POOL).unwrap();
+        let third_at = address(&third);
+        drop((second, third));
+        let mut blocks = kept(&POOL);
+        blocks.sort_unstable();
+        let mut expected = vec![at, third_at];
+        expected.sort_unstable();
+        assert_eq!(blocks, expected);
+        // Another thread takes the smallest kept block that fits (a Python call runs on a thread of its own).
+        let taken =
+            std::thread::spawn(|| address(&CodeBuffer::<u8>::from_pool(90_000, &POOL).unwrap()));
+        assert_eq!(taken.join().unwrap(), at);
+    }
+
+    #[test]
+    fn the_kept_blocks_stay_below_the_limit() {
+        static POOL: Pool = Pool::new(1 << 20);
+        drop(CodeBuffer::<u8>::from_pool((1 << 20) + 1, &POOL).unwrap());
+        assert!(
+            kept(&POOL).is_empty(),
+            "a block above the limit is released"
+        );
+        let buffers: Vec<_> = [300_000, 400_000, 500_000]
+            .iter()
+            .map(|&len| CodeBuffer::<u8>::from_pool(len, &POOL).unwrap())
+            .collect();
+        let largest = [address(&buffers[1]), address(&buffers[2])];
+        drop(buffers);
+        // 1.2 MB kept would exceed 1 MiB: the smallest goes.
+        let mut blocks = kept(&POOL);
+        blocks.sort_unstable();
+        let mut expected = largest.to_vec();
+        expected.sort_unstable();
+        assert_eq!(blocks, expected);
     }
 
     #[test]
     fn an_impossible_size_is_out_of_memory() {
-        match CodeBuffer::<u64>::new(usize::MAX / 4) {
-            Err(StylewarpError::OutOfMemory { needed, .. }) => assert_eq!(needed, usize::MAX),
-            Err(other) => panic!("unexpected error {other}"),
-            Ok(_) => panic!("an impossible buffer was allocated"),
+        for result in [
+            CodeBuffer::<u64>::new(usize::MAX / 4).map(|b| b.len()),
+            CodeBuffer::<u8>::new(isize::MAX as usize).map(|b| b.len()),
+        ] {
+            match result {
+                Err(StylewarpError::OutOfMemory { what, .. }) => {
+                    assert_eq!(what, "the traceback codes")
+                }
+                other => panic!("an impossible buffer gave {other:?}"),
+            }
         }
     }
 }

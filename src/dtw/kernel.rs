@@ -589,6 +589,10 @@ impl Link<'_> {
     }
 }
 
+/// What runs after each strip of a [`wavefront`]: `after(worker, last, (lo, hi))`, on the recurrence that
+/// computed the strip, with the strip's last row and that row's columns.
+pub(crate) type AfterStrip<'a, R> = dyn Fn(&R, usize, (usize, usize)) + Sync + 'a;
+
 /// Where the strips of a [`wavefront`] write their codes.
 pub(crate) enum CodeSink<'c, C> {
     /// Row `i` of the pass at `codes[offsets[i − start]..]`, `start` being the pass's first row: every
@@ -619,7 +623,7 @@ pub(crate) fn wavefront<R: Recurrence>(
     rec: &mut R,
     control: &RunControl,
     workers: Workers,
-    after: &(dyn Fn(&R, usize, (usize, usize)) + Sync),
+    after: &AfterStrip<'_, R>,
 ) -> Result<()> {
     let strips = rows.len().div_ceil(R::STRIP);
     let strip_rows = |s: usize| {
