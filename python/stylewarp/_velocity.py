@@ -41,6 +41,7 @@ from stylewarp.features import (
     joint_speed,
     motion_kinematics,
     position_velocity_features,
+    take_velocity,
 )
 
 __all__ = [
@@ -225,17 +226,24 @@ def velocity_time_map(
     need_coords = refine_passes > 0 and (reference_coords is None or other_coords is None)
     if basis is None and (need_coords or features == "eigenpostures"):
         basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4, whiten=False)
-    fx = reference_features
-    # each take's forward kinematics once, for its velocity features and its speed
-    need_reference = (fx is None and features == "positions") or (ends == "rest" and reference_span is None)
+    fx, fy = reference_features, other_features
+    reference_speed = other_speed = None
+    # each take's forward kinematics and hip-relative positions once, for its velocity features and its speed
+    if features == "positions" and ends == "rest":
+        if fx is None and reference_span is None:
+            fx, reference_speed = take_velocity(reference, velocity_sigma)
+        if fy is None:
+            fy, other_speed = take_velocity(other, velocity_sigma)
+    need_reference = (fx is None and features == "positions") or (
+        ends == "rest" and reference_span is None and reference_speed is None
+    )
     reference_kinematics = motion_kinematics(reference) if need_reference else None
     if fx is None:
         if features == "positions":
             fx = position_velocity_features(reference, velocity_sigma, kinematics=reference_kinematics)
         else:
             fx = velocity_features(reference, features, velocity_sigma, basis)
-    fy = other_features
-    need = (fy is None and features == "positions") or ends == "rest"
+    need = (fy is None and features == "positions") or (ends == "rest" and other_speed is None)
     other_kinematics = motion_kinematics(other) if need else None
     if fy is None:
         if features == "positions":
@@ -243,12 +251,12 @@ def velocity_time_map(
         else:
             fy = velocity_features(other, features, velocity_sigma, basis)
     if ends == "rest":
-        ra = (
-            active_span(joint_speed(reference, velocity_sigma, kinematics=reference_kinematics), rest_share)
-            if reference_span is None
-            else reference_span
-        )
-        oa = active_span(joint_speed(other, velocity_sigma, kinematics=other_kinematics), rest_share)
+        if reference_span is None and reference_speed is None:
+            reference_speed = joint_speed(reference, velocity_sigma, kinematics=reference_kinematics)
+        ra = active_span(reference_speed, rest_share) if reference_span is None else reference_span
+        if other_speed is None:
+            other_speed = joint_speed(other, velocity_sigma, kinematics=other_kinematics)
+        oa = active_span(other_speed, rest_share)
     elif ends == "fixed":
         ra, oa = (0, len(fx) - 1), (0, len(fy) - 1)
     else:

@@ -37,7 +37,7 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError, MalformedFileError
-from stylewarp.skeleton import SUBSTRUCTURES, analyse_skeleton, check_joint_names, joint_weights
+from stylewarp.skeleton import SUBSTRUCTURES, check_joint_names, skeleton_weights
 
 __all__ = ["EigenpostureBasis"]
 
@@ -240,8 +240,7 @@ class EigenpostureBasis:
         ):
             raise InvalidInputError(f"n_components={n_components!r} must be a positive integer")
 
-        analysis = analyse_skeleton(names, tree, groups)
-        weight = joint_weights(names, tree, groups=groups, weights=weights, analysis=analysis)
+        analysis, weight = skeleton_weights(names, tree, groups, weights)
         features, means = _core.linearize(quats)
         weighted = features * np.repeat(weight, 3)
         # M_ref is 3J x n (frames as columns); the SVD of its transpose (n x 3J) gives the same U and Σ.

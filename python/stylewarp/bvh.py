@@ -240,10 +240,13 @@ def _parse(text: str, complete: bool, data: bytes | None, encoding: str) -> Moti
     names = [nodes[k].name for k in joints]
     if len(set(names)) != len(names):
         raise _fail(motion_line, f"joint names must be unique: {names}")
-    unit = bool(deviation <= UNIT_TO_ROUNDING)  # products of unit rotations: the norm check would change nothing
-    return Motion(
-        names, parents, offsets, quaternions, positions, layout, end_sites, frame_time, _unit_quaternions=unit
-    )
+    if deviation <= UNIT_TO_ROUNDING:  # products of unit rotations: the norm check would change nothing
+        # Every rule of a Motion was checked above (names, tree, offsets, channels, frame time) or by the Rust
+        # reader (finite numbers), so the arrays are kept as they are.
+        return Motion._trusted(
+            tuple(names), parents, offsets, quaternions, positions, tuple(layout), tuple(end_sites), frame_time
+        )
+    return Motion(names, parents, offsets, quaternions, positions, layout, end_sites, frame_time)
 
 
 def _motion_header(text: str, position: int, line_no: int, complete: bool) -> tuple[int, float, int, int]:

@@ -17,10 +17,12 @@ match each other at almost no cost whatever their lengths.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import correlate1d
+from scipy.ndimage._filters import _gaussian_kernel1d
 
 from stylewarp._core import InvalidInputError, Velocity
 
@@ -33,6 +35,7 @@ __all__ = [
     "joint_speed",
     "motion_kinematics",
     "position_velocity_features",
+    "take_velocity",
 ]
 
 #: Standard deviation, in frames, of the Gaussian derivative: ``stylewarp.Velocity()``'s (the Rust default).
@@ -50,9 +53,67 @@ def _hips_index(names: list[str]) -> int:
 def motion_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
     """``(positions, rotations)``: the world positions ``(n, J, 3)`` and rotations ``(n, J, 4)`` of a take's
     joints (forward kinematics), to compute once and pass as ``kinematics=`` to the functions below."""
-    from stylewarp.kinematics import forward_kinematics
+    from stylewarp.kinematics import forward_kinematics, motion_forward_kinematics
+    from stylewarp.motion import Motion
 
+    if isinstance(motion, Motion):  # a valid skeleton and finite translations: no checks again
+        return motion_forward_kinematics(motion)
     return forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
+
+
+def _gaussian(values: np.ndarray, sigma: float, order: int) -> np.ndarray:
+    """``scipy.ndimage.gaussian_filter1d(values, sigma, axis=0, order=order, mode="nearest")`` (the same
+    correlation with the same weights, so the same bits), the weights of each ``(sigma, order)`` computed
+    once."""
+    return correlate1d(values, _gaussian_weights(float(sigma), order), axis=0, mode="nearest")
+
+
+@lru_cache(maxsize=64)
+def _gaussian_weights(sigma: float, order: int) -> np.ndarray:
+    """The correlation weights of ``gaussian_filter1d(sigma, order=order)`` (truncate 4): its reversed
+    Gaussian (derivative) kernel, read-only."""
+    radius = int(4.0 * sigma + 0.5)
+    weights = np.ascontiguousarray(_gaussian_kernel1d(sigma, order, radius)[::-1])
+    weights.setflags(write=False)
+    return weights
+
+
+def _hip_relative(motion: Any, kinematics: Any) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(rel, rot, h)``: the world positions minus the hips' ``(n, J, 3)``, the world rotations and the hips
+    joint (:func:`hip_relative_positions` without the heading)."""
+    pos, rot = motion_kinematics(motion) if kinematics is None else kinematics
+    h = _hips_index(list(motion.joint_names))
+    return pos - pos[:, h : h + 1], rot, h
+
+
+def _facing_forward(rel: np.ndarray, rot: np.ndarray, h: int) -> np.ndarray:
+    """``rel`` rotated about the vertical so that the take's mean facing direction points along +Z (a new
+    array; see :func:`hip_relative_positions`)."""
+    from stylewarp._quaternion import rotate
+
+    rel = rel.copy()
+    forward = rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0)
+    yaw = float(np.arctan2(forward[0], forward[2]))
+    if np.hypot(forward[0], forward[2]) > 1e-9:
+        c, s = np.cos(-yaw), np.sin(-yaw)
+        x, z = rel[..., 0].copy(), rel[..., 2].copy()
+        rel[..., 0] = c * x + s * z
+        rel[..., 2] = -s * x + c * z
+    return rel
+
+
+def take_velocity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> tuple[np.ndarray, np.ndarray]:
+    """``(position_velocity_features(motion, sigma), joint_speed(motion, sigma))`` — the same bits — from one
+    forward kinematics and one hip-relative position array."""
+    rel, rot, h = _hip_relative(motion, None)
+    features = gaussian_velocity(_facing_forward(rel, rot, h).reshape(len(rel), -1), sigma)
+    return features, _speed(rel, sigma)
+
+
+def _speed(rel: np.ndarray, sigma: float) -> np.ndarray:
+    """The mean joint speed per frame of hip-relative positions ``(n, J, 3)`` (:func:`joint_speed`)."""
+    v = _gaussian(rel, sigma, 1) if sigma > 0 else np.gradient(rel, axis=0)
+    return np.linalg.norm(v, axis=2).mean(axis=1)
 
 
 def hip_relative_positions(motion: Any, heading: bool = True, kinematics: Any = None) -> np.ndarray:
@@ -64,20 +125,8 @@ def hip_relative_positions(motion: Any, heading: bool = True, kinematics: Any = 
     during the take are kept. One constant rotation per take, so velocities are not distorted.
     ``kinematics``: the take's :func:`motion_kinematics`, when already computed.
     """
-    from stylewarp._quaternion import rotate
-
-    pos, rot = motion_kinematics(motion) if kinematics is None else kinematics
-    h = _hips_index(list(motion.joint_names))
-    rel = pos - pos[:, h : h + 1]
-    if heading:
-        forward = rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0)
-        yaw = float(np.arctan2(forward[0], forward[2]))
-        if np.hypot(forward[0], forward[2]) > 1e-9:
-            c, s = np.cos(-yaw), np.sin(-yaw)
-            x, z = rel[..., 0].copy(), rel[..., 2].copy()
-            rel[..., 0] = c * x + s * z
-            rel[..., 2] = -s * x + c * z
-    return rel
+    rel, rot, h = _hip_relative(motion, kinematics)
+    return _facing_forward(rel, rot, h) if heading else rel
 
 
 def gaussian_velocity(series: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, normalize: bool = True) -> np.ndarray:
@@ -94,7 +143,7 @@ def gaussian_velocity(series: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, normal
         raise InvalidInputError(f"series must be (n >= 2, d); got shape {np.shape(series)}")
     if not sigma >= 0:
         raise InvalidInputError(f"sigma must be >= 0 frames; got {sigma}")
-    v = gaussian_filter1d(x, sigma, axis=0, order=1, mode="nearest") if sigma > 0 else np.gradient(x, axis=0)
+    v = _gaussian(x, sigma, 1) if sigma > 0 else np.gradient(x, axis=0)
     if normalize:
         spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
         v = v / spread if spread > 0 else np.zeros_like(v)
@@ -120,9 +169,7 @@ def joint_speed(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, kinematics: 
     """Mean speed of the joints relative to the hips per frame, ``(n,)``, in the skeleton's length units per
     frame (norm of the Gaussian-derivative velocity of each joint, averaged over joints; ``kinematics`` as in
     :func:`hip_relative_positions`)."""
-    rel = hip_relative_positions(motion, heading=False, kinematics=kinematics)
-    v = gaussian_filter1d(rel, sigma, axis=0, order=1, mode="nearest") if sigma > 0 else np.gradient(rel, axis=0)
-    return np.linalg.norm(v, axis=2).mean(axis=1)
+    return _speed(hip_relative_positions(motion, heading=False, kinematics=kinematics), sigma)
 
 
 def active_span(speed: Any, share: float = 0.1, percentile: float = 95.0) -> tuple[int, int]:

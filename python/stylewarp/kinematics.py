@@ -16,6 +16,7 @@ parent list without cycles is accepted), frames in parallel, by the Rust core
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ import numpy as np
 from stylewarp._core import InvalidInputError, forward_kinematics_world
 from stylewarp._quaternion import normalize
 
-__all__ = ["forward_kinematics", "joint_positions"]
+__all__ = ["forward_kinematics", "joint_positions", "motion_forward_kinematics"]
 
 
 def _parents_first(parents: Sequence[int]) -> list[int]:
@@ -94,6 +95,22 @@ def forward_kinematics(
     # The products joint after joint, parents first, frames in parallel in Rust (the formulas of
     # stylewarp._quaternion's multiply and rotate, term by term: the same bits).
     return forward_kinematics_world(parents, _parents_first(parents), local_q, local_t)
+
+
+@lru_cache(maxsize=64)
+def _cached_order(parents: tuple[int, ...]) -> tuple[int, ...]:
+    """:func:`_parents_first` of a parent tuple, remembered (one skeleton is visited in every take)."""
+    return tuple(_parents_first(parents))
+
+
+def motion_forward_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`forward_kinematics` of a :class:`stylewarp.Motion` (the same bits), without checking again
+    what the Motion guarantees: a valid tree and shapes, finite translations (which then replace every
+    offset, as ``forward_kinematics`` does with finite translations)."""
+    parents = tuple(motion.parents.tolist())
+    local_q = np.ascontiguousarray(normalize(motion.quaternions))
+    local_t = np.ascontiguousarray(motion.positions)
+    return forward_kinematics_world(list(parents), list(_cached_order(parents)), local_q, local_t)
 
 
 def joint_positions(motion: Any) -> np.ndarray:

@@ -31,6 +31,15 @@ DEFAULT_ROTATION_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
 UNIT_NORM_TOLERANCE = 1e-3
 
 
+def _read_only(array: NDArray) -> NDArray:
+    """`array` itself, made read-only, when it is a C-contiguous float64 array (e.g. fresh from the Rust
+    core); a read-only C-contiguous copy otherwise."""
+    if isinstance(array, np.ndarray) and array.dtype == np.float64 and array.flags.c_contiguous:
+        array.setflags(write=False)
+        return array
+    return _frozen(array)
+
+
 def _frozen(array: ArrayLike, dtype=np.float64) -> NDArray:
     """A read-only, C-contiguous copy of `array`; an array that is already read-only and owns its data (another
     Motion's) is shared instead of copied."""
@@ -170,6 +179,56 @@ class Motion:
         self.frame_time = float(frame_time)
 
     @classmethod
+    def _trusted(
+        cls,
+        joint_names: tuple[str, ...],
+        parents: NDArray[np.int64],
+        offsets: NDArray[np.float64],
+        quaternions: NDArray[np.float64],
+        positions: NDArray[np.float64],
+        channels: tuple[tuple[str, ...], ...],
+        end_sites: tuple[tuple[int, NDArray[np.float64]], ...],
+        frame_time: float,
+    ) -> Motion:
+        """A motion from arrays that a reader has already checked against every rule of :meth:`__init__`
+        (unique names, parents before children with a root first, ``(J, 3)`` finite offsets, unit quaternions
+        ``(n, J, 4)``, finite positions ``(n, J, 3)``, known distinct channels as tuples, end sites as
+        ``(joint, (3,) array)``, a positive frame time): the arrays are made read-only and kept, not copied,
+        so the caller must not keep a writeable view of them."""
+        motion = cls.__new__(cls)
+        motion._joint_names = joint_names
+        motion.parents = _frozen(parents, np.int64)
+        motion.offsets = _frozen(offsets)
+        motion.quaternions = _read_only(quaternions)
+        motion.positions = _read_only(positions)
+        motion.channels = channels
+        motion.end_sites = tuple((int(j), _frozen(np.reshape(offset, 3))) for j, offset in end_sites)
+        motion.frame_time = float(frame_time)
+        return motion
+
+    def _on_skeleton(self, quaternions: ArrayLike, positions: ArrayLike, frame_time: float) -> Motion:
+        """A motion on this motion's skeleton and channel layout (already valid: not checked again) with new
+        rotations, translations and frame time, which are checked as :meth:`__init__` checks them (the same
+        errors)."""
+        q = normalized_quaternions(quaternions, self.n_joints)
+        pos = np.asarray(positions, dtype=np.float64)
+        if pos.shape != (q.shape[0], self.n_joints, 3):
+            raise InvalidInputError(
+                f"positions must have shape ({q.shape[0]}, {self.n_joints}, 3); got {pos.shape}"
+            )
+        if not (np.isfinite(frame_time) and frame_time > 0):
+            raise InvalidInputError(f"frame_time must be a positive number of seconds; got {frame_time}")
+        if not np.all(np.isfinite(pos)):
+            raise InvalidInputError("positions contain NaN or inf")
+        motion = Motion.__new__(Motion)
+        motion._joint_names = self._joint_names
+        motion.parents, motion.offsets = self.parents, self.offsets
+        motion.quaternions, motion.positions = _frozen(q), _frozen(pos)
+        motion.channels, motion.end_sites = self.channels, self.end_sites
+        motion.frame_time = float(frame_time)
+        return motion
+
+    @classmethod
     def from_arrays(
         cls,
         quaternions: ArrayLike,
@@ -253,8 +312,7 @@ class Motion:
                 pos[:, 0] = given
             else:
                 pos = given
-        return Motion(self._joint_names, self.parents, self.offsets, q, pos, self.channels, self.end_sites,
-                      self.frame_time if frame_time is None else frame_time)
+        return self._on_skeleton(q, pos, self.frame_time if frame_time is None else frame_time)
 
     @property
     def joint_names(self) -> list[str]:
@@ -314,8 +372,7 @@ class Motion:
         q = self.quaternions[frames]
         if len(q) == 0:
             raise InvalidInputError(f"the slice {frames} selects no frames of this {len(self)}-frame motion")
-        return Motion(self._joint_names, self.parents, self.offsets, q, self.positions[frames], self.channels,
-                      self.end_sites, self.frame_time * step)
+        return self._on_skeleton(q, self.positions[frames], self.frame_time * step)
 
     def __repr__(self) -> str:
         shown = ", ".join(self._joint_names[:4]) + (", ..." if self.n_joints > 4 else "")

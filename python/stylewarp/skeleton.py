@@ -405,6 +405,45 @@ def joint_weights(
     return array.copy()
 
 
+#: Skeletons whose body-mass weights :func:`skeleton_weights` remembers (the most recent ones).
+_WEIGHT_CACHE_SIZE = 32
+_weight_cache: dict[tuple[tuple[str, ...], tuple[int, ...]], tuple[SkeletonAnalysis, np.ndarray]] = {}
+
+
+def _warns(analysis: SkeletonAnalysis) -> bool:
+    """Whether :func:`analyse_skeleton` warned about this analysis without overrides (an unrecognised joint,
+    or an arm joint without a side)."""
+    unsided = any(seg in _ARM_SEGMENTS and not side for seg, side in zip(analysis.segments, analysis.sides))
+    return bool(analysis.unrecognised) or unsided
+
+
+def skeleton_weights(
+    joint_names: Sequence[str],
+    parents: Sequence[int] | None,
+    groups: Mapping[str, str] | None = None,
+    weights: str | Sequence[float] | np.ndarray = "body-mass",
+) -> tuple[SkeletonAnalysis, np.ndarray]:
+    """``(analyse_skeleton(joint_names, parents, groups), joint_weights(..., weights=weights))`` — the same
+    results, errors and warnings — with the body-mass weights of a skeleton without overrides remembered, so
+    that fitting many bases on one skeleton classifies its names once (the weights returned are a new array
+    each time). A skeleton whose analysis warns is never remembered: every call warns again."""
+    key = None
+    if groups is None and parents is not None and isinstance(weights, str) and weights == "body-mass":
+        key = (tuple(str(n) for n in joint_names), tuple(int(p) for p in parents))
+        hit = _weight_cache.get(key)
+        if hit is not None:
+            return hit[0], hit[1].copy()
+    analysis = analyse_skeleton(joint_names, parents, groups)
+    weight = joint_weights(joint_names, parents, groups=groups, weights=weights, analysis=analysis)
+    if key is not None and not _warns(analysis):
+        if len(_weight_cache) >= _WEIGHT_CACHE_SIZE:
+            _weight_cache.clear()
+        frozen = weight.copy()
+        frozen.setflags(write=False)
+        _weight_cache[key] = (analysis, frozen)
+    return analysis, weight
+
+
 def check_joint_names(names: Sequence[str], expected: Sequence[str], what: str, against: str) -> None:
     """Raises ``InvalidInputError`` (a ValueError) unless ``names`` are ``expected`` in the same order.
 

@@ -1,0 +1,154 @@
+"""The shortcuts of ``stylewarp.align``'s hot path give the bits of the computations they replace (issue 15).
+
+Independent references: scipy's ``gaussian_filter1d``, the generic (checking) ``forward_kinematics``, the
+velocity formulas written out with numpy as they were before the shortcuts, ``analyse_skeleton`` +
+``joint_weights`` called directly, and a ``Motion`` built by its checking constructor.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter1d
+from scipy.spatial.transform import Rotation
+
+import stylewarp
+from stylewarp._quaternion import rotate
+from stylewarp.features import _gaussian, joint_speed, position_velocity_features, take_velocity
+from stylewarp.kinematics import forward_kinematics, motion_forward_kinematics
+from stylewarp.motion import Motion
+from stylewarp.skeleton import analyse_skeleton, joint_weights, skeleton_weights
+
+DATA = Path(__file__).parent / "data" / "bandai"
+TAKES = sorted(DATA.glob("*.bvh"))
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.0, 2.0, 3.0, 2.7, 8.0])
+@pytest.mark.parametrize("order", [0, 1])
+@pytest.mark.parametrize("shape", [(1,), (5,), (40,), (207, 66), (33, 7, 3)])
+def test_cached_gaussian_is_scipys_filter_bit_for_bit(sigma, order, shape):
+    x = np.random.default_rng(len(shape) * 10 + order).standard_normal(shape)
+    expected = gaussian_filter1d(x, sigma, axis=0, order=order, mode="nearest")
+    assert same_bits(_gaussian(x, sigma, order), expected)
+    assert same_bits(_gaussian(x, sigma, order), expected)  # the remembered weights are unchanged
+
+
+@pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
+def test_motion_kinematics_is_the_checking_forward_kinematics(path):
+    motion = stylewarp.read_bvh(path)
+    fast = motion_forward_kinematics(motion)
+    slow = forward_kinematics(list(motion.parents), motion.offsets, motion.quaternions, motion.positions)
+    assert all(same_bits(a, b) for a, b in zip(fast, slow))
+
+
+def _old_velocity(motion, sigma):
+    """The velocity features and joint speed as computed before the shortcuts (scipy's filter on each)."""
+    pos, rot = forward_kinematics(list(motion.parents), motion.offsets, motion.quaternions, motion.positions)
+    h = next((j for j, n in enumerate(motion.joint_names) if "hips" in n.lower()), 0)
+    rel = pos - pos[:, h : h + 1]
+    speed = np.linalg.norm(gaussian_filter1d(rel, sigma, axis=0, order=1, mode="nearest"), axis=2).mean(axis=1)
+    forward = rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0)
+    yaw = float(np.arctan2(forward[0], forward[2]))
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    x, z = rel[..., 0].copy(), rel[..., 2].copy()
+    rel[..., 0] = c * x + s * z
+    rel[..., 2] = -s * x + c * z
+    v = gaussian_filter1d(rel.reshape(len(rel), -1), sigma, axis=0, order=1, mode="nearest")
+    return v / float(np.sqrt(np.mean(np.sum(v * v, axis=1)))), speed
+
+
+@pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("sigma", [2.0, 3.5])
+def test_take_velocity_is_the_previous_computation(path, sigma):
+    motion = stylewarp.read_bvh(path)
+    features, speed = take_velocity(motion, sigma)
+    old_features, old_speed = _old_velocity(motion, sigma)
+    assert same_bits(features, old_features) and same_bits(speed, old_speed)
+    assert same_bits(position_velocity_features(motion, sigma), old_features)
+    assert same_bits(joint_speed(motion, sigma), old_speed)
+
+
+def test_take_velocity_of_a_turned_take_is_the_take_facing_forward():
+    # a take turned by a constant yaw about the vertical gives the same features (to rounding) and speed
+    motion = stylewarp.read_bvh(TAKES[0])
+    turn = Rotation.from_euler("y", 70, degrees=True)
+    q = motion.quaternions.copy()
+    q[:, 0] = (turn * Rotation.from_quat(q[:, 0])).as_quat()
+    p = motion.positions.copy()
+    p[:, 0] = turn.apply(p[:, 0])
+    turned = motion.with_quaternions(q, positions=p)
+    (f0, s0), (f1, s1) = take_velocity(motion), take_velocity(turned)
+    np.testing.assert_allclose(f1, f0, atol=1e-9)
+    np.testing.assert_allclose(s1, s0, rtol=1e-9)
+
+
+def test_remembered_skeleton_weights_are_the_analysis_and_weights_and_stay_unchanged():
+    motion = stylewarp.read_bvh(TAKES[0])
+    names, parents = motion.joint_names, [int(p) for p in motion.parents]
+    expected_analysis = analyse_skeleton(names, parents)
+    expected = joint_weights(names, parents, analysis=expected_analysis)
+    first_analysis, first = skeleton_weights(names, parents)
+    first[:] = -1.0  # the caller's array is its own: the remembered weights do not change
+    analysis, again = skeleton_weights(names, parents)
+    assert analysis == expected_analysis == first_analysis
+    assert same_bits(again, expected)
+    uniform_analysis, uniform = skeleton_weights(names, parents, weights="uniform")
+    assert same_bits(uniform, np.ones(len(names)))
+    groups = {names[0]: "upper_body"}
+    _, overridden = skeleton_weights(names, parents, groups)
+    assert same_bits(overridden, joint_weights(names, parents, groups=groups))
+
+
+def test_a_skeleton_that_warns_warns_every_time():
+    names, parents = ["Hips", "Mystery", "Widget"], [-1, 0, 1]
+    for _ in range(3):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            _, weight = skeleton_weights(names, parents)
+        assert any("could not classify" in str(w.message) for w in caught)
+        assert same_bits(weight, joint_weights(names, parents))
+
+
+@pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
+def test_read_bvh_gives_the_motion_the_checking_constructor_builds(path):
+    motion = stylewarp.read_bvh(path)
+    checked = Motion(
+        motion.joint_names, motion.parents, motion.offsets, motion.quaternions, motion.positions,
+        motion.channels, motion.end_sites, motion.frame_time,
+    )
+    for name in ("parents", "offsets", "quaternions", "positions"):
+        array = getattr(motion, name)
+        assert same_bits(array, getattr(checked, name)) and not array.flags.writeable and array.flags.c_contiguous
+    assert motion.joint_names == checked.joint_names and motion.channels == checked.channels
+    assert motion.frame_time == checked.frame_time
+    assert all(p == q and same_bits(a, b) for (p, a), (q, b) in zip(motion.end_sites, checked.end_sites))
+    assert all(not a.flags.writeable for _, a in motion.end_sites)
+
+
+def test_motions_on_the_same_skeleton_are_checked_as_before():
+    motion = stylewarp.read_bvh(TAKES[0])
+    bad = motion.quaternions.copy()
+    bad[3, 2] *= 2.0
+    with pytest.raises(stylewarp.InvalidInputError, match="frame 3, joint 2 has norm 2"):
+        motion.with_quaternions(bad)
+    positions = motion.positions.copy()
+    positions[1, 0, 0] = np.nan
+    with pytest.raises(stylewarp.InvalidInputError, match="positions contain NaN or inf"):
+        motion.with_quaternions(motion.quaternions, positions=positions)
+    with pytest.raises(stylewarp.InvalidInputError, match="positions must have shape"):
+        motion.with_quaternions(motion.quaternions, positions=positions[:, :3])
+    with pytest.raises(stylewarp.InvalidInputError, match="frame_time must be a positive"):
+        motion.with_quaternions(motion.quaternions, frame_time=0.0)
+    part = motion[10:50:2]
+    assert same_bits(part.quaternions, motion.quaternions[10:50:2]) and part.frame_time == 2 * motion.frame_time
+    assert part.joint_names == motion.joint_names and not part.quaternions.flags.writeable
+    scaled = motion.with_quaternions(motion.quaternions * (1 + 1e-6))  # near-unit: normalised as before
+    assert np.allclose(np.linalg.norm(scaled.quaternions, axis=2), 1.0, atol=1e-15)
