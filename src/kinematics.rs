@@ -119,6 +119,68 @@ pub fn forward_kinematics(
     ))
 }
 
+/// The hip-relative world positions `(n, J, 3)` of a take and its mean facing direction `(3,)`, as
+/// `stylewarp.features` computes them: the local rotations `quaternions` `(n, J, 4)` normalised (`q / ‖q‖`),
+/// [`forward_kinematics`] with the local `translations` `(n, J, 3)`, every joint's world position minus that
+/// of joint `hips`, and the mean over the frames of the hips' world rotation applied to `(0, 0, 1)` (summed
+/// frame after frame, then divided by `n`, as numpy's `mean(axis=0)` does).
+///
+/// # Errors
+/// Those of [`forward_kinematics`]; [`StylewarpError::InvalidParameter`] for `hips` out of range;
+/// [`StylewarpError::EmptyInput`] without frames.
+pub fn hip_frame(
+    parents: &[i64],
+    order: &[usize],
+    quaternions: ArrayView3<f64>,
+    translations: ArrayView3<f64>,
+    hips: usize,
+) -> Result<(Array3<f64>, [f64; 3])> {
+    let (n, n_joints, _) = quaternions.dim();
+    if hips >= n_joints {
+        return Err(StylewarpError::InvalidParameter {
+            name: "hips",
+            reason: format!("joint {hips} is not one of the {n_joints} joints"),
+        });
+    }
+    if n == 0 {
+        return Err(StylewarpError::EmptyInput {
+            what: "quaternions",
+        });
+    }
+    let mut unit = quaternions.to_owned();
+    for mut q in unit.rows_mut() {
+        let squares = [q[0] * q[0], q[1] * q[1], q[2] * q[2], q[3] * q[3]];
+        let norm = crate::velocity::pairwise_sum(&squares).sqrt();
+        q.mapv_inplace(|v| v / norm);
+    }
+    let (mut world_x, world_q) = forward_kinematics(parents, order, unit.view(), translations)?;
+    let mut forward = [0.0; 3];
+    for (f, (mut x, r)) in world_x
+        .outer_iter_mut()
+        .zip(world_q.outer_iter())
+        .enumerate()
+    {
+        let hip = [x[[hips, 0]], x[[hips, 1]], x[[hips, 2]]];
+        for mut joint in x.rows_mut() {
+            for k in 0..3 {
+                joint[k] -= hip[k];
+            }
+        }
+        let facing = rotate(
+            [r[[hips, 0]], r[[hips, 1]], r[[hips, 2]], r[[hips, 3]]],
+            [0.0, 0.0, 1.0],
+        );
+        for k in 0..3 {
+            forward[k] = if f == 0 {
+                facing[k]
+            } else {
+                forward[k] + facing[k]
+            };
+        }
+    }
+    Ok((world_x, forward.map(|v| v / n as f64)))
+}
+
 /// One frame's world rotations and positions (outputs).
 type WorldFrame<'a> = (&'a mut [f64], &'a mut [f64]);
 /// One frame's local rotations and translations (inputs).
@@ -166,6 +228,44 @@ fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
 mod tests {
     use super::*;
     use glam::{DQuat, DVec3};
+
+    #[test]
+    fn hip_frame_subtracts_the_hips_and_averages_their_facing() {
+        // Two frames of a root turned 0 and 90 degrees about y with a child 1 along x: the child is at
+        // (1, 0, 0) then (0, 0, -1) from the hips, which face +Z then +X (mean (0.5, 0, 0.5)).
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let q = Array3::from_shape_vec(
+            (2, 2, 4),
+            vec![
+                0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1.0, 0.0, h, 0.0, h, 0.0, 0.0, 0.0, 1.0,
+            ],
+        )
+        .unwrap();
+        let t = Array3::from_shape_vec(
+            (2, 2, 3),
+            vec![5.0, 6.0, 7.0, 1.0, 0.0, 0.0, 5.0, 6.0, 7.0, 1.0, 0.0, 0.0],
+        )
+        .unwrap();
+        let (rel, forward) = hip_frame(&[-1, 0], &[0, 1], q.view(), t.view(), 0).unwrap();
+        let want = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0]];
+        for (f, w) in want.iter().enumerate() {
+            for c in 0..3 {
+                assert!(rel[[f, 0, c]] == 0.0 && (rel[[f, 1, c]] - w[c]).abs() < 1e-12);
+            }
+        }
+        assert!((forward[0] - 0.5).abs() < 1e-12 && forward[1].abs() < 1e-12);
+        assert!((forward[2] - 0.5).abs() < 1e-12);
+        assert!(hip_frame(&[-1, 0], &[0, 1], q.view(), t.view(), 2).is_err());
+        let none = Array3::zeros((0, 2, 4));
+        assert!(hip_frame(
+            &[-1, 0],
+            &[0, 1],
+            none.view(),
+            Array3::zeros((0, 2, 3)).view(),
+            0
+        )
+        .is_err());
+    }
 
     #[test]
     fn a_chain_matches_glam_composition() {

@@ -24,6 +24,8 @@ pub mod multilevel;
 pub mod path;
 pub mod search;
 pub mod table;
+pub mod velocity;
+pub mod warp;
 pub mod window;
 
 pub use batch::{align_batch, align_batch_with};

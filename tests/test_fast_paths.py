@@ -152,3 +152,79 @@ def test_motions_on_the_same_skeleton_are_checked_as_before():
     assert part.joint_names == motion.joint_names and not part.quaternions.flags.writeable
     scaled = motion.with_quaternions(motion.quaternions * (1 + 1e-6))  # near-unit: normalised as before
     assert np.allclose(np.linalg.norm(scaled.quaternions, axis=2), 1.0, atol=1e-15)
+
+
+def _old_warp(other, tau, frame_time):
+    """The warp as computed before the Rust path: numpy slerp/lerp, then a Motion's checking constructor."""
+    from stylewarp._quaternion import lerp_at, slerp_at
+
+    q = slerp_at(np.asarray(other.quaternions), tau)
+    p = lerp_at(np.asarray(other.positions), tau)
+    return Motion(other.joint_names, other.parents, other.offsets, q, p, other.channels, other.end_sites, frame_time)
+
+
+def _time_maps(m, rng):
+    """Monotone fractional time maps into ``[0, m - 1]``: a random one, a held one, the ends, integers."""
+    random = np.sort(rng.uniform(0, m - 1, 150))
+    return [random, np.full(20, 0.0), np.full(20, m - 1.0), np.arange(m, dtype=float), np.linspace(0, m - 1, 3 * m)]
+
+
+@pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
+def test_rust_warp_is_the_numpy_slerp_and_lerp_bit_for_bit(path):
+    from stylewarp.warp import warp_motion
+
+    other = stylewarp.read_bvh(path)
+    for tau in _time_maps(len(other), np.random.default_rng(7)):
+        warped, old = warp_motion(other, tau, frame_time=0.02), _old_warp(other, tau, 0.02)
+        assert same_bits(warped.quaternions, old.quaternions) and same_bits(warped.positions, old.positions)
+        assert warped.frame_time == 0.02 and warped.joint_names == other.joint_names
+        assert not warped.quaternions.flags.writeable and not warped.positions.flags.writeable
+
+
+def test_rust_warp_agrees_with_scipys_slerp():
+    from scipy.spatial.transform import Slerp
+
+    from stylewarp.warp import warp_motion
+
+    other = stylewarp.read_bvh(TAKES[0])
+    tau = np.sort(np.random.default_rng(3).uniform(0, len(other) - 1, 300))
+    warped = warp_motion(other, tau)
+    for j in (0, 5, other.n_joints - 1):
+        expected = Slerp(np.arange(len(other)), Rotation.from_quat(other.quaternions[:, j]))(tau)
+        got = Rotation.from_quat(warped.quaternions[:, j])
+        assert np.max((got * expected.inv()).magnitude()) < 1e-9
+    expected = np.stack([np.interp(tau, np.arange(len(other)), other.positions[:, 0, c]) for c in range(3)], axis=1)
+    np.testing.assert_allclose(warped.positions[:, 0], expected, rtol=1e-12, atol=1e-9)
+
+
+def test_rust_warp_and_velocity_refuse_bad_input_with_stylewarp_errors():
+    from stylewarp import _core
+
+    q = stylewarp.read_bvh(TAKES[0]).quaternions
+    with pytest.raises(stylewarp.InvalidInputError, match="fractional frame"):
+        _core.bracket_dots(q, np.array([0.0, len(q) + 0.5]))
+    with pytest.raises(stylewarp.InvalidInputError, match="fractional frame"):
+        _core.bracket_dots(q, np.array([np.nan]))
+    dots = _core.bracket_dots(q, np.array([0.5]))
+    with pytest.raises(stylewarp.InvalidInputError, match="do not fit"):
+        _core.warp_frames(q, np.zeros((len(q), 2, 3)), np.array([0.5]), dots, dots)
+    with pytest.raises(stylewarp.InvalidInputError, match="empty"):
+        _core.take_velocity(np.zeros((0, 2, 3)), None, np.array([-0.5, 0.0, 0.5]))
+    with pytest.raises(stylewarp.InvalidInputError, match="empty"):
+        _core.take_velocity(np.zeros((4, 2, 3)), None, np.zeros(0))
+    motion = stylewarp.read_bvh(TAKES[0])
+    with pytest.raises(stylewarp.InvalidInputError, match="hips"):
+        _core.hip_frame(list(motion.parents), list(range(motion.n_joints)), motion.quaternions,
+                        motion.positions, motion.n_joints)
+    with pytest.raises(stylewarp.InvalidInputError):
+        _core.hip_frame([-1, 0], [1, 0], motion.quaternions[:, :2], motion.positions[:, :2], 0)
+
+
+def test_take_velocity_of_short_or_unfiltered_takes_keeps_the_numpy_path():
+    motion = stylewarp.read_bvh(TAKES[0])
+    with pytest.raises(stylewarp.InvalidInputError, match="n >= 2"):
+        take_velocity(motion[:1], 2.0)
+    features, speed = take_velocity(motion, 0.0)  # sigma 0: central differences
+    rel = stylewarp.features.hip_relative_positions(motion, heading=False)
+    np.testing.assert_array_equal(speed, np.linalg.norm(np.gradient(rel, axis=0), axis=2).mean(axis=1))
+    assert features.shape == (len(motion), 3 * motion.n_joints)

@@ -210,6 +210,36 @@ def forward_kinematics_world(
     """World positions (n, J, 3) and rotations (n, J, 4) from local unit rotations and translations, joint by
     joint in ``order`` (parents first)."""
 
+def hip_frame(
+    parents: list[int],
+    order: list[int],
+    quaternions: NDArray[np.float64],
+    translations: NDArray[np.float64],
+    hips: int,
+) -> tuple[NDArray[np.float64], tuple[float, float, float]]:
+    """Hip-relative world positions (n, J, 3) of a take (local rotations normalised, forward kinematics in
+    ``order``, minus joint ``hips``) and the mean over frames of the hips' world rotation applied to +Z."""
+
+def take_velocity(
+    rel: NDArray[np.float64], turn: tuple[float, float] | None, weights: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Velocity features (n, 3J) (the correlation ``weights`` along frames, mode "nearest", of ``rel``
+    (n, J, 3) turned by ``turn`` = (cos, sin) about the vertical, unit mean spread) and the mean joint speed
+    (n,) of ``rel`` unturned: scipy's and numpy's bits."""
+
+def bracket_dots(quaternions: NDArray[np.float64], times: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Dot products (n, J) of the rotations (m, J, 4) bracketing each fractional frame of ``times`` (n,)."""
+
+def warp_frames(
+    quaternions: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    times: NDArray[np.float64],
+    dots: NDArray[np.float64],
+    theta: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Rotations (n, J, 4) slerped (shorter arc, normalised by a Motion's rule) and translations (n, J, 3)
+    lerped at ``times``, given ``bracket_dots`` and ``theta`` = arccos(clip(|dots|, -1, 1))."""
+
 def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> NDArray[np.float64]:
     """Quaternions (m, 4), scalar last, of intrinsic Euler angles (m, len(order)) in degrees."""
 

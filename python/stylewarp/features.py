@@ -24,7 +24,8 @@ import numpy as np
 from scipy.ndimage import correlate1d
 from scipy.ndimage._filters import _gaussian_kernel1d
 
-from stylewarp._core import InvalidInputError, Velocity
+from stylewarp._core import InvalidInputError, Velocity, hip_frame
+from stylewarp._core import take_velocity as take_velocity_core
 
 __all__ = [
     "DEFAULT_VELOCITY_SIGMA",
@@ -86,16 +87,25 @@ def _hip_relative(motion: Any, kinematics: Any) -> tuple[np.ndarray, np.ndarray,
     return pos - pos[:, h : h + 1], rot, h
 
 
+def _turn(forward: Any) -> tuple[float, float] | None:
+    """``(cos, sin)`` of the turn about the vertical that points the mean facing direction ``forward`` (3,)
+    along +Z, or ``None`` when it is (nearly) vertical (numpy's trigonometry: its arctan2 is not the C
+    library's in the last bit)."""
+    yaw = float(np.arctan2(forward[0], forward[2]))
+    if np.hypot(forward[0], forward[2]) > 1e-9:
+        return float(np.cos(-yaw)), float(np.sin(-yaw))
+    return None
+
+
 def _facing_forward(rel: np.ndarray, rot: np.ndarray, h: int) -> np.ndarray:
     """``rel`` rotated about the vertical so that the take's mean facing direction points along +Z (a new
     array; see :func:`hip_relative_positions`)."""
     from stylewarp._quaternion import rotate
 
     rel = rel.copy()
-    forward = rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0)
-    yaw = float(np.arctan2(forward[0], forward[2]))
-    if np.hypot(forward[0], forward[2]) > 1e-9:
-        c, s = np.cos(-yaw), np.sin(-yaw)
+    turn = _turn(rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0))
+    if turn is not None:
+        c, s = turn
         x, z = rel[..., 0].copy(), rel[..., 2].copy()
         rel[..., 0] = c * x + s * z
         rel[..., 2] = -s * x + c * z
@@ -104,7 +114,17 @@ def _facing_forward(rel: np.ndarray, rot: np.ndarray, h: int) -> np.ndarray:
 
 def take_velocity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> tuple[np.ndarray, np.ndarray]:
     """``(position_velocity_features(motion, sigma), joint_speed(motion, sigma))`` — the same bits — from one
-    forward kinematics and one hip-relative position array."""
+    forward kinematics and one hip-relative position array. For a :class:`stylewarp.Motion` and ``sigma > 0``
+    two Rust calls do it (``_core.hip_frame``, ``_core.take_velocity``: the numpy and scipy steps term by
+    term), with numpy's trigonometry for the turn in between."""
+    from stylewarp.kinematics import parents_first
+    from stylewarp.motion import Motion
+
+    if isinstance(motion, Motion) and sigma > 0 and len(motion) >= 2:
+        parents = tuple(motion.parents.tolist())
+        h = _hips_index(motion.joint_names)
+        rel, forward = hip_frame(list(parents), parents_first(parents), motion.quaternions, motion.positions, h)
+        return take_velocity_core(rel, _turn(forward), _gaussian_weights(float(sigma), 1))
     rel, rot, h = _hip_relative(motion, None)
     features = gaussian_velocity(_facing_forward(rel, rot, h).reshape(len(rel), -1), sigma)
     return features, _speed(rel, sigma)

@@ -103,6 +103,12 @@ def _cached_order(parents: tuple[int, ...]) -> tuple[int, ...]:
     return tuple(_parents_first(parents))
 
 
+def parents_first(parents: tuple[int, ...]) -> list[int]:
+    """The joints in an order where every parent precedes its children (remembered per parent tuple);
+    raises ``InvalidInputError`` on a cycle or a bad index."""
+    return list(_cached_order(parents))
+
+
 def motion_forward_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
     """:func:`forward_kinematics` of a :class:`stylewarp.Motion` (the same bits), without checking again
     what the Motion guarantees: a valid tree and shapes, finite translations (which then replace every
@@ -110,7 +116,7 @@ def motion_forward_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
     parents = tuple(motion.parents.tolist())
     local_q = np.ascontiguousarray(normalize(motion.quaternions))
     local_t = np.ascontiguousarray(motion.positions)
-    return forward_kinematics_world(list(parents), list(_cached_order(parents)), local_q, local_t)
+    return forward_kinematics_world(list(parents), parents_first(parents), local_q, local_t)
 
 
 def joint_positions(motion: Any) -> np.ndarray:

@@ -206,11 +206,14 @@ class Motion:
         motion.frame_time = float(frame_time)
         return motion
 
-    def _on_skeleton(self, quaternions: ArrayLike, positions: ArrayLike, frame_time: float) -> Motion:
+    def _on_skeleton(
+        self, quaternions: ArrayLike, positions: ArrayLike, frame_time: float, unit: bool = False
+    ) -> Motion:
         """A motion on this motion's skeleton and channel layout (already valid: not checked again) with new
         rotations, translations and frame time, which are checked as :meth:`__init__` checks them (the same
-        errors)."""
-        q = normalized_quaternions(quaternions, self.n_joints)
+        errors). ``unit``: the caller has already applied the norm rule of :func:`normalized_quaternions` to
+        fresh arrays of its own (``_core.warp_frames``), which are then kept, not copied."""
+        q = normalized_quaternions(quaternions, self.n_joints, unit=unit)
         pos = np.asarray(positions, dtype=np.float64)
         if pos.shape != (q.shape[0], self.n_joints, 3):
             raise InvalidInputError(
@@ -223,7 +226,8 @@ class Motion:
         motion = Motion.__new__(Motion)
         motion._joint_names = self._joint_names
         motion.parents, motion.offsets = self.parents, self.offsets
-        motion.quaternions, motion.positions = _frozen(q), _frozen(pos)
+        keep = _read_only if unit else _frozen
+        motion.quaternions, motion.positions = keep(q), keep(pos)
         motion.channels, motion.end_sites = self.channels, self.end_sites
         motion.frame_time = float(frame_time)
         return motion

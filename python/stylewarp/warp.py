@@ -37,6 +37,7 @@ import numpy as np
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import lerp_at, slerp_at
+from stylewarp.motion import Motion
 
 __all__ = ["path_statistics", "tempo_curve", "time_map_from_path", "validate_path", "warp_motion"]
 
@@ -141,10 +142,15 @@ def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> A
             f"time_map spans [{tau.min():.6g}, {tau.max():.6g}] but the other take has frames 0..{m - 1}; "
             "clip it to that range"
         )
+    new_frame_time = float(other.frame_time if frame_time is None else frame_time)
+    if isinstance(other, Motion):
+        # slerp and lerp in Rust (the formulas of slerp_at and lerp_at, and the norm rule of a Motion's
+        # check, term by term), the angles by numpy's arccos in between: the same bits
+        tau = np.ascontiguousarray(tau)
+        dots = _core.bracket_dots(other.quaternions, tau)
+        theta = np.arccos(np.clip(np.abs(dots), -1.0, 1.0))
+        quaternions, positions = _core.warp_frames(other.quaternions, other.positions, tau, dots, theta)
+        return other._on_skeleton(quaternions, positions, new_frame_time, unit=True)
     quaternions = slerp_at(np.asarray(other.quaternions, dtype=np.float64), tau)
     positions = lerp_at(np.asarray(other.positions, dtype=np.float64), tau)
-    return other.with_quaternions(
-        quaternions,
-        positions=positions,
-        frame_time=float(other.frame_time if frame_time is None else frame_time),
-    )
+    return other.with_quaternions(quaternions, positions=positions, frame_time=new_frame_time)

@@ -15,6 +15,7 @@ mod multilevel;
 mod path;
 mod search;
 mod table;
+mod velocity;
 
 /// The `stylewarp._core` module.
 #[pymodule]
@@ -29,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     bvh::register(m)?;
     search::register(m)?;
     kinematics::register(m)?;
+    velocity::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
