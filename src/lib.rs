@@ -11,6 +11,7 @@
 #![warn(unreachable_pub)]
 
 pub mod batch;
+pub mod bvh_header;
 pub mod bvh_motion;
 pub mod bvh_read;
 pub mod control;

@@ -85,41 +85,49 @@ pub fn correlate_nearest(values: ArrayView2<f64>, weights: &[f64]) -> Result<Arr
     let size1 = weights.len() / 2;
     let size2 = weights.len() - size1 - 1;
     let kind = symmetry(weights);
-    let mut out = try_vec(n * d, 0.0, "the filtered values")?;
-    let mut line = try_vec(n + size1 + size2, 0.0, "a filter line")?;
-    for c in 0..d {
-        let column = values.column(c);
-        line[..size1].fill(column[0]);
-        for (slot, &v) in line[size1..size1 + n].iter_mut().zip(column) {
+    // The extended lines side by side: row r of `line` is frame r − size1, clamped to the take.
+    let rows = n + size1 + size2;
+    let mut line = try_vec(rows * d, 0.0, "the filter lines")?;
+    for (r, row) in line.chunks_exact_mut(d.max(1)).enumerate().take(rows) {
+        let frame = r.saturating_sub(size1).min(n - 1);
+        for (slot, &v) in row.iter_mut().zip(values.row(frame)) {
             *slot = v;
         }
-        line[size1 + n..].fill(column[n - 1]);
-        for i in 0..n {
-            let at = i + size1; // the centre of output i in the extended line
-            let value = match kind {
-                1 => {
-                    let mut sum = line[at] * weights[size1];
-                    for k in (1..=size1).rev() {
-                        sum += (line[at - k] + line[at + k]) * weights[size1 - k];
-                    }
-                    sum
+    }
+    let at = |r: usize| &line[r * d..(r + 1) * d];
+    let mut out = try_vec(n * d, 0.0, "the filtered values")?;
+    // Every column is its own sum in scipy's order; the columns are computed side by side.
+    for (i, acc) in out.chunks_exact_mut(d.max(1)).enumerate().take(n) {
+        let centre = i + size1;
+        match kind {
+            1 | -1 => {
+                for (a, &v) in acc.iter_mut().zip(at(centre)) {
+                    *a = v * weights[size1];
                 }
-                -1 => {
-                    let mut sum = line[at] * weights[size1];
-                    for k in (1..=size1).rev() {
-                        sum += (line[at - k] - line[at + k]) * weights[size1 - k];
+                for k in (1..=size1).rev() {
+                    let (w, left, right) = (weights[size1 - k], at(centre - k), at(centre + k));
+                    if kind > 0 {
+                        for ((a, &l), &r) in acc.iter_mut().zip(left).zip(right) {
+                            *a += (l + r) * w;
+                        }
+                    } else {
+                        for ((a, &l), &r) in acc.iter_mut().zip(left).zip(right) {
+                            *a += (l - r) * w;
+                        }
                     }
-                    sum
                 }
-                _ => {
-                    let mut sum = line[at + size2] * weights[size1 + size2];
-                    for (k, &w) in weights[..size1 + size2].iter().enumerate() {
-                        sum += line[i + k] * w;
+            }
+            _ => {
+                let last = weights[size1 + size2];
+                for (a, &v) in acc.iter_mut().zip(at(centre + size2)) {
+                    *a = v * last;
+                }
+                for (k, &w) in weights[..size1 + size2].iter().enumerate() {
+                    for (a, &v) in acc.iter_mut().zip(at(i + k)) {
+                        *a += v * w;
                     }
-                    sum
                 }
-            };
-            out[i * d + c] = value;
+            }
         }
     }
     Array2::from_shape_vec((n, d), out).map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))

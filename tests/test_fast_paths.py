@@ -228,3 +228,65 @@ def test_take_velocity_of_short_or_unfiltered_takes_keeps_the_numpy_path():
     rel = stylewarp.features.hip_relative_positions(motion, heading=False)
     np.testing.assert_array_equal(speed, np.linalg.norm(np.gradient(rel, axis=0), axis=2).mean(axis=1))
     assert features.shape == (len(motion), 3 * motion.n_joints)
+
+
+def _outcome(parse, raw):
+    """What a parser makes of a file's bytes: ``("error", type, message)`` or ``("motion", fields)``."""
+    try:
+        motion = parse(raw)
+    except stylewarp.StylewarpError as err:
+        return ("error", type(err).__name__, str(err))
+    sites = tuple((p, a.tobytes()) for p, a in motion.end_sites)
+    arrays = tuple((a.dtype.str, a.shape, a.tobytes()) for a in (motion.parents, motion.offsets,
+                                                               motion.quaternions, motion.positions))
+    return ("motion", tuple(motion.joint_names), motion.channels, sites, motion.frame_time, arrays)
+
+
+EXTRA_TOKENS = [b"1_0", "\u00e9".encode(), b"\x1c", b"\xc2\xa0", b"\x0b", b"ROOT", b"HIERARCHY", b"hierarchy",
+                b"Frames: 0", b"+3", b"CHANNELS 0", b"Xrotation Xrotation", b"End", b"Site", b"\x00", b":"]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_rust_reader_reads_every_mutant_as_the_python_parser_does(seed):
+    """Headers mutated byte by byte and token by token (and a few whole files): the fast reader gives the
+    Python parser's Motion, bit for bit, or the Python parser's error, word for word."""
+    import random
+
+    from test_fuzz_bvh import SEEDS, TOKENS, mutate
+
+    from stylewarp.bvh import _parse_bvh_bytes, _parse_head
+
+    rng = random.Random(seed)
+    tokens = TOKENS + EXTRA_TOKENS
+    outcomes = set()
+    for case in range(150):
+        raw = SEEDS[case % len(SEEDS)].read_bytes()
+        head_end = raw.index(b"Frame Time") + 40 if case % 5 else len(raw)
+        head = bytearray(raw[:head_end])
+        for _ in range(rng.randint(1, 3)):
+            k = rng.randrange(len(head))
+            choice = rng.random()
+            if choice < 0.5:
+                head[k:k] = rng.choice(tokens) + (b" " if rng.random() < 0.5 else b"")
+            elif choice < 0.7:
+                del head[k : k + rng.randint(1, 12)]
+            else:
+                head[k] = rng.randrange(256)
+        mutant = bytes(head) + raw[head_end:] if case % 7 else mutate(raw, rng)
+        fast, slow = _outcome(_parse_bvh_bytes, mutant), _outcome(_parse_head, mutant)
+        assert fast == slow, mutant[:400]
+        outcomes.add(fast[0])
+    assert outcomes == {"error", "motion"}  # both kinds were exercised
+
+
+@pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
+def test_the_rust_reader_reads_real_takes_as_the_python_parser_does(path):
+    from stylewarp.bvh import _parse_bvh_bytes, _parse_head
+
+    raw = path.read_bytes()
+    assert stylewarp._core.read_bvh_fast(raw) is not None  # the fast path is taken
+    assert _outcome(_parse_bvh_bytes, raw) == _outcome(_parse_head, raw)
+    latin = raw.replace(b"JOINT Hips", "JOINT H\u00efps".encode("latin-1"), 1)  # a non-ASCII name
+    assert latin != raw
+    assert stylewarp._core.read_bvh_fast(latin) is None
+    assert _outcome(_parse_bvh_bytes, latin) == _outcome(_parse_head, latin)

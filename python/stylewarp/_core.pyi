@@ -192,6 +192,26 @@ def grouped_means(
 def parse_number_table(text: str, first_line: int, n_rows: int, n_cols: int) -> NDArray[np.float64]:
     """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts."""
 
+def read_bvh_fast(
+    data: bytes,
+) -> (
+    tuple[
+        list[str],
+        NDArray[np.int64],
+        NDArray[np.float64],
+        list[list[str]],
+        list[tuple[int, NDArray[np.float64]]],
+        float,
+        NDArray[np.float64],
+        NDArray[np.float64],
+        float,
+    ]
+    | None
+):
+    """A whole BVH file (names, parents, offsets, channels, End Sites, frame time, quaternions, translations,
+    largest |norm - 1|) when its header is plain ASCII and well formed; None otherwise (the Python parser
+    decides)."""
+
 def read_motion_block(
     data: bytes,
     start: int,

@@ -16,9 +16,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from stylewarp._core import InvalidInputError, Velocity
+from stylewarp.features import _gaussian
 
 __all__ = ["DEFAULT_MAP_SIGMA", "smooth_time_map", "span_time_map"]
 
@@ -45,7 +45,7 @@ def smooth_time_map(time_map: Any, sigma: float = DEFAULT_MAP_SIGMA, m: int | No
     if sigma > 0 and tau.size > 1:
         pad = int(np.ceil(4.0 * sigma)) + 1
         ext = np.pad(tau, pad, mode="reflect", reflect_type="odd")
-        out = gaussian_filter1d(ext, sigma, mode="nearest", truncate=4.0)[pad : pad + tau.size]
+        out = _gaussian(ext, sigma, 0)[pad : pad + tau.size]  # gaussian_filter1d(mode="nearest", truncate=4)
     out = np.maximum.accumulate(out)
     return np.clip(out, 0.0, np.inf if m is None else m - 1.0)
 

@@ -3,8 +3,10 @@
 Rotation channels in any order are intrinsic Euler angles in degrees (a ``Zrotation Xrotation Yrotation``
 joint is ``Rotation.from_euler("ZXY", angles, degrees=True)``); position channels may sit on any joint and
 any subset of axes; End Sites are kept; tabs, CRLF and odd whitespace are accepted. The file is read once as
-bytes; the hierarchy is parsed in Python from its decoded head, and the MOTION block is handed to the Rust core
-without a copy, which parses the numbers and converts the channels to quaternions and translations in parallel
+bytes; a plain-ASCII header is parsed by the Rust core together with the MOTION block in one call
+(``_core.read_bvh_fast``); any other header (non-ASCII names, or a malformed file, whose error message the Python
+parser words) is parsed in Python from its decoded head, and the MOTION block is handed to the Rust core without
+a copy, which parses the numbers and converts the channels to quaternions and translations in parallel
 (``_core.read_motion_block``). Malformed files raise
 :class:`stylewarp.MalformedFileError` (a ValueError) naming the file, the line and the problem. Writing
 (:func:`write_bvh`) is the inverse: the header in Python, the MOTION block converted and formatted in Rust
@@ -26,6 +28,7 @@ from stylewarp._core import (
     MalformedFileError,
     StylewarpError,
     format_motion_block,
+    read_bvh_fast,
     read_motion_block,
 )
 from stylewarp._files import check_input_file
@@ -75,6 +78,23 @@ class _NeedMore(Exception):
 
 
 def _parse_bvh_bytes(raw: bytes) -> Motion:
+    """Parses a BVH file's bytes: in one Rust call when its header is plain ASCII and well formed
+    (``_core.read_bvh_fast``, which accepts exactly what :func:`_parse` accepts there, with the same values);
+    otherwise — a non-ASCII header, any malformed part — with :func:`_parse`, which gives the result or the
+    error message."""
+    fast = read_bvh_fast(raw)
+    if fast is not None:
+        names, parents, offsets, channels, end_sites, frame_time, quaternions, positions, deviation = fast
+        layout = tuple(tuple(c) for c in channels)
+        if deviation <= UNIT_TO_ROUNDING:  # see the end of _parse
+            return Motion._trusted(
+                tuple(names), parents, offsets, quaternions, positions, layout, tuple(end_sites), frame_time
+            )
+        return Motion(names, parents, offsets, quaternions, positions, layout, end_sites, frame_time)
+    return _parse_head(raw)
+
+
+def _parse_head(raw: bytes) -> Motion:
     """Parses a BVH file's bytes: the header from a decoded head of the file (UTF-8, else Latin-1), the MOTION
     data lines straight from `raw` (no copy of the numbers is made in Python)."""
     size = _HEAD_BYTES

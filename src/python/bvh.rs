@@ -1,4 +1,5 @@
-//! Bindings of the BVH reader's and writer's MOTION blocks: [`crate::bvh_read::read_motion_block`],
+//! Bindings of the BVH reader (the whole file: [`crate::bvh_header`]; its MOTION block:
+//! [`crate::bvh_read::read_motion_block`]) and writer:
 //! [`crate::bvh_motion::format_motion_block`] and [`crate::euler::quaternions_to_intrinsic_euler`].
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3};
@@ -7,7 +8,8 @@ use pyo3::types::PyBytes;
 
 use super::errors::to_py;
 use crate::bvh_motion::{self, Channel, JointLayout, WriteOptions};
-use crate::{bvh_read, euler, StylewarpError};
+use crate::{bvh_header, bvh_read, euler, StylewarpError};
+use ndarray::Array2;
 
 /// Parses BVH channel names (case-insensitively) into channels; InvalidParameter names an unknown one.
 fn parse_channels(name: &str, names_of: &[String]) -> crate::Result<Vec<Channel>> {
@@ -59,6 +61,68 @@ fn read_motion_block<'py>(
         .detach(|| bvh_read::read_motion_block(block, first_line, n_frames, &parsed, offsets))
         .map_err(to_py)?;
     Ok((
+        motion.quaternions.into_pyarray(py),
+        motion.positions.into_pyarray(py),
+        motion.max_norm_deviation,
+    ))
+}
+
+/// A whole BVH file read by the Rust fast path, as returned to Python: joint names, parents (J,), offsets
+/// (J, 3), channel names per joint, End Sites (parent, (3,) offset), frame time, quaternions (n, J, 4),
+/// translations (n, J, 3) and the quaternions' largest |norm − 1|.
+type WholeFile<'py> = (
+    Vec<String>,
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray2<f64>>,
+    Vec<Vec<&'static str>>,
+    Vec<(usize, Bound<'py, PyArray1<f64>>)>,
+    f64,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    f64,
+);
+
+/// The header ([`crate::bvh_header::parse_header`]) and the MOTION block of a BVH file's bytes in one call,
+/// or `None` when the Python parser must read the file: a header it declines (non-ASCII, an underscore in a
+/// number, anything malformed) or a malformed MOTION block — the Python parser then gives the result or the
+/// error message. The GIL is released.
+#[pyfunction]
+fn read_bvh_fast<'py>(py: Python<'py>, data: &[u8]) -> Option<WholeFile<'py>> {
+    let (header, motion) = py.detach(|| {
+        let header = bvh_header::parse_header(data)?;
+        let offsets = Array2::from_shape_vec(
+            (header.offsets.len(), 3),
+            header.offsets.iter().flatten().copied().collect(),
+        )
+        .ok()?;
+        let motion = bvh_read::read_motion_block(
+            &data[header.data_start..],
+            header.first_data_line,
+            header.n_frames,
+            &header.channels,
+            offsets.view(),
+        )
+        .ok()?;
+        Some((header, motion))
+    })?;
+    let offsets: Vec<Vec<f64>> = header.offsets.iter().map(|o| o.to_vec()).collect();
+    let channels = header
+        .channels
+        .iter()
+        .map(|joint| joint.iter().map(|c| c.name()).collect())
+        .collect();
+    let end_sites = header
+        .end_sites
+        .iter()
+        .map(|&(parent, offset)| (parent, offset.to_vec().into_pyarray(py)))
+        .collect();
+    Some((
+        header.names,
+        header.parents.into_pyarray(py),
+        PyArray2::from_vec2(py, &offsets).ok()?,
+        channels,
+        end_sites,
+        header.frame_time,
         motion.quaternions.into_pyarray(py),
         motion.positions.into_pyarray(py),
         motion.max_norm_deviation,
@@ -165,6 +229,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         bvh_motion::DEFAULT_POSITION_TOLERANCE,
     )?;
     m.add_function(wrap_pyfunction!(read_motion_block, m)?)?;
+    m.add_function(wrap_pyfunction!(read_bvh_fast, m)?)?;
     m.add_function(wrap_pyfunction!(format_motion_block, m)?)?;
     m.add_function(wrap_pyfunction!(quaternions_to_intrinsic_euler, m)?)
 }
