@@ -83,7 +83,8 @@ def main() -> None:
         "project both takes (other linearized)": lambda: (basis._project(features), basis.transform(other)),
         "align (Velocity)": lambda: _align_pair(method, reference, other, basis, x, y),
         "result and its warnings": result,
-        "warp the other take": lambda: result().warped,
+        "warp the other take": lambda: MotionAlignment(
+            reference, other, alignment, basis, method, x, y, features).warped,
     }
     times = {name: best_ms(fn, repeats) for name, fn in stages.items()}
     total = best_ms(lambda: stylewarp.align(ref_path, other_path).warped, repeats)

@@ -88,14 +88,42 @@ pub fn correlate_nearest(values: ArrayView2<f64>, weights: &[f64]) -> Result<Arr
     // The extended lines side by side: row r of `line` is frame r − size1, clamped to the take.
     let rows = n + size1 + size2;
     let mut line = try_vec(rows * d, 0.0, "the filter lines")?;
+    let standard = values.as_standard_layout();
+    let flat = standard.as_slice().expect("standard layout");
     for (r, row) in line.chunks_exact_mut(d.max(1)).enumerate().take(rows) {
         let frame = r.saturating_sub(size1).min(n - 1);
-        for (slot, &v) in row.iter_mut().zip(values.row(frame)) {
-            *slot = v;
-        }
+        row.copy_from_slice(&flat[frame * d..(frame + 1) * d]);
     }
-    let at = |r: usize| &line[r * d..(r + 1) * d];
     let mut out = try_vec(n * d, 0.0, "the filtered values")?;
+    correlate_rows(&line, d, weights, kind, &mut out);
+    Array2::from_shape_vec((n, d), out).map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))
+}
+
+/// The rows of [`correlate_nearest`] from the extended lines `line` (`d` values a row): compiled twice, like
+/// the DTW kernel, for the baseline target and, picked at run time, with AVX2 (four lanes instead of two; the
+/// same operations in the same order, so the same bits: no fused multiply-add).
+fn correlate_rows(line: &[f64], d: usize, weights: &[f64], kind: i8, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { correlate_rows_avx2(line, d, weights, kind, out) };
+    }
+    correlate_rows_generic(line, d, weights, kind, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn correlate_rows_avx2(line: &[f64], d: usize, weights: &[f64], kind: i8, out: &mut [f64]) {
+    correlate_rows_generic(line, d, weights, kind, out)
+}
+
+/// The row loop of [`correlate_rows`].
+#[inline(always)]
+fn correlate_rows_generic(line: &[f64], d: usize, weights: &[f64], kind: i8, out: &mut [f64]) {
+    let size1 = weights.len() / 2;
+    let size2 = weights.len() - size1 - 1;
+    let n = out.len() / d.max(1);
+    let at = |r: usize| &line[r * d..(r + 1) * d];
     // Every column is its own sum in scipy's order; the columns are computed side by side.
     for (i, acc) in out.chunks_exact_mut(d.max(1)).enumerate().take(n) {
         let centre = i + size1;
@@ -130,7 +158,6 @@ pub fn correlate_nearest(values: ArrayView2<f64>, weights: &[f64]) -> Result<Arr
             }
         }
     }
-    Array2::from_shape_vec((n, d), out).map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))
 }
 
 /// A take's velocity features `(n, 3J)` and mean joint speed `(n,)` from its hip-relative joint positions

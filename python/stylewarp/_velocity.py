@@ -141,17 +141,21 @@ def _refine(
     memory_limit: int | None = None,
 ) -> np.ndarray:
     """One compensated refinement: the new path of ``x`` against the compensated ``y`` near ``path``, with at
-    most ``max_run`` holds or skips — the limit is dropped for the pass where it admits no path in the window."""
-    import stylewarp
+    most ``max_run`` holds or skips — the limit is dropped for the pass where it admits no path in the window.
 
-    yc = compensate_style(x, y, path, sigma)
-    window = path_window(path, len(x), len(y), radius)
+    ``x``, ``y``: contiguous float64 series; ``path``: a warping path between them (a DTW's, so it visits every
+    frame of ``y``: :func:`compensate_style`'s check holds). The Rust calls are made directly, as
+    :func:`compensate_style` and :func:`stylewarp.dtw` make them."""
+    from stylewarp import _core
+
+    yc = _core.compensate(x, y, path, float(sigma))
+    lo, hi = path_window(path, len(x), len(y), radius)
     if max_run:
         try:
-            return stylewarp.dtw(x, yc, window=window, max_run=max_run, memory_limit=memory_limit).path
-        except stylewarp.InfeasibleAlignmentError:
+            return _core.dtw_window(x, yc, lo, hi, _core.Dtw(max_run=max_run), memory_limit).path
+        except _core.InfeasibleAlignmentError:
             pass
-    return stylewarp.dtw(x, yc, window=window, memory_limit=memory_limit).path
+    return _core.dtw_window(x, yc, lo, hi, _core.Dtw(), memory_limit).path
 
 
 def velocity_features(
@@ -295,8 +299,10 @@ def _map_from_features(
     path = alignment.path
     if refine_passes > 0:
         assert x is not None and y is not None
+        xs = np.ascontiguousarray(np.asarray(x, dtype=np.float64)[rs])
+        ys = np.ascontiguousarray(np.asarray(y, dtype=np.float64)[os_])
         for _ in range(refine_passes):
-            path = _refine(x[rs], y[os_], path, refine_radius, max_run, compensation_sigma, memory_limit)
+            path = _refine(xs, ys, path, refine_radius, max_run, compensation_sigma, memory_limit)
     raw_core = time_map_from_path(path) + oa[0]
     time_map = span_time_map(raw_core, ra, n, m, map_sigma, rest_tempo)
     raw = span_time_map(raw_core, ra, n, m, 0.0, rest_tempo)
