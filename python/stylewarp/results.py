@@ -70,7 +70,9 @@ def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
     ref_dt, other_dt = float(result.reference.frame_time), float(result.other.frame_time)
     # a repetition-aware path is monotone between its jumps: the runs of each piece
     pieces = result.alignment.segments() if hasattr(result.alignment, "segments") else [result.path]
-    runs = [(piece, run) for piece in pieces for run in _core.path_runs(np.ascontiguousarray(piece - piece[0]))]
+    runs = [
+        (piece, run) for piece in pieces for run in _core.path_runs(np.ascontiguousarray(piece - piece[0])).tolist()
+    ]
     for piece, (kind, start, steps) in runs:
         what, dt = ("skips", other_dt) if kind == 1 else ("holds a frame of the other take", ref_dt)
         if steps * dt > SATURATION_SECONDS:
