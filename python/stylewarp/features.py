@@ -21,8 +21,12 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import correlate1d
-from scipy.ndimage._filters import _gaussian_kernel1d
+from scipy.ndimage import correlate1d, gaussian_filter1d
+
+try:  # the kernel of gaussian_filter1d, to compute its weights once per sigma
+    from scipy.ndimage._filters import _gaussian_kernel1d
+except ImportError:  # pragma: no cover - a scipy without the private helper: gaussian_filter1d every time
+    _gaussian_kernel1d = None
 
 from stylewarp._core import InvalidInputError, Velocity, hip_frame
 from stylewarp._core import take_velocity as take_velocity_core
@@ -66,13 +70,18 @@ def _gaussian(values: np.ndarray, sigma: float, order: int) -> np.ndarray:
     """``scipy.ndimage.gaussian_filter1d(values, sigma, axis=0, order=order, mode="nearest")`` (the same
     correlation with the same weights, so the same bits), the weights of each ``(sigma, order)`` computed
     once."""
-    return correlate1d(values, _gaussian_weights(float(sigma), order), axis=0, mode="nearest")
+    weights = _gaussian_weights(float(sigma), order)
+    if weights is None:  # pragma: no cover - see the import of _gaussian_kernel1d
+        return gaussian_filter1d(values, sigma, axis=0, order=order, mode="nearest")
+    return correlate1d(values, weights, axis=0, mode="nearest")
 
 
 @lru_cache(maxsize=64)
-def _gaussian_weights(sigma: float, order: int) -> np.ndarray:
+def _gaussian_weights(sigma: float, order: int) -> np.ndarray | None:
     """The correlation weights of ``gaussian_filter1d(sigma, order=order)`` (truncate 4): its reversed
-    Gaussian (derivative) kernel, read-only."""
+    Gaussian (derivative) kernel, read-only (``None`` when scipy's kernel helper is not available)."""
+    if _gaussian_kernel1d is None:  # pragma: no cover
+        return None
     radius = int(4.0 * sigma + 0.5)
     weights = np.ascontiguousarray(_gaussian_kernel1d(sigma, order, radius)[::-1])
     weights.setflags(write=False)
@@ -120,11 +129,12 @@ def take_velocity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> tuple[n
     from stylewarp.kinematics import parents_first
     from stylewarp.motion import Motion
 
-    if isinstance(motion, Motion) and sigma > 0 and len(motion) >= 2:
+    weights = _gaussian_weights(float(sigma), 1) if sigma > 0 else None
+    if isinstance(motion, Motion) and weights is not None and len(motion) >= 2:
         parents = tuple(motion.parents.tolist())
         h = _hips_index(motion.joint_names)
         rel, forward = hip_frame(list(parents), parents_first(parents), motion.quaternions, motion.positions, h)
-        return take_velocity_core(rel, _turn(forward), _gaussian_weights(float(sigma), 1))
+        return take_velocity_core(rel, _turn(forward), weights)
     rel, rot, h = _hip_relative(motion, None)
     features = gaussian_velocity(_facing_forward(rel, rot, h).reshape(len(rel), -1), sigma)
     return features, _speed(rel, sigma)
