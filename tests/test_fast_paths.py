@@ -290,3 +290,31 @@ def test_the_rust_reader_reads_real_takes_as_the_python_parser_does(path):
     assert latin != raw
     assert stylewarp._core.read_bvh_fast(latin) is None
     assert _outcome(_parse_bvh_bytes, latin) == _outcome(_parse_head, latin)
+
+
+def _old_refine(x, y, path, radius, max_run, sigma):
+    """A refinement through the public functions, as it was computed before the direct Rust calls."""
+    from stylewarp._velocity import compensate_style, path_window
+
+    yc = compensate_style(x, y, path, sigma)
+    window = path_window(path, len(x), len(y), radius)
+    if max_run:
+        try:
+            return stylewarp.dtw(x, yc, window=window, max_run=max_run).path
+        except stylewarp.InfeasibleAlignmentError:
+            pass
+    return stylewarp.dtw(x, yc, window=window).path
+
+
+@pytest.mark.parametrize("max_run", [None, 1, 3])
+def test_refinements_are_the_public_compensation_and_dtw(max_run):
+    from stylewarp._velocity import _refine
+
+    reference, other = stylewarp.read_bvh(TAKES[0]), stylewarp.read_bvh(TAKES[-1])
+    basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4, whiten=False)
+    x, y = basis.transform(reference), basis.transform(other)
+    path = stylewarp.dtw(x, y).path
+    for radius in (1, 20):  # radius 1 with max_run 1 leaves no run-limited path: the limit is dropped
+        new, old = _refine(x, y, path, radius, max_run, 8.0), _old_refine(x, y, path, radius, max_run, 8.0)
+        assert same_bits(new, old)
+        path = new
