@@ -126,8 +126,9 @@ pub fn forward_kinematics(
 /// frame after frame, then divided by `n`, as numpy's `mean(axis=0)` does).
 ///
 /// # Errors
-/// Those of [`forward_kinematics`]; [`StylewarpError::InvalidParameter`] for `hips` out of range;
-/// [`StylewarpError::EmptyInput`] without frames.
+/// Those of [`forward_kinematics`] ([`StylewarpError::ShapeMismatch`] for rotations not `(n, J, 4)` too);
+/// [`StylewarpError::InvalidParameter`] for `hips` out of range; [`StylewarpError::EmptyInput`] without
+/// frames.
 pub fn hip_frame(
     parents: &[i64],
     order: &[usize],
@@ -135,7 +136,13 @@ pub fn hip_frame(
     translations: ArrayView3<f64>,
     hips: usize,
 ) -> Result<(Array3<f64>, [f64; 3])> {
-    let (n, n_joints, _) = quaternions.dim();
+    let (n, n_joints, four) = quaternions.dim();
+    if four != 4 {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "local rotations must be (n, J, 4); got {:?}",
+            quaternions.shape()
+        )));
+    }
     if hips >= n_joints {
         return Err(StylewarpError::InvalidParameter {
             name: "hips",
@@ -256,6 +263,8 @@ mod tests {
         assert!((forward[0] - 0.5).abs() < 1e-12 && forward[1].abs() < 1e-12);
         assert!((forward[2] - 0.5).abs() < 1e-12);
         assert!(hip_frame(&[-1, 0], &[0, 1], q.view(), t.view(), 2).is_err());
+        let three = Array3::zeros((2, 2, 3));
+        assert!(hip_frame(&[-1, 0], &[0, 1], three.view(), t.view(), 0).is_err());
         let none = Array3::zeros((0, 2, 4));
         assert!(hip_frame(
             &[-1, 0],

@@ -171,16 +171,23 @@ fn correlate_rows_generic(line: &[f64], d: usize, weights: &[f64], kind: i8, out
 ///   `stylewarp.features.joint_speed`.
 ///
 /// # Errors
-/// [`StylewarpError::EmptyInput`] without frames, joints or weights; [`StylewarpError::OutOfMemory`].
+/// [`StylewarpError::EmptyInput`] without frames, joints or weights; [`StylewarpError::ShapeMismatch`] for
+/// positions not `(n, J, 3)`; [`StylewarpError::OutOfMemory`].
 pub fn take_velocity(
     rel: ArrayView3<f64>,
     turn: Option<(f64, f64)>,
     weights: &[f64],
 ) -> Result<(Array2<f64>, Array1<f64>)> {
     let (n, n_joints, three) = rel.dim();
-    if n == 0 || n_joints == 0 || three != 3 {
+    if three != 3 {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "the hip-relative positions must be (n, J, 3); got {:?}",
+            rel.shape()
+        )));
+    }
+    if n == 0 || n_joints == 0 {
         return Err(StylewarpError::EmptyInput {
-            what: "the hip-relative positions (n, J, 3)",
+            what: "the hip-relative positions",
         });
     }
     let flat = rel

@@ -218,6 +218,12 @@ def test_rust_warp_and_velocity_refuse_bad_input_with_stylewarp_errors():
                         motion.positions, motion.n_joints)
     with pytest.raises(stylewarp.InvalidInputError):
         _core.hip_frame([-1, 0], [1, 0], motion.quaternions[:, :2], motion.positions[:, :2], 0)
+    with pytest.raises(stylewarp.InvalidInputError, match=r"\(n, J, 4\)"):
+        _core.hip_frame([-1, 0], [0, 1], motion.quaternions[:, :2, :3], motion.positions[:, :2], 0)
+    with pytest.raises(stylewarp.InvalidInputError, match=r"\(n, J, 3\)"):
+        _core.take_velocity(np.zeros((4, 2, 2)), None, np.array([-0.5, 0.0, 0.5]))
+    with pytest.raises(stylewarp.InvalidInputError, match="fit"):
+        _core.warp_frames(q[:, :, :3], np.zeros((len(q), q.shape[1], 3)), np.array([0.5]), dots, dots)
 
 
 def test_take_velocity_of_short_or_unfiltered_takes_keeps_the_numpy_path():
