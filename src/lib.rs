@@ -11,6 +11,7 @@
 #![warn(unreachable_pub)]
 
 pub mod batch;
+pub mod bvh_header;
 pub mod bvh_motion;
 pub mod bvh_read;
 pub mod control;
@@ -24,6 +25,8 @@ pub mod multilevel;
 pub mod path;
 pub mod search;
 pub mod table;
+pub mod velocity;
+pub mod warp;
 pub mod window;
 
 pub use batch::{align_batch, align_batch_with};

@@ -41,6 +41,7 @@ from stylewarp.features import (
     joint_speed,
     motion_kinematics,
     position_velocity_features,
+    take_velocity,
 )
 
 __all__ = [
@@ -140,17 +141,21 @@ def _refine(
     memory_limit: int | None = None,
 ) -> np.ndarray:
     """One compensated refinement: the new path of ``x`` against the compensated ``y`` near ``path``, with at
-    most ``max_run`` holds or skips — the limit is dropped for the pass where it admits no path in the window."""
-    import stylewarp
+    most ``max_run`` holds or skips — the limit is dropped for the pass where it admits no path in the window.
 
-    yc = compensate_style(x, y, path, sigma)
-    window = path_window(path, len(x), len(y), radius)
+    ``x``, ``y``: contiguous float64 series; ``path``: a warping path between them (a DTW's, so it visits every
+    frame of ``y``: :func:`compensate_style`'s check holds). The Rust calls are made directly, as
+    :func:`compensate_style` and :func:`stylewarp.dtw` make them."""
+    from stylewarp import _core
+
+    yc = _core.compensate(x, y, path, float(sigma))
+    lo, hi = path_window(path, len(x), len(y), radius)
     if max_run:
         try:
-            return stylewarp.dtw(x, yc, window=window, max_run=max_run, memory_limit=memory_limit).path
-        except stylewarp.InfeasibleAlignmentError:
+            return _core.dtw_window(x, yc, lo, hi, _core.Dtw(max_run=max_run), memory_limit).path
+        except _core.InfeasibleAlignmentError:
             pass
-    return stylewarp.dtw(x, yc, window=window, memory_limit=memory_limit).path
+    return _core.dtw_window(x, yc, lo, hi, _core.Dtw(), memory_limit).path
 
 
 def velocity_features(
@@ -225,17 +230,24 @@ def velocity_time_map(
     need_coords = refine_passes > 0 and (reference_coords is None or other_coords is None)
     if basis is None and (need_coords or features == "eigenpostures"):
         basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4, whiten=False)
-    fx = reference_features
-    # each take's forward kinematics once, for its velocity features and its speed
-    need_reference = (fx is None and features == "positions") or (ends == "rest" and reference_span is None)
+    fx, fy = reference_features, other_features
+    reference_speed = other_speed = None
+    # each take's forward kinematics and hip-relative positions once, for its velocity features and its speed
+    if features == "positions" and ends == "rest":
+        if fx is None and reference_span is None:
+            fx, reference_speed = take_velocity(reference, velocity_sigma)
+        if fy is None:
+            fy, other_speed = take_velocity(other, velocity_sigma)
+    need_reference = (fx is None and features == "positions") or (
+        ends == "rest" and reference_span is None and reference_speed is None
+    )
     reference_kinematics = motion_kinematics(reference) if need_reference else None
     if fx is None:
         if features == "positions":
             fx = position_velocity_features(reference, velocity_sigma, kinematics=reference_kinematics)
         else:
             fx = velocity_features(reference, features, velocity_sigma, basis)
-    fy = other_features
-    need = (fy is None and features == "positions") or ends == "rest"
+    need = (fy is None and features == "positions") or (ends == "rest" and other_speed is None)
     other_kinematics = motion_kinematics(other) if need else None
     if fy is None:
         if features == "positions":
@@ -243,12 +255,12 @@ def velocity_time_map(
         else:
             fy = velocity_features(other, features, velocity_sigma, basis)
     if ends == "rest":
-        ra = (
-            active_span(joint_speed(reference, velocity_sigma, kinematics=reference_kinematics), rest_share)
-            if reference_span is None
-            else reference_span
-        )
-        oa = active_span(joint_speed(other, velocity_sigma, kinematics=other_kinematics), rest_share)
+        if reference_span is None and reference_speed is None:
+            reference_speed = joint_speed(reference, velocity_sigma, kinematics=reference_kinematics)
+        ra = active_span(reference_speed, rest_share) if reference_span is None else reference_span
+        if other_speed is None:
+            other_speed = joint_speed(other, velocity_sigma, kinematics=other_kinematics)
+        oa = active_span(other_speed, rest_share)
     elif ends == "fixed":
         ra, oa = (0, len(fx) - 1), (0, len(fy) - 1)
     else:
@@ -287,8 +299,10 @@ def _map_from_features(
     path = alignment.path
     if refine_passes > 0:
         assert x is not None and y is not None
+        xs = np.ascontiguousarray(np.asarray(x, dtype=np.float64)[rs])
+        ys = np.ascontiguousarray(np.asarray(y, dtype=np.float64)[os_])
         for _ in range(refine_passes):
-            path = _refine(x[rs], y[os_], path, refine_radius, max_run, compensation_sigma, memory_limit)
+            path = _refine(xs, ys, path, refine_radius, max_run, compensation_sigma, memory_limit)
     raw_core = time_map_from_path(path) + oa[0]
     time_map = span_time_map(raw_core, ra, n, m, map_sigma, rest_tempo)
     raw = span_time_map(raw_core, ra, n, m, 0.0, rest_tempo)
