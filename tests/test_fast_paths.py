@@ -260,11 +260,13 @@ def test_the_rust_reader_reads_every_mutant_as_the_python_parser_does(seed):
 
     from test_fuzz_bvh import SEEDS, TOKENS, mutate
 
+    from stylewarp import _core
     from stylewarp.bvh import _parse_bvh_bytes, _parse_head
 
     rng = random.Random(seed)
     tokens = TOKENS + EXTRA_TOKENS
     outcomes = set()
+    read_by_rust = 0
     for case in range(150):
         raw = SEEDS[case % len(SEEDS)].read_bytes()
         head_end = raw.index(b"Frame Time") + 40 if case % 5 else len(raw)
@@ -282,7 +284,11 @@ def test_the_rust_reader_reads_every_mutant_as_the_python_parser_does(seed):
         fast, slow = _outcome(_parse_bvh_bytes, mutant), _outcome(_parse_head, mutant)
         assert fast == slow, mutant[:400]
         outcomes.add(fast[0])
+        if mutant[:head_end] != raw[:head_end] and _core.read_bvh_fast(mutant) is not None:
+            read_by_rust += 1
     assert outcomes == {"error", "motion"}  # both kinds were exercised
+    # The Rust reader itself read some of the mutated headers (not only the fallback to the Python parser).
+    assert read_by_rust > 0, read_by_rust
 
 
 @pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)

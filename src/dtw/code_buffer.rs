@@ -20,8 +20,11 @@ use crate::{Result, StylewarpError};
 /// one-byte codes). A larger block is returned to the allocator when its programme ends.
 pub(crate) const RETAINED_BYTES: usize = 64 << 20;
 
-/// Alignment of every block: enough for any code type, and a cache line.
-const ALIGN: usize = 64;
+/// Alignment of every block: enough for any code type (at most `u64`), and no more than the system
+/// allocator's own, so that `alloc_zeroed` is `calloc`, which maps a large block as lazily zeroed pages. A
+/// larger alignment makes it allocate and `memset` the whole block up front: seconds for the gigabytes of a
+/// large programme, before the first strip can read the cancel flag.
+const ALIGN: usize = 16;
 
 /// The blocks kept for the next programmes of the process.
 static KEPT: Pool = Pool::new(RETAINED_BYTES);
@@ -67,15 +70,15 @@ impl Pool {
     }
 }
 
-/// One allocation of `bytes` bytes (a multiple of nothing in particular), aligned to [`ALIGN`].
+/// One allocation of `bytes` bytes, aligned to [`ALIGN`].
 struct Block {
     ptr: NonNull<u8>,
     bytes: usize,
 }
 
 impl Block {
-    /// A new block of at least one byte, zeroed (large ones lazily, by the system); `None` if the allocator
-    /// refuses.
+    /// A new block of at least one byte, zeroed lazily by the system (large blocks are mapped on first
+    /// touch, so the strips that write them fault them in); `None` if the allocator refuses.
     fn allocate(bytes: usize) -> Option<Block> {
         let layout = Layout::from_size_align(bytes.max(1), ALIGN).ok()?;
         // SAFETY: the layout has a non-zero size.

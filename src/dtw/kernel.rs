@@ -661,9 +661,18 @@ pub(crate) fn wavefront<R: Recurrence>(
         }
         CodeSink::Discard { len } => len,
     };
+    // Every worker's scratch strip is allocated here, so that a refusal is this call's error.
+    let mut scratches = try_with_capacity(workers.count, "the wavefront's scratch strips")?;
+    for _ in 0..workers.count {
+        scratches.push(try_vec(
+            scratch_len,
+            R::Code::default(),
+            "a strip of traceback codes",
+        )?);
+    }
     let next = AtomicUsize::new(0);
     let failure = Mutex::new(None);
-    let work = |rec: &mut R| {
+    let work = |rec: &mut R, scratch: &mut Vec<R::Code>| {
         // Stops the other workers if this one panics (the panic then propagates out of the scope).
         struct StopOnPanic<'a>(&'a AtomicBool);
         impl Drop for StopOnPanic<'_> {
@@ -674,14 +683,8 @@ pub(crate) fn wavefront<R: Recurrence>(
             }
         }
         let _guard = StopOnPanic(&ring.stop);
-        let mut scratch = Vec::new();
         let mut spans = Vec::with_capacity(R::STRIP);
-        let mut outcome = try_vec(
-            scratch_len,
-            R::Code::default(),
-            "a strip of traceback codes",
-        )
-        .map(|buffer| scratch = buffer);
+        let mut outcome = Ok(());
         while outcome.is_ok() {
             let s = next.fetch_add(1, Ordering::Relaxed);
             if s >= strips {
@@ -698,7 +701,7 @@ pub(crate) fn wavefront<R: Recurrence>(
                     control,
                 };
                 let done = if scratch_len > 0 {
-                    rec.strip_linked(&spans, pair, &mut scratch, &link)
+                    rec.strip_linked(&spans, pair, scratch, &link)
                 } else {
                     let mut chunk = chunks[s].lock().unwrap_or_else(PoisonError::into_inner);
                     rec.strip_linked(&spans, pair, &mut chunk, &link)
@@ -708,19 +711,23 @@ pub(crate) fn wavefront<R: Recurrence>(
             };
         }
         if let Err(error) = outcome {
+            // Recorded before the others are stopped, so that their `Interrupted` cannot take its place (an
+            // `Interrupted` recorded first, by a cancel, gives way to a real error).
+            let mut first = failure.lock().unwrap_or_else(PoisonError::into_inner);
+            if matches!(*first, None | Some(StylewarpError::Interrupted)) {
+                *first = Some(error);
+            }
+            drop(first);
             ring.stop.store(true, Ordering::Relaxed);
-            failure
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .get_or_insert(error);
         }
     };
+    let (own, others) = scratches.split_at_mut(1);
     rayon::scope(|scope| {
-        for fork in forks.iter_mut() {
+        for (fork, scratch) in forks.iter_mut().zip(others) {
             let work = &work;
-            scope.spawn(move |_| work(fork));
+            scope.spawn(move |_| work(fork, scratch));
         }
-        work(rec);
+        work(rec, &mut own[0]);
     });
     if let Some(error) = failure.into_inner().unwrap_or_else(PoisonError::into_inner) {
         return Err(error);

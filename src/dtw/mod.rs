@@ -219,8 +219,11 @@ fn solve_rule(
     // pool thread plus the ring of rows they hand on.
     let one_set = sat_mul(8, m.saturating_add(64).saturating_mul(3));
     let slope_rows = if window.n_cells() >= kernel::PARALLEL_CELLS {
+        // Per worker its rows and (in a low-memory pass) a strip of scratch codes, and the ring.
         let workers = rayon::current_num_threads().max(1);
+        let strip = sat_mul(<SlopeRows<Symmetric> as Recurrence>::STRIP, width);
         one_set
+            .saturating_add(strip)
             .saturating_mul(workers)
             .saturating_add(sat_mul(8, m.saturating_add(16)).saturating_mul(workers + 1))
     } else {
