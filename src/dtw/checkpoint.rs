@@ -439,7 +439,7 @@ fn fill<R: Recurrence>(
         .map(|i| pass.span(i))
         .map(|span| span.hi + 1 - span.lo)
         .sum();
-    if let Some(workers) = kernel::pass_workers(cells, pass.rows.len(), rec) {
+    if let Some(workers) = kernel::wavefront_workers(cells, pass.rows.len(), rec) {
         let sink = match out.offsets {
             Some(offsets) => CodeSink::Rows {
                 codes: out.codes,

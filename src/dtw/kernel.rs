@@ -189,35 +189,6 @@ pub(crate) fn run_below<R: Recurrence>(
     control: &RunControl,
     limit: f64,
 ) -> Result<Option<Solution>> {
-    run_scheduled(x, y, scale, window, rec, control, Schedule::Auto, limit)
-}
-
-/// How [`run_scheduled`] orders the strips.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Schedule {
-    /// A wavefront where it pays ([`wavefront_workers`]), else serial: what [`run_below`] does.
-    Auto,
-    /// Strip after strip on the calling thread.
-    #[cfg(test)]
-    Serial,
-    /// A wavefront of `workers` workers whatever the size (the rule must have a wavefront form), strips
-    /// synchronising every `block` columns.
-    #[cfg(test)]
-    Wavefront { workers: usize, block: usize },
-}
-
-/// [`run_below`] with a given [`Schedule`] (the tests force both).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn run_scheduled<R: Recurrence>(
-    x: ArrayView2<f64>,
-    y: ArrayView2<f64>,
-    scale: f64,
-    window: &Window,
-    rec: &mut R,
-    control: &RunControl,
-    schedule: Schedule,
-    limit: f64,
-) -> Result<Option<Solution>> {
     let pair = SeriesPair::new(x, y, scale)?;
     let n = window.n_rows();
     let mut offsets = try_with_capacity(n + 1, "the traceback's row offsets")?;
@@ -229,16 +200,10 @@ pub(crate) fn run_scheduled<R: Recurrence>(
     let mut codes = CodeBuffer::<R::Code>::new(offsets[n])?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
     rec.set_open_begin(window.ends().begin);
-    let workers = match schedule {
-        Schedule::Auto if limit < f64::INFINITY => None,
-        Schedule::Auto => wavefront_workers(window, rec),
-        #[cfg(test)]
-        Schedule::Serial => None,
-        #[cfg(test)]
-        Schedule::Wavefront { workers, block } => Some(Workers {
-            count: workers,
-            block,
-        }),
+    let workers = if limit < f64::INFINITY {
+        None
+    } else {
+        wavefront_workers(window.n_cells(), window.n_rows(), rec)
     };
     let steps = Steps { control, limit };
     if !fill_rows(
@@ -407,15 +372,15 @@ pub(crate) fn serially<T>(f: impl FnOnce() -> T) -> T {
     f()
 }
 
-/// The number of wavefront workers for `rec` over `window`, or `None` to run serially: serial below
-/// [`PARALLEL_CELLS`] cells or four strips of rows, for rules without a wavefront form, in a one-thread
-/// pool, on a rayon worker thread (the caller is parallel already) and inside [`serially`].
-fn wavefront_workers<R: Recurrence>(window: &Window, rec: &R) -> Option<Workers> {
-    pass_workers(window.n_cells(), window.n_rows(), rec)
-}
-
-/// [`wavefront_workers`] for a pass over `rows` rows and `cells` cells (the low-memory programme's passes).
-pub(crate) fn pass_workers<R: Recurrence>(cells: usize, rows: usize, rec: &R) -> Option<Workers> {
+/// The wavefront for a pass of `rec` over `rows` rows and `cells` window cells (a whole programme, or a pass
+/// of the low-memory one), or `None` to run serially: serial below [`PARALLEL_CELLS`] cells or four strips of
+/// rows, for rules without a wavefront form, in a one-thread pool, on a rayon worker thread (the caller is
+/// parallel already) and inside [`serially`].
+pub(crate) fn wavefront_workers<R: Recurrence>(
+    cells: usize,
+    rows: usize,
+    rec: &R,
+) -> Option<Workers> {
     #[cfg(test)]
     if let Some(forced) = FORCED.get() {
         return (rec.link_width() > 0).then_some(forced);
@@ -445,7 +410,7 @@ thread_local! {
 }
 
 /// Runs `f` with every pass it makes on this thread of a rule that has a wavefront form run as a wavefront
-/// of `workers`, whatever its size (the tests of the low-memory programme's parallel passes).
+/// of `workers`, whatever its size (the tests of the wavefront, full-matrix and low-memory).
 #[cfg(test)]
 pub(crate) fn with_wavefront<T>(workers: Workers, f: impl FnOnce() -> T) -> T {
     struct Restore(Option<Workers>);
@@ -456,6 +421,43 @@ pub(crate) fn with_wavefront<T>(workers: Workers, f: impl FnOnce() -> T) -> T {
     }
     let _restore = Restore(FORCED.replace(Some(workers)));
     f()
+}
+
+/// How the tests order a programme's strips.
+#[cfg(test)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Schedule {
+    /// Strip after strip on the calling thread ([`serially`]).
+    Serial,
+    /// A wavefront of `workers` workers whatever the size (the rule must have a wavefront form), strips
+    /// synchronising every `block` columns ([`with_wavefront`]).
+    Wavefront { workers: usize, block: usize },
+}
+
+/// [`run_below`] under a given [`Schedule`].
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_scheduled<R: Recurrence>(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    scale: f64,
+    window: &Window,
+    rec: &mut R,
+    control: &RunControl,
+    schedule: Schedule,
+    limit: f64,
+) -> Result<Option<Solution>> {
+    let run = || run_below(x, y, scale, window, rec, control, limit);
+    match schedule {
+        Schedule::Serial => serially(run),
+        Schedule::Wavefront { workers, block } => with_wavefront(
+            Workers {
+                count: workers,
+                block,
+            },
+            run,
+        ),
+    }
 }
 
 /// Busy-wait rounds (`spin_loop` hints) of a waiting worker before it yields its core: a wait normally lasts

@@ -1,4 +1,4 @@
-//! Binding of [`crate::kinematics::forward_kinematics`].
+//! Bindings of [`crate::kinematics::forward_kinematics`] and [`crate::kinematics::hip_frame`].
 
 use numpy::{IntoPyArray, PyArray3, PyReadonlyArray3};
 use pyo3::prelude::*;
@@ -27,7 +27,31 @@ fn forward_kinematics_world<'py>(
     Ok((x.into_pyarray(py), r.into_pyarray(py)))
 }
 
-/// Adds the function to the module.
+/// Hip-relative world positions (n, J, 3) and the mean facing direction (3,), as returned to Python.
+type HipFrame<'py> = (Bound<'py, PyArray3<f64>>, [f64; 3]);
+
+/// The hip-relative world positions (n, J, 3) of a take and its mean facing direction (3,): the local
+/// rotations (n, J, 4) normalised, forward kinematics with the local translations (n, J, 3), joint by joint
+/// in `order` (parents first), minus joint `hips`'s position; the mean of the hips' world rotation applied
+/// to +Z. The same bits as `stylewarp.features.hip_relative_positions`'s numpy steps. The GIL is released.
+#[pyfunction]
+fn hip_frame<'py>(
+    py: Python<'py>,
+    parents: Vec<i64>,
+    order: Vec<usize>,
+    quaternions: PyReadonlyArray3<'py, f64>,
+    translations: PyReadonlyArray3<'py, f64>,
+    hips: usize,
+) -> PyResult<HipFrame<'py>> {
+    let (q, t) = (quaternions.as_array(), translations.as_array());
+    let (rel, forward) = py
+        .detach(|| kinematics::hip_frame(&parents, &order, q, t, hips))
+        .map_err(to_py)?;
+    Ok((rel.into_pyarray(py), forward))
+}
+
+/// Adds the functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(forward_kinematics_world, m)?)
+    m.add_function(wrap_pyfunction!(forward_kinematics_world, m)?)?;
+    m.add_function(wrap_pyfunction!(hip_frame, m)?)
 }

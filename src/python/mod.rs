@@ -16,6 +16,7 @@ mod path;
 mod search;
 mod table;
 mod velocity;
+mod warp;
 
 /// The `stylewarp._core` module.
 #[pymodule]
@@ -31,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     search::register(m)?;
     kinematics::register(m)?;
     velocity::register(m)?;
+    warp::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -30,6 +30,14 @@ impl Rng {
     fn reals(&mut self, n: usize, d: usize) -> Array2<f64> {
         Array2::from_shape_fn((n, d), |_| (self.next() >> 11) as f64 / (1u64 << 53) as f64)
     }
+    /// Series of `n` and `m` frames: 2-D small integers (ties) or 3-D reals.
+    fn pair(&mut self, n: usize, m: usize, integers: bool) -> (Array2<f64>, Array2<f64>) {
+        if integers {
+            (self.integers(n, 2), self.integers(m, 2))
+        } else {
+            (self.reals(n, 3), self.reals(m, 3))
+        }
+    }
 }
 
 /// A random monotone connected window covering both corners.
@@ -152,11 +160,7 @@ fn every_rule_gives_the_full_matrix_path_and_cost_bits() {
         (101, 77),
     ] {
         for inputs in 0..2 {
-            let (x, y) = if inputs == 0 {
-                (rng.integers(n, 2), rng.integers(m, 2))
-            } else {
-                (rng.reals(n, 3), rng.reals(m, 3))
-            };
+            let (x, y) = rng.pair(n, m, inputs == 0);
             let open = |begin, end| Window::full(n, m).unwrap().with_ends(Ends { begin, end });
             let windows = [
                 Window::full(n, m).unwrap(),
@@ -191,11 +195,7 @@ fn parallel_passes_give_the_serial_solution() {
     ];
     for &(n, m) in &[(37, 53), (64, 64), (101, 77), (120, 9), (9, 120)] {
         for inputs in 0..2 {
-            let (x, y) = if inputs == 0 {
-                (rng.integers(n, 2), rng.integers(m, 2))
-            } else {
-                (rng.reals(n, 3), rng.reals(m, 3))
-            };
+            let (x, y) = rng.pair(n, m, inputs == 0);
             let open = |begin, end| Window::full(n, m).unwrap().with_ends(Ends { begin, end });
             let windows = [
                 Window::full(n, m).unwrap(),
