@@ -5,6 +5,7 @@
 
 use ndarray::ArrayView2;
 
+use super::kernel::RowSpan;
 use super::lanes::Simd;
 use crate::control::{try_vec, try_with_capacity};
 use crate::Result;
@@ -66,6 +67,19 @@ impl SeriesPair {
         &self.x[i * self.d..(i + 1) * self.d]
     }
 
+    /// The features of a skewed strip's rows, lane-wise, into `xl`: `xl[k][g]` is feature `k` of lane `g`'s
+    /// row. The rows `spans` (at most 8) sit in the last lanes; the phantom lanes before them repeat the
+    /// first row.
+    pub(crate) fn lane_features(&self, spans: &[RowSpan], xl: &mut Vec<[f64; 8]>) {
+        let phantom = 8 - spans.len();
+        xl.clear();
+        xl.extend(
+            (0..self.d).map(|k| {
+                std::array::from_fn(|g| self.x_row(spans[g.saturating_sub(phantom)].i)[k])
+            }),
+        );
+    }
+
     /// The local distances of one step of a skewed strip: lane `g = LANES·v + r` of vector `v` gets
     /// δ(x_(row g), y_(j − g)), where `xl[k][g]` holds feature `k` of lane `g`'s row (`LANES · NV` = 8).
     /// Columns `j − g` may lie up to [`SKEW_PAD`] − 1 outside `0..m` (the value there is finite and
@@ -114,6 +128,52 @@ impl SeriesPair {
             .sqrt()
     }
 }
+
+/// Evaluates `$body` with the constant `$D` set to the number of features `$d` where it is small (1–8), else
+/// to 0 ("read at run time"), so that a skewed strip's distance loop ([`SeriesPair::skewed`]) unrolls.
+macro_rules! with_feature_count {
+    ($d:expr, $D:ident => $body:expr) => {
+        match $d {
+            1 => {
+                const $D: usize = 1;
+                $body
+            }
+            2 => {
+                const $D: usize = 2;
+                $body
+            }
+            3 => {
+                const $D: usize = 3;
+                $body
+            }
+            4 => {
+                const $D: usize = 4;
+                $body
+            }
+            5 => {
+                const $D: usize = 5;
+                $body
+            }
+            6 => {
+                const $D: usize = 6;
+                $body
+            }
+            7 => {
+                const $D: usize = 7;
+                $body
+            }
+            8 => {
+                const $D: usize = 8;
+                $body
+            }
+            _ => {
+                const $D: usize = 0;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_feature_count;
 
 /// δ(i, lo + t) into `out[t]` for every `t < out.len()`.
 #[inline(always)]

@@ -84,13 +84,7 @@ pub(crate) trait Recurrence: Send {
         delta: &mut [f64],
         codes: &mut [Self::Code],
     ) {
-        let mut offset = 0;
-        for span in spans {
-            let w = span.hi - span.lo + 1;
-            row_distances(pair, span.i, span.lo, &mut delta[..w]);
-            self.row(*span, &delta[..w], &mut codes[offset..offset + w]);
-            offset += w;
-        }
+        rows_one_at_a_time(self, spans, pair, delta, codes);
     }
 
     /// Values per row that a wavefront carries from one strip to the next through its [`Link`]; 0 (the
@@ -159,6 +153,25 @@ pub(crate) trait Recurrence: Send {
     /// (`Some((lo, hi, values))`), or the state before row 0 (`None`), so that the following rows compute
     /// exactly what they computed after that row the first time.
     fn restore_state(&mut self, saved: Option<(usize, usize, &[f64])>);
+}
+
+/// The rows `spans` one after the other through [`Recurrence::row`], each row's local distances computed into
+/// `delta` first (the default [`Recurrence::strip`]).
+#[inline(always)]
+pub(crate) fn rows_one_at_a_time<R: Recurrence + ?Sized>(
+    rec: &mut R,
+    spans: &[RowSpan],
+    pair: &SeriesPair,
+    delta: &mut [f64],
+    codes: &mut [R::Code],
+) {
+    let mut offset = 0;
+    for span in spans {
+        let w = span.hi - span.lo + 1;
+        row_distances(pair, span.i, span.lo, &mut delta[..w]);
+        rec.row(*span, &delta[..w], &mut codes[offset..offset + w]);
+        offset += w;
+    }
 }
 
 /// A solved programme: the path, the DP objective and the plain sum of local distances along the path.

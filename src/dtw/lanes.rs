@@ -33,8 +33,8 @@ const SPREAD: [u64; 256] = {
 /// implementations rely on the one crate-internal rule that `Avx2` (`Avx512`) is only named as a type
 /// argument inside `#[target_feature(enable = ...)]` functions with those features that are called only
 /// when the [`Backend`] of the running programme is [`Backend::Avx2`] ([`Backend::Avx512`]), which
-/// [`Backend`] only yields after `is_x86_feature_detected!` confirmed the features (`SlopeRows::strip_avx2`
-/// and `SlopeRows::strip_avx512`, the only such uses); any new use must keep that rule, which is why
+/// [`Backend`] only yields after `is_x86_feature_detected!` confirmed the features (`SlopeRows::strip_avx2`,
+/// `SlopeRows::strip_avx512`, `RunStrip::sweep_avx2` and `RunStrip::sweep_avx512`, the only such uses); any new use must keep that rule, which is why
 /// implementing the trait requires `unsafe`. [`Simd::load_ptr`] is an `unsafe fn` of its own: its caller
 /// promises that the lanes it reads are in bounds.
 pub(crate) unsafe trait Simd: Copy {
@@ -48,6 +48,9 @@ pub(crate) unsafe trait Simd: Copy {
     fn splat(v: f64) -> Self::V;
     /// The first [`Simd::LANES`] values of `s`.
     fn load(s: &[f64]) -> Self::V;
+    /// Writes the lanes, whole numbers in `0..2^31`, as integers to the first [`Simd::LANES`] values of
+    /// `out`.
+    fn store_u32(a: Self::V, out: &mut [u32]);
     /// The [`Simd::LANES`] values from `p` on.
     ///
     /// # Safety
@@ -104,6 +107,12 @@ unsafe impl Simd for Portable {
     #[inline(always)]
     fn load(s: &[f64]) -> Self::V {
         [s[0], s[1], s[2], s[3]]
+    }
+    #[inline(always)]
+    fn store_u32(a: Self::V, out: &mut [u32]) {
+        for (o, v) in out[..4].iter_mut().zip(a) {
+            *o = v as u32;
+        }
     }
     #[inline(always)]
     unsafe fn load_ptr(p: *const f64) -> Self::V {
@@ -202,6 +211,12 @@ mod x86 {
             unsafe { _mm256_loadu_pd(s.as_ptr()) }
         }
         #[inline(always)]
+        fn store_u32(a: __m256d, out: &mut [u32]) {
+            // Signed conversion: exact for whole numbers below 2^31.
+            let out = &mut out[..4];
+            unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm256_cvttpd_epi32(a)) }
+        }
+        #[inline(always)]
         unsafe fn load_ptr(p: *const f64) -> __m256d {
             unsafe { _mm256_loadu_pd(p) }
         }
@@ -284,6 +299,11 @@ mod x86 {
         fn load(s: &[f64]) -> __m512d {
             let s = &s[..8];
             unsafe { _mm512_loadu_pd(s.as_ptr()) }
+        }
+        #[inline(always)]
+        fn store_u32(a: __m512d, out: &mut [u32]) {
+            let out = &mut out[..8];
+            unsafe { _mm256_storeu_si256(out.as_mut_ptr().cast(), _mm512_cvttpd_epu32(a)) }
         }
         #[inline(always)]
         unsafe fn load_ptr(p: *const f64) -> __m512d {
@@ -505,6 +525,10 @@ mod tests {
         assert_eq!(&out, shift);
         assert_eq!(Avx512::last(va), a[7]);
         assert_eq!(Avx512::codes(Avx512::le(va, vb), Avx512::lt(vb, va)), codes);
+        let whole = [0.0, 1.0, 7.0, 255.0, 256.0, 65_535.0, 1e9, 2_147_483_647.0];
+        let mut ints = [0u32; 8];
+        Avx512::store_u32(Avx512::load(&whole), &mut ints);
+        assert_eq!(ints, whole.map(|w| w as u32));
         store(Avx512::select(Avx512::mask(0b1010_0101), va, vb), &mut out);
         assert_eq!(
             out,
@@ -527,6 +551,10 @@ mod tests {
                 std::arch::x86_64::_mm256_storeu_pd(out[4 * h..].as_mut_ptr(), Avx2::min(va, vb))
             };
             word |= Avx2::codes(Avx2::le(va, vb), Avx2::lt(vb, va)) << (32 * h);
+            let whole = [3.0, 255.0, 1e9, 2_147_483_647.0];
+            let mut ints = [0u32; 4];
+            Avx2::store_u32(Avx2::load(&whole), &mut ints);
+            assert_eq!(ints, whole.map(|w| w as u32));
             assert_eq!(Avx2::last(va), a[4 * h + 3]);
         }
         assert_eq!(out.map(f64::to_bits), min.map(f64::to_bits));

@@ -36,13 +36,25 @@
 //! a row reads (`hi[i] − lo[i−1] + 1`, about the window width), `2·c·(⌈Lv/4⌉·4 + 2) + 8·c` f64 (the
 //! vertical states of the previous and current rows, and row scratch), plus `m` f64 of limits; work per
 //! cell is O(Lh + Lv).
+//!
+//! # Skewed strips
+//! Rows come in strips of eight. A strip whose rows' and columns' limits are all at most 4 (the common case:
+//! the paper's `max_run = 2`, and most rows of the slope-adaptive schedule) runs instead as one skewed strip
+//! of module `skewed`, vectorised across its rows, which is several times faster on narrow windows; it gives
+//! the same bits as the row passes, and leaves the same rolling state behind. Its buffers take
+//! `(2·6 + 17)·8` bytes per column of the widest strip (at most `min(m, 8·c) + 8` columns).
 
 use std::marker::PhantomData;
 
-use super::kernel::{Recurrence, RowSpan, Step};
+use super::distance::SeriesPair;
+use super::kernel::{rows_one_at_a_time, Recurrence, RowSpan, Step};
+use super::lanes::Backend;
 use crate::control::{try_vec, try_with_capacity};
 use crate::window::Window;
 use crate::Result;
+use skewed::{RunStrip, Sweep, ALL, MAX_STATES, NON_V, ROWS};
+
+mod skewed;
 
 /// An unsigned integer that holds one packed traceback code.
 ///
@@ -54,6 +66,8 @@ pub(crate) unsafe trait PackedCode: Copy + Default + Send + Sync {
     const BITS: u32;
     /// Packs a value that fits in `BITS` bits, given as an exactly representable integer in f64.
     fn pack(value: f64) -> Self;
+    /// Packs a value that fits in `BITS` bits.
+    fn from_u32(value: u32) -> Self;
     /// The packed value.
     fn unpack(self) -> u64;
 }
@@ -67,6 +81,10 @@ macro_rules! packed_code {
             fn pack(value: f64) -> Self {
                 // Through u32 for the narrow codes: the conversion the row loop vectorises.
                 value as $via as $t
+            }
+            #[inline(always)]
+            fn from_u32(value: u32) -> Self {
+                value as $t
             }
             #[inline(always)]
             fn unpack(self) -> u64 {
@@ -114,6 +132,8 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
     horizontal: Vec<usize>,
     /// Vertical limits as f64, for branch-free comparisons against a state number.
     vertical: Vec<f64>,
+    /// Vertical limits capped at 255, for a quick maximum over a strip's columns.
+    vertical_class: Vec<u8>,
     /// Entries of every rolling row (see [`MaxRunRows::capacity`]).
     cap: usize,
     /// First column of the last computed row.
@@ -145,6 +165,9 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
     arg_a: Vec<f64>,
     /// The last H state of a block, the base of the next one (`PAD` infinities in front), ping-ponged.
     h_base: [Vec<f64>; 2],
+    /// The buffers of the skewed strips; `None` runs every row through the row passes (no vertical states,
+    /// or forced by a test).
+    skewed: Option<RunStrip>,
     _code: PhantomData<C>,
 }
 
@@ -168,9 +191,12 @@ impl<C: PackedCode> MaxRunRows<C> {
         let states = cap.saturating_mul(v_rows);
         let mut limits = try_with_capacity(vertical.len(), "the vertical run limits")?;
         limits.extend(vertical.iter().map(|&l| l as f64));
+        let mut classes = try_with_capacity(vertical.len(), "the vertical run limits")?;
+        classes.extend(vertical.iter().map(|&l| l.min(255) as u8));
         Ok(MaxRunRows {
             horizontal,
             vertical: limits,
+            vertical_class: classes,
             cap,
             last_lo: 0,
             open_begin: false,
@@ -191,8 +217,40 @@ impl<C: PackedCode> MaxRunRows<C> {
             non_v: row(cap, inf)?,
             arg_a: row(cap, 0.0)?,
             h_base: [row(PAD + cap, inf)?, row(PAD + cap, inf)?],
+            skewed: if Self::strips_possible(v_rows, bits_a, bits_b) {
+                Some(RunStrip::new(
+                    Self::strip_capacity(window),
+                    Backend::selected(),
+                )?)
+            } else {
+                None
+            },
             _code: PhantomData,
         })
+    }
+
+    /// Whether skewed strips can run: they need vertical states (`v_rows ≥ MAX_STATES`) and codes of at most
+    /// 31 bits.
+    fn strips_possible(v_rows: usize, bits_a: u32, bits_b: u32) -> bool {
+        v_rows >= MAX_STATES && bits_a + bits_b < 31
+    }
+
+    /// The same rows with skewed strips on `backend` (one of [`Backend::available`]) where they can run, or
+    /// with the row passes only (`None`): the tests compare them.
+    #[cfg(test)]
+    pub(crate) fn with_strips(mut self, window: &Window, backend: Option<Backend>) -> Self {
+        let possible = Self::strips_possible(self.v_rows, self.bits_a, self.bits_b);
+        self.skewed = backend
+            .filter(|_| possible)
+            .map(|b| RunStrip::new(Self::strip_capacity(window), b).unwrap());
+        self
+    }
+
+    /// Most steps of a skewed strip in `window`: its columns (at most `min(m, 8·c)`, `c` =
+    /// [`MaxRunRows::capacity`]) plus `ROWS − 1`.
+    fn strip_capacity(window: &Window) -> usize {
+        let widest = Self::capacity(window).saturating_mul(ROWS);
+        widest.min(window.n_cols()).saturating_add(ROWS)
     }
 
     /// Bytes [`MaxRunRows::new`] allocates for a window and the largest (clamped) vertical limit `v_max`,
@@ -201,10 +259,17 @@ impl<C: PackedCode> MaxRunRows<C> {
         let cap = Self::capacity(window);
         let v_rows = v_max.div_ceil(BLOCK).saturating_mul(BLOCK);
         let per_entry = v_rows.saturating_mul(2).saturating_add(12);
+        let strips = if v_rows >= MAX_STATES {
+            // (An upper bound: strips may still be off for codes of more than 31 bits.)
+            RunStrip::bytes(Self::strip_capacity(window)).saturating_add(window.n_cols())
+        } else {
+            0
+        };
         cap.saturating_mul(per_entry)
             .saturating_add(8 * PAD + 16)
             .saturating_add(window.n_cols())
             .saturating_mul(8)
+            .saturating_add(strips)
     }
 
     /// f64 values of the checkpointed state after a row of `w` cells with `v_rows` vertical state rows
@@ -428,6 +493,137 @@ impl<C: PackedCode> MaxRunRows<C> {
     }
 }
 
+impl<C: PackedCode> MaxRunRows<C> {
+    /// The states of each kind a skewed strip of `spans` needs (2 or [`MAX_STATES`]) and whether some limit
+    /// of its rows or columns is below that (see [`Sweep::limited`]), or `None` if a limit is larger or the
+    /// strip is wider than its buffers.
+    pub(super) fn strip_states(&self, spans: &[RowSpan]) -> Option<(usize, bool)> {
+        let strip = self.skewed.as_ref()?;
+        let (base, top) = (spans[0].lo, spans[spans.len() - 1].hi);
+        if top - base + ROWS > strip.capacity() {
+            return None;
+        }
+        let rows = spans.iter().map(|s| self.horizontal[s.i].min(255) as u8);
+        let columns = self.vertical_class[base..=top].iter().copied();
+        let (h_min, h_max) = rows.fold((u8::MAX, 0), |(a, b), l| (a.min(l), b.max(l)));
+        let (v_min, v_max) = columns.fold((u8::MAX, 0), |(a, b), l| (a.min(l), b.max(l)));
+        let n_states = match h_max.max(v_max) {
+            0..=2 => 2,
+            3..=4 => MAX_STATES,
+            _ => return None,
+        };
+        Some((n_states, usize::from(h_min.min(v_min)) < n_states))
+    }
+
+    /// Rows `spans` as one skewed strip with `n_states` states of each kind (module `skewed`): the row above
+    /// and the column limits go into the strip's buffers, its codes and last row come back into `codes` and
+    /// the rolling rows, as the row passes would have left them.
+    fn skewed_strip(
+        &mut self,
+        spans: &[RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [C],
+        (n_states, limited): (usize, bool),
+    ) {
+        let Some(mut strip) = self.skewed.take() else {
+            unreachable!("a skewed strip without its buffers")
+        };
+        let (base, top) = (spans[0].lo, spans[spans.len() - 1].hi);
+        let steps = top - base + ROWS;
+        self.fill_above(&mut strip, spans[0], steps, n_states);
+        // Position p: column base + steps − 1 − p.
+        for (p, limit) in strip.vertical[..steps + ROWS - 1].iter_mut().enumerate() {
+            let column = (base + steps - 1).checked_sub(p);
+            *limit = match column {
+                Some(c) if c <= top && c >= base => self.vertical[c],
+                _ => 0.0,
+            };
+        }
+        let phantom = ROWS - spans.len();
+        let sweep = Sweep {
+            spans,
+            pair,
+            horizontal: std::array::from_fn(|g| {
+                self.horizontal[spans[g.saturating_sub(phantom)].i] as f64
+            }),
+            steps,
+            limited,
+            scale_b: self.scale_b,
+            scale_flag: self.scale_flag,
+        };
+        strip.run(&sweep, n_states);
+        // Row g's column j was computed at step j − base + g.
+        let mut offset = 0;
+        for (r, span) in spans.iter().enumerate() {
+            let g = r + phantom;
+            let w = span.hi - span.lo + 1;
+            let start = span.lo - base + g;
+            let row = &mut codes[offset..offset + w];
+            for (code, step) in row.iter_mut().zip(&strip.codes[start..start + w]) {
+                *code = C::from_u32(step[g]);
+            }
+            offset += w;
+        }
+        // The last row (lane ROWS − 1) into the rolling rows, window-relative.
+        let last = spans[spans.len() - 1];
+        let (w, start) = (last.hi - last.lo + 1, last.lo - base + ROWS - 1);
+        let at = start..start + w;
+        self.cur_all[1..=w].copy_from_slice(&strip.below.state(ALL)[at.clone()]);
+        self.cur_non_v[..w].copy_from_slice(&strip.below.state(NON_V)[at.clone()]);
+        for r in 1..=n_states {
+            let row = &mut self.cur_v[(r - 1) * self.cap..(r - 1) * self.cap + w];
+            row.copy_from_slice(&strip.below.state(skewed::vertical(r))[at.clone()]);
+        }
+        self.skewed = Some(strip);
+        self.last_lo = last.lo;
+        std::mem::swap(&mut self.prev_all, &mut self.cur_all);
+        std::mem::swap(&mut self.prev_non_v, &mut self.cur_non_v);
+        std::mem::swap(&mut self.prev_v, &mut self.cur_v);
+    }
+
+    /// The row above a skewed strip whose first row is `first`, positions `0..=steps` (column `base − 1 + p`,
+    /// `base = first.lo`): the overall minima, non-V minima and `V_1..V_{n_states − 1}` of the last computed
+    /// row inside its range, +inf outside; before row 0 the virtual start (0 left of column 0, or left of
+    /// every column of row 0 with an open begin).
+    fn fill_above(&self, strip: &mut RunStrip, first: RowSpan, steps: usize, n_states: usize) {
+        let inf = f64::INFINITY;
+        let above = &mut strip.above;
+        let Some((plo, phi)) = first.prev else {
+            let seeded = if self.open_begin { first.hi + 1 } else { 1 };
+            let all = &mut above.state_mut(ALL)[..=steps];
+            all.fill(inf);
+            all[..seeded.min(steps + 1)].fill(0.0);
+            above.state_mut(NON_V)[..=steps].fill(inf);
+            for r in 1..n_states {
+                above.state_mut(skewed::vertical(r))[..=steps].fill(inf);
+            }
+            return;
+        };
+        // Position p is column base − 1 + p; the previous row's buffers hold column c at c − plo (+ 1 for the
+        // overall minima, whose index 0 is column plo − 1, +inf).
+        let off = first.lo - plo;
+        let valid = (phi + 2 - first.lo).min(steps + 1);
+        let all = above.state_mut(ALL);
+        all[..valid].copy_from_slice(&self.prev_all[off..off + valid]);
+        all[valid..=steps].fill(inf);
+        // Column plo − 1 (position 0 when the strip starts at plo) lies outside the previous row.
+        let skip = usize::from(off == 0);
+        let mut copy = |k: usize, source: &[f64]| {
+            let row = above.state_mut(k);
+            row[..skip].fill(inf);
+            row[skip..valid].copy_from_slice(&source[off + skip - 1..off + valid - 1]);
+            row[valid..=steps].fill(inf);
+        };
+        copy(NON_V, &self.prev_non_v);
+        for r in 1..n_states {
+            copy(
+                skewed::vertical(r),
+                &self.prev_v[(r - 1) * self.cap..r * self.cap],
+            );
+        }
+    }
+}
+
 /// The columns of the row being computed: `lo .. lo + w`, at offset `off` in the previous row's buffers.
 #[derive(Clone, Copy)]
 struct Cols {
@@ -439,6 +635,15 @@ struct Cols {
 impl<C: PackedCode> Recurrence for MaxRunRows<C> {
     type Code = C;
     type Selector = Selector;
+    const STRIP: usize = ROWS;
+
+    #[inline(always)]
+    fn strip(&mut self, spans: &[RowSpan], pair: &SeriesPair, delta: &mut [f64], codes: &mut [C]) {
+        match self.strip_states(spans) {
+            Some(shape) => self.skewed_strip(spans, pair, codes, shape),
+            None => rows_one_at_a_time(self, spans, pair, delta, codes),
+        }
+    }
 
     #[inline(always)]
     fn row(&mut self, span: RowSpan, delta: &[f64], codes: &mut [C]) {

@@ -264,7 +264,12 @@ fn solve_rule(
             let plan = |code_bytes, row_bytes, v_max| {
                 let values =
                     MaxRunRows::<u8>::state_values(width, MaxRunRows::<u8>::vertical_rows(v_max));
-                plan(code_bytes, row_bytes, values, 1)
+                plan(
+                    code_bytes,
+                    row_bytes,
+                    values,
+                    <MaxRunRows<u8> as Recurrence>::STRIP,
+                )
             };
             run_max_run(x, y, scale, window, limits, control, plan, limit)?
         }

@@ -9,7 +9,7 @@
 //! one strip of codes (one `u64` per step, `8·(m + 8)` bytes, transposed into rows when the strip is done)
 //! and one byte of direction per window cell.
 
-use super::distance::SeriesPair;
+use super::distance::{with_feature_count, SeriesPair};
 use super::kernel::{Link, Recurrence, RowSpan, Step};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{Avx2, Avx512};
@@ -401,29 +401,8 @@ impl<W: Weighting> SlopeRows<W> {
         Ok(())
     }
 
-    /// A strip whose local distances come from `pair`, `D` features (0: read at run time).
-    #[inline(always)]
-    fn strip_from<S: Simd, const NV: usize, const D: usize>(
-        &mut self,
-        spans: &[RowSpan],
-        pair: &SeriesPair,
-        codes: &mut [u8],
-        link: Option<&Link>,
-    ) -> Result<()> {
-        let phantom = STRIP_ROWS - spans.len();
-        let mut xl = std::mem::take(&mut self.xl);
-        xl.clear();
-        xl.extend(
-            (0..pair.dim()).map(|k| {
-                std::array::from_fn(|g| pair.x_row(spans[g.saturating_sub(phantom)].i)[k])
-            }),
-        );
-        let done = self.skewed::<S, NV>(spans, codes, &FromPair::<D> { pair, xl: &xl }, link);
-        self.xl = xl;
-        done
-    }
-
-    /// [`Self::strip_from`] with the number of features as a constant where it is small.
+    /// A strip whose local distances come from `pair`, with the number of features as a constant where it is
+    /// small (see [`with_feature_count`]).
     #[inline(always)]
     fn strip_with<S: Simd, const NV: usize>(
         &mut self,
@@ -432,17 +411,13 @@ impl<W: Weighting> SlopeRows<W> {
         codes: &mut [u8],
         link: Option<&Link>,
     ) -> Result<()> {
-        match pair.dim() {
-            1 => self.strip_from::<S, NV, 1>(spans, pair, codes, link),
-            2 => self.strip_from::<S, NV, 2>(spans, pair, codes, link),
-            3 => self.strip_from::<S, NV, 3>(spans, pair, codes, link),
-            4 => self.strip_from::<S, NV, 4>(spans, pair, codes, link),
-            5 => self.strip_from::<S, NV, 5>(spans, pair, codes, link),
-            6 => self.strip_from::<S, NV, 6>(spans, pair, codes, link),
-            7 => self.strip_from::<S, NV, 7>(spans, pair, codes, link),
-            8 => self.strip_from::<S, NV, 8>(spans, pair, codes, link),
-            _ => self.strip_from::<S, NV, 0>(spans, pair, codes, link),
-        }
+        let mut xl = std::mem::take(&mut self.xl);
+        pair.lane_features(spans, &mut xl);
+        let done = with_feature_count!(pair.dim(), D => {
+            self.skewed::<S, NV>(spans, codes, &FromPair::<D> { pair, xl: &xl }, link)
+        });
+        self.xl = xl;
+        done
     }
 
     /// [`Self::strip_with`] compiled with AVX2 enabled, on the AVX2 backend.

@@ -1014,3 +1014,87 @@ fn overflow_scale_picks_the_power_of_two_of_the_largest_magnitude() {
         reference(&[1e-320])
     );
 }
+
+/// The `max_run` programme on skewed strips (every backend the CPU has) gives the row passes' path, cost and
+/// distance bits: limits of 0–4 (uniform, per row and column, below and at the strip's state count), limits
+/// above 4 in some rows (strips of either kind one after the other), integer-valued series (exact ties),
+/// open ends, strips of fewer than 8 rows, full, banded and irregular windows, 1 to 10 features.
+#[test]
+fn skewed_max_run_strips_give_the_row_passes_bits() {
+    let control = RunControl::default();
+    let mut rng = Rng(0x0dd_5eed_2026);
+    let mut skewed_strips = 0;
+    for case in 0..300 {
+        let (n, m) = (1 + rng.below(60), 1 + rng.below(60));
+        let d = 1 + rng.below(if case % 5 == 0 { 10 } else { 4 });
+        let (mut x, mut y) = (rng.series(n, d), rng.series(m, d));
+        if case % 2 == 0 {
+            x.mapv_inplace(|v| (v * 3.0).round());
+            y.mapv_inplace(|v| (v * 3.0).round());
+        }
+        let window = match case % 4 {
+            0 => Window::full(n, m).unwrap().with_ends(crate::Ends {
+                begin: case % 8 == 0,
+                end: case % 12 == 0,
+            }),
+            1 => Window::band(n, m, Window::min_connected_band(n, m) + rng.below(6)).unwrap(),
+            _ => random_window(&mut rng, n, m),
+        };
+        let spread = [3, 5, 3, 8][case % 4];
+        let limits = if case % 3 == 0 {
+            RunLimits::uniform(1 + rng.below(4), n, m)
+        } else {
+            RunLimits {
+                horizontal: (0..n).map(|_| rng.below(spread)).collect(),
+                vertical: (0..m).map(|_| rng.below(spread)).collect(),
+            }
+        };
+        let (h, v) = clamp_limits(&window, &limits);
+        let run = |backend: Option<lanes::Backend>| {
+            let mut rows = MaxRunRows::<u8>::new(h.clone(), v.clone(), &window)
+                .unwrap()
+                .with_strips(&window, backend);
+            run_below(
+                x.view(),
+                y.view(),
+                1.0,
+                &window,
+                &mut rows,
+                &control,
+                f64::INFINITY,
+            )
+            .unwrap()
+        };
+        let reference = run(None);
+        for backend in lanes::Backend::available() {
+            let got = run(Some(backend));
+            let what = format!("{n}x{m}x{d} {backend:?} {limits:?}");
+            match (&got, &reference) {
+                (Some(got), Some(want)) => {
+                    assert_eq!(got.path, want.path, "{what}");
+                    assert_eq!(got.cost.to_bits(), want.cost.to_bits(), "{what}");
+                    assert_eq!(got.distance.to_bits(), want.distance.to_bits(), "{what}");
+                }
+                (None, None) => {}
+                _ => panic!("feasibility differs: {what}"),
+            }
+        }
+        // How many of this case's strips the skewed kernel takes.
+        let rows = MaxRunRows::<u8>::new(h.clone(), v.clone(), &window).unwrap();
+        skewed_strips += (0..n)
+            .step_by(8)
+            .filter(|&first| {
+                let spans: Vec<_> = (first..(first + 8).min(n))
+                    .map(|i| kernel::RowSpan {
+                        i,
+                        lo: window.row(i).0,
+                        hi: window.row(i).1,
+                        prev: i.checked_sub(1).map(|p| window.row(p)),
+                    })
+                    .collect();
+                rows.strip_states(&spans).is_some()
+            })
+            .count();
+    }
+    assert!(skewed_strips > 200, "{skewed_strips}");
+}
