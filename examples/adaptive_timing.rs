@@ -7,7 +7,8 @@
 //! RAYON_NUM_THREADS=1 perf record -e cpu-clock target/release/examples/adaptive_timing 7000 400
 //! ```
 //!
-//! Arguments: `n repeats` (defaults 7000, 200). Prints the best time of each aligner and the ratio.
+//! Arguments: `n repeats` (defaults 7000, 5; use a few hundred repeats under perf). Prints the best time of
+//! each aligner and the ratio.
 
 use ndarray::Array2;
 use stylewarp::{adaptive_dtw, fastdtw, AdaptiveParams};
@@ -62,7 +63,7 @@ fn main() -> stylewarp::Result<()> {
         .map(|a| a.parse().expect("arguments: n repeats (whole numbers)"))
         .collect();
     let n = args.first().copied().unwrap_or(7000).max(20);
-    let repeats = args.get(1).copied().unwrap_or(200).max(1);
+    let repeats = args.get(1).copied().unwrap_or(5).max(1);
     let x = smooth(n);
     let y = warped(&x);
     let params = AdaptiveParams::default();

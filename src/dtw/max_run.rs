@@ -42,7 +42,9 @@
 //! the paper's `max_run = 2`, and most rows of the slope-adaptive schedule) runs instead as one skewed strip
 //! of module `skewed`, vectorised across its rows, which is several times faster on narrow windows; it gives
 //! the same bits as the row passes, and leaves the same rolling state behind. Its buffers take
-//! `(2·6 + 17)·8` bytes per column of the widest strip (at most `min(m, 8·c) + 8` columns).
+//! `17·8` bytes per column of the widest strip (at most `min(m, 8·c) + 8` columns). A strip whose rows
+//! overlap too little (a steep window, where most lanes would sweep cells outside their rows) stays on the
+//! row passes.
 
 use std::marker::PhantomData;
 
@@ -166,7 +168,7 @@ pub(crate) struct MaxRunRows<C: PackedCode> {
     /// The last H state of a block, the base of the next one (`PAD` infinities in front), ping-ponged.
     h_base: [Vec<f64>; 2],
     /// The buffers of the skewed strips; `None` runs every row through the row passes (no vertical states,
-    /// or forced by a test).
+    /// codes of more than 31 bits, or forced by a test).
     skewed: Option<RunStrip>,
     _code: PhantomData<C>,
 }
@@ -247,28 +249,30 @@ impl<C: PackedCode> MaxRunRows<C> {
     }
 
     /// Most steps of a skewed strip in `window`: its columns (at most `min(m, 8·c)`, `c` =
-    /// [`MaxRunRows::capacity`]) plus `ROWS − 1`.
+    /// [`MaxRunRows::capacity`]) plus `ROWS − 1` (one more is allowed).
     fn strip_capacity(window: &Window) -> usize {
         let widest = Self::capacity(window).saturating_mul(ROWS);
         widest.min(window.n_cols()).saturating_add(ROWS)
     }
 
-    /// Bytes [`MaxRunRows::new`] allocates for a window and the largest (clamped) vertical limit `v_max`,
-    /// saturated at `usize::MAX`.
-    pub(crate) fn row_bytes(window: &Window, v_max: usize) -> usize {
+    /// Bytes [`MaxRunRows::new`] allocates for a window, the largest (clamped) vertical limit `v_max` and
+    /// frames of `d` features, saturated at `usize::MAX`.
+    pub(crate) fn row_bytes(window: &Window, v_max: usize, d: usize) -> usize {
         let cap = Self::capacity(window);
         let v_rows = v_max.div_ceil(BLOCK).saturating_mul(BLOCK);
         let per_entry = v_rows.saturating_mul(2).saturating_add(12);
         let strips = if v_rows >= MAX_STATES {
             // (An upper bound: strips may still be off for codes of more than 31 bits.)
-            RunStrip::bytes(Self::strip_capacity(window)).saturating_add(window.n_cols())
+            RunStrip::bytes(Self::strip_capacity(window), d)
         } else {
             0
         };
+        // The rows and scratch, the limits as f64, and the limits as bytes.
         cap.saturating_mul(per_entry)
             .saturating_add(8 * PAD + 16)
             .saturating_add(window.n_cols())
             .saturating_mul(8)
+            .saturating_add(window.n_cols())
             .saturating_add(strips)
     }
 
@@ -495,12 +499,15 @@ impl<C: PackedCode> MaxRunRows<C> {
 
 impl<C: PackedCode> MaxRunRows<C> {
     /// The states of each kind a skewed strip of `spans` needs (2 or [`MAX_STATES`]) and whether some limit
-    /// of its rows or columns is below that (see [`Sweep::limited`]), or `None` if a limit is larger or the
-    /// strip is wider than its buffers.
+    /// of its rows or columns is below that (see [`Sweep::limited`]), or `None` if a limit is larger, the
+    /// strip is wider than its buffers, or its rows overlap so little that fewer than 3 in 8 of the lanes'
+    /// steps would be cells of their rows (a steep window, where the row passes are faster).
     pub(super) fn strip_states(&self, spans: &[RowSpan]) -> Option<(usize, bool)> {
         let strip = self.skewed.as_ref()?;
         let (base, top) = (spans[0].lo, spans[spans.len() - 1].hi);
-        if top - base + ROWS > strip.capacity() {
+        let steps = top - base + ROWS;
+        let cells: usize = spans.iter().map(|s| s.hi + 1 - s.lo).sum();
+        if steps > strip.capacity() || 3 * steps > cells {
             return None;
         }
         let rows = spans.iter().map(|s| self.horizontal[s.i].min(255) as u8);
@@ -762,3 +769,6 @@ impl<C: PackedCode> Recurrence for MaxRunRows<C> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -577,7 +577,7 @@ fn run_max_run(
     })?;
     let memory = plan(
         code_bytes,
-        MaxRunRows::<u8>::row_bytes(window, v_max),
+        MaxRunRows::<u8>::row_bytes(window, v_max, x.ncols()),
         v_max,
     )?;
     let (h, v) = (horizontal, vertical);

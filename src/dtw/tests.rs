@@ -125,7 +125,7 @@ fn check_path(a: &Alignment, window: &Window) {
     assert!(a.path.iter().all(|&(i, j)| window.contains(i, j)));
 }
 
-fn random_window(rng: &mut Rng, n: usize, m: usize) -> Window {
+pub(super) fn random_window(rng: &mut Rng, n: usize, m: usize) -> Window {
     if rng.below(3) == 0 {
         return Window::full(n, m).unwrap();
     }

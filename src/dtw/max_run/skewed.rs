@@ -10,7 +10,9 @@
 //! limit of the strip's rows and columns at most `N`; states above a cell's own limits are +inf, as in the
 //! masked row passes). Each state is formed by the same addition as in the recursion and the minima break
 //! ties the same way (D first, then the lowest `r`; the non-V minimum when both are equal), so costs and codes
-//! are bit for bit those of the row passes, and the two kinds of strip can follow each other.
+//! are bit for bit those of the row passes, and the two kinds of strip can follow each other: both leave the
+//! same overall and non-V minima and the same `V_r` for every `r` up to the column's limit (the only ones a
+//! later row reads; `V` rows above a strip's `N` keep older values).
 //!
 //! The strip reads the row above from [`RunStrip::above`] and leaves its last row in
 //! [`RunStrip::below`] (per state, by column, see [`Edge`]); the codes of step `t` are in
@@ -78,8 +80,8 @@ pub(super) struct Sweep<'a> {
     pub horizontal: [f64; ROWS],
     /// Steps of the strip: its column range plus `ROWS − 1`.
     pub steps: usize,
-    /// Whether some limit of the strip's rows or columns is below its number of states (else no state is
-    /// ever masked, and the masks are skipped).
+    /// Whether some limit of the strip's rows or columns may be below its number of states (else no state is
+    /// ever masked, and the masks are skipped; strips of 4 states always mask).
     pub limited: bool,
     /// Where `b` and the overall bit go in a packed code (`2^bits_a`, `2^(bits_a + bits_b)`).
     pub scale_b: f64,
@@ -107,6 +109,11 @@ pub(super) struct RunStrip {
 impl RunStrip {
     /// Buffers for strips of up to `capacity` steps on `backend`, [`RunStrip::bytes`] bytes.
     pub(super) fn new(capacity: usize, backend: Backend) -> Result<RunStrip> {
+        // The dispatch on the backend runs its instructions: it must be one this CPU has.
+        assert!(
+            Backend::available().contains(&backend),
+            "{backend:?} is not available on this CPU"
+        );
         let mut codes = try_with_capacity(capacity, "the codes of a max_run strip")?;
         codes.resize(capacity, [0; ROWS]);
         Ok(RunStrip {
@@ -120,10 +127,14 @@ impl RunStrip {
         })
     }
 
-    /// Bytes of the buffers of [`RunStrip::new`] (saturated).
-    pub(super) fn bytes(capacity: usize) -> usize {
-        let per_step = 2 * EDGE_ROWS + ROWS / 2 + ROWS + 1;
-        capacity.saturating_add(ROWS).saturating_mul(per_step * 8)
+    /// Bytes of the buffers of [`RunStrip::new`] and of the lane-wise features of `d`-dimensional frames
+    /// (saturated): per step the two edges (`EDGE_ROWS` f64 each), the codes (8 u32) and a column limit.
+    pub(super) fn bytes(capacity: usize, d: usize) -> usize {
+        let per_step = 8 * (2 * EDGE_ROWS + 1) + 4 * ROWS;
+        capacity
+            .saturating_add(ROWS)
+            .saturating_mul(per_step)
+            .saturating_add(d.saturating_mul(8 * ROWS))
     }
 
     /// Most steps of a strip.
