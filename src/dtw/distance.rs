@@ -7,6 +7,7 @@ use ndarray::ArrayView2;
 
 use super::kernel::RowSpan;
 use super::lanes::Simd;
+use super::skew;
 use crate::control::{try_vec, try_with_capacity};
 use crate::Result;
 
@@ -70,13 +71,11 @@ impl SeriesPair {
     /// The features of a skewed strip's rows, lane-wise, into `xl`: `xl[k][g]` is feature `k` of lane `g`'s
     /// row. The rows `spans` (at most 8) sit in the last lanes; the phantom lanes before them repeat the
     /// first row.
-    pub(crate) fn lane_features(&self, spans: &[RowSpan], xl: &mut Vec<[f64; 8]>) {
-        let phantom = 8 - spans.len();
+    pub(crate) fn lane_features(&self, spans: &[RowSpan], xl: &mut Vec<[f64; skew::ROWS]>) {
         xl.clear();
         xl.extend(
-            (0..self.d).map(|k| {
-                std::array::from_fn(|g| self.x_row(spans[g.saturating_sub(phantom)].i)[k])
-            }),
+            (0..self.d)
+                .map(|k| std::array::from_fn(|g| self.x_row(skew::lane_span(spans, g).i)[k])),
         );
     }
 

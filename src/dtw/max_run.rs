@@ -51,6 +51,7 @@ use std::marker::PhantomData;
 use super::distance::SeriesPair;
 use super::kernel::{rows_one_at_a_time, Recurrence, RowSpan, Step};
 use super::lanes::Backend;
+use super::skew;
 use crate::control::{try_vec, try_with_capacity};
 use crate::window::Window;
 use crate::Result;
@@ -559,18 +560,7 @@ impl<C: PackedCode> MaxRunRows<C> {
             scale_flag: self.scale_flag,
         };
         strip.run(&sweep, n_states);
-        // Row g's column j was computed at step j − base + g.
-        let mut offset = 0;
-        for (r, span) in spans.iter().enumerate() {
-            let g = r + phantom;
-            let w = span.hi - span.lo + 1;
-            let start = span.lo - base + g;
-            let row = &mut codes[offset..offset + w];
-            for (code, step) in row.iter_mut().zip(&strip.codes[start..start + w]) {
-                *code = C::from_u32(step[g]);
-            }
-            offset += w;
-        }
+        skew::transpose(spans, &strip.codes, codes, |step, g| C::from_u32(step[g]));
         // The last row (lane ROWS − 1) into the rolling rows, window-relative.
         let last = spans[spans.len() - 1];
         let (w, start) = (last.hi - last.lo + 1, last.lo - base + ROWS - 1);

@@ -60,6 +60,7 @@ pub(crate) mod kernel;
 mod lanes;
 mod max_run;
 mod rule;
+mod skew;
 mod slope;
 
 use ndarray::ArrayView2;

@@ -14,6 +14,7 @@ use super::kernel::{Link, Recurrence, RowSpan, Step};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{Avx2, Avx512};
 use super::lanes::{Backend, Portable, Simd};
+use super::skew;
 use crate::control::try_vec;
 use crate::Result;
 
@@ -23,7 +24,7 @@ const HORIZONTAL: u8 = 2;
 
 /// Rows computed together by one skewed strip of [`SlopeRows`]: two vectors of four lanes (portable, AVX2)
 /// or one of eight (AVX-512).
-const STRIP_ROWS: usize = 8;
+const STRIP_ROWS: usize = skew::ROWS;
 /// Offset of column 0 in the rolling cost rows: a strip reads and writes up to `STRIP_ROWS` columns past
 /// either end of its range (column −1 is the virtual start cell).
 const OFF: usize = STRIP_ROWS;
@@ -321,23 +322,12 @@ impl<W: Weighting> SlopeRows<W> {
         let block = link.map_or(steps, Link::block);
         fetch(&mut self.prev, block.min(steps))?;
         self.prepare_prev(base, top, spans[0].prev);
-        // Lane g carries span g − phantom.
-        let span_of = |g: usize| spans[g.saturating_sub(phantom)];
+        let span_of = |g: usize| skew::lane_span(spans, g);
         let lane = |f: &dyn Fn(usize) -> f64| -> [S::V; NV] {
             let values: [f64; STRIP_ROWS] = std::array::from_fn(f);
             std::array::from_fn(|v| S::load(&values[S::LANES * v..]))
         };
-        // Steps at which every lane carries a row and is inside it need no masking.
-        let (mut inner_lo, mut inner_hi) = (0, steps);
-        for g in 0..STRIP_ROWS {
-            let s = span_of(g);
-            inner_lo = inner_lo.max(s.lo + g - base);
-            inner_hi = inner_hi.min(s.hi + g + 1 - base);
-        }
-        if phantom > 0 {
-            inner_lo = steps;
-        }
-        let inner_hi = inner_hi.max(inner_lo);
+        let (inner_lo, inner_hi) = skew::unmasked_steps(spans, steps);
         let first = self.prev[base + OFF - 1];
         // A phantom lane 0 passes column base − 1 of the row above at step −1.
         let first_value = if phantom > 0 { first } else { inf };
@@ -380,18 +370,8 @@ impl<W: Weighting> SlopeRows<W> {
         if let Some(link) = link {
             link.finish()?;
         }
-        // Transpose out: row g's column j was computed at step j − base + g, in byte g.
-        let mut offset = 0;
-        for (r, span) in spans.iter().enumerate() {
-            let g = r + phantom;
-            let w = span.hi - span.lo + 1;
-            let start = span.lo - base + g;
-            let row = &mut codes[offset..offset + w];
-            for (code, &word) in row.iter_mut().zip(&scratch[start..start + w]) {
-                *code = (word >> (8 * g)) as u8;
-            }
-            offset += w;
-        }
+        // Lane g's code of a step is byte g of its word.
+        skew::transpose(spans, scratch, codes, |&word, g| (word >> (8 * g)) as u8);
         if spans[0].prev.is_none() {
             // Undo the seeding of `prepare_prev` (columns −1 .. top − 1 with an open begin).
             let seeded = if self.open_begin { top } else { 0 };

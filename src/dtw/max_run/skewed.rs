@@ -23,11 +23,12 @@ use super::super::kernel::RowSpan;
 #[cfg(target_arch = "x86_64")]
 use super::super::lanes::{Avx2, Avx512};
 use super::super::lanes::{Backend, Portable, Simd};
+use super::super::skew;
 use crate::control::{try_vec, try_with_capacity};
 use crate::Result;
 
 /// Rows of a strip (lanes).
-pub(super) const ROWS: usize = 8;
+pub(super) const ROWS: usize = skew::ROWS;
 
 /// The most states of each kind a strip computes.
 pub(super) const MAX_STATES: usize = 4;
@@ -219,19 +220,12 @@ impl RunStrip {
         let phantom = ROWS - spans.len();
         let base = spans[0].lo;
         let steps = sweep.steps;
-        let span_of = |g: usize| spans[g.saturating_sub(phantom)];
+        let span_of = |g: usize| skew::lane_span(spans, g);
         let lane = |f: &dyn Fn(usize) -> f64| -> [S::V; NV] {
             let values: [f64; ROWS] = std::array::from_fn(f);
             std::array::from_fn(|v| S::load(&values[S::LANES * v..]))
         };
-        // Steps at which every lane carries a row and is inside it need no masking.
-        let (mut inner_lo, mut inner_hi) = (0, steps);
-        for g in 0..ROWS {
-            let s = span_of(g);
-            inner_lo = inner_lo.max(s.lo + g - base);
-            inner_hi = inner_hi.min(s.hi + g + 1 - base);
-        }
-        let inner_hi = inner_hi.max(inner_lo);
+        let (inner_lo, inner_hi) = skew::unmasked_steps(spans, steps);
         // Lane 0 starts from column base − 1 of the row above: a phantom lane 0 passes it at step −1.
         let above = &self.above;
         let start = |k: usize| {
