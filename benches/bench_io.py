@@ -6,7 +6,10 @@
   on the 1901-frame dance-short take of ``../shared/mocap/bandai`` and on a 7000-frame tiling of it; and on a
   generated 7000-frame, 63-joint motion. Also the old writer's path (scipy ``as_euler`` + ``savetxt``).
 - ``read_bvh`` of the generated file and of the tiled dance-short take against ``numpy.loadtxt`` of just
-  their MOTION numbers (which does no hierarchy parsing, validation or Euler conversion; target ≥ 5×).
+  their MOTION numbers (which does no hierarchy parsing, validation or Euler conversion; target ≥ 5×). The
+  tiled take is read twice: as ``write_bvh`` wrote it (shortest round-trip numbers, mostly 16–17 digits, since
+  the angles went through quaternions) and as recorded (the file's own lines repeated to 7000 frames: its
+  6-digit ``%g`` numbers, a quarter of them with exponents, as real capture files have them).
 
 Timings are the best of ``--repeats`` rounds, the contenders interleaved in each round, so that the ratios are
 same-run ratios even on a loaded machine. Run: ``python benches/bench_io.py [--repeats 7] [--readme]``;
@@ -79,6 +82,15 @@ def compare_write(label: str, motion: stylewarp.Motion, folder: Path, repeats: i
             f"{g / ours:.1f}× / {e / ours:.1f}×", "≥ 4×"]
 
 
+def write_recorded_tiling(source: Path, path: Path, n_frames: int) -> None:
+    """Writes `source` with its own MOTION lines repeated to `n_frames` frames (the numbers as recorded)."""
+    head, motion = source.read_text().split("MOTION", 1)
+    lines = motion.strip("\n").splitlines()
+    frame_time, data = lines[1], lines[2:]
+    tiled = (data * -(-n_frames // len(data)))[:n_frames]
+    path.write_text(f"{head}MOTION\nFrames: {n_frames}\n{frame_time}\n" + "\n".join(tiled) + "\n")
+
+
 def compare_read(label: str, path: Path, repeats: int) -> list[str]:
     """Times read_bvh against numpy.loadtxt of the file's MOTION numbers; prints them, returns the table row."""
     lines = path.read_text().splitlines()
@@ -133,6 +145,10 @@ def main() -> None:
         rows.append(compare_read("generated, random rotations (17 digits)", path, max(3, repeats // 2)))
         if dance:
             rows.append(compare_read("dance-short tiled", tiled_path, max(3, repeats // 2)))
+            recorded_path = folder / "recorded.bvh"
+            write_recorded_tiling(dance[0], recorded_path, N_FRAMES)
+            rows.append(compare_read("dance-short as recorded, lines tiled", recorded_path,
+                                     max(3, repeats // 2)))
     publish("bench_io", f"BVH input and output, best of {repeats} interleaved rounds",
             ["workload", "stylewarp", "peer, same run", "ratio", "target"], rows, args.readme)
 

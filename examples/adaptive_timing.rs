@@ -7,8 +7,9 @@
 //! RAYON_NUM_THREADS=1 perf record -e cpu-clock target/release/examples/adaptive_timing 7000 400
 //! ```
 //!
-//! Arguments: `n repeats` (defaults 7000, 5; use a few hundred repeats under perf). Prints the best time of
-//! each aligner and the ratio.
+//! Arguments: `n repeats [only]` (defaults 7000, 5; use a few hundred repeats under perf). Prints the best
+//! time of each aligner and the ratio; `only` = `fastdtw`, `adaptive` or `plain` (no compensation) runs that
+//! aligner alone, for a profile of it.
 
 use ndarray::Array2;
 use stylewarp::{adaptive_dtw, fastdtw, AdaptiveParams};
@@ -58,16 +59,30 @@ fn best(repeats: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn main() -> stylewarp::Result<()> {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
-        .map(|a| a.parse().expect("arguments: n repeats (whole numbers)"))
-        .collect();
-    let n = args.first().copied().unwrap_or(7000).max(20);
-    let repeats = args.get(1).copied().unwrap_or(5).max(1);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let number = |k: usize, default: usize| {
+        args.get(k).map_or(default, |a| {
+            a.parse()
+                .expect("arguments: n repeats (whole numbers) [only]")
+        })
+    };
+    let n = number(0, 7000).max(20);
+    let repeats = number(1, 5).max(1);
     let x = smooth(n);
     let y = warped(&x);
     let params = AdaptiveParams::default();
     let plain = params.compensation_passes(0);
+    if let Some(only) = args.get(2) {
+        let run = || match only.as_str() {
+            "fastdtw" => fastdtw(x.view(), y.view(), 10).map(drop),
+            "adaptive" => adaptive_dtw(x.view(), y.view(), &params).map(drop),
+            "plain" => adaptive_dtw(x.view(), y.view(), &plain).map(drop),
+            other => panic!("unknown aligner {other:?}: fastdtw, adaptive or plain"),
+        };
+        let time = best(repeats, || run().unwrap());
+        println!("{n} frames: {only} {:.3} ms", time * 1e3);
+        return Ok(());
+    }
     let fast = best(repeats, || drop(fastdtw(x.view(), y.view(), 10).unwrap()));
     let adaptive = best(repeats, || {
         drop(adaptive_dtw(x.view(), y.view(), &params).unwrap())

@@ -155,54 +155,6 @@ fn count_tokens(content: &[u8]) -> usize {
         .count()
 }
 
-/// Powers of ten that are exact in an f64.
-const EXACT_POWERS_OF_TEN: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-];
-
-/// The common case of a MOTION value, a plain decimal such as `-12.5`, `0.000731` or `90` (optional sign,
-/// digits with an optional point, no exponent) whose digits form an integer `d ≤ 2^53` with at most 22 of
-/// them after the point, followed by whitespace or the end: `±d / 10^k`, both exact, one correctly rounded
-/// division, hence the correctly rounded value that any exact parser gives (Clinger's fast path). Anything
-/// else is `None`, for the full parser.
-#[inline]
-fn plain_decimal(token: &[u8]) -> Option<(f64, usize)> {
-    // A token of more than 17 bytes (a sign, 15 digits and a point) rarely fits (16 digits need luck, shortest
-    // round-trip output has up to 17): leave it to the full parser without scanning it twice.
-    if token.get(17).is_some_and(|b| !b.is_ascii_whitespace()) {
-        return None;
-    }
-    let negative = token.first() == Some(&b'-');
-    let mut at = usize::from(matches!(token.first(), Some(b'-' | b'+')));
-    let mut digits: u64 = 0;
-    let mut count = 0usize;
-    let mut fraction = 0usize;
-    let mut seen_point = false;
-    while let Some(&b) = token.get(at) {
-        if b.is_ascii_digit() {
-            if count == 19 {
-                return None;
-            }
-            digits = digits * 10 + u64::from(b - b'0');
-            count += 1;
-            fraction += usize::from(seen_point);
-        } else if b == b'.' && !seen_point {
-            seen_point = true;
-        } else if b.is_ascii_whitespace() {
-            break;
-        } else {
-            return None;
-        }
-        at += 1;
-    }
-    if count == 0 || digits > 1 << 53 || fraction >= EXACT_POWERS_OF_TEN.len() {
-        return None;
-    }
-    let value = digits as f64 / EXACT_POWERS_OF_TEN[fraction];
-    Some((if negative { -value } else { value }, at))
-}
-
 /// Parses one line into `row` (exactly `row.len()` finite numbers), or says what is wrong with it.
 fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String> {
     let n_cols = row.len();
@@ -216,11 +168,10 @@ fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String>
             break;
         }
         let rest = &content[at..];
-        let parsed = plain_decimal(rest).or_else(|| {
-            fast_float2::parse_partial::<f64, _>(rest)
-                .ok()
-                .filter(|&(_, used)| used == rest.len() || rest[used].is_ascii_whitespace())
-        });
+        // fast-float2 reads a number exactly as Rust's own parser does (same grammar, correctly rounded).
+        let parsed = fast_float2::parse_partial::<f64, _>(rest)
+            .ok()
+            .filter(|&(_, used)| used == rest.len() || rest[used].is_ascii_whitespace());
         let Some((value, used)) = parsed else {
             let end = rest
                 .iter()

@@ -5,25 +5,26 @@
 
 use ndarray::ArrayView2;
 
+use super::kept::KeptBuffer;
 use super::kernel::RowSpan;
 use super::lanes::Simd;
 use super::skew;
-use crate::control::{try_vec, try_with_capacity};
 use crate::Result;
 
 /// Padding of the reversed copy of `y` on each side: the skewed strips reach this many columns past
 /// either end (at most this many rows per strip).
 pub(crate) const SKEW_PAD: usize = 8;
 
-/// The two series in the layout the distance passes need.
+/// The two series in the layout the distance passes need, in buffers kept for the next programmes (see
+/// [`super::kept`]).
 pub(crate) struct SeriesPair {
     /// `x` row-major, `n × d`.
-    x: Vec<f64>,
+    x: KeptBuffer<f64>,
     /// `y` feature-major, `d × m`.
-    y_t: Vec<f64>,
+    y_t: KeptBuffer<f64>,
     /// `y` feature-major with each feature's column order reversed and [`SKEW_PAD`] zeros on either side
     /// (`d` rows of `rev_stride`): consecutive lanes of a skewed strip read consecutive values.
-    y_rev: Vec<f64>,
+    y_rev: KeptBuffer<f64>,
     rev_stride: usize,
     d: usize,
     m: usize,
@@ -34,22 +35,27 @@ impl SeriesPair {
     /// [`super::overflow_scale`]), once into contiguous buffers (O((n + m)·d) memory, allocated fallibly).
     pub(crate) fn new(x: ArrayView2<f64>, y: ArrayView2<f64>, scale: f64) -> Result<SeriesPair> {
         let (m, d) = y.dim();
-        let mut xs = try_with_capacity(x.len(), "a copy of x")?;
-        xs.extend(x.iter().map(|&v| v * scale));
-        let x = xs;
-        let mut y_t = try_with_capacity(m * d, "a copy of y")?;
-        for k in 0..d {
-            y_t.extend(y.column(k).iter().map(|&v| v * scale));
+        let mut xs = KeptBuffer::new(x.len(), "a copy of x")?;
+        for (out, &v) in xs.iter_mut().zip(x.iter()) {
+            *out = v * scale;
+        }
+        let mut y_t = KeptBuffer::new(m * d, "a copy of y")?;
+        for (k, row) in y_t.chunks_exact_mut(m.max(1)).take(d).enumerate() {
+            for (out, &v) in row.iter_mut().zip(y.column(k)) {
+                *out = v * scale;
+            }
         }
         let rev_stride = m + 2 * SKEW_PAD;
-        let mut y_rev = try_vec(d * rev_stride, 0.0, "a reversed copy of y")?;
-        for k in 0..d {
-            let row = &mut y_rev[k * rev_stride + SKEW_PAD..k * rev_stride + SKEW_PAD + m];
-            row.copy_from_slice(&y_t[k * m..(k + 1) * m]);
-            row.reverse();
+        let mut y_rev = KeptBuffer::new(d * rev_stride, "a reversed copy of y")?;
+        for (k, row) in y_rev.chunks_exact_mut(rev_stride).enumerate() {
+            row[..SKEW_PAD].fill(0.0);
+            row[SKEW_PAD + m..].fill(0.0);
+            let values = &mut row[SKEW_PAD..SKEW_PAD + m];
+            values.copy_from_slice(&y_t[k * m..(k + 1) * m]);
+            values.reverse();
         }
         Ok(SeriesPair {
-            x,
+            x: xs,
             y_t,
             y_rev,
             rev_stride,

@@ -23,8 +23,8 @@ use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
-use super::code_buffer::CodeBuffer;
 use super::distance::{row_distances, SeriesPair};
+use super::kept::KeptBuffer;
 use super::max_run::PackedCode;
 use crate::control::{try_vec, try_with_capacity, RunControl};
 use crate::window::Window;
@@ -210,7 +210,7 @@ pub(crate) fn run_below<R: Recurrence>(
         let (lo, hi) = window.row(i);
         offsets.push(offsets[i] + hi - lo + 1);
     }
-    let mut codes = CodeBuffer::<R::Code>::new(offsets[n])?;
+    let mut codes = KeptBuffer::<R::Code>::new(offsets[n], "the traceback codes")?;
     let mut delta = try_vec(window.n_cols(), 0.0, "a row of local distances")?;
     rec.set_open_begin(window.ends().begin);
     let workers = if limit < f64::INFINITY {

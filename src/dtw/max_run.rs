@@ -49,6 +49,7 @@
 use std::marker::PhantomData;
 
 use super::distance::SeriesPair;
+use super::kept::AnyBits;
 use super::kernel::{rows_one_at_a_time, Recurrence, RowSpan, Step};
 use super::lanes::Backend;
 use super::skew;
@@ -63,8 +64,8 @@ mod skewed;
 ///
 /// # Safety
 /// Every bit pattern must be a valid value of the type, and all-zero bytes its `Default` (the traceback
-/// buffer is a fresh zeroed block or a previous programme's, see `code_buffer`).
-pub(crate) unsafe trait PackedCode: Copy + Default + Send + Sync {
+/// buffer is a fresh zeroed block or a previous programme's, see `kept`).
+pub(crate) unsafe trait PackedCode: AnyBits + Default {
     /// Number of bits available.
     const BITS: u32;
     /// Packs a value that fits in `BITS` bits, given as an exactly representable integer in f64.
@@ -539,14 +540,18 @@ impl<C: PackedCode> MaxRunRows<C> {
         let (base, top) = (spans[0].lo, spans[spans.len() - 1].hi);
         let steps = top - base + ROWS;
         self.fill_above(&mut strip, spans[0], steps, n_states);
-        // Position p: column base + steps − 1 − p.
-        for (p, limit) in strip.vertical[..steps + ROWS - 1].iter_mut().enumerate() {
-            let column = (base + steps - 1).checked_sub(p);
-            *limit = match column {
-                Some(c) if c <= top && c >= base => self.vertical[c],
-                _ => 0.0,
-            };
+        // Position p: column base + steps − 1 − p, so columns top down to base sit at positions
+        // steps − 1 − top + base ..= steps − 1 (the positions around them are no column of the strip: 0).
+        let first = steps - 1 - (top - base);
+        let limits = &mut strip.vertical[..steps + ROWS - 1];
+        limits[..first].fill(0.0);
+        for (limit, &column) in limits[first..steps]
+            .iter_mut()
+            .zip(self.vertical[base..=top].iter().rev())
+        {
+            *limit = column;
         }
+        limits[steps..].fill(0.0);
         let phantom = ROWS - spans.len();
         let sweep = Sweep {
             spans,

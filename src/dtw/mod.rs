@@ -53,9 +53,9 @@
 //! ```
 
 mod checkpoint;
-mod code_buffer;
 mod distance;
 mod jump;
+mod kept;
 pub(crate) mod kernel;
 mod lanes;
 mod max_run;

@@ -176,6 +176,54 @@ fn one_state_rules_match_naive_dp() {
     }
 }
 
+/// Kept buffers hold whatever their last user wrote (see `kept`): a programme must write its copies of the
+/// series whole, pads included, before reading them. Blocks of exactly the sizes a programme's copies need,
+/// filled with NaN, are put into the pool before each call (other tests may take some of them first, which
+/// only weakens a round), and every rule must still give the naive DP's cost.
+#[test]
+fn stale_kept_buffers_never_show() {
+    let mut rng = Rng(0x51ed_270b_2f6c_9a13);
+    for round in 0..200 {
+        let (n, m, d) = (1 + rng.below(40), 1 + rng.below(40), 1 + rng.below(5));
+        let (x, y) = (rng.series(n, d), rng.series(m, d));
+        let window = if round % 2 == 0 {
+            Window::full(n, m).unwrap()
+        } else {
+            random_window(&mut rng, n, m)
+        };
+        let rules = [
+            StepRule::Symmetric,
+            StepRule::MaxRun(RunLimits::uniform(1 + rng.below(3), n, m)),
+        ];
+        for rule in rules {
+            let poison: Vec<kept::KeptBuffer<f64>> =
+                [n * d, m * d, d * (m + 2 * distance::SKEW_PAD)]
+                    .into_iter()
+                    .map(|len| {
+                        let mut block = kept::KeptBuffer::new(len, "poison").unwrap();
+                        block.fill(f64::NAN);
+                        block
+                    })
+                    .collect();
+            drop(poison);
+            let want = match &rule {
+                StepRule::MaxRun(limits) => forward_max_run(&delta(&x, &y), limits, &window),
+                _ => naive(&x, &y, &window, &rule),
+            };
+            let a = match dtw(x.view(), y.view(), &window, &rule) {
+                Err(StylewarpError::Infeasible(_)) if want.is_infinite() => continue,
+                other => other.unwrap(),
+            };
+            assert!(
+                (a.cost - want).abs() <= 1e-9 * want.max(1.0),
+                "{rule:?} {n}x{m}x{d}: {} vs {want}",
+                a.cost
+            );
+            check_path(&a, &window);
+        }
+    }
+}
+
 #[test]
 fn max_run_is_exact_against_path_enumeration() {
     let mut rng = Rng(12345);
