@@ -29,8 +29,16 @@ pub(crate) const RETAINED_BYTES: usize = 64 << 20;
 /// large programme, before the first strip can read the cancel flag.
 const ALIGN: usize = 16;
 
-/// A request takes a kept block at most this many times its size (rounded up to 4 KiB).
+/// A request takes a kept block at most this many times its size.
 const LARGEST_FIT: usize = 4;
+
+/// Blocks smaller than this (64 KiB) are neither kept nor looked for: the allocator serves them from its
+/// free lists without touching the system, while thousands of them (a subsequence search runs one small
+/// programme per candidate) would make every look-up in the pool a long scan.
+const SMALLEST_KEPT: usize = 64 << 10;
+
+/// The most blocks kept at once (the smallest go first).
+const MOST_BLOCKS: usize = 32;
 
 /// Element types of a kept buffer.
 ///
@@ -69,27 +77,32 @@ impl Pool {
     }
 
     /// The smallest kept block of at least `bytes` bytes, taken out of the pool, unless it is more than
-    /// [`LARGEST_FIT`] times larger (a small buffer must not take the block a full matrix will need).
+    /// [`LARGEST_FIT`] times larger (a small buffer must not take the block a full matrix will need); never
+    /// for fewer than [`SMALLEST_KEPT`] bytes.
     fn take(&self, bytes: usize) -> Option<Block> {
+        if bytes < SMALLEST_KEPT {
+            return None;
+        }
         let mut kept = self.blocks.lock().unwrap_or_else(PoisonError::into_inner);
         let best = (0..kept.len())
-            .filter(|&k| kept[k].bytes >= bytes && kept[k].bytes / LARGEST_FIT <= bytes.max(4096))
+            .filter(|&k| kept[k].bytes >= bytes && kept[k].bytes / LARGEST_FIT <= bytes)
             .min_by_key(|&k| kept[k].bytes)?;
         Some(kept.swap_remove(best))
     }
 
-    /// Keeps `block`, releasing the smallest kept blocks while they exceed the limit in all (a block larger
-    /// than the limit is released at once).
+    /// Keeps `block`, releasing the smallest kept blocks while they exceed the limit in all or number more
+    /// than [`MOST_BLOCKS`] (a block larger than the limit, or smaller than [`SMALLEST_KEPT`], is released at
+    /// once).
     fn keep(&self, block: Block) {
-        if block.bytes > self.limit {
+        if block.bytes > self.limit || block.bytes < SMALLEST_KEPT {
             return;
         }
         let mut kept = self.blocks.lock().unwrap_or_else(PoisonError::into_inner);
         kept.push(block);
-        while kept.iter().map(|b| b.bytes).sum::<usize>() > self.limit {
+        while kept.len() > MOST_BLOCKS || kept.iter().map(|b| b.bytes).sum::<usize>() > self.limit {
             let smallest = (0..kept.len())
                 .min_by_key(|&k| kept[k].bytes)
-                .expect("the kept blocks exceed the limit, so there is one");
+                .expect("the kept blocks exceed a limit, so there is one");
             kept.swap_remove(smallest);
         }
     }
@@ -300,6 +313,25 @@ mod tests {
             large_at,
             "a series copy reuses a code block"
         );
+    }
+
+    #[test]
+    fn small_blocks_are_not_kept_and_the_count_is_bounded() {
+        static POOL: Pool = Pool::new(1 << 30);
+        drop(KeptBuffer::<u8>::from_pool(SMALLEST_KEPT - 1, "codes", &POOL).unwrap());
+        assert!(
+            kept(&POOL).is_empty(),
+            "a block under SMALLEST_KEPT is released"
+        );
+        let buffers: Vec<_> = (0..MOST_BLOCKS + 3)
+            .map(|k| KeptBuffer::<u8>::from_pool(SMALLEST_KEPT + 4096 * k, "codes", &POOL).unwrap())
+            .collect();
+        let mut largest: Vec<usize> = buffers[3..].iter().map(address).collect();
+        drop(buffers);
+        let mut blocks = kept(&POOL);
+        blocks.sort_unstable();
+        largest.sort_unstable();
+        assert_eq!(blocks, largest, "the three smallest go");
     }
 
     #[test]

@@ -179,22 +179,32 @@ fn one_state_rules_match_naive_dp() {
 /// Kept buffers hold whatever their last user wrote (see `kept`): a programme must write its copies of the
 /// series whole, pads included, before reading them. Blocks of exactly the sizes a programme's copies need,
 /// filled with NaN, are put into the pool before each call (other tests may take some of them first, which
-/// only weakens a round), and every rule must still give the naive DP's cost.
+/// only weakens a round), and every rule must still give the naive DP's cost. `y` is long enough for its
+/// copies to be kept (at least 64 KiB); `x` is short, so the naive DP stays quick. Every rule reads the same
+/// copies (`SeriesPair`), so the rules that the naive DP covers stand for all.
 #[test]
 fn stale_kept_buffers_never_show() {
     let mut rng = Rng(0x51ed_270b_2f6c_9a13);
-    for round in 0..200 {
-        let (n, m, d) = (1 + rng.below(40), 1 + rng.below(40), 1 + rng.below(5));
+    for round in 0..12 {
+        let (n, m, d) = (20 + rng.below(30), 2100 + rng.below(300), 4 + rng.below(3));
         let (x, y) = (rng.series(n, d), rng.series(m, d));
         let window = if round % 2 == 0 {
             Window::full(n, m).unwrap()
         } else {
             random_window(&mut rng, n, m)
         };
-        let rules = [
-            StepRule::Symmetric,
-            StepRule::MaxRun(RunLimits::uniform(1 + rng.below(3), n, m)),
-        ];
+        // (The accumulated slope weight compounds over the long runs that m ≫ n needs: left out.)
+        let rules = one_state_rules(1.0 + rng.next())
+            .into_iter()
+            .filter(|rule| {
+                !matches!(
+                    rule,
+                    StepRule::SlopeWeight {
+                        mode: SlopeMode::Accumulated,
+                        ..
+                    }
+                )
+            });
         for rule in rules {
             let poison: Vec<kept::KeptBuffer<f64>> =
                 [n * d, m * d, d * (m + 2 * distance::SKEW_PAD)]
@@ -206,14 +216,8 @@ fn stale_kept_buffers_never_show() {
                     })
                     .collect();
             drop(poison);
-            let want = match &rule {
-                StepRule::MaxRun(limits) => forward_max_run(&delta(&x, &y), limits, &window),
-                _ => naive(&x, &y, &window, &rule),
-            };
-            let a = match dtw(x.view(), y.view(), &window, &rule) {
-                Err(StylewarpError::Infeasible(_)) if want.is_infinite() => continue,
-                other => other.unwrap(),
-            };
+            let a = dtw(x.view(), y.view(), &window, &rule).unwrap();
+            let want = naive(&x, &y, &window, &rule);
             assert!(
                 (a.cost - want).abs() <= 1e-9 * want.max(1.0),
                 "{rule:?} {n}x{m}x{d}: {} vs {want}",
