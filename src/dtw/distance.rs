@@ -40,7 +40,7 @@ impl SeriesPair {
             *out = v * scale;
         }
         let mut y_t = KeptBuffer::new(m * d, "a copy of y")?;
-        for (k, row) in y_t.chunks_exact_mut(m.max(1)).take(d).enumerate() {
+        for (k, row) in y_t.chunks_exact_mut(m.max(1)).enumerate() {
             for (out, &v) in row.iter_mut().zip(y.column(k)) {
                 *out = v * scale;
             }

@@ -148,6 +148,27 @@ fn one_state_rules(k: f64) -> [StepRule; 3] {
     ]
 }
 
+/// The engine's DTW of a one-state rule, checked against the naive DP's cost and for a valid path.
+fn dtw_against_naive(
+    x: &Array2<f64>,
+    y: &Array2<f64>,
+    window: &Window,
+    rule: &StepRule,
+) -> Alignment {
+    let a = dtw(x.view(), y.view(), window, rule).unwrap();
+    let want = naive(x, y, window, rule);
+    assert!(
+        (a.cost - want).abs() <= 1e-9 * want.max(1.0),
+        "{rule:?} {}x{}x{}: {} vs {want}",
+        x.nrows(),
+        y.nrows(),
+        x.ncols(),
+        a.cost
+    );
+    check_path(&a, window);
+    a
+}
+
 #[test]
 fn one_state_rules_match_naive_dp() {
     let mut rng = Rng(0x9e3779b97f4a7c15);
@@ -157,14 +178,7 @@ fn one_state_rules_match_naive_dp() {
         let window = random_window(&mut rng, n, m);
         let k = 1.0 + 2.0 * rng.next();
         for rule in one_state_rules(k) {
-            let a = dtw(x.view(), y.view(), &window, &rule).unwrap();
-            let want = naive(&x, &y, &window, &rule);
-            assert!(
-                (a.cost - want).abs() <= 1e-9 * want.max(1.0),
-                "{rule:?} {n}x{m}: {} vs {want}",
-                a.cost
-            );
-            check_path(&a, &window);
+            let a = dtw_against_naive(&x, &y, &window, &rule);
             // The path's own objective must reproduce the cost (the traceback follows the argmins).
             let dl = delta(&x, &y);
             let plain: f64 = a.path.iter().map(|&(i, j)| dl[[i, j]]).sum();
@@ -216,14 +230,7 @@ fn stale_kept_buffers_never_show() {
                     })
                     .collect();
             drop(poison);
-            let a = dtw(x.view(), y.view(), &window, &rule).unwrap();
-            let want = naive(&x, &y, &window, &rule);
-            assert!(
-                (a.cost - want).abs() <= 1e-9 * want.max(1.0),
-                "{rule:?} {n}x{m}x{d}: {} vs {want}",
-                a.cost
-            );
-            check_path(&a, &window);
+            dtw_against_naive(&x, &y, &window, &rule);
         }
     }
 }
