@@ -5,18 +5,15 @@
 //!
 //! The inverse of [`crate::bvh_motion::format_motion_block`]; the hierarchy is parsed by the caller.
 
-use glam::DVec3;
 use ndarray::{Array3, ArrayView2};
 use rayon::prelude::*;
 
 use crate::bvh_motion::Channel;
 use crate::control::try_vec;
-use crate::euler::compose_intrinsic_degrees;
+use crate::euler::Axis;
+use crate::euler_frames::{FrameQuaternions, FRAMES as CHUNK_FRAMES};
 use crate::table::{data_lines, parse_line};
 use crate::{Result, StylewarpError};
-
-/// Frames per parallel work item of the conversion.
-const CHUNK_FRAMES: usize = 64;
 
 /// Tables of fewer values (a take of a few hundred frames: well under a millisecond of work) are read on the
 /// calling thread: handing them to the thread pool costs more than it saves, and on a busy machine waking a
@@ -79,10 +76,9 @@ pub fn read_motion_block(
     let mut column = 0;
     for (j, joint) in channels.iter().enumerate() {
         let mut plan = JointPlan {
-            axes: Vec::new(),
-            rotation_columns: Vec::new(),
+            rotations: Vec::new(),
             offset: [offsets[[j, 0]], offsets[[j, 1]], offsets[[j, 2]]],
-            position_columns: Vec::new(),
+            positions: Vec::new(),
         };
         for (k, &channel) in joint.iter().enumerate() {
             if joint[..k].contains(&channel) {
@@ -92,11 +88,8 @@ pub fn read_motion_block(
                 });
             }
             match channel {
-                Channel::Rotation(axis) => {
-                    plan.axes.push([DVec3::X, DVec3::Y, DVec3::Z][axis.index()]);
-                    plan.rotation_columns.push(column + k);
-                }
-                Channel::Position(axis) => plan.position_columns.push((axis.index(), column + k)),
+                Channel::Rotation(axis) => plan.rotations.push((axis, column + k)),
+                Channel::Position(axis) => plan.positions.push((axis.index(), column + k)),
             }
         }
         column += joint.len();
@@ -112,23 +105,35 @@ pub fn read_motion_block(
             parse_line(line, content, &mut [])?;
         }
     } else {
-        // Each work item parses its lines one at a time into a small buffer and converts it at once: the
-        // table of numbers is never built.
+        // Each work item parses its lines into a table of its frames and converts them joint by joint,
+        // all its frames at once: the table of the whole block is never built.
         let convert = |((q_chunk, p_chunk), chunk_lines): (OutputChunks, &[(usize, &[u8])])| {
-            let mut row = vec![0.0; column];
+            let n = chunk_lines.len();
+            let mut table = vec![0.0; n * column];
+            for (row, &(line, content)) in table.chunks_exact_mut(column).zip(chunk_lines) {
+                parse_line(line, content, row)?;
+            }
             let mut deviation = 0.0f64;
-            let frames = q_chunk
-                .chunks_exact_mut(n_joints * 4)
-                .zip(p_chunk.chunks_exact_mut(n_joints * 3))
-                .zip(chunk_lines);
-            for ((q_frame, p_frame), &(line, content)) in frames {
-                parse_line(line, content, &mut row)?;
-                for ((plan, q), p) in plans
-                    .iter()
-                    .zip(q_frame.chunks_exact_mut(4))
-                    .zip(p_frame.chunks_exact_mut(3))
-                {
-                    deviation = deviation.max(plan.convert(&row, q, p));
+            let mut angles = [0.0; CHUNK_FRAMES];
+            for (j, plan) in plans.iter().enumerate() {
+                let mut rotation = FrameQuaternions::identity(n);
+                for &(axis, c) in &plan.rotations {
+                    for (angle, row) in angles.iter_mut().zip(table.chunks_exact(column)) {
+                        *angle = row[c];
+                    }
+                    rotation.rotate(axis, &angles[..n]);
+                }
+                let frames = q_chunk
+                    .chunks_exact_mut(n_joints * 4)
+                    .zip(p_chunk.chunks_exact_mut(n_joints * 3))
+                    .zip(table.chunks_exact(column));
+                for (f, ((q_frame, p_frame), row)) in frames.enumerate() {
+                    deviation = deviation.max(rotation.write(f, &mut q_frame[j * 4..j * 4 + 4]));
+                    let p = &mut p_frame[j * 3..j * 3 + 3];
+                    p.copy_from_slice(&plan.offset);
+                    for &(axis, c) in &plan.positions {
+                        p[axis] = row[c];
+                    }
                 }
             }
             Ok(deviation)
@@ -169,35 +174,18 @@ type OutputChunks<'a> = (&'a mut [f64], &'a mut [f64]);
 
 /// Where one joint's values sit in a data line.
 struct JointPlan {
-    /// The rotation channels' axes, in file order.
-    axes: Vec<DVec3>,
-    /// The table columns of the rotation channels, in file order.
-    rotation_columns: Vec<usize>,
+    /// (axis, table column) of each rotation channel, in file order.
+    rotations: Vec<(Axis, usize)>,
     /// The OFFSET, the translation on axes without a position channel.
     offset: [f64; 3],
     /// (axis, table column) of each position channel.
-    position_columns: Vec<(usize, usize)>,
-}
-
-impl JointPlan {
-    /// Writes the joint's quaternion `q` (4) and translation `p` (3) of one data line `row`; returns the
-    /// quaternion's `|‖q‖ − 1|`.
-    fn convert(&self, row: &[f64], q: &mut [f64], p: &mut [f64]) -> f64 {
-        let rotation =
-            compose_intrinsic_degrees(&self.axes, self.rotation_columns.iter().map(|&c| row[c]));
-        q.copy_from_slice(&rotation.to_array());
-        p.copy_from_slice(&self.offset);
-        for &(axis, c) in &self.position_columns {
-            p[axis] = row[c];
-        }
-        (rotation.length() - 1.0).abs()
-    }
+    positions: Vec<(usize, usize)>,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::euler::{intrinsic_euler_to_quaternions, Axis};
+    use crate::euler::intrinsic_euler_to_quaternions;
     use ndarray::{array, s};
 
     #[test]

@@ -1,9 +1,10 @@
 //! Intrinsic Euler angles (BVH rotation channels) → unit quaternions, in parallel: the conversion of
 //! scipy's `Rotation.from_euler("ZXY", angles, degrees=True)` with upper-case (intrinsic) axes.
 
-use glam::{DQuat, DVec3};
 use ndarray::{Array1, Array2, ArrayView2, Axis as NdAxis, Zip};
+use rayon::prelude::*;
 
+use crate::euler_frames::{FrameQuaternions, FRAMES};
 use crate::linearize::UNIT_NORM_TOLERANCE;
 use crate::{Result, StylewarpError};
 
@@ -21,18 +22,15 @@ pub fn intrinsic_euler_to_quaternions(
     angles_deg: ArrayView2<f64>,
     order: &str,
 ) -> Result<Array2<f64>> {
-    let axes: Vec<DVec3> = order
+    let axes: Vec<Axis> = order
         .chars()
-        .map(|c| match c {
-            'X' => Ok(DVec3::X),
-            'Y' => Ok(DVec3::Y),
-            'Z' => Ok(DVec3::Z),
-            _ => Err(StylewarpError::InvalidParameter {
+        .map(|c| {
+            Axis::from_letter(c).ok_or_else(|| StylewarpError::InvalidParameter {
                 name: "order",
                 reason: format!(
                     "{order:?} must be 1 to 3 of the upper-case (intrinsic) axes X, Y, Z"
                 ),
-            }),
+            })
         })
         .collect::<Result<_>>()?;
     if axes.is_empty() || axes.len() > 3 {
@@ -59,27 +57,25 @@ pub fn intrinsic_euler_to_quaternions(
         });
     }
     let mut out = Array2::<f64>::zeros((angles_deg.nrows(), 4));
-    Zip::from(out.axis_iter_mut(NdAxis(0)))
-        .and(angles_deg.axis_iter(NdAxis(0)))
-        .par_for_each(|mut q_out, a| {
-            let q = compose_intrinsic_degrees(&axes, a.iter().copied());
-            q_out.assign(&ndarray::aview1(&q.to_array()));
+    let flat = out.as_slice_mut().expect("a new array is contiguous");
+    flat.par_chunks_mut(FRAMES * 4)
+        .enumerate()
+        .for_each(|(chunk, q_out)| {
+            let (start, n) = (chunk * FRAMES, q_out.len() / 4);
+            let a = angles_deg.slice(ndarray::s![start..start + n, ..]);
+            let mut q = FrameQuaternions::identity(n);
+            let mut column = [0.0; FRAMES];
+            for (k, &axis) in axes.iter().enumerate() {
+                for (c, &angle) in column.iter_mut().zip(a.column(k)) {
+                    *c = angle;
+                }
+                q.rotate(axis, &column[..n]);
+            }
+            for (f, quaternion) in q_out.chunks_exact_mut(4).enumerate() {
+                q.write(f, quaternion);
+            }
         });
     Ok(out)
-}
-
-/// The rotation `q₁(a₁)·q₂(a₂)·…` about the unit `axes` by the angles `degrees` (one per axis, in
-/// degrees): the one conversion of BVH rotation channels, shared by [`intrinsic_euler_to_quaternions`]
-/// and the reader's [`crate::bvh_read::read_motion_block`] (so both give the same bits).
-pub(crate) fn compose_intrinsic_degrees(
-    axes: &[DVec3],
-    degrees: impl Iterator<Item = f64>,
-) -> DQuat {
-    axes.iter()
-        .zip(degrees)
-        .fold(DQuat::IDENTITY, |q, (axis, deg)| {
-            q * DQuat::from_axis_angle(*axis, deg.to_radians())
-        })
 }
 
 /// An axis of a joint's local frame, as BVH channel names spell it (`Xrotation`, `Yposition`, …).
@@ -424,6 +420,7 @@ pub(crate) fn non_unit_problem(q: &[f64; 4]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::{DQuat, DVec3};
 
     /// Geodesic angle (radians) between the rotations of two quaternions, sign-blind.
     fn rotation_distance(a: DQuat, b: DQuat) -> f64 {

@@ -18,6 +18,7 @@ pub mod control;
 pub mod dtw;
 pub mod error;
 pub mod euler;
+mod euler_frames;
 pub mod kinematics;
 pub mod linearize;
 pub mod method;
