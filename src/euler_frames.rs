@@ -272,6 +272,29 @@ mod tests {
     }
 
     #[test]
+    fn the_dispatched_and_the_portable_code_give_the_same_bits() {
+        let degrees: Vec<f64> = (0..FRAMES)
+            .map(|i| (i as f64 * 37.3 - 1100.0) * if i % 3 == 0 { 1e-7 } else { 1.0 })
+            .collect();
+        let (mut dispatched, mut portable) = (
+            FrameQuaternions::identity(FRAMES),
+            FrameQuaternions::identity(FRAMES),
+        );
+        for axis in [Axis::Y, Axis::X, Axis::Z] {
+            dispatched.rotate(axis, &degrees);
+            portable.rotate_generic(axis, &degrees);
+        }
+        for (a, b) in [
+            (dispatched.w, portable.w),
+            (dispatched.x, portable.x),
+            (dispatched.y, portable.y),
+            (dispatched.z, portable.z),
+        ] {
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        }
+    }
+
+    #[test]
     fn products_follow_the_intrinsic_order() {
         // Z then X then Y against the quaternion product written out with glam.
         use glam::{DQuat, DVec3};
