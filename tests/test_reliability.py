@@ -13,11 +13,17 @@ import pytest
 
 import stylewarp
 
+# A process started in the background (`command &` in a script, as a CI runner may start the tests) inherits
+# SIGINT ignored, and Python then installs no KeyboardInterrupt handler at all; the children restore the one
+# that every interactive session has, so that the Ctrl-C tests test the library, not how pytest was started.
+_INTERACTIVE_SIGINT = "import signal\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+
 
 def _child(code: str) -> subprocess.Popen[str]:
-    """A Python child running ``code`` with this interpreter (and so this stylewarp)."""
+    """A Python child running ``code`` with this interpreter (and so this stylewarp), with Python's own
+    SIGINT handler."""
     return subprocess.Popen(
-        [sys.executable, "-c", textwrap.dedent(code)],
+        [sys.executable, "-c", _INTERACTIVE_SIGINT + textwrap.dedent(code)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
