@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -19,15 +20,32 @@ import stylewarp
 _INTERACTIVE_SIGINT = "import signal\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
 
 
+_CHILDREN: list[subprocess.Popen[str]] = []
+
+
+@pytest.fixture(autouse=True)
+def _no_child_outlives_its_test() -> Iterator[None]:
+    """Kills the test's children that are still running when it ends (a failed Ctrl-C test left its child
+    looping, and the next tests' timings with it)."""
+    yield
+    while _CHILDREN:
+        child = _CHILDREN.pop()
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+
+
 def _child(code: str) -> subprocess.Popen[str]:
     """A Python child running ``code`` with this interpreter (and so this stylewarp), with Python's own
-    SIGINT handler."""
-    return subprocess.Popen(
+    SIGINT handler; killed when the test ends if it still runs."""
+    child = subprocess.Popen(
         [sys.executable, "-c", _INTERACTIVE_SIGINT + textwrap.dedent(code)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+    _CHILDREN.append(child)
+    return child
 
 
 def test_a_full_matrix_beyond_the_memory_limit_is_refused_at_once() -> None:

@@ -85,22 +85,32 @@ impl SeriesPair {
         );
     }
 
+    /// Panics unless [`SeriesPair::skewed`] may compute every step `j ≤ last` with `xl` and `D` features:
+    /// its bounds, checked once by a loop over steps (at each step, the check was the loop's only branch
+    /// besides its own, and its cold panic call made the compiler keep the loop's running costs in memory).
+    #[inline(always)]
+    pub(crate) fn check_skewed<const D: usize>(&self, xl: &[[f64; 8]], last: usize) {
+        let d = if D == 0 { self.d } else { D };
+        assert!(last < self.m + SKEW_PAD && d <= self.d && xl.len() >= d);
+    }
+
     /// The local distances of one step of a skewed strip: lane `g = LANES·v + r` of vector `v` gets
     /// δ(x_(row g), y_(j − g)), where `xl[k][g]` holds feature `k` of lane `g`'s row (`LANES · NV` = 8).
     /// Columns `j − g` may lie up to [`SKEW_PAD`] − 1 outside `0..m` (the value there is finite and
     /// meaningless). `D` is the number of features, or 0 for "read it at run time". The summation order is
     /// that of [`row_distances`], so both give the same bits.
     ///
-    /// The bounds of the `y` reads are checked once per step (one comparison of `j`), not per feature.
+    /// # Safety
+    /// [`SeriesPair::check_skewed`]`::<D>(xl, last)` has returned for this `xl` and some `last ≥ j`.
     #[inline(always)]
-    pub(crate) fn skewed<S: Simd, const NV: usize, const D: usize>(
+    pub(crate) unsafe fn skewed<S: Simd, const NV: usize, const D: usize>(
         &self,
         xl: &[[f64; 8]],
         j: usize,
     ) -> [S::V; NV] {
         debug_assert_eq!(S::LANES * NV, 8);
         let d = if D == 0 { self.d } else { D };
-        assert!(j < self.m + SKEW_PAD && d <= self.d && xl.len() >= d);
+        debug_assert!(j < self.m + SKEW_PAD && d <= self.d && xl.len() >= d);
         // Column j − g sits at reversed position SKEW_PAD + m − 1 − (j − g).
         let q = SKEW_PAD + self.m - 1 - j;
         let y = self.y_rev.as_ptr();
@@ -110,7 +120,7 @@ impl SeriesPair {
                 let x = S::load(&xk[S::LANES * v..]);
                 // SAFETY: feature k < d ≤ self.d has the row `k·rev_stride .. (k + 1)·rev_stride` of `y_rev`;
                 // the lanes read are `q + LANES·v ..` up to `q + 8 ≤ rev_stride` (as `j ≥ 0` and
-                // `rev_stride = m + 2·SKEW_PAD`), and `q ≥ 0` by the assertion on `j` above.
+                // `rev_stride = m + 2·SKEW_PAD`), and `q ≥ 0` as `j < m + SKEW_PAD` (the caller's check).
                 let ys = unsafe { S::load_ptr(y.add(k * self.rev_stride + q + S::LANES * v)) };
                 let t = S::sub(ys, x);
                 let t2 = S::mul(t, t);
@@ -229,5 +239,43 @@ fn passes(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
     }
     for o in out.iter_mut() {
         *o = o.sqrt();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dtw::lanes::Portable;
+
+    #[test]
+    fn skewed_steps_are_checked_up_to_the_padding_and_match_the_plain_distances() {
+        let x = ndarray::Array2::from_shape_fn((8, 3), |(i, k)| (i * 3 + k) as f64 * 0.25);
+        let y = ndarray::Array2::from_shape_fn((5, 3), |(j, k)| (j as f64 - k as f64) * 0.5);
+        let pair = SeriesPair::new(x.view(), y.view(), 1.0).unwrap();
+        let xl: Vec<[f64; 8]> = (0..3).map(|k| std::array::from_fn(|g| x[[g, k]])).collect();
+        let last = 5 + SKEW_PAD - 1;
+        pair.check_skewed::<3>(&xl, last);
+        for j in 0..=last {
+            // SAFETY: checked just above for every j ≤ last.
+            let lanes = unsafe { pair.skewed::<Portable, 2, 3>(&xl, j) };
+            for g in 0..8 {
+                let Some(column) = j.checked_sub(g).filter(|&c| c < 5) else {
+                    continue;
+                };
+                let want = (0..3)
+                    .map(|k| (y[[column, k]] - x[[g, k]]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let got = lanes[g / 4][g % 4];
+                assert!(
+                    (got - want).abs() <= 1e-12,
+                    "step {j}, lane {g}: {got} vs {want}"
+                );
+            }
+        }
+        let beyond = std::panic::catch_unwind(|| pair.check_skewed::<3>(&xl, last + 1));
+        assert!(beyond.is_err(), "a step past the padding must be refused");
+        let short = std::panic::catch_unwind(|| pair.check_skewed::<3>(&xl[..2], 0));
+        assert!(short.is_err(), "fewer lane features than D must be refused");
     }
 }

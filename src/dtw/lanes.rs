@@ -99,7 +99,10 @@ pub(crate) struct Portable;
 unsafe impl Simd for Portable {
     const LANES: usize = 4;
     type V = [f64; 4];
-    type M = [bool; 4];
+    /// All ones or all zeros per lane, as the vector backends' masks: selects are then bit operations, with
+    /// no branch for the compiler to make of them (with `bool` lanes it branched in the step loop, and
+    /// mispredicted).
+    type M = [u64; 4];
     #[inline(always)]
     fn splat(v: f64) -> Self::V {
         [v; 4]
@@ -141,23 +144,23 @@ unsafe impl Simd for Portable {
     }
     #[inline(always)]
     fn le(a: Self::V, b: Self::V) -> Self::M {
-        std::array::from_fn(|r| a[r] <= b[r])
+        std::array::from_fn(|r| lane_mask(a[r] <= b[r]))
     }
     #[inline(always)]
     fn lt(a: Self::V, b: Self::V) -> Self::M {
-        std::array::from_fn(|r| a[r] < b[r])
+        std::array::from_fn(|r| lane_mask(a[r] < b[r]))
     }
     #[inline(always)]
     fn or(a: Self::M, b: Self::M) -> Self::M {
-        std::array::from_fn(|r| a[r] || b[r])
+        std::array::from_fn(|r| a[r] | b[r])
     }
     #[inline(always)]
     fn mask(bits: u32) -> Self::M {
-        std::array::from_fn(|r| bits >> r & 1 != 0)
+        std::array::from_fn(|r| lane_mask(bits >> r & 1 != 0))
     }
     #[inline(always)]
     fn select(m: Self::M, a: Self::V, b: Self::V) -> Self::V {
-        std::array::from_fn(|r| if m[r] { a[r] } else { b[r] })
+        std::array::from_fn(|r| f64::from_bits((a[r].to_bits() & m[r]) | (b[r].to_bits() & !m[r])))
     }
     #[inline(always)]
     fn shift_in(a: Self::V, first: f64) -> Self::V {
@@ -169,8 +172,14 @@ unsafe impl Simd for Portable {
     }
     #[inline(always)]
     fn bits(m: Self::M) -> u32 {
-        (0..4).map(|r| (m[r] as u32) << r).sum()
+        (0..4).map(|r| ((m[r] & 1) as u32) << r).sum()
     }
+}
+
+/// A [`Portable`] mask lane: all ones where `set`.
+#[inline(always)]
+fn lane_mask(set: bool) -> u64 {
+    0u64.wrapping_sub(u64::from(set))
 }
 
 /// AVX2 backend: one ymm register of four lanes per vector.

@@ -123,9 +123,15 @@ impl Weighting for AccumulatedSlope {
 }
 
 /// Where a skewed strip's local distances come from: `at(j)` gives one step's, lane 0 at column `j` and
-/// lane `g` at column `j − g`.
+/// lane `g` at column `j − g`, for the steps that `check` has allowed.
 trait StepDistances<S: Simd, const NV: usize> {
-    fn at(&self, j: usize) -> [S::V; NV];
+    /// Panics unless `at(j)` may be called for every step `j ≤ last`.
+    fn check(&self, last: usize);
+    /// Step `j`'s distances.
+    ///
+    /// # Safety
+    /// `check(last)` has returned for some `last ≥ j`.
+    unsafe fn at(&self, j: usize) -> [S::V; NV];
 }
 
 /// Computed from the series, `D` features (0: read at run time); `xl[k][g]` holds feature `k` of lane
@@ -137,8 +143,13 @@ struct FromPair<'a, const D: usize> {
 
 impl<S: Simd, const NV: usize, const D: usize> StepDistances<S, NV> for FromPair<'_, D> {
     #[inline(always)]
-    fn at(&self, j: usize) -> [S::V; NV] {
-        self.pair.skewed::<S, NV, D>(self.xl, j)
+    fn check(&self, last: usize) {
+        self.pair.check_skewed::<D>(self.xl, last);
+    }
+    #[inline(always)]
+    unsafe fn at(&self, j: usize) -> [S::V; NV] {
+        // SAFETY: `check_skewed` passed for `last ≥ j` (this method's contract).
+        unsafe { self.pair.skewed::<S, NV, D>(self.xl, j) }
     }
 }
 
@@ -149,8 +160,11 @@ struct GivenRow<'a> {
 }
 
 impl<S: Simd, const NV: usize> StepDistances<S, NV> for GivenRow<'_> {
+    /// Every step may be asked: a column outside the row reads 0.
     #[inline(always)]
-    fn at(&self, j: usize) -> [S::V; NV] {
+    fn check(&self, _last: usize) {}
+    #[inline(always)]
+    unsafe fn at(&self, j: usize) -> [S::V; NV] {
         let last = STRIP_ROWS - 1;
         let value = j
             .checked_sub(last + self.lo)
@@ -215,8 +229,10 @@ impl<W: Weighting, S: Simd, const NV: usize> SkewedStrip<W, S, NV> {
         // The loop-carried vectors live in locals, not in `self`, so they stay in registers (a store and
         // reload through memory would sit on the step's dependency chain).
         let (mut values, mut uppers) = (self.value, self.upper);
+        delta.check(j1 - 1);
         for (((j, &above), out), slot) in (j0..j1).zip(above).zip(out).zip(codes) {
-            let d = delta.at(j);
+            // SAFETY: j < j1, checked just above.
+            let d = unsafe { delta.at(j) };
             let mut upper = [S::splat(0.0); NV];
             upper[0] = S::shift_in(values[0], above);
             for v in 1..NV {

@@ -398,7 +398,11 @@ impl<S: Simd, const NV: usize, const N: usize> Lanes<S, NV, N> {
         for s in 0..len {
             let t = from + s;
             let j = shape.base + t;
-            let mut d = pair.skewed::<S, NV, D>(xl, j);
+            // Checked at every step: hoisted out of this loop, as the one-state kernel's is, the check
+            // measured no faster here (adaptive_dtw within 1–3 %, either way, in interleaved runs).
+            pair.check_skewed::<D>(xl, j);
+            // SAFETY: checked just above.
+            let mut d = unsafe { pair.skewed::<S, NV, D>(xl, j) };
             if OUTSIDE {
                 let column = S::splat(j as f64);
                 for v in 0..NV {
