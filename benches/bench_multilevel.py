@@ -125,8 +125,20 @@ def main() -> None:
 
     pairs = [warped_pair(1000, 10 + k) for k in range(16)]
     xs, ys = [p[0] for p in pairs], [p[1] for p in pairs]
-    serial = best_time(lambda: stylewarp.align_batch(xs, ys, threads=1), repeats=5)
-    parallel = best_time(lambda: stylewarp.align_batch(xs, ys, threads=None), repeats=5)
+    # Interleaved rounds after a warm-up call of each (the first parallel calls start rayon's pool): on a
+    # virtual machine a run of slow calls can last a second, and back-to-back blocks of five calls each put
+    # the ratio anywhere between 1.15× and 1.95× in three runs.
+    batches = {
+        "serial": lambda: stylewarp.align_batch(xs, ys, threads=1),
+        "parallel": lambda: stylewarp.align_batch(xs, ys, threads=None),
+    }
+    for fn in batches.values():
+        fn()
+    batch_times = dict.fromkeys(batches, float("inf"))
+    for _ in range(15):
+        for name, fn in batches.items():
+            batch_times[name] = min(batch_times[name], best_time(fn, repeats=1))
+    serial, parallel = batch_times["serial"], batch_times["parallel"]
     cores = os.cpu_count() or 1
     rows.append(["align_batch 16 pairs × 1000 frames", f"{parallel * 1e3:.2f} ms all cores",
                  f"{serial * 1e3:.2f} ms `threads=1`",
