@@ -114,14 +114,10 @@ pub fn read_motion_block(
                 parse_line(line, content, row)?;
             }
             let mut deviation = 0.0f64;
-            let mut angles = [0.0; CHUNK_FRAMES];
             for (j, plan) in plans.iter().enumerate() {
                 let mut rotation = FrameQuaternions::identity(n);
                 for &(axis, c) in &plan.rotations {
-                    for (angle, row) in angles.iter_mut().zip(table.chunks_exact(column)) {
-                        *angle = row[c];
-                    }
-                    rotation.rotate(axis, &angles[..n]);
+                    rotation.rotate_column(axis, table.chunks_exact(column).map(|row| row[c]));
                 }
                 let frames = q_chunk
                     .chunks_exact_mut(n_joints * 4)
@@ -185,7 +181,6 @@ struct JointPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::euler::intrinsic_euler_to_quaternions;
     use ndarray::{array, s};
 
     #[test]
@@ -227,14 +222,85 @@ mod tests {
             q.slice(s![.., 1, ..]),
             array![[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0]]
         );
-        // The same bits as the array conversion of the angles in each joint's order.
-        let yx = intrinsic_euler_to_quaternions(array![[30.0, -40.0], [0.0, 0.0]].view(), "YX");
-        assert_eq!(q.slice(s![.., 0, ..]), yx.unwrap());
-        let zxy = intrinsic_euler_to_quaternions(
-            array![[50.0, 60.0, 70.0], [170.0, -80.0, 5.0]].view(),
-            "ZXY",
+        // Each joint's rotations in its own channel order, against glam's product of the axis rotations.
+        assert_rotations(
+            q.slice(s![.., 0, ..]),
+            &[Y, X],
+            &[[30.0, -40.0], [0.0, 0.0]],
         );
-        assert_eq!(q.slice(s![.., 2, ..]), zxy.unwrap());
+        assert_rotations(
+            q.slice(s![.., 2, ..]),
+            &[Z, X, Y],
+            &[[50.0, 60.0, 70.0], [170.0, -80.0, 5.0]],
+        );
+    }
+
+    /// Asserts that `q` (frames × 4, scalar last) holds the product of the rotations about `axes` by each
+    /// frame's `angles` (degrees), as glam composes them.
+    fn assert_rotations<const N: usize>(q: ArrayView2<f64>, axes: &[Axis; N], angles: &[[f64; N]]) {
+        use glam::{DQuat, DVec3};
+        assert_eq!(q.nrows(), angles.len());
+        for (f, frame) in angles.iter().enumerate() {
+            let want = axes
+                .iter()
+                .zip(frame)
+                .fold(DQuat::IDENTITY, |acc, (axis, degrees)| {
+                    let v = [DVec3::X, DVec3::Y, DVec3::Z][axis.index()];
+                    acc * DQuat::from_axis_angle(v, degrees.to_radians())
+                });
+            for (c, want) in want.to_array().iter().enumerate() {
+                assert!(
+                    (q[[f, c]] - want).abs() <= 1e-14,
+                    "frame {f}, component {c}: {} vs {want}",
+                    q[[f, c]]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn blocks_of_many_frames_convert_every_frame() {
+        // Two full work items of frames and a partial one, on a joint with positions before and between
+        // its rotations and a joint of three rotations (whose last multiplies a general quaternion).
+        use Axis::{X, Y, Z};
+        let channels = vec![
+            vec![
+                Channel::Position(X),
+                Channel::Rotation(Z),
+                Channel::Position(Y),
+                Channel::Rotation(X),
+                Channel::Rotation(Y),
+            ],
+            vec![
+                Channel::Rotation(Y),
+                Channel::Rotation(X),
+                Channel::Rotation(Z),
+            ],
+        ];
+        let offsets = array![[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]];
+        let frames = 2 * CHUNK_FRAMES + 23;
+        let value = |f: usize, k: usize| ((f * 7 + k * 13) % 97) as f64 * 7.31 - 350.0;
+        let text: String = (0..frames)
+            .map(|f| {
+                let row: Vec<String> = (0..8).map(|k| format!("{}", value(f, k))).collect();
+                row.join(" ") + "\n"
+            })
+            .collect();
+        let motion =
+            read_motion_block(text.as_bytes(), 1, frames, &channels, offsets.view()).unwrap();
+        let root: Vec<[f64; 3]> = (0..frames)
+            .map(|f| [value(f, 1), value(f, 3), value(f, 4)])
+            .collect();
+        let second: Vec<[f64; 3]> = (0..frames)
+            .map(|f| [value(f, 5), value(f, 6), value(f, 7)])
+            .collect();
+        assert_rotations(motion.quaternions.slice(s![.., 0, ..]), &[Z, X, Y], &root);
+        assert_rotations(motion.quaternions.slice(s![.., 1, ..]), &[Y, X, Z], &second);
+        for f in 0..frames {
+            let p = motion.positions.slice(s![f, .., ..]);
+            assert_eq!(p.row(0).to_vec(), [value(f, 0), value(f, 2), 0.0]);
+            assert_eq!(p.row(1).to_vec(), [1.0, 2.0, 3.0]);
+        }
     }
 
     #[test]

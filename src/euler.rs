@@ -64,12 +64,8 @@ pub fn intrinsic_euler_to_quaternions(
             let (start, n) = (chunk * FRAMES, q_out.len() / 4);
             let a = angles_deg.slice(ndarray::s![start..start + n, ..]);
             let mut q = FrameQuaternions::identity(n);
-            let mut column = [0.0; FRAMES];
             for (k, &axis) in axes.iter().enumerate() {
-                for (c, &angle) in column.iter_mut().zip(a.column(k)) {
-                    *c = angle;
-                }
-                q.rotate(axis, &column[..n]);
+                q.rotate_column(axis, a.column(k).iter().copied());
             }
             for (f, quaternion) in q_out.chunks_exact_mut(4).enumerate() {
                 q.write(f, quaternion);
@@ -553,6 +549,39 @@ mod tests {
                 let q = compose(&order, [0.7, beta + tiny, -0.4]);
                 let back = compose(&order, order.nearest_angles(q.to_array()).angles);
                 assert!(rotation_distance(back, q) < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn array_conversion_is_the_product_of_the_axis_rotations_in_every_order() {
+        // Two full batches of frames and a partial one, angles up to ±720° (a few up to ±10⁵°), against
+        // glam's product of the axis rotations (every axis follows every other in some order, so each
+        // cross term of the product is exercised).
+        let mut seed = 11;
+        for name in ORDERS.iter().filter(|name| !name.is_empty()) {
+            let order = EulerOrder::parse(name).unwrap();
+            let frames = 2 * FRAMES + 22;
+            let angles = Array2::from_shape_fn((frames, order.len()), |(f, _)| {
+                let span = if f % 10 == 0 { 1e5 } else { 720.0 };
+                (uniform(&mut seed) * 2.0 - 1.0) * span
+            });
+            let q = intrinsic_euler_to_quaternions(angles.view(), name).unwrap();
+            for f in 0..frames {
+                let mut radians = [0.0; 3];
+                for (k, r) in radians.iter_mut().take(order.len()).enumerate() {
+                    *r = angles[[f, k]].to_radians();
+                }
+                let want = compose(&order, radians).to_array();
+                for (c, want) in want.iter().enumerate() {
+                    let got = q[[f, c]];
+                    // glam's sin_cos of the radians is off by up to ~1e-16 per 720°, ~1e-12 at 10⁵°.
+                    let tolerance = if f % 10 == 0 { 1e-11 } else { 1e-14 };
+                    assert!(
+                        (got - want).abs() <= tolerance,
+                        "{name}, frame {f}, component {c}: {got} vs {want}"
+                    );
+                }
             }
         }
     }

@@ -4,8 +4,10 @@
 //! A joint's frames are held as columns ([`FrameQuaternions`]); each rotation channel multiplies them by
 //! its axis rotation. The sine and cosine of each half-angle come from a reduction in **degrees** (exact:
 //! the angle minus the nearest multiple of 90°) and two short polynomials on [−π/4, π/4] (fdlibm's
-//! `__kernel_sin` and `__kernel_cos`, within one unit in the last place of the exact value), with no branch
-//! per value, so that the compiler vectorises every step across the frames. It is compiled twice, for the
+//! `__kernel_sin` and `__kernel_cos`: within half an EPSILON of the exact value measured, and within two
+//! EPSILON of their own size near zero), with no branch in the loop over the values (the angles beyond
+//! [`REDUCED_LIMIT`], which no capture writes, are redone after it), so that the compiler vectorises every
+//! step across the frames. It is compiled twice, for the
 //! baseline target and, picked at run time, with AVX2: the same operations in the same order (no fused
 //! multiply-add), so the same bits.
 
@@ -43,8 +45,9 @@ const C: [f64; 6] = [
     -1.1359647557788195e-11,
 ];
 
-/// `(sin, cos)` of half of `degrees` (finite), within one unit in the last place for half-angles up to
-/// [`REDUCED_LIMIT`] (the library's `sin_cos` beyond).
+/// `(sin, cos)` of half of `degrees` (finite), for half-angles up to [`REDUCED_LIMIT`] within half an
+/// EPSILON of the exact values measured, and within two EPSILON of their own size (the library's `sin_cos`
+/// beyond).
 ///
 /// ```text
 /// half = degrees / 2 = 90°·k + r,  |r| ≤ 45°  →  sin/cos(r·π/180) on [−π/4, π/4], swapped and signed by k mod 4
@@ -121,6 +124,19 @@ impl FrameQuaternions {
         self.rotate_generic(axis, degrees)
     }
 
+    /// [`FrameQuaternions::rotate`] with the angles taken from an iterator (a column of a table), which
+    /// must give exactly one per frame.
+    pub(crate) fn rotate_column(&mut self, axis: Axis, degrees: impl IntoIterator<Item = f64>) {
+        let mut column = [0.0; FRAMES];
+        let mut count = 0;
+        for (slot, angle) in column.iter_mut().zip(degrees) {
+            *slot = angle;
+            count += 1;
+        }
+        assert_eq!(count, self.len, "one angle per frame");
+        self.rotate(axis, &column[..count]);
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn rotate_avx2(&mut self, axis: Axis, degrees: &[f64]) {
@@ -181,6 +197,7 @@ impl FrameQuaternions {
     /// Writes frame `f`'s quaternion, scalar last, into `out` (4); returns its `|‖q‖ − 1|`.
     #[inline]
     pub(crate) fn write(&self, f: usize, out: &mut [f64]) -> f64 {
+        debug_assert!(f < self.len, "frame {f} of a batch of {}", self.len);
         let q = [self.x[f], self.y[f], self.z[f], self.w[f]];
         out.copy_from_slice(&q);
         let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
@@ -229,6 +246,8 @@ mod tests {
                 0 => (unit - 0.5) * 720.0,
                 1 => (unit - 0.5) * 1e-3,
                 2 => (unit - 0.5) * 2e6,
+                // Up to the limit of the exact reduction (half-angles of ±2^44°).
+                3 if i % 8 == 3 => (unit - 0.5) * 2.0 * (2.0 * REDUCED_LIMIT),
                 _ => 90.0 * ((next() % 17) as f64 - 8.0) + (unit - 0.5) * 1e-9,
             };
             let (s, c) = half_angle_sin_cos(degrees);
@@ -236,9 +255,10 @@ mod tests {
             absolute = absolute.max((s - rs).abs().max((c - rc).abs()) / f64::EPSILON);
             relative_worst = relative_worst.max(relative(s, rs)).max(relative(c, rc));
         }
-        // A quaternion component within half an EPSILON measured (the formula it replaces, the library's
-        // sin_cos of the rounded radians, measured 1.25 here), and a component near zero (an angle near a
-        // multiple of 180°) still to a few ulps of its own size (that formula: 4·10⁵ EPSILON·|value|).
+        // A quaternion component within half an EPSILON measured, asserted within one (the formula it
+        // replaces, the library's sin_cos of the rounded radians, measured 1.25 here), and a component near
+        // zero (an angle near a multiple of 180°) still to a few ulps of its own size (that formula:
+        // 4·10⁵ EPSILON·|value|).
         assert!(absolute <= 1.0, "worst absolute error {absolute} EPSILON");
         assert!(
             relative_worst <= 2.0,
@@ -264,33 +284,89 @@ mod tests {
                 "{degrees}: {s} {c}"
             );
         }
-        // Beyond the exact reduction: the library on the angle reduced by % 360°.
-        let big = 1e300;
-        let mut q = FrameQuaternions::identity(1);
-        q.rotate(Axis::Z, &[big]);
-        assert_eq!((q.z[0], q.w[0]), half_angle_sin_cos_libm(big));
+        // Half-angles of 360°·m + 30° just below and just above the limit of the exact reduction (so the
+        // two code paths), and one 180× beyond (still exact in doubles): sin 30° = 1/2, cos 30° = √3/2.
+        let m = ((REDUCED_LIMIT - 30.0) / 360.0).ceil();
+        let angles = [
+            2.0 * (360.0 * (m - 1.0) + 30.0),
+            2.0 * (360.0 * m + 30.0),
+            2.0 * (360.0 * 2f64.powi(43) + 30.0),
+        ];
+        assert!(angles[0] * 0.5 < REDUCED_LIMIT && angles[1] * 0.5 > REDUCED_LIMIT);
+        let mut q = FrameQuaternions::identity(angles.len());
+        q.rotate(Axis::Z, &angles);
+        for (f, degrees) in angles.iter().enumerate() {
+            assert!(
+                (q.z[f] - 0.5).abs() <= 2.0 * f64::EPSILON
+                    && (q.w[f] - 0.75f64.sqrt()).abs() <= 2.0 * f64::EPSILON,
+                "{degrees}: sin {} cos {}",
+                q.z[f],
+                q.w[f]
+            );
+        }
+    }
+
+    #[test]
+    fn angles_beyond_the_exact_reduction_match_the_reference() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let angles: Vec<f64> = (0..FRAMES)
+            .map(|i| {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                let unit = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                // Half-angles from below the limit to 8× above it, either sign.
+                (unit - 0.5) * 2.0 * 16.0 * REDUCED_LIMIT * if i % 2 == 0 { 1.0 } else { 0.1 }
+            })
+            .collect();
+        assert!(angles.iter().any(|a| a.abs() * 0.5 > REDUCED_LIMIT));
+        assert!(angles.iter().any(|a| a.abs() * 0.5 < REDUCED_LIMIT));
+        let mut q = FrameQuaternions::identity(FRAMES);
+        q.rotate(Axis::X, &angles);
+        for (f, &degrees) in angles.iter().enumerate() {
+            let (s, c) = reference(degrees);
+            assert!(
+                (q.x[f] - s).abs() <= 2.0 * f64::EPSILON
+                    && (q.w[f] - c).abs() <= 2.0 * f64::EPSILON,
+                "{degrees}: ({}, {}) vs ({s}, {c})",
+                q.x[f],
+                q.w[f]
+            );
+        }
     }
 
     #[test]
     fn the_dispatched_and_the_portable_code_give_the_same_bits() {
-        let degrees: Vec<f64> = (0..FRAMES)
-            .map(|i| (i as f64 * 37.3 - 1100.0) * if i % 3 == 0 { 1e-7 } else { 1.0 })
-            .collect();
-        let (mut dispatched, mut portable) = (
-            FrameQuaternions::identity(FRAMES),
-            FrameQuaternions::identity(FRAMES),
-        );
-        for axis in [Axis::Y, Axis::X, Axis::Z] {
-            dispatched.rotate(axis, &degrees);
-            portable.rotate_generic(axis, &degrees);
+        #[cfg(target_arch = "x86_64")]
+        let has_avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let has_avx2 = false;
+        if !has_avx2 {
+            eprintln!("no AVX2 here: the dispatched code is the portable one, nothing to compare");
+            return;
         }
-        for (a, b) in [
-            (dispatched.w, portable.w),
-            (dispatched.x, portable.x),
-            (dispatched.y, portable.y),
-            (dispatched.z, portable.z),
-        ] {
-            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        // A full batch and a partial one, with tiny angles and one beyond the exact reduction.
+        for len in [FRAMES, 37] {
+            let degrees: Vec<f64> = (0..len)
+                .map(|i| match i {
+                    5 => 1e15,
+                    _ => (i as f64 * 37.3 - 1100.0) * if i % 3 == 0 { 1e-7 } else { 1.0 },
+                })
+                .collect();
+            let (mut dispatched, mut portable) = (
+                FrameQuaternions::identity(len),
+                FrameQuaternions::identity(len),
+            );
+            for axis in [Axis::Y, Axis::X, Axis::Z] {
+                dispatched.rotate(axis, &degrees);
+                portable.rotate_generic(axis, &degrees);
+            }
+            for (a, b) in [
+                (dispatched.w, portable.w),
+                (dispatched.x, portable.x),
+                (dispatched.y, portable.y),
+                (dispatched.z, portable.z),
+            ] {
+                assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{len} frames");
+            }
         }
     }
 
