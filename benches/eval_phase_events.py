@@ -205,7 +205,7 @@ def methods(sensitivity: bool = False) -> dict[str, Method]:
         }
         for label, params in variants.items():
             table[f"candidate [{label}]"] = _velocity(**params)
-        # Adaptive's compensation passes (its default is 2): what each costs in time is in bench_align.py.
+        # Adaptive's compensation passes (its default is 2): their cost in time is in bench_multilevel.py.
         for passes in (0, 1, 3):
             table[f"adaptive [{passes} compensation passes]"] = _align("adaptive", compensation_passes=passes)
     return table
