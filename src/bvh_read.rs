@@ -181,6 +181,7 @@ struct JointPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::euler::reference::axis_product;
     use ndarray::{array, s};
 
     #[test]
@@ -238,16 +239,9 @@ mod tests {
     /// Asserts that `q` (frames × 4, scalar last) holds the product of the rotations about `axes` by each
     /// frame's `angles` (degrees), as glam composes them.
     fn assert_rotations<const N: usize>(q: ArrayView2<f64>, axes: &[Axis; N], angles: &[[f64; N]]) {
-        use glam::{DQuat, DVec3};
         assert_eq!(q.nrows(), angles.len());
         for (f, frame) in angles.iter().enumerate() {
-            let want = axes
-                .iter()
-                .zip(frame)
-                .fold(DQuat::IDENTITY, |acc, (axis, degrees)| {
-                    let v = [DVec3::X, DVec3::Y, DVec3::Z][axis.index()];
-                    acc * DQuat::from_axis_angle(v, degrees.to_radians())
-                });
+            let want = axis_product(axes, frame.map(f64::to_radians));
             for (c, want) in want.to_array().iter().enumerate() {
                 assert!(
                     (q[[f, c]] - want).abs() <= 1e-14,

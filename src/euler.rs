@@ -413,8 +413,35 @@ pub(crate) fn non_unit_problem(q: &[f64; 4]) -> String {
     }
 }
 
+/// The tests' independent reference for the conversion of rotation channels, shared by the modules that
+/// convert them (this one, the frame batches and the BVH reader).
+#[cfg(test)]
+pub(crate) mod reference {
+    use super::Axis;
+    use glam::{DQuat, DVec3};
+
+    /// glam's product `q(a₁)·q(a₂)·…` of the rotations about `axes` by `radians` (one per axis).
+    pub(crate) fn axis_product(axes: &[Axis], radians: impl IntoIterator<Item = f64>) -> DQuat {
+        axes.iter()
+            .zip(radians)
+            .fold(DQuat::IDENTITY, |q, (axis, a)| {
+                let v = [DVec3::X, DVec3::Y, DVec3::Z][axis.index()];
+                q * DQuat::from_axis_angle(v, a)
+            })
+    }
+
+    /// A deterministic pseudo-random sequence in [0, 1) (no dev-dependency needed).
+    pub(crate) fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::reference::{axis_product, uniform};
     use super::*;
     use glam::{DQuat, DVec3};
 
@@ -427,22 +454,7 @@ mod tests {
     }
 
     fn compose(order: &EulerOrder, angles: [f64; 3]) -> DQuat {
-        order
-            .axes()
-            .iter()
-            .zip(angles)
-            .fold(DQuat::IDENTITY, |q, (axis, a)| {
-                let v = [DVec3::X, DVec3::Y, DVec3::Z][axis.index()];
-                q * DQuat::from_axis_angle(v, a)
-            })
-    }
-
-    /// A deterministic pseudo-random sequence in [0, 1) (no dev-dependency needed).
-    fn uniform(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*seed >> 11) as f64 / (1u64 << 53) as f64
+        axis_product(order.axes(), angles)
     }
 
     const ORDERS: [&str; 16] = [

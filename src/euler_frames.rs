@@ -208,6 +208,7 @@ impl FrameQuaternions {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::euler::reference::{axis_product, uniform};
 
     /// The low part of π/180 (`π/180 − f64 π/180`).
     const PI_OVER_180_LOW: f64 = 2.948_652_270_870_168_7e-19;
@@ -311,8 +312,7 @@ mod tests {
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let angles: Vec<f64> = (0..FRAMES)
             .map(|i| {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
-                let unit = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                let unit = uniform(&mut seed);
                 // Half-angles from below the limit to 8× above it, either sign.
                 (unit - 0.5) * 2.0 * 16.0 * REDUCED_LIMIT * if i % 2 == 0 { 1.0 } else { 0.1 }
             })
@@ -372,17 +372,15 @@ mod tests {
 
     #[test]
     fn products_follow_the_intrinsic_order() {
-        // Z then X then Y against the quaternion product written out with glam.
-        use glam::{DQuat, DVec3};
+        // Z then X then Y against glam's product of the axis rotations.
+        let axes = [Axis::Z, Axis::X, Axis::Y];
         let angles = [[30.0, -40.0, 50.0], [170.0, -80.0, 5.0], [0.0, 90.0, -90.0]];
         let mut q = FrameQuaternions::identity(3);
-        for (k, axis) in [Axis::Z, Axis::X, Axis::Y].into_iter().enumerate() {
+        for (k, &axis) in axes.iter().enumerate() {
             q.rotate(axis, &angles.map(|a| a[k]));
         }
         for (f, a) in angles.iter().enumerate() {
-            let expected = DQuat::from_axis_angle(DVec3::Z, a[0].to_radians())
-                * DQuat::from_axis_angle(DVec3::X, a[1].to_radians())
-                * DQuat::from_axis_angle(DVec3::Y, a[2].to_radians());
+            let expected = axis_product(&axes, a.map(f64::to_radians));
             let mut out = [0.0; 4];
             let deviation = q.write(f, &mut out);
             for (got, want) in out.iter().zip(expected.to_array()) {
