@@ -44,9 +44,10 @@ pub fn parse_number_table(
 
 /// [`parse_number_table`] of raw bytes (e.g. the MOTION block of a file read as bytes, whatever its
 /// encoding: numbers and separators are ASCII, and a token that is not is reported as not a number, shown
-/// with invalid UTF-8 replaced). Each number is parsed with `fast-float2` (the same correctly rounded
-/// values and the same grammar as Rust's `str::parse::<f64>`: an optional sign, digits with an optional
-/// point and exponent, `inf`/`infinity`/`nan` in any case, the last refused as not finite).
+/// with invalid UTF-8 replaced). Each number is read as Rust's `str::parse::<f64>` reads it (the same
+/// correctly rounded values and the same grammar: an optional sign, digits with an optional point and
+/// exponent, `inf`/`infinity`/`nan` in any case, the last refused as not finite): the short plain decimals of
+/// mocap files exactly on a fast path, any other token with `fast-float2`.
 ///
 /// # Errors
 /// As [`parse_number_table`].
@@ -160,6 +161,7 @@ fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String>
     let n_cols = row.len();
     let mut count = 0;
     let mut at = 0;
+    let mut misses = 0;
     loop {
         while at < content.len() && content[at].is_ascii_whitespace() {
             at += 1;
@@ -168,10 +170,20 @@ fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String>
             break;
         }
         let rest = &content[at..];
-        // fast-float2 reads a number exactly as Rust's own parser does (same grammar, correctly rounded).
-        let parsed = fast_float2::parse_partial::<f64, _>(rest)
-            .ok()
-            .filter(|&(_, used)| used == rest.len() || rest[used].is_ascii_whitespace());
+        // The plain decimals of mocap files take the fast path (while it keeps accepting this line's tokens);
+        // anything else goes to fast-float2, which reads a number exactly as Rust's own parser does (same
+        // grammar, correctly rounded).
+        let plain = if misses < MAX_PLAIN_MISSES {
+            plain_decimal(rest)
+        } else {
+            None
+        };
+        misses += usize::from(plain.is_none());
+        let parsed = plain.or_else(|| {
+            fast_float2::parse_partial::<f64, _>(rest)
+                .ok()
+                .filter(|&(_, used)| used == rest.len() || rest[used].is_ascii_whitespace())
+        });
         let Some((value, used)) = parsed else {
             let end = rest
                 .iter()
@@ -195,6 +207,99 @@ fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String>
     }
     Ok(())
 }
+
+/// After this many tokens of a line that [`plain_decimal`] refused (e.g. the 17-digit numbers that
+/// `write_bvh` writes), the rest of the line goes straight to the general parser: a refused token costs a
+/// scan of its digits on top of the general parse.
+const MAX_PLAIN_MISSES: usize = 4;
+
+/// The token at the start of `text` if it is a plain decimal — an optional `-`, at most 19 digits with at
+/// most one `.` among or around them, optionally an exponent (`e` or `E`, an optional sign and 1 to 4
+/// digits), then whitespace or the end — whose digits form an integer `m ≤ 2⁵³` and whose value is
+/// `m · 10^p` with `|p| ≤ 22`: its value and its length in bytes. Otherwise `None`, and the caller uses the
+/// general parser (which also words the errors).
+///
+/// Both `m` and `10^|p|` are exact in an `f64`, so the one correctly rounded IEEE division or
+/// multiplication gives the correctly rounded decimal: the same bits as `str::parse::<f64>` (Clinger's fast
+/// path; `-0` and `-0.000` give `-0.0` as there). One byte at a time: mocap lines repeat their tokens'
+/// lengths from frame to frame, which the branch predictor learns (see the README for the variants
+/// measured).
+#[inline(always)]
+fn plain_decimal(text: &[u8]) -> Option<(f64, usize)> {
+    let negative = text.first() == Some(&b'-');
+    let mut at = usize::from(negative);
+    let mut mantissa = 0u64;
+    let mut digits_from = |at: &mut usize| {
+        let from = *at;
+        while let Some(digit) = text
+            .get(*at)
+            .map(|b| b.wrapping_sub(b'0'))
+            .filter(|&d| d < 10)
+        {
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(digit));
+            *at += 1;
+        }
+        *at - from
+    };
+    let mut digits = digits_from(&mut at);
+    let mut after_point = 0;
+    if text.get(at) == Some(&b'.') {
+        at += 1;
+        after_point = digits_from(&mut at);
+        digits += after_point;
+    }
+    // At most 19 digits cannot have wrapped the u64.
+    if !(1..=19).contains(&digits) || mantissa > 1 << 53 {
+        return None;
+    }
+    let mut power = -(after_point as i64);
+    match text.get(at) {
+        None => {}
+        Some(byte) if byte.is_ascii_whitespace() => {}
+        Some(b'e' | b'E') => {
+            let (exponent, end) = decimal_exponent(text, at + 1)?;
+            power += exponent;
+            at = end;
+        }
+        Some(_) => return None,
+    }
+    let scale = *EXACT_POWERS_OF_TEN.get(power.unsigned_abs() as usize)?;
+    // m ≤ 2⁵³ converts exactly, and as a signed integer in one instruction.
+    let m = (mantissa as i64) as f64;
+    let magnitude = if power < 0 { m / scale } else { m * scale };
+    Some((if negative { -magnitude } else { magnitude }, at))
+}
+
+/// The exponent of [`plain_decimal`]'s token, whose `e` ends just before `at`: an optional sign and 1 to 4
+/// digits, then whitespace or the end; its value and where it ends. Out of line: most mocap numbers have none.
+#[inline(never)]
+fn decimal_exponent(text: &[u8], mut at: usize) -> Option<(i64, usize)> {
+    let negative = text.get(at) == Some(&b'-');
+    at += usize::from(matches!(text.get(at), Some(b'-' | b'+')));
+    let from = at;
+    let mut exponent = 0i64;
+    while let Some(digit) = text
+        .get(at)
+        .map(|b| b.wrapping_sub(b'0'))
+        .filter(|&d| d < 10)
+    {
+        exponent = exponent * 10 + i64::from(digit);
+        at += 1;
+        if at - from > 4 {
+            return None;
+        }
+    }
+    if at == from || !text.get(at).is_none_or(u8::is_ascii_whitespace) {
+        return None;
+    }
+    Some((if negative { -exponent } else { exponent }, at))
+}
+
+/// The powers of ten that are exact in an `f64`: 10⁰ … 10²².
+const EXACT_POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
 
 #[cfg(test)]
 mod tests {
@@ -300,15 +405,40 @@ mod tests {
             "1\u{a0}",
             "9007199254740993",
             "2.47032822920623272e-324",
+            // The fast path's edges: 2⁵³ and one above, 19 and 20 digits, powers of ten at ±22 and ±23,
+            // exponents of 4 and 5 digits, signs and points in odd places.
+            "9007199254740992",
+            "-900719925474099.2",
+            "90071992547409.93",
+            "1234567890123456789",
+            "12345678901234567890",
+            "0000000000000000001",
+            "00000000000000000001",
+            "1e22",
+            "1e23",
+            "-1.5e-22",
+            "15e-23",
+            "0.1e-21",
+            "1e0000",
+            "1e00001",
+            "1e+0",
+            "1E-0",
+            "-0e5",
+            "-0.000",
+            "5.e3",
+            ".5e1",
+            "1e5e5",
+            "1e-",
+            "1e+-2",
+            "1.5x",
+            "-x",
         ];
         for token in tricky {
             assert_eq!(table_outcome(token), std_outcome(token), "{token:?}");
         }
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
         for _ in 0..20_000 {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = xorshift(&mut seed);
             let token = match seed % 5 {
                 3 => format!(
                     "{}.{:0w$}",
@@ -330,6 +460,54 @@ mod tests {
                 ),
             };
             assert_eq!(table_outcome(&token), std_outcome(&token), "{token:?}");
+        }
+    }
+
+    /// Seeded xorshift numbers.
+    fn xorshift(seed: &mut u64) -> u64 {
+        *seed ^= *seed << 13;
+        *seed ^= *seed >> 7;
+        *seed ^= *seed << 17;
+        *seed
+    }
+
+    #[test]
+    fn plain_decimals_and_their_neighbours_parse_exactly_as_std_does() {
+        // Tokens shaped like the fast path's: 1 to 21 digits, a point anywhere or none, an exponent of up to
+        // 6 digits or none, a sign; lines of 6 of them, some lines mostly of tokens the fast path refuses,
+        // so that it is switched off within a line too.
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..20_000 {
+            let long_digits = xorshift(&mut seed).is_multiple_of(3);
+            let tokens: Vec<String> = (0..6)
+                .map(|_| {
+                    let r = xorshift(&mut seed);
+                    let n_digits = if long_digits { 16 + r % 6 } else { 1 + r % 12 } as usize;
+                    let mut token: String = (0..n_digits)
+                        .map(|_| char::from(b'0' + (xorshift(&mut seed) % 10) as u8))
+                        .collect();
+                    if r >> 8 & 3 != 0 {
+                        token.insert((r >> 10) as usize % (n_digits + 1), '.');
+                    }
+                    if r >> 20 & 3 == 0 {
+                        let sign = ["", "-", "+"][(r >> 22) as usize % 3];
+                        // 1 to 6 exponent digits (leading zeros), below 30: the values stay finite.
+                        let (exponent, width) = ((r >> 24) % 30, 1 + (r >> 40) as usize % 6);
+                        let e = ["e", "E"][(r >> 44) as usize % 2];
+                        token.push_str(&format!("{e}{sign}{exponent:0width$}"));
+                    }
+                    if r >> 50 & 1 == 1 {
+                        token.insert(0, '-');
+                    }
+                    token
+                })
+                .collect();
+            let line = tokens.join(" ");
+            let table = parse_number_table(&line, 1, 1, 6).unwrap();
+            for (token, value) in tokens.iter().zip(table.iter()) {
+                let expected: f64 = token.parse().unwrap();
+                assert_eq!(value.to_bits(), expected.to_bits(), "{token:?} in {line:?}");
+            }
         }
     }
 
