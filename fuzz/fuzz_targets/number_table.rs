@@ -1,5 +1,6 @@
 //! `table::parse_number_table` on arbitrary text and announced sizes: it must return `Ok` with exactly the
-//! announced shape and finite values, or an `Err` — never panic, abort or allocate beyond its limits.
+//! announced shape and, token by token, the bits of `str::parse::<f64>` (finite, since an accepted token
+//! parses), or an `Err` — never panic, abort or allocate beyond its limits.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -21,5 +22,11 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(table.dim(), (n_rows, n_cols));
         assert!(n_rows * n_cols <= MAX_TABLE_VALUES);
         assert!(table.iter().all(|v| v.is_finite()));
+        // Every value is what Rust's own parser makes of its token, to the bit (the fast path included).
+        let tokens = text.split(|c: char| c.is_ascii_whitespace()).filter(|t| !t.is_empty());
+        for (token, value) in tokens.zip(table.iter()) {
+            let expected: f64 = token.parse().expect("an accepted token parses");
+            assert_eq!(value.to_bits(), expected.to_bits(), "{token:?}");
+        }
     }
 });
