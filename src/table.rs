@@ -173,11 +173,9 @@ fn parse_row(content: &[u8], row: &mut [f64]) -> std::result::Result<(), String>
         // The plain decimals of mocap files take the fast path (while it keeps accepting this line's tokens);
         // anything else goes to fast-float2, which reads a number exactly as Rust's own parser does (same
         // grammar, correctly rounded).
-        let plain = if misses < MAX_PLAIN_MISSES {
-            plain_decimal(rest)
-        } else {
-            None
-        };
+        let plain = (misses < MAX_PLAIN_MISSES)
+            .then(|| plain_decimal(rest))
+            .flatten();
         misses += usize::from(plain.is_none());
         let parsed = plain.or_else(|| {
             fast_float2::parse_partial::<f64, _>(rest)
@@ -231,11 +229,7 @@ fn plain_decimal(text: &[u8]) -> Option<(f64, usize)> {
     let mut mantissa = 0u64;
     let mut digits_from = |at: &mut usize| {
         let from = *at;
-        while let Some(digit) = text
-            .get(*at)
-            .map(|b| b.wrapping_sub(b'0'))
-            .filter(|&d| d < 10)
-        {
+        while let Some(digit) = digit_at(text, *at) {
             mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(digit));
             *at += 1;
         }
@@ -278,11 +272,7 @@ fn decimal_exponent(text: &[u8], mut at: usize) -> Option<(i64, usize)> {
     at += usize::from(matches!(text.get(at), Some(b'-' | b'+')));
     let from = at;
     let mut exponent = 0i64;
-    while let Some(digit) = text
-        .get(at)
-        .map(|b| b.wrapping_sub(b'0'))
-        .filter(|&d| d < 10)
-    {
+    while let Some(digit) = digit_at(text, at) {
         exponent = exponent * 10 + i64::from(digit);
         at += 1;
         if at - from > 4 {
@@ -293,6 +283,14 @@ fn decimal_exponent(text: &[u8], mut at: usize) -> Option<(i64, usize)> {
         return None;
     }
     Some((if negative { -exponent } else { exponent }, at))
+}
+
+/// The value of `text[at]` if it is an ASCII digit.
+#[inline(always)]
+fn digit_at(text: &[u8], at: usize) -> Option<u8> {
+    text.get(at)
+        .map(|b| b.wrapping_sub(b'0'))
+        .filter(|&d| d < 10)
 }
 
 /// The powers of ten that are exact in an `f64`: 10⁰ … 10²².
