@@ -8,7 +8,10 @@ public sets wave-right-hand, raise-up-left-hand, raise-up-right-hand):
    decided on the reference take and used for every take of the gesture.
 2. **Events**: the first crossings of 20/50/80 % of the range on the way up (start level → peak), the last
    crossings on the way down (peak → end level), linearly interpolated to fractional frames. Takes that do not
-   have one clear rise and fall drop out; the script prints which and why.
+   have one clear rise and fall drop out; the script prints which and why. The waves of dataset 1 (bye, byebye)
+   use the four wave events (20/50 % of the raise and of the lowering, :func:`phase_events.wave_events`), and a
+   wave take whose events move more than 2 frames when the plateau instead of the highest wave sets the range is
+   not counted (:func:`phase_events.wave_stability`).
 3. **Pairs**: normal_001 is the reference; every other take of the gesture is aligned to it. Same-style pairs
    (normal_002/003) are the control.
 4. **Error**: mean over the six events of |τ(event of the reference) − event of the other take|, in ms of the
@@ -109,15 +112,18 @@ def load_gesture(data: str, gesture: str, pad: int = 0) -> tuple[Take | None, li
     if REFERENCE_STYLE not in motions:
         return None, [], [f"{gesture}: no {REFERENCE_STYLE} take, gesture skipped"]
     kind = pe.scalar_kind(motions[REFERENCE_STYLE], gesture)
+    events_of = pe.wave_events if gesture in pe.WAVE_GESTURES else pe.phase_events
     takes: dict[str, Take] = {}
     for name, motion in motions.items():
         s = pe.gesture_scalar(motion, kind)
         reason = pe.qualification(s)
+        if reason is None and gesture in pe.WAVE_GESTURES:
+            reason = pe.wave_stability(s)
         if reason is not None:
             dropped.append(f"{gesture} {name}: dropped, {reason}")
             continue
         moving = pe.moving_mask(joint_positions(motion), FRAMES_MOVING_SHARE)
-        takes[name] = Take(name, motion, pe.phase_events(s), moving)
+        takes[name] = Take(name, motion, events_of(s), moving)
     if REFERENCE_STYLE not in takes:
         return None, [], dropped + [f"{gesture}: the reference {REFERENCE_STYLE} dropped out, gesture skipped"]
     reference = takes.pop(REFERENCE_STYLE)

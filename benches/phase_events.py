@@ -12,6 +12,13 @@ crosses 20, 50 and 80 % of its range:
 each interpolated linearly between the two frames that bracket the level. The six events are returned in time
 order: up 20, up 50, up 80, down 80, down 50, down 20.
 
+**Waves** (the ``bye`` and ``byebye`` gestures of dataset 1, :func:`wave_events`) hold the hand up and wave it
+several times, and which wave reaches the highest point changes from style to style. Their events are only the
+20 and 50 % crossings of the raise at the start and of the lowering at the end (up 20, up 50, down 50, down 20):
+those lie on the steep raise and lowering, so they barely move when another wave's peak sets the range.
+:func:`peak_choice_shift` measures how far they move when the plateau's median sets it instead; a wave take
+whose events move more than :data:`WAVE_STABLE_FRAMES` is not counted (:func:`wave_stability`).
+
 A take *qualifies* only when it has one clear rise and fall (:func:`qualification`):
 
 * the peak lies inside the take (not on its first or last frame);
@@ -32,11 +39,18 @@ import numpy as np
 __all__ = [
     "EVENT_LEVELS",
     "EVENT_NAMES",
+    "WAVE_GESTURES",
+    "WAVE_LEVELS",
+    "WAVE_STABLE_FRAMES",
     "gesture_scalar",
     "moving_mask",
+    "peak_choice_shift",
     "phase_events",
     "qualification",
     "scalar_kind",
+    "plateau_level",
+    "wave_events",
+    "wave_stability",
 ]
 
 #: Fractions of the range at which events are taken, on each side of the peak.
@@ -44,6 +58,16 @@ EVENT_LEVELS: tuple[float, ...] = (0.2, 0.5, 0.8)
 
 #: The events in time order.
 EVENT_NAMES: tuple[str, ...] = ("up20", "up50", "up80", "down80", "down50", "down20")
+
+#: The gestures whose events are :func:`wave_events` (dataset 1's waves; dataset 2's wave-right-hand keeps the
+#: six events of :func:`phase_events`, as it was first evaluated).
+WAVE_GESTURES: tuple[str, ...] = ("bye", "byebye")
+
+#: Fractions of the range at which a wave's events are taken.
+WAVE_LEVELS: tuple[float, ...] = (0.2, 0.5)
+
+#: The largest :func:`peak_choice_shift` of a wave take whose events are counted, frames.
+WAVE_STABLE_FRAMES = 2.0
 
 #: Qualification thresholds (issue 11 §1).
 SIDE_RATIO = 0.5
@@ -136,23 +160,67 @@ def _first_up_crossing(s: np.ndarray, level: float) -> float:
     return t + (level - s[t]) / (s[t + 1] - s[t])
 
 
+def _events(s: np.ndarray, levels: tuple[float, ...], peak: float) -> np.ndarray:
+    """First up-crossings of ``start + f·(peak − start)`` and last down-crossings of ``end + f·(peak − end)``
+    for each ``f`` of ``levels``, in time order."""
+    n = s.size
+    up = [_first_up_crossing(s, s[0] + f * (peak - s[0])) for f in levels]
+    # The last crossing on the way down is the first up-crossing of the time-reversed curve.
+    rev = s[::-1]
+    down = [n - 1 - _first_up_crossing(rev, s[-1] + f * (peak - s[-1])) for f in reversed(levels)]
+    return np.array(up + down)
+
+
+def _qualified(s: Any) -> np.ndarray:
+    s = np.asarray(s, dtype=np.float64)
+    reason = qualification(s)
+    if reason is not None:
+        raise ValueError(f"no phase events: {reason}")
+    return s
+
+
 def phase_events(s: Any) -> np.ndarray:
     """The six phase events of a qualifying scalar curve, fractional frames in time order (module docs).
 
     Raises:
         ValueError: the curve does not qualify (the message says why, see :func:`qualification`).
     """
+    s = _qualified(s)
+    return _events(s, EVENT_LEVELS, float(s.max()))
+
+
+def wave_events(s: Any, peak: float | None = None) -> np.ndarray:
+    """The four events of a wave (module docs): up 20, up 50, down 50, down 20, fractional frames.
+
+    ``peak``: the top of the range (default the curve's maximum; :func:`peak_choice_shift` passes another
+    wave's peak). Raises ValueError when the curve does not qualify.
+    """
+    s = _qualified(s)
+    return _events(s, WAVE_LEVELS, float(s.max()) if peak is None else float(peak))
+
+
+def plateau_level(s: Any) -> float:
+    """The median of the curve over the frames at or above the 50 % level of its range (``min + ½·ptp``): the
+    height the hand is held at while it waves, rather than the highest point of one wave."""
     s = np.asarray(s, dtype=np.float64)
-    reason = qualification(s)
-    if reason is not None:
-        raise ValueError(f"no phase events: {reason}")
-    peak = float(s.max())
-    n = s.size
-    up = [_first_up_crossing(s, s[0] + f * (peak - s[0])) for f in EVENT_LEVELS]
-    # The last crossing on the way down is the first up-crossing of the time-reversed curve.
-    rev = s[::-1]
-    down = [n - 1 - _first_up_crossing(rev, s[-1] + f * (peak - s[-1])) for f in reversed(EVENT_LEVELS)]
-    return np.array(up + down)
+    return float(np.median(s[s >= s.min() + 0.5 * np.ptp(s)]))
+
+
+def peak_choice_shift(s: Any) -> float:
+    """The largest shift, in frames, of any :func:`wave_events` event when the plateau's median
+    (:func:`plateau_level`) sets the top of the range instead of the maximum: how much the events depend on
+    which wave holds the peak."""
+    s = _qualified(s)
+    return float(np.max(np.abs(wave_events(s) - wave_events(s, plateau_level(s)))))
+
+
+def wave_stability(s: Any) -> str | None:
+    """``None`` when a wave's events are stable (:func:`peak_choice_shift` ≤ :data:`WAVE_STABLE_FRAMES`),
+    else the reason they are not counted."""
+    shift = peak_choice_shift(s)
+    if shift > WAVE_STABLE_FRAMES:
+        return f"wave events move {shift:.1f} frames when the plateau sets the peak (unstable)"
+    return None
 
 
 # ---------------------------------------------------------------------------------------------- smoothness

@@ -10,7 +10,7 @@ use crate::control::RunControl;
 use crate::dtw::{dtw_with, Alignment, RunLimits, SlopeMode, StepRule};
 use crate::multilevel::{adaptive_dtw_with, fastdtw_with, validate_pair, AdaptiveParams};
 use crate::window::Window;
-use crate::{Result, StylewarpError};
+use crate::{Metric, Result, StylewarpError};
 
 /// The step rule of [`DtwParams`], independent of the pair sizes.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -223,20 +223,26 @@ pub enum VelocityFeatures {
 
 /// The largest accepted refinement passes of [`VelocityParams`] (each pass is one windowed DTW).
 pub const MAX_REFINE_PASSES: usize = 100;
+/// The largest accepted [`VelocityParams::joint_weight_power`].
+pub const MAX_JOINT_WEIGHT_POWER: f64 = 4.0;
 /// The largest accepted Gaussian width in frames of [`VelocityParams`] (wider is a constant).
 pub const MAX_SIGMA_FRAMES: f64 = 1e4;
 
-/// Parameters of the velocity method, the default of the Python `align`: classic DTW on Gaussian-derivative
-/// velocities of the takes (joint positions by default), restricted to the spans where both takes move
-/// (idle lead-in and lead-out play in real time), refined by style-compensated run-limited DTW near that
-/// path, with the resulting time map smoothed. The pipeline runs in the Python package (it needs forward
-/// kinematics); its parameters and defaults live here. The defaults were chosen on the phase-event
-/// evaluation of real style pairs (`benches/eval_phase_events.py`; numbers in the README).
+/// Parameters of the velocity method, the default of the Python `align`: classic DTW with the squared
+/// Euclidean cost on Gaussian-derivative velocities of the takes (joint positions by default, each joint
+/// weighted by how much the reference moves it), restricted to the spans where both takes move (idle lead-in
+/// and lead-out play in real time), with the resulting time map smoothed. Style-compensated run-limited
+/// refinements near that path are available and off by default. The pipeline runs in the Python package (it
+/// needs forward kinematics); its parameters and defaults live here. The defaults were chosen out of sample
+/// (each gesture, and each dataset, left out of the choice) on the phase-event evaluation of real style pairs
+/// (`benches/eval_out_of_sample.py`; numbers and the ablation in the README).
 ///
 /// ```
 /// use stylewarp::method::VelocityParams;
+/// use stylewarp::Metric;
 /// let params = VelocityParams::default();
-/// assert_eq!((params.velocity_sigma, params.map_sigma, params.refine_passes), (2.0, 3.0, 4));
+/// assert_eq!((params.velocity_sigma, params.map_sigma, params.refine_passes), (2.0, 6.5, 0));
+/// assert_eq!((params.metric, params.joint_weight_power), (Metric::SqEuclidean, 0.5));
 /// assert!(params.validate().is_ok());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -248,7 +254,17 @@ pub struct VelocityParams {
     /// A take rests where its mean joint speed is below this share of its 95th percentile; only the span
     /// between its first and last moving frame is aligned. `None` aligns the whole takes. Default 0.1.
     pub rest_share: Option<f64>,
-    /// Style-compensated refinements of the velocity path. Default 4.
+    /// Local cost of the velocity path. Default [`Metric::SqEuclidean`]: a frame where one take moves
+    /// fast and the other does not costs more than several frames of small differences, so the path keeps
+    /// the onsets and stops together (out of sample it was the better cost on both datasets).
+    pub metric: Metric,
+    /// Each joint's velocity (each coordinate's, for [`VelocityFeatures::Eigenpostures`]) is weighted by the
+    /// reference's root-mean-square speed of that joint to this power, the same weights for both takes
+    /// (0: all joints alike). Default 0.5: the joints that carry the gesture decide the path, the idle sway
+    /// of the others does not.
+    pub joint_weight_power: f64,
+    /// Style-compensated refinements of the velocity path. Default 0 (out of sample, every pass helped one
+    /// dataset and hurt the other).
     pub refine_passes: usize,
     /// Window of each refinement: the current path grown by this many frames. Default 20.
     pub refine_radius: usize,
@@ -257,7 +273,7 @@ pub struct VelocityParams {
     pub max_run: Option<usize>,
     /// Width in frames of the slow offset of the style compensation. Default 8.
     pub compensation_sigma: f64,
-    /// Standard deviation in reference frames of the smoothing of the time map (0: none). Default 3.
+    /// Standard deviation in reference frames of the smoothing of the time map (0: none). Default 6.5.
     pub map_sigma: f64,
 }
 
@@ -267,11 +283,13 @@ impl Default for VelocityParams {
             features: VelocityFeatures::Positions,
             velocity_sigma: 2.0,
             rest_share: Some(0.1),
-            refine_passes: 4,
+            metric: Metric::SqEuclidean,
+            joint_weight_power: 0.5,
+            refine_passes: 0,
             refine_radius: 20,
             max_run: Some(3),
             compensation_sigma: 8.0,
-            map_sigma: 3.0,
+            map_sigma: 6.5,
         }
     }
 }
@@ -296,6 +314,15 @@ impl VelocityParams {
         sigma("velocity_sigma", self.velocity_sigma, true)?;
         sigma("compensation_sigma", self.compensation_sigma, false)?;
         sigma("map_sigma", self.map_sigma, true)?;
+        if !(0.0..=MAX_JOINT_WEIGHT_POWER).contains(&self.joint_weight_power) {
+            return Err(StylewarpError::InvalidParameter {
+                name: "joint_weight_power",
+                reason: format!(
+                    "must be a power in [0, {MAX_JOINT_WEIGHT_POWER}] (0: all joints alike), got {}",
+                    self.joint_weight_power
+                ),
+            });
+        }
         if let Some(share) = self.rest_share {
             if !(share > 0.0 && share < 1.0) {
                 return Err(StylewarpError::InvalidParameter {

@@ -336,7 +336,8 @@ def path_statistics(path: NDArray[np.int64]) -> dict[str, Any]:
     """Step counts and longest holds and skips of a warping path."""
 
 class Velocity:
-    """DTW on motion velocities with free rests, compensated refinement and a smoothed time map."""
+    """DTW (squared cost) on joint velocities weighted by the reference's motion, with free rests and a smoothed
+    time map (compensated refinements optional)."""
 
     parameters: ClassVar[list[str]]
     def __init__(
@@ -345,6 +346,8 @@ class Velocity:
         features: str | None = None,
         velocity_sigma: float | None = None,
         rest_share: float | Literal[False] | None = None,
+        metric: str | None = None,
+        joint_weight_power: float | None = None,
         refine_passes: int | None = None,
         refine_radius: int | None = None,
         max_run: int | Literal[False] | None = None,
@@ -359,6 +362,10 @@ class Velocity:
     def velocity_sigma(self) -> float: ...
     @property
     def rest_share(self) -> float | None: ...
+    @property
+    def metric(self) -> str: ...
+    @property
+    def joint_weight_power(self) -> float: ...
     @property
     def refine_passes(self) -> int: ...
     @property

@@ -1,30 +1,31 @@
-"""The velocity pipeline of ``stylewarp.Velocity``, the default method of :func:`stylewarp.align`: velocity DTW,
-compensated refinements, a smoothed map, free rests.
+"""The velocity pipeline of ``stylewarp.Velocity``, the default method of :func:`stylewarp.align`: DTW with the
+squared cost on joint velocities weighted by the reference's motion, free rests, a smoothed map (compensated
+refinements optional).
 
 :func:`velocity_time_map` is the whole pipeline, from two takes to the
 time map that warps the other take onto the reference timeline:
 
 1. **Velocity features** per take (:mod:`stylewarp.features`): the Gaussian-derivative velocity
    (``velocity_sigma`` frames) of the hip-relative joint positions (``features="positions"``) or of the
-   eigenposture coordinates (``features="eigenpostures"``), scaled to unit mean spread.
+   eigenposture coordinates (``features="eigenpostures"``), scaled to unit mean spread, then each joint (or
+   coordinate) weighted by the reference's RMS speed of it to the power ``joint_weight_power``
+   (:func:`stylewarp.features.activity_weighted`; the same weights for both takes).
 2. **Free rests** (``ends="rest"``): the active span of each take (:func:`stylewarp.features.active_span` of
    the mean joint speed at ``rest_share`` of its 95th percentile). Only the active spans are aligned; the idle
    lead-in and lead-out play at tempo 1 and are skipped or held where the two takes idle for different
    lengths (:func:`stylewarp._smoothing.span_time_map`). ``ends="fixed"`` aligns the whole takes.
-3. **Velocity path**: classic DTW (:func:`stylewarp.dtw`) on the velocity features of the spans. Velocities
-   ignore the posture offsets and amplitude changes of a style, so this path follows the onsets, peaks and
-   stops of the motion.
-4. **Compensated refinement** (``refine_passes`` times, 0 disables it): along the current path, the other
-   take's eigenposture coordinates get a per-coordinate gain and a slow offset (:func:`compensate_style`,
+3. **Velocity path**: classic DTW (:func:`stylewarp.dtw`) on the velocity features of the spans, with the local
+   cost ``metric`` (default the squared Euclidean distance). Velocities ignore the posture offsets and
+   amplitude changes of a style, so this path follows the onsets, peaks and stops of the motion.
+4. **Compensated refinement** (``refine_passes`` times; 0, the default, skips it): along the current path, the
+   other take's eigenposture coordinates get a per-coordinate gain and a slow offset (:func:`compensate_style`,
    the same model as :func:`stylewarp.adaptive_dtw`'s style compensation) removed, and the coordinates are
    re-aligned by exact DTW with ``max_run`` inside the current path grown by ``refine_radius`` frames
-   (:func:`path_window`). Velocities alone are vague where one take pauses and the other does not (both have
-   no clear velocity to match); the compensated poses pin those stretches down.
+   (:func:`path_window`). Out of sample it helped the takes of one recording and hurt those of the other, so
+   it is off by default.
 5. **Smoothing**: the path's time map (:func:`stylewarp.warp.time_map_from_path`) smoothed by a Gaussian of
    ``map_sigma`` reference frames (point-reflected at the ends) and made monotone
    (:func:`stylewarp._smoothing.smooth_time_map`), so that the warped take has no jumps or freezes.
-"""
-
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ from stylewarp._smoothing import span_time_map
 from stylewarp.features import (
     DEFAULT_VELOCITY_SIGMA,
     active_span,
+    activity_weighted,
     coordinate_velocity_features,
     joint_speed,
     motion_kinematics,
@@ -74,6 +76,8 @@ def _keywords(method: Any) -> dict[str, Any]:
         "refine_radius": method.refine_radius,
         "max_run": method.max_run,
         "compensation_sigma": method.compensation_sigma,
+        "joint_weight_power": method.joint_weight_power,
+        "metric": method.metric,
     }
 
 
@@ -186,6 +190,8 @@ def velocity_time_map(
     refine_radius: int | None = None,
     max_run: int | None | bool = None,
     compensation_sigma: float | None = None,
+    joint_weight_power: float | None = None,
+    metric: str | None = None,
     basis: Any = None,
     reference_features: np.ndarray | None = None,
     other_features: np.ndarray | None = None,
@@ -221,6 +227,8 @@ def velocity_time_map(
         "refine_radius": refine_radius,
         "max_run": max_run,
         "compensation_sigma": compensation_sigma,
+        "joint_weight_power": joint_weight_power,
+        "metric": metric,
     }
     p = {**_defaults(), **{k: v for k, v in given.items() if v is not None}}
     features, velocity_sigma, map_sigma = p["features"], p["velocity_sigma"], p["map_sigma"]
@@ -269,8 +277,10 @@ def velocity_time_map(
     if refine_passes > 0:
         x = basis.transform(reference) if reference_coords is None else reference_coords
         y = basis.transform(other) if other_coords is None else other_coords
-    return _map_from_features(fx, fy, ra, oa, x, y, map_sigma, rest_tempo, refine_passes, refine_radius,
-                              max_run, compensation_sigma)
+    return _map_from_features(
+        fx, fy, ra, oa, x, y, map_sigma, rest_tempo, refine_passes, refine_radius, max_run, compensation_sigma,
+        weighting=(p["joint_weight_power"], 3 if features == "positions" else 1), metric=p["metric"],
+    )
 
 
 def _map_from_features(
@@ -287,15 +297,20 @@ def _map_from_features(
     max_run: int | None,
     compensation_sigma: float,
     memory_limit: int | None = None,
+    weighting: tuple[float, int] = (0.0, 1),
+    metric: str = "euclidean",
 ) -> VelocityMap:
     """Steps 3-5 of the pipeline on velocity features ``fx``, ``fy`` whose active spans are ``ra``, ``oa``;
-    ``x``, ``y`` are the series the refinement compensates (unused without refinement passes)."""
+    ``x``, ``y`` are the series the refinement compensates (unused without refinement passes).
+    ``weighting``: ``(power, group)`` of :func:`stylewarp.features.activity_weighted`; ``metric``: the local
+    cost of the velocity path."""
     import stylewarp
     from stylewarp.warp import time_map_from_path
 
     n, m = len(fx), len(fy)
+    fx, fy = activity_weighted(fx, fy, *weighting)
     rs, os_ = slice(ra[0], ra[1] + 1), slice(oa[0], oa[1] + 1)
-    alignment = stylewarp.dtw(fx[rs], fy[os_], memory_limit=memory_limit)
+    alignment = stylewarp.dtw(fx[rs], fy[os_], metric=metric, memory_limit=memory_limit)
     path = alignment.path
     if refine_passes > 0:
         assert x is not None and y is not None
@@ -382,6 +397,6 @@ def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -
         ra, oa = (0, len(xs) - 1), (0, len(ys) - 1)
     vm = _map_from_features(
         fx, fy, ra, oa, xs, ys, p["map_sigma"], 1.0, p["refine_passes"], p["refine_radius"], p["max_run"],
-        p["compensation_sigma"], memory_limit,
+        p["compensation_sigma"], memory_limit, weighting=(p["joint_weight_power"], 1), metric=p["metric"],
     )
     return _alignment(vm, xs, ys)

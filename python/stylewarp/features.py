@@ -11,6 +11,9 @@ match each other at almost no cost whatever their lengths.
 * :func:`position_velocity_features`: the velocities of the joints' world positions relative to the hips
   (forward kinematics, :mod:`stylewarp.kinematics`), in the take's mean heading frame.
 * :func:`coordinate_velocity_features`: the velocities of eigenposture coordinates (or any coordinates).
+* :func:`activity_weighted`: both takes' velocities with each joint (or coordinate) weighted by how much the
+  *reference* moves it, so that the joints that carry the gesture decide the path and the idle sway of the
+  others does not.
 * :func:`joint_speed` and :func:`active_span`: where a take moves, to treat idle lead-in and lead-out
   separately (:mod:`stylewarp._smoothing`).
 """
@@ -33,10 +36,16 @@ from stylewarp._core import take_velocity as take_velocity_core
 
 __all__ = [
     "DEFAULT_VELOCITY_SIGMA",
+    "SAME_GESTURE_SIMILARITY",
     "active_span",
+    "activity_similarity",
+    "activity_weighted",
     "coordinate_velocity_features",
     "gaussian_velocity",
+    "MID_GESTURE_OFFSET",
+    "end_pose_offsets",
     "hip_relative_positions",
+    "joint_activity",
     "joint_speed",
     "motion_kinematics",
     "position_velocity_features",
@@ -187,6 +196,97 @@ def position_velocity_features(
     (:func:`hip_relative_positions`; ``kinematics`` as there), unit mean spread."""
     rel = hip_relative_positions(motion, heading=heading, kinematics=kinematics)
     return gaussian_velocity(rel.reshape(len(rel), -1), sigma)
+
+
+def activity_weighted(
+    reference: Any, other: Any, power: float, group: int = 3
+) -> tuple[np.ndarray, np.ndarray]:
+    """Two takes' velocity features ``(n, d)`` and ``(m, d)`` with every group of ``group`` columns (a joint's
+    x, y, z for :func:`position_velocity_features`; 1 for coordinates) weighted by the *reference's*
+    root-mean-square speed of that group to the power ``power``, then each take scaled back to unit mean
+    spread (:func:`gaussian_velocity`).
+
+    The same weights multiply both takes, so the distance between them stays a distance in one space; they
+    come from the reference alone, so every take aligned to it is compared in the same space. ``power=0``
+    returns the features unchanged (all joints count alike); the default method uses 0.5 (the square root:
+    a joint that the reference moves four times as much counts twice as much).
+    """
+    x = np.asarray(reference, dtype=np.float64)
+    y = np.asarray(other, dtype=np.float64)
+    if not power >= 0:
+        raise InvalidInputError(f"the joint weight power must be >= 0; got {power}")
+    if power == 0:
+        return x, y
+    d = x.shape[1]
+    if group < 1 or d % group or y.shape[1] != d:
+        raise InvalidInputError(f"features of {d} and {y.shape[1]} columns cannot be grouped by {group}")
+    speed = np.sqrt(np.mean(np.sum(x.reshape(len(x), d // group, group) ** 2, axis=2), axis=0))
+    weights = np.repeat(speed**power, group)
+    if not np.any(weights > 0):
+        return x, y
+    weights /= np.sqrt(np.mean(weights**2))
+
+    def unit_spread(v: np.ndarray) -> np.ndarray:
+        spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
+        return v / spread if spread > 0 else v
+
+    return unit_spread(x * weights), unit_spread(y * weights)
+
+
+#: Below this :func:`activity_similarity` two takes are unlikely to show the same gesture: on the public takes
+#: (``benches/eval_same_gesture.py``) every same-gesture style pair scores at least 0.87, and the threshold, set
+#: at 0.9 × that minimum, raised no false alarm with each gesture left out of its choice.
+SAME_GESTURE_SIMILARITY: float = 0.8
+
+
+def joint_activity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.ndarray:
+    """``(J,)`` how much a take moves each joint: the root-mean-square speed of the joint relative to the hips
+    (Gaussian-derivative velocity of :func:`hip_relative_positions`, ``sigma`` frames), per frame."""
+    rel = hip_relative_positions(motion, heading=False)
+    v = _gaussian(rel, sigma, 1) if sigma > 0 else np.gradient(rel, axis=0)
+    return np.sqrt(np.mean(np.sum(v * v, axis=2), axis=0))
+
+
+def activity_similarity(reference: Any, other: Any) -> float:
+    """The cosine between two takes' :func:`joint_activity` vectors: 1 when they move the same joints in the
+    same proportions (whatever their tempo and amplitude), lower when they move other parts of the body
+    (a wave of the right hand against a bow, say). 1 when either take does not move at all."""
+    a, b = np.asarray(reference, dtype=np.float64), np.asarray(other, dtype=np.float64)
+    norms = float(np.linalg.norm(a) * np.linalg.norm(b))
+    return float(a @ b / norms) if norms > 0 else 1.0
+
+
+#: Above this :func:`end_pose_offsets` a take starts (or ends) in the middle of the gesture. On the public
+#: takes, takes that contain the whole gesture score at most 1.09 (a guide that ends with the hand still raised)
+#: and those that start with the hand already raised and waving at least 1.5 (dataset 1's bye and byebye).
+MID_GESTURE_OFFSET: float = 1.0
+
+
+def end_pose_offsets(reference: Any, other: Any) -> tuple[float, float]:
+    """How far ``other``'s first and last poses are from ``reference``'s, in units of the reference's range of
+    motion: the mean over joints of the distance between the two takes' hip-relative joint positions (each take
+    turned to face +Z), the joints weighted by how much the reference moves them (:func:`joint_activity`),
+    divided by the farthest the reference itself gets from its first or last pose.
+
+    About 0 when both takes start and end in the same rest pose, above 1 when the other take starts (ends) in
+    a pose the reference is never as far from its own start (end): the hand already raised, say, when the
+    reference raises it during the take."""
+    a = hip_relative_positions(reference)
+    b = hip_relative_positions(other)
+    if a.shape[1] != b.shape[1]:
+        raise InvalidInputError(f"the takes have {a.shape[1]} and {b.shape[1]} joints")
+    w = joint_activity(reference)
+    if not np.any(w > 0):
+        return 0.0, 0.0
+    w = w / w.sum()
+
+    def distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return np.sum(w * np.linalg.norm(p - q, axis=-1), axis=-1)
+
+    reach = float(max(distance(a, a[0]).max(), distance(a, a[-1]).max()))
+    if reach <= 0:
+        return 0.0, 0.0
+    return float(distance(b[0], a[0])) / reach, float(distance(b[-1], a[-1])) / reach
 
 
 def coordinate_velocity_features(coords: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.ndarray:

@@ -24,6 +24,13 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp.basis import EigenpostureBasis
+from stylewarp.features import (
+    MID_GESTURE_OFFSET,
+    SAME_GESTURE_SIMILARITY,
+    activity_similarity,
+    end_pose_offsets,
+    joint_activity,
+)
 from stylewarp.skeleton import SUBSTRUCTURES
 from stylewarp.warp import tempo_curve, warp_motion
 
@@ -95,6 +102,23 @@ def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
                         f"{(stop - start) * ref_dt:.2f} s from {start * ref_dt:.2f} s of the reference; a larger "
                         "max_run may follow the timing better"
                     )
+    similarity = activity_similarity(joint_activity(result.reference), joint_activity(result.other))
+    if similarity < SAME_GESTURE_SIMILARITY:
+        out.append(
+            f"the takes move different parts of the body (activity similarity {similarity:.2f} < "
+            f"{SAME_GESTURE_SIMILARITY}): they are unlikely to show the same gesture"
+        )
+    start, end = end_pose_offsets(result.reference, result.other)
+    far = [(what, pose, value) for what, pose, value in (("starts", "first", start), ("ends", "last", end))
+           if value > MID_GESTURE_OFFSET]
+    if far:
+        amounts = " and ".join(f"{what} {value:.1f}×" for what, _, value in far)
+        poses = " and ".join(pose for _, pose, _ in far)
+        out.append(
+            f"the other take {amounts} the reference's range of motion away from the reference's {poses} "
+            f"pose{'s' if len(far) > 1 else ''}: it may begin or end in the middle of the gesture (a hand "
+            "already raised, say), where there is nothing to align it to"
+        )
     diagonal = result.alignment.statistics()["diagonal_steps"] / max(1, len(result.path) - 1)
     if len(result.path) > 10 and diagonal < MIN_DIAGONAL_SHARE:
         out.append(f"only {diagonal:.0%} of the path's steps are diagonal: the two takes may not show the same gesture")

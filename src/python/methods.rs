@@ -16,7 +16,7 @@ use crate::method::{
     DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, VelocityFeatures, VelocityParams,
 };
 use crate::multilevel::{AdaptiveParams, Schedule};
-use crate::{SlopeMode, StylewarpError};
+use crate::{Metric, SlopeMode, StylewarpError};
 
 /// Exact windowed DTW (`stylewarp.Dtw`): classic by default, or with a band, an exact run limit or a slope
 /// weight.
@@ -70,6 +70,8 @@ const VELOCITY_PARAMETERS: &[&str] = &[
     "features",
     "velocity_sigma",
     "rest_share",
+    "metric",
+    "joint_weight_power",
     "refine_passes",
     "refine_radius",
     "max_run",
@@ -739,6 +741,8 @@ impl PyVelocity {
         features: Option<&Bound<'_, PyAny>>,
         velocity_sigma: Option<&Bound<'_, PyAny>>,
         rest_share: Option<&Bound<'_, PyAny>>,
+        metric: Option<&Bound<'_, PyAny>>,
+        joint_weight_power: Option<&Bound<'_, PyAny>>,
         refine_passes: Option<&Bound<'_, PyAny>>,
         refine_radius: Option<&Bound<'_, PyAny>>,
         max_run: Option<&Bound<'_, PyAny>>,
@@ -746,6 +750,12 @@ impl PyVelocity {
         map_sigma: Option<&Bound<'_, PyAny>>,
     ) -> Result<Self, StylewarpError> {
         let mut p = VelocityParams::default();
+        if let Some(name) = opt_choice(metric, "metric", &Metric::NAMES)? {
+            p.metric = name.parse()?;
+        }
+        if let Some(v) = opt_real(joint_weight_power, "joint_weight_power")? {
+            p.joint_weight_power = v;
+        }
         if let Some(f) = opt_choice(features, "features", &["positions", "eigenpostures"])? {
             p.features = if f == "positions" {
                 VelocityFeatures::Positions
@@ -790,27 +800,32 @@ impl PyVelocity {
 
 #[pymethods]
 impl PyVelocity {
-    /// `Velocity(*, features=None, velocity_sigma=None, rest_share=None, refine_passes=None,
-    /// refine_radius=None, max_run=None, compensation_sigma=None, map_sigma=None)`: the default method of
-    /// `stylewarp.align`. (1) Velocities: the Gaussian derivative (`velocity_sigma` frames) of each take's
-    /// joint positions relative to the hips (`features="positions"`, from forward kinematics) or of its
-    /// eigenposture coordinates (`"eigenpostures"`), scaled to unit mean spread. (2) Free rests: only the
-    /// spans where each take moves (mean joint speed above `rest_share` of its 95th percentile; `False`
-    /// aligns whole takes) are aligned, the idle lead-in and lead-out play in real time. (3) Classic DTW on
-    /// the velocities. (4) `refine_passes` refinements: the style's gain and slow offset
+    /// `Velocity(*, features=None, velocity_sigma=None, rest_share=None, metric=None, joint_weight_power=None,
+    /// refine_passes=None, refine_radius=None, max_run=None, compensation_sigma=None, map_sigma=None)`: the
+    /// default method of `stylewarp.align`. (1) Velocities: the Gaussian derivative (`velocity_sigma` frames)
+    /// of each take's joint positions relative to the hips (`features="positions"`, from forward kinematics)
+    /// or of its eigenposture coordinates (`"eigenpostures"`), scaled to unit mean spread, each joint weighted
+    /// by the reference's RMS speed of that joint to the power `joint_weight_power` (0: all joints alike).
+    /// (2) Free rests: only the spans where each take moves (mean joint speed above `rest_share` of its 95th
+    /// percentile; `False` aligns whole takes) are aligned, the idle lead-in and lead-out play in real time.
+    /// (3) Classic DTW on the velocities with the local cost `metric` (`"sqeuclidean"` or `"euclidean"`).
+    /// (4) `refine_passes` refinements (none by default): the style's gain and slow offset
     /// (`compensation_sigma` frames) are removed from the other take's eigenposture coordinates along the
     /// path, and DTW with at most `max_run` holds or skips (`False`: no limit; relaxed where it admits no
     /// path) runs inside the path grown by `refine_radius` frames. (5) The time map is smoothed by a
     /// Gaussian of `map_sigma` reference frames and kept monotone. `None` keeps a parameter's default (see
     /// `repr(Velocity())`).
     #[new]
-    #[pyo3(signature = (*, features=None, velocity_sigma=None, rest_share=None, refine_passes=None,
-        refine_radius=None, max_run=None, compensation_sigma=None, map_sigma=None))]
+    #[pyo3(signature = (*, features=None, velocity_sigma=None, rest_share=None, metric=None,
+        joint_weight_power=None, refine_passes=None, refine_radius=None, max_run=None, compensation_sigma=None,
+        map_sigma=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         features: Option<&Bound<'_, PyAny>>,
         velocity_sigma: Option<&Bound<'_, PyAny>>,
         rest_share: Option<&Bound<'_, PyAny>>,
+        metric: Option<&Bound<'_, PyAny>>,
+        joint_weight_power: Option<&Bound<'_, PyAny>>,
         refine_passes: Option<&Bound<'_, PyAny>>,
         refine_radius: Option<&Bound<'_, PyAny>>,
         max_run: Option<&Bound<'_, PyAny>>,
@@ -821,6 +836,8 @@ impl PyVelocity {
             features,
             velocity_sigma,
             rest_share,
+            metric,
+            joint_weight_power,
             refine_passes,
             refine_radius,
             max_run,
@@ -860,6 +877,18 @@ impl PyVelocity {
     #[getter]
     fn rest_share(&self) -> Option<f64> {
         self.0.rest_share
+    }
+
+    /// The local cost of the velocity path: `"sqeuclidean"` or `"euclidean"`.
+    #[getter]
+    fn metric(&self) -> &'static str {
+        self.0.metric.name()
+    }
+
+    /// The power of the reference's per-joint RMS speed that weights each joint (0: all joints alike).
+    #[getter]
+    fn joint_weight_power(&self) -> f64 {
+        self.0.joint_weight_power
     }
 
     /// Style-compensated refinement passes.
@@ -902,6 +931,8 @@ impl PyVelocity {
             Some(share) => d.set_item("rest_share", share)?,
             None => d.set_item("rest_share", false)?,
         }
+        d.set_item("metric", self.metric())?;
+        d.set_item("joint_weight_power", self.0.joint_weight_power)?;
         d.set_item("refine_passes", self.0.refine_passes)?;
         d.set_item("refine_radius", self.0.refine_radius)?;
         match self.0.max_run {
@@ -921,6 +952,8 @@ impl PyVelocity {
             item(data, "features")?.as_ref(),
             item(data, "velocity_sigma")?.as_ref(),
             item(data, "rest_share")?.as_ref(),
+            item(data, "metric")?.as_ref(),
+            item(data, "joint_weight_power")?.as_ref(),
             item(data, "refine_passes")?.as_ref(),
             item(data, "refine_radius")?.as_ref(),
             item(data, "max_run")?.as_ref(),
@@ -950,11 +983,13 @@ impl PyVelocity {
         let p = &self.0;
         let none_or = |v: Option<String>| v.unwrap_or_else(|| "False".into());
         format!(
-            "Velocity(features='{}', velocity_sigma={}, rest_share={}, refine_passes={}, refine_radius={}, \
-             max_run={}, compensation_sigma={}, map_sigma={})",
+            "Velocity(features='{}', velocity_sigma={}, rest_share={}, metric='{}', joint_weight_power={}, \
+             refine_passes={}, refine_radius={}, max_run={}, compensation_sigma={}, map_sigma={})",
             self.features(),
             float_repr(p.velocity_sigma),
             none_or(p.rest_share.map(float_repr)),
+            self.metric(),
+            float_repr(p.joint_weight_power),
             p.refine_passes,
             p.refine_radius,
             none_or(p.max_run.map(|l| l.to_string())),
