@@ -2,7 +2,8 @@
 
 Compared: ``stylewarp.dtw`` (full matrix, path) on all cores (the wavefront), on one core
 (``RAYON_NUM_THREADS=1``) and on one core with the portable kernel (``STYLEWARP_SIMD=portable``), the last two in
-child processes started from this run; ``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths``
+child processes started from this run; the same with ``metric="sqeuclidean"`` (the peers' squared local cost) on
+all cores and on one core, against tslearn on that same cost (its path is checked to be ours); ``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths``
 (full cost matrix, path by ``best_path``) and ``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each
 is timed as the best of ``--repeat`` runs (after one warm-up run for the numba-compiled tslearn). Memory: the
 peak of Python-heap allocations traced by ``tracemalloc`` during one call (numpy buffers are traced; Rust's own
@@ -72,10 +73,10 @@ def cpu_kernel() -> str:
     return "AVX2" if re.search(r"\bavx2\b", flags) else "portable"
 
 
-def time_in_child(args: argparse.Namespace, env: dict[str, str]) -> float:
-    """Best time of ``stylewarp.dtw`` in a child process with extra environment ``env``."""
+def time_in_child(args: argparse.Namespace, env: dict[str, str], metric: str = "euclidean") -> float:
+    """Best time of ``stylewarp.dtw`` under ``metric`` in a child process with extra environment ``env``."""
     command = [sys.executable, __file__, "--child", "--n", str(args.n), "--m", str(args.m),
-               "--repeat", str(args.repeat)]
+               "--repeat", str(args.repeat), "--metric", metric]
     out = subprocess.run(command, env={**os.environ, **env}, check=True, capture_output=True, text=True)
     return float(json.loads(out.stdout.strip().splitlines()[-1])["time"])
 
@@ -87,12 +88,14 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--write-readme", action="store_true", help="regenerate the README's DTW engine table")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--metric", default="euclidean", help=argparse.SUPPRESS)
     args = parser.parse_args()
     x, y = series(args.n, 1), series(args.m, 2)
     cells = args.n * args.m
     if args.child:
-        stylewarp.dtw(x, y)
-        print(json.dumps({"time": best_time(lambda: stylewarp.dtw(x, y), repeats=args.repeat)}))
+        stylewarp.dtw(x, y, metric=args.metric)
+        best = best_time(lambda: stylewarp.dtw(x, y, metric=args.metric), repeats=args.repeat)
+        print(json.dumps({"time": best}))
         return
     load_before = load_average()
 
@@ -110,6 +113,7 @@ def main() -> None:
 
     runs = {
         "ours": lambda: stylewarp.dtw(x, y),
+        "sqeuclidean": lambda: stylewarp.dtw(x, y, metric="sqeuclidean"),
         "band": lambda: stylewarp.dtw(x, y, band=args.n // 10),
         "max_run": lambda: stylewarp.dtw(x, y, max_run=2),
         "tslearn": lambda: dtw_path(x, y),
@@ -125,12 +129,20 @@ def main() -> None:
     one_core = time_in_child(args, {"RAYON_NUM_THREADS": "1"})
     portable = time_in_child(args, {"RAYON_NUM_THREADS": "1", "STYLEWARP_SIMD": "portable"})
     print(f"  timed one core: {one_core:.4f} s, portable kernel on one core: {portable:.4f} s", flush=True)
+    sq_one_core = time_in_child(args, {"RAYON_NUM_THREADS": "1"}, metric="sqeuclidean")
+    print(f"  timed sqeuclidean on one core: {sq_one_core:.4f} s", flush=True)
+    peer_path, peer_sim = dtw_path(x, y)
+    squared = stylewarp.dtw(x, y, metric="sqeuclidean")
+    same_path = squared.path.tolist() == [list(p) for p in peer_path]
+    same_cost = abs(squared.cost - float(peer_sim) ** 2) <= 1e-9 * squared.cost
     load = max(load_before, load_average())
 
     t = {name: r[0] for name, r in results.items()}
     ns = lambda s: s / cells * 1e9  # noqa: E731
     missed = lambda met: "" if met else " (missed)"  # noqa: E731
     ratio = t["tslearn"] / t["ours"]
+    sq_ratio = t["tslearn"] / t["sqeuclidean"]
+    sq_one_ratio = t["tslearn"] / sq_one_core
     kernel = cpu_kernel()
     realtime = hasattr(os, "sched_getscheduler") and os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR)
     priority = ", real-time priority (`chrt -f`) for every contender" if realtime else ""
@@ -144,6 +156,12 @@ def main() -> None:
         f"| tslearn `dtw_path` {t['tslearn']:.3f} s | {ratio:.1f}× | ≥ 15× (aim 20×){missed(ratio >= 15)} |",
         f"| same, one core (`RAYON_NUM_THREADS=1`) | {one_core:.4f} s ({ns(one_core):.2f} ns/cell) "
         f"| tslearn `dtw_path` | {t['tslearn'] / one_core:.1f}× | — |",
+        f"| full DTW + path, `metric=\"sqeuclidean\"` (the peers' cost), {os.cpu_count()} cores "
+        f"| {t['sqeuclidean']:.4f} s ({ns(t['sqeuclidean']):.2f} ns/cell) | tslearn `dtw_path` {t['tslearn']:.3f} s"
+        f"{'' if same_path and same_cost else ' (path or cost differs!)'} | {sq_ratio:.1f}× "
+        f"| ≥ 20× (aim 30×){missed(sq_ratio >= 20)} |",
+        f"| same, one core | {sq_one_core:.4f} s ({ns(sq_one_core):.2f} ns/cell) | tslearn `dtw_path` "
+        f"| {sq_one_ratio:.1f}× | ≥ 8×{missed(sq_one_ratio >= 8)} |",
         f"| same, one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
         f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× the time | — |",
         f"| full DTW + path | {t['ours']:.4f} s | dtaidistance C distance only, no path, {t['dtai_distance']:.3f} s "
@@ -159,6 +177,10 @@ def main() -> None:
     ]
     table = "\n".join(rows)
     print(f"stylewarp cost {ours.cost:.3f}, path {len(ours.path)} cells")
+    print(
+        f"sqeuclidean vs tslearn dtw_path: {sq_ratio:.1f}x on {os.cpu_count()} cores, {sq_one_ratio:.1f}x on one "
+        f"core; same path: {same_path}, cost {squared.cost:.6g} vs tslearn {float(peer_sim) ** 2:.6g}"
+    )
     print(table)
     if args.write_readme:
         text = README.read_text()

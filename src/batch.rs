@@ -101,6 +101,7 @@ mod tests {
             .collect();
         for method in [
             Method::Dtw(DtwParams::default().rule(DtwRule::MaxRun(3))),
+            Method::Dtw(DtwParams::default().metric(crate::Metric::SqEuclidean)),
             Method::FastDtw(FastDtwParams { radius: 1 }),
             Method::Adaptive(AdaptiveParams::default().radius(3)),
         ] {

@@ -33,7 +33,8 @@ pub mod window;
 pub use batch::{align_batch, align_batch_with};
 pub use control::RunControl;
 pub use dtw::{
-    dtw, dtw_band, dtw_full, dtw_with, Alignment, JumpRule, RunLimits, SlopeMode, StepRule,
+    dtw, dtw_band, dtw_full, dtw_with, dtw_with_metric, Alignment, JumpRule, Metric, RunLimits,
+    SlopeMode, StepRule,
 };
 pub use error::{Result, StylewarpError};
 pub use method::{DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, VelocityParams};

@@ -7,7 +7,7 @@
 use ndarray::ArrayView2;
 
 use crate::control::RunControl;
-use crate::dtw::{dtw_with, Alignment, RunLimits, SlopeMode, StepRule};
+use crate::dtw::{dtw_with_metric, Alignment, Metric, RunLimits, SlopeMode, StepRule};
 use crate::multilevel::{adaptive_dtw_with, fastdtw_with, validate_pair, AdaptiveParams};
 use crate::window::Window;
 use crate::{Result, StylewarpError};
@@ -41,17 +41,22 @@ impl DtwRule {
     }
 }
 
-/// Parameters of exact windowed DTW ([`fn@crate::dtw`]): the window, the step rule and the path's ends.
+/// Parameters of exact windowed DTW ([`crate::dtw_with_metric`]): the window, the step rule, the path's ends
+/// and the local cost.
 ///
-/// The default is classic DTW over the full matrix, the path from `(0, 0)` to `(n−1, m−1)`. With
+/// The default is classic DTW over the full matrix with the Euclidean local cost, the path from `(0, 0)` to
+/// `(n−1, m−1)`. [`Metric::SqEuclidean`] takes the squared distance (tslearn's and dtaidistance's cost). With
 /// `open_begin` / `open_end` the first sequence is matched whole inside the second: the path may start at any
 /// column of row 0 and end at any column of the last row (inside the window; see [`crate::Ends`]).
 ///
 /// ```
-/// use stylewarp::{DtwParams, DtwRule};
+/// use stylewarp::{DtwParams, DtwRule, Metric};
 /// let params = DtwParams::default().band(20).rule(DtwRule::MaxRun(2));
 /// assert!(params.validate().is_ok());
 /// assert_eq!(DtwParams::default().rule, DtwRule::Symmetric);
+/// assert_eq!(DtwParams::default().metric, Metric::Euclidean);
+/// let peers = DtwParams::default().metric(Metric::SqEuclidean);
+/// assert_eq!(peers.metric.name(), "sqeuclidean");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DtwParams {
@@ -63,6 +68,8 @@ pub struct DtwParams {
     pub open_begin: bool,
     /// The path may end at any column of the last row (default: at `(n−1, m−1)`).
     pub open_end: bool,
+    /// The local cost (default: [`Metric::Euclidean`]).
+    pub metric: Metric,
 }
 
 impl DtwParams {
@@ -75,6 +82,12 @@ impl DtwParams {
     /// Sets the step rule.
     pub fn rule(mut self, rule: DtwRule) -> Self {
         self.rule = rule;
+        self
+    }
+
+    /// Sets the local cost.
+    pub fn metric(mut self, metric: Metric) -> Self {
+        self.metric = metric;
         self
     }
 
@@ -196,11 +209,12 @@ impl Method {
             Method::Dtw(params) => {
                 validate_pair(x, y)?;
                 let (n, m) = (x.nrows(), y.nrows());
-                dtw_with(
+                dtw_with_metric(
                     x,
                     y,
                     &params.window(n, m)?,
                     &params.rule.for_size(n, m),
+                    params.metric,
                     control,
                 )
             }

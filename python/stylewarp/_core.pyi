@@ -29,7 +29,8 @@ def _sample_errors() -> list[tuple[str, StylewarpError]]:
     """One exception per core error variant, by variant name (for the mapping test)."""
 
 class Dtw:
-    """Exact windowed DTW: classic, banded, run-limited (exact) or slope-weighted."""
+    """Exact windowed DTW: classic, banded, run-limited (exact) or slope-weighted; Euclidean or squared
+    Euclidean local cost."""
 
     parameters: ClassVar[list[str]]
     def __init__(
@@ -41,6 +42,7 @@ class Dtw:
         slope_weight_mode: str | None = None,
         open_begin: bool | None = None,
         open_end: bool | None = None,
+        metric: Literal["euclidean", "sqeuclidean"] | None = None,
     ) -> None: ...
     @property
     def name(self) -> str: ...
@@ -50,6 +52,8 @@ class Dtw:
     def open_begin(self) -> bool: ...
     @property
     def open_end(self) -> bool: ...
+    @property
+    def metric(self) -> Literal["euclidean", "sqeuclidean"]: ...
     @property
     def max_run(self) -> int | None: ...
     @property

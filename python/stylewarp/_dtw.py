@@ -3,7 +3,7 @@ the method object :class:`stylewarp.Dtw`."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -32,10 +32,12 @@ def dtw(
     slope_weight_mode: str | None = None,
     open_begin: bool = False,
     open_end: bool = False,
+    metric: Literal["euclidean", "sqeuclidean"] = "euclidean",
     memory_limit: int | None = None,
 ) -> Alignment:
-    """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean frame distances:
-    ``Dtw(band=..., max_run=..., slope_weight=..., slope_weight_mode=...).align(x, y)``, plus explicit windows.
+    """Exact dynamic time warping of ``x`` (n × d) against ``y`` (m × d) with Euclidean (or squared Euclidean)
+    frame distances: ``Dtw(band=..., max_run=..., slope_weight=..., slope_weight_mode=..., metric=...).align(x,
+    y)``, plus explicit windows.
 
     Parameters
     ----------
@@ -61,6 +63,15 @@ def dtw(
         may start at any frame of ``y`` (any cell ``(0, j)`` of the window's first row, with no cost for the
         frames of ``y`` before it); with ``open_end`` it ends at the cheapest cell ``(n-1, j)`` of the last
         row. The path then starts at ``(0, j0)`` / ends at ``(n-1, j1)``: ``y[j0:j1 + 1]`` is the match.
+    metric : {"euclidean", "sqeuclidean"}, optional
+        The local cost of a pair of frames: ``"euclidean"`` (the default) ``‖x_i − y_j‖``, or
+        ``"sqeuclidean"`` ``‖x_i − y_j‖²``, the cost that tslearn's ``dtw_path`` and dtaidistance accumulate.
+        With it, classic DTW gives tslearn's ``dtw_path``: the same path, and ``cost`` equal to the square of
+        the value tslearn returns (it returns the square root of the accumulated cost). Among equal-cost
+        predecessors the path takes the diagonal step, then the vertical ``(i-1, j)``, then the horizontal
+        ``(i, j-1)``, tslearn's order; the two can differ only where neighbours' costs that differ by less
+        than a rounding make equal sums (never when the costs are computed exactly, e.g. on small integers),
+        and then with the same cost. ``distance`` stays the sum of Euclidean distances along the path.
     memory_limit : int, optional
         Bytes the programme may allocate (default 1 GiB). The full-matrix traceback takes about one byte per
         window cell (1.6 GB for 40 000 × 40 000 frames); above the limit the same exact programme runs in low
@@ -72,7 +83,8 @@ def dtw(
     Returns
     -------
     Alignment
-        The path (``(K, 2)`` int64), ``cost`` (the DP objective) and ``distance`` (plain sum along the path).
+        The path (``(K, 2)`` int64), ``cost`` (the DP objective: the sum of the local costs along the path,
+        weights included) and ``distance`` (plain sum of Euclidean distances along the path).
 
     Raises
     ------
@@ -92,6 +104,9 @@ def dtw(
     >>> b = stylewarp.dtw(np.array([1.0, 2.0]), np.array([5.0, 1.0, 2.0, 7.0]), open_begin=True, open_end=True)
     >>> b.cost, b.path.tolist()
     (0.0, [[0, 1], [1, 2]])
+    >>> c = stylewarp.dtw(np.array([0.0, 3.0]), np.array([0.0, 1.0, 3.0]), metric="sqeuclidean")
+    >>> c.cost, c.distance
+    (1.0, 1.0)
     """
     method = Dtw(
         band=band,
@@ -100,6 +115,7 @@ def dtw(
         slope_weight_mode=slope_weight_mode,
         open_begin=open_begin,
         open_end=open_end,
+        metric=metric,
     )
     if window is None:
         return method.align(x, y, memory_limit=memory_limit)

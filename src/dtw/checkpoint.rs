@@ -40,7 +40,7 @@ use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
-use super::distance::SeriesPair;
+use super::distance::{LocalCost, SeriesPair};
 use super::kernel::{
     self, end_cell, step_back, AfterStrip, CodeSink, Recurrence, RowSpan, Solution,
 };
@@ -161,7 +161,8 @@ pub(crate) fn plan(
     Err(smallest)
 }
 
-/// Runs `rec` over `window` under `plan` on the inputs multiplied by `scale`: the same [`Solution`] as
+/// Runs `rec` over `window` under `plan` on the inputs multiplied by `cost.scale`, local costs of
+/// `cost.metric`: the same [`Solution`] as
 /// [`super::kernel::run`], bit for bit, in the plan's memory. `None` if no path reaches the end cell.
 ///
 /// Inputs must already be validated and the budget checked; buffers are allocated fallibly and the cancel
@@ -169,13 +170,13 @@ pub(crate) fn plan(
 pub(crate) fn run<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
-    scale: f64,
+    cost: LocalCost,
     window: &Window,
     rec: &mut R,
     plan: &Plan,
     control: &RunControl,
 ) -> Result<Option<Solution>> {
-    let pair = SeriesPair::new(x, y, scale)?;
+    let pair = SeriesPair::new(x, y, cost)?;
     let (n, m) = (window.n_rows(), window.n_cols());
     let width = (0..n)
         .map(|i| window.row(i).1 + 1 - window.row(i).0)

@@ -1,7 +1,13 @@
-//! Local distances δ(i, j) = ‖x_i − y_j‖ (Euclidean), one window row at a time.
+//! Local costs δ(i, j) = ‖x_i − y_j‖ (Euclidean) or ‖x_i − y_j‖² (squared Euclidean, see [`Metric`]),
+//! one window row or one skewed strip step at a time.
 //!
 //! `y` is stored transposed (feature-major, `d × m`), so the distances of a row segment are computed by `d`
-//! streaming passes of the form `acc[j] += (y_k[j] − x_ik)²` and a square-root pass, all of which vectorise.
+//! streaming passes of the form `acc[j] += (y_k[j] − x_ik)²` and (Euclidean) a square-root pass, all of
+//! which vectorise. The metric is a compile-time constant of every distance loop (`SQ`, chosen once per row
+//! or strip by [`with_local_cost`]), so the Euclidean loops are the same code as without the option.
+
+use std::fmt;
+use std::str::FromStr;
 
 use ndarray::ArrayView2;
 
@@ -9,7 +15,101 @@ use super::kept::KeptBuffer;
 use super::kernel::RowSpan;
 use super::lanes::Simd;
 use super::skew;
-use crate::Result;
+use crate::{Result, StylewarpError};
+
+/// The local cost δ(i, j) between frame `i` of the first series and frame `j` of the second.
+///
+/// * [`Metric::Euclidean`] (the default): `‖x_i − y_j‖`, the pose distance of the paper's method.
+/// * [`Metric::SqEuclidean`]: `‖x_i − y_j‖²`, the cost that tslearn's `dtw_path` and dtaidistance
+///   accumulate (they return the square root of the accumulated cost; [`crate::Alignment::cost`] is the
+///   accumulated cost itself, so it is their value squared).
+///
+/// The metric changes the DP objective ([`crate::Alignment::cost`]) and so the path; the path's
+/// [`crate::Alignment::distance`] stays the plain sum of Euclidean distances for both metrics.
+///
+/// ```
+/// use stylewarp::Metric;
+/// assert_eq!("sqeuclidean".parse::<Metric>().unwrap(), Metric::SqEuclidean);
+/// assert_eq!(Metric::default().name(), "euclidean");
+/// assert!("cityblock".parse::<Metric>().unwrap_err().to_string().contains("\"sqeuclidean\""));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Metric {
+    /// `‖x_i − y_j‖` (the default).
+    #[default]
+    Euclidean,
+    /// `‖x_i − y_j‖²`.
+    SqEuclidean,
+}
+
+impl Metric {
+    /// Every metric, in the order of [`Metric::NAMES`].
+    pub const ALL: [Metric; 2] = [Metric::Euclidean, Metric::SqEuclidean];
+    /// The metrics' names: `"euclidean"`, `"sqeuclidean"` (scipy's `cdist` names).
+    pub const NAMES: [&'static str; 2] = ["euclidean", "sqeuclidean"];
+
+    /// The metric's name (see [`Metric::NAMES`]).
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::Euclidean => Self::NAMES[0],
+            Metric::SqEuclidean => Self::NAMES[1],
+        }
+    }
+
+    /// Whether the local cost is the squared distance.
+    pub(crate) fn squared(self) -> bool {
+        self == Metric::SqEuclidean
+    }
+}
+
+impl fmt::Display for Metric {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Metric {
+    type Err = StylewarpError;
+
+    /// The metric of a name of [`Metric::NAMES`]; anything else is [`StylewarpError::InvalidParameter`]
+    /// naming the allowed values.
+    fn from_str(name: &str) -> Result<Metric> {
+        Metric::ALL
+            .into_iter()
+            .find(|metric| metric.name() == name)
+            .ok_or_else(|| StylewarpError::InvalidParameter {
+                name: "metric",
+                reason: format!("must be \"euclidean\" or \"sqeuclidean\", got {name:?}"),
+            })
+    }
+}
+
+/// How a programme's local costs are formed from its inputs: the [`Metric`] and the power of two by which
+/// the inputs are multiplied ([`super::overflow_scale`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LocalCost {
+    pub metric: Metric,
+    pub scale: f64,
+}
+
+impl LocalCost {
+    /// Euclidean costs of unscaled inputs.
+    #[cfg(test)]
+    pub(crate) const PLAIN: LocalCost = LocalCost {
+        metric: Metric::Euclidean,
+        scale: 1.0,
+    };
+
+    /// The factor by which the input scaling multiplies every cost: `scale` for the Euclidean metric,
+    /// `scale²` for the squared one (exact: a power of two).
+    pub(crate) fn cost_factor(self) -> f64 {
+        match self.metric {
+            Metric::Euclidean => self.scale,
+            Metric::SqEuclidean => self.scale * self.scale,
+        }
+    }
+}
 
 /// Padding of the reversed copy of `y` on each side: the skewed strips reach this many columns past
 /// either end (at most this many rows per strip).
@@ -28,12 +128,19 @@ pub(crate) struct SeriesPair {
     rev_stride: usize,
     d: usize,
     m: usize,
+    metric: Metric,
 }
 
 impl SeriesPair {
-    /// Copies `x` (n × d) and `y` (m × d), multiplied by `scale` (a power of two, see
-    /// [`super::overflow_scale`]), once into contiguous buffers (O((n + m)·d) memory, allocated fallibly).
-    pub(crate) fn new(x: ArrayView2<f64>, y: ArrayView2<f64>, scale: f64) -> Result<SeriesPair> {
+    /// Copies `x` (n × d) and `y` (m × d), multiplied by `cost.scale` (a power of two, see
+    /// [`super::overflow_scale`]), once into contiguous buffers (O((n + m)·d) memory, allocated fallibly);
+    /// the local costs are those of `cost.metric`.
+    pub(crate) fn new(
+        x: ArrayView2<f64>,
+        y: ArrayView2<f64>,
+        cost: LocalCost,
+    ) -> Result<SeriesPair> {
+        let LocalCost { metric, scale } = cost;
         let (m, d) = y.dim();
         let mut xs = KeptBuffer::new(x.len(), "a copy of x")?;
         for (out, &v) in xs.iter_mut().zip(x.iter()) {
@@ -61,12 +168,18 @@ impl SeriesPair {
             rev_stride,
             d,
             m,
+            metric,
         })
     }
 
     /// Number of features per frame.
     pub(crate) fn dim(&self) -> usize {
         self.d
+    }
+
+    /// The metric of the local costs.
+    pub(crate) fn metric(&self) -> Metric {
+        self.metric
     }
 
     /// Frame `i` of `x`.
@@ -94,21 +207,23 @@ impl SeriesPair {
         assert!(last < self.m + SKEW_PAD && d <= self.d && xl.len() >= d);
     }
 
-    /// The local distances of one step of a skewed strip: lane `g = LANES·v + r` of vector `v` gets
+    /// The local costs of one step of a skewed strip: lane `g = LANES·v + r` of vector `v` gets
     /// δ(x_(row g), y_(j − g)), where `xl[k][g]` holds feature `k` of lane `g`'s row (`LANES · NV` = 8).
     /// Columns `j − g` may lie up to [`SKEW_PAD`] − 1 outside `0..m` (the value there is finite and
-    /// meaningless). `D` is the number of features, or 0 for "read it at run time". The summation order is
-    /// that of [`row_distances`], so both give the same bits.
+    /// meaningless). `D` is the number of features, or 0 for "read it at run time"; `SQ` whether the cost
+    /// is the squared distance (it must be this pair's [`SeriesPair::metric`]: see [`with_local_cost`]).
+    /// The summation order is that of [`row_distances`], so both give the same bits.
     ///
     /// # Safety
     /// [`SeriesPair::check_skewed`]`::<D>(xl, last)` has returned for this `xl` and some `last ≥ j`.
     #[inline(always)]
-    pub(crate) unsafe fn skewed<S: Simd, const NV: usize, const D: usize>(
+    pub(crate) unsafe fn skewed<S: Simd, const NV: usize, const D: usize, const SQ: bool>(
         &self,
         xl: &[[f64; 8]],
         j: usize,
     ) -> [S::V; NV] {
         debug_assert_eq!(S::LANES * NV, 8);
+        debug_assert_eq!(SQ, self.metric.squared());
         let d = if D == 0 { self.d } else { D };
         debug_assert!(j < self.m + SKEW_PAD && d <= self.d && xl.len() >= d);
         // Column j − g sits at reversed position SKEW_PAD + m − 1 − (j − g).
@@ -127,10 +242,14 @@ impl SeriesPair {
                 acc[v] = if k == 0 { t2 } else { S::add(acc[v], t2) };
             }
         }
-        acc.map(S::sqrt)
+        if SQ {
+            acc
+        } else {
+            acc.map(S::sqrt)
+        }
     }
 
-    /// δ(i, j) for one cell (used for the path's plain distance).
+    /// The Euclidean distance ‖x_i − y_j‖ of one cell, whatever the metric (the path's plain distance).
     pub(crate) fn cell(&self, i: usize, j: usize) -> f64 {
         let xi = &self.x[i * self.d..(i + 1) * self.d];
         xi.iter()
@@ -188,28 +307,59 @@ macro_rules! with_feature_count {
         }
     };
 }
+
+/// Evaluates `$body` with the constants `$D` (as [`with_feature_count`]) and `$SQ` (whether the local cost
+/// is squared) set from the [`SeriesPair`] `$pair`: one branch per strip or row, none in the distance loops.
+macro_rules! with_local_cost {
+    ($pair:expr, $D:ident, $SQ:ident => $body:expr) => {{
+        let pair: &$crate::dtw::distance::SeriesPair = $pair;
+        if pair.metric() == $crate::dtw::distance::Metric::SqEuclidean {
+            const $SQ: bool = true;
+            $crate::dtw::distance::with_feature_count!(pair.dim(), $D => $body)
+        } else {
+            const $SQ: bool = false;
+            $crate::dtw::distance::with_feature_count!(pair.dim(), $D => $body)
+        }
+    }};
+}
 pub(crate) use with_feature_count;
+pub(crate) use with_local_cost;
 
 /// δ(i, lo + t) into `out[t]` for every `t < out.len()`.
 #[inline(always)]
 pub(crate) fn row_distances(pair: &SeriesPair, i: usize, lo: usize, out: &mut [f64]) {
+    if pair.metric.squared() {
+        row_costs::<true>(pair, i, lo, out)
+    } else {
+        row_costs::<false>(pair, i, lo, out)
+    }
+}
+
+/// [`row_distances`] with the metric as a constant.
+#[inline(always)]
+fn row_costs<const SQ: bool>(pair: &SeriesPair, i: usize, lo: usize, out: &mut [f64]) {
     let xi = &pair.x[i * pair.d..(i + 1) * pair.d];
     match pair.d {
-        1 => fused::<1>(pair, xi, lo, out),
-        2 => fused::<2>(pair, xi, lo, out),
-        3 => fused::<3>(pair, xi, lo, out),
-        4 => fused::<4>(pair, xi, lo, out),
-        5 => fused::<5>(pair, xi, lo, out),
-        6 => fused::<6>(pair, xi, lo, out),
-        7 => fused::<7>(pair, xi, lo, out),
-        8 => fused::<8>(pair, xi, lo, out),
-        _ => passes(pair, xi, lo, out),
+        1 => fused::<1, SQ>(pair, xi, lo, out),
+        2 => fused::<2, SQ>(pair, xi, lo, out),
+        3 => fused::<3, SQ>(pair, xi, lo, out),
+        4 => fused::<4, SQ>(pair, xi, lo, out),
+        5 => fused::<5, SQ>(pair, xi, lo, out),
+        6 => fused::<6, SQ>(pair, xi, lo, out),
+        7 => fused::<7, SQ>(pair, xi, lo, out),
+        8 => fused::<8, SQ>(pair, xi, lo, out),
+        _ => passes::<SQ>(pair, xi, lo, out),
     }
 }
 
 /// Small fixed `D`: one pass over the row, reading the `D` feature streams of `y` side by side.
 #[inline(always)]
-fn fused<const D: usize>(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
+fn fused<const D: usize, const SQ: bool>(
+    pair: &SeriesPair,
+    xi: &[f64],
+    lo: usize,
+    out: &mut [f64],
+) {
     let w = out.len();
     let streams: [&[f64]; D] =
         std::array::from_fn(|k| &pair.y_t[k * pair.m + lo..k * pair.m + lo + w]);
@@ -221,13 +371,13 @@ fn fused<const D: usize>(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f6
             let t = streams[k][j] - xk[k];
             acc += t * t;
         }
-        *o = acc.sqrt();
+        *o = if SQ { acc } else { acc.sqrt() };
     }
 }
 
-/// Any `d`: one accumulation pass per feature, then the square roots.
+/// Any `d`: one accumulation pass per feature, then (Euclidean) the square roots.
 #[inline(always)]
-fn passes(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
+fn passes<const SQ: bool>(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
     let w = out.len();
     out.fill(0.0);
     for (k, &xk) in xi.iter().enumerate() {
@@ -237,8 +387,10 @@ fn passes(pair: &SeriesPair, xi: &[f64], lo: usize, out: &mut [f64]) {
             *o += t * t;
         }
     }
-    for o in out.iter_mut() {
-        *o = o.sqrt();
+    if !SQ {
+        for o in out.iter_mut() {
+            *o = o.sqrt();
+        }
     }
 }
 
@@ -251,13 +403,13 @@ mod tests {
     fn skewed_steps_are_checked_up_to_the_padding_and_match_the_plain_distances() {
         let x = ndarray::Array2::from_shape_fn((8, 3), |(i, k)| (i * 3 + k) as f64 * 0.25);
         let y = ndarray::Array2::from_shape_fn((5, 3), |(j, k)| (j as f64 - k as f64) * 0.5);
-        let pair = SeriesPair::new(x.view(), y.view(), 1.0).unwrap();
+        let pair = SeriesPair::new(x.view(), y.view(), LocalCost::PLAIN).unwrap();
         let xl: Vec<[f64; 8]> = (0..3).map(|k| std::array::from_fn(|g| x[[g, k]])).collect();
         let last = 5 + SKEW_PAD - 1;
         pair.check_skewed::<3>(&xl, last);
         for j in 0..=last {
             // SAFETY: checked just above for every j ≤ last.
-            let lanes = unsafe { pair.skewed::<Portable, 2, 3>(&xl, j) };
+            let lanes = unsafe { pair.skewed::<Portable, 2, 3, false>(&xl, j) };
             for g in 0..8 {
                 let Some(column) = j.checked_sub(g).filter(|&c| c < 5) else {
                     continue;

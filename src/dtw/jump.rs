@@ -123,9 +123,10 @@ pub(crate) struct JumpRows {
 }
 
 impl JumpRows {
-    /// Rows for a validated `rule` over `window`, whose inputs are multiplied by `scale` (the penalty is
-    /// scaled with them). Allocated fallibly.
-    pub(crate) fn new(rule: &JumpRule, window: &Window, scale: f64) -> Result<Self> {
+    /// Rows for a validated `rule` over `window`, whose costs are multiplied by `cost_factor` by the input
+    /// scaling (the penalty is scaled with them, see [`super::distance::LocalCost::cost_factor`]). Allocated
+    /// fallibly.
+    pub(crate) fn new(rule: &JumpRule, window: &Window, cost_factor: f64) -> Result<Self> {
         let (n, m) = (window.n_rows(), window.n_cols());
         let b = &rule.boundaries;
         let mut ends = try_with_capacity(b.len(), "the cycle ends")?;
@@ -137,7 +138,7 @@ impl JumpRows {
         Ok(JumpRows {
             ends,
             is_start,
-            penalty: rule.penalty * scale,
+            penalty: rule.penalty * cost_factor,
             k: rule.slope_weight,
             prev: try_vec(m, f64::INFINITY, "a rolling row of the jump programme")?,
             cur: try_vec(m, f64::INFINITY, "a rolling row of the jump programme")?,

@@ -23,7 +23,7 @@ use std::sync::{Mutex, PoisonError};
 
 use ndarray::ArrayView2;
 
-use super::distance::{row_distances, SeriesPair};
+use super::distance::{row_distances, LocalCost, SeriesPair};
 use super::kept::KeptBuffer;
 use super::max_run::PackedCode;
 use crate::control::{try_vec, try_with_capacity, RunControl};
@@ -174,15 +174,15 @@ pub(crate) fn rows_one_at_a_time<R: Recurrence + ?Sized>(
     }
 }
 
-/// A solved programme: the path, the DP objective and the plain sum of local distances along the path.
+/// A solved programme: the path, the DP objective and the plain sum of Euclidean distances along the path.
 pub(crate) struct Solution {
     pub path: Vec<(usize, usize)>,
     pub cost: f64,
     pub distance: f64,
 }
 
-/// Runs `rec` over `window` on the inputs multiplied by `scale` (cost and distance are those of the scaled
-/// inputs); `None` if no path reaches the end cell. The window's [`crate::Ends`] decide the start (row 0
+/// Runs `rec` over `window` on the inputs multiplied by `cost.scale`, local costs of `cost.metric` (cost and
+/// distance are those of the scaled inputs); `None` if no path reaches the end cell. The window's [`crate::Ends`] decide the start (row 0
 /// seeded at column 0 or at every column) and the end (`(n−1, m−1)` or the cheapest cell of the last row,
 /// the leftmost on ties); the traceback stops at `(0, 0)`, or at row 0 with an open begin.
 ///
@@ -196,13 +196,13 @@ pub(crate) struct Solution {
 pub(crate) fn run_below<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
-    scale: f64,
+    cost: LocalCost,
     window: &Window,
     rec: &mut R,
     control: &RunControl,
     limit: f64,
 ) -> Result<Option<Solution>> {
-    let pair = SeriesPair::new(x, y, scale)?;
+    let pair = SeriesPair::new(x, y, cost)?;
     let n = window.n_rows();
     let mut offsets = try_with_capacity(n + 1, "the traceback's row offsets")?;
     offsets.push(0usize);
@@ -453,14 +453,14 @@ pub(crate) enum Schedule {
 pub(crate) fn run_scheduled<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
-    scale: f64,
+    cost: LocalCost,
     window: &Window,
     rec: &mut R,
     control: &RunControl,
     schedule: Schedule,
     limit: f64,
 ) -> Result<Option<Solution>> {
-    let run = || run_below(x, y, scale, window, rec, control, limit);
+    let run = || run_below(x, y, cost, window, rec, control, limit);
     match schedule {
         Schedule::Serial => serially(run),
         Schedule::Wavefront { workers, block } => with_wavefront(

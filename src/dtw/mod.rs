@@ -1,7 +1,8 @@
 //! Exact windowed dynamic time warping: one dynamic programme for every step rule.
 //!
 //! [`dtw`] aligns `x` (n × d) with `y` (m × d) under the local distance δ(i, j) = ‖x_i − y_j‖ (Euclidean),
-//! inside a [`Window`] and under a [`StepRule`]:
+//! inside a [`Window`] and under a [`StepRule`] ([`dtw_with_metric`] takes the squared distance
+//! ‖x_i − y_j‖² instead, see [`Metric`]):
 //!
 //! * [`StepRule::Symmetric`] — classic DTW;
 //! * [`StepRule::SlopeWeight`] — non-diagonal steps weighted by `k` in [`SlopeMode::Local`] or
@@ -65,7 +66,10 @@ mod slope;
 
 use ndarray::ArrayView2;
 
+pub use distance::Metric;
 pub use rule::{JumpRule, RunLimits, SlopeMode, StepRule};
+
+use distance::LocalCost;
 
 use crate::control::{sat_mul, RunControl};
 use crate::error::human_bytes;
@@ -83,9 +87,11 @@ pub struct Alignment {
     /// The warping path `(i, j)`, from `(0, 0)` to `(n−1, m−1)`, steps (1,0), (0,1), (1,1) (and, under
     /// [`StepRule::Jump`], jumps `(i−1, cycle end) → (i, cycle start)`).
     pub path: Vec<(usize, usize)>,
-    /// The DP objective at the end cell (for weighted rules it includes the weights).
+    /// The DP objective at the end cell: the sum of the local costs along the path (under
+    /// [`Metric::SqEuclidean`] the sum of squared distances), for weighted rules including the weights.
     pub cost: f64,
-    /// The plain sum of Euclidean distances δ(i, j) along the path (equal to `cost` for unweighted rules).
+    /// The plain sum of Euclidean distances ‖x_i − y_j‖ along the path, whatever the [`Metric`] (equal to
+    /// `cost` for unweighted rules under [`Metric::Euclidean`]).
     pub distance: f64,
 }
 
@@ -141,7 +147,51 @@ pub fn dtw_with(
     rule: &StepRule,
     control: &RunControl,
 ) -> Result<Alignment> {
-    dtw_below(x, y, window, rule, f64::INFINITY, control)?.ok_or_else(|| infeasible(window, rule))
+    dtw_with_metric(x, y, window, rule, Metric::Euclidean, control)
+}
+
+/// [`dtw_with`] under a given local cost [`Metric`]; `dtw_with` is this with [`Metric::Euclidean`].
+///
+/// Every step rule, window, open end, the memory budget (with its low-memory programme) and the parallel
+/// programme work alike for both metrics. Under [`Metric::SqEuclidean`] the local cost is ‖x_i − y_j‖² and
+/// [`Alignment::cost`] the sum of squared distances along the path: classic DTW over the full matrix then
+/// gives tslearn's `dtw_path` (its path, and its distance squared: tslearn returns the square root).
+/// [`Alignment::distance`] stays the sum of Euclidean distances along the path. A jump penalty
+/// ([`StepRule::Jump`]) is in the units of the cost (squared distances).
+///
+/// Among equal-cost predecessors the path takes the diagonal, then the vertical step `(i−1, j)`, then the
+/// horizontal one `(i, j−1)` — the order of tslearn's traceback. The comparisons are made on the candidate
+/// costs `γ + δ` as the programme forms them, tslearn's on the accumulated costs `γ` of the neighbours: the
+/// two differ only where neighbours differing by less than a rounding of `γ + δ` make equal sums (never on
+/// inputs whose costs are computed exactly, e.g. small integers); the cost is the same either way.
+///
+/// ```
+/// use ndarray::array;
+/// use stylewarp::{dtw_with_metric, Metric, RunControl, StepRule, Window};
+///
+/// let x = array![[0.0], [1.0], [3.0]];
+/// let y = array![[0.0], [3.0]];
+/// let window = Window::full(3, 2).unwrap();
+/// let run = |metric| {
+///     dtw_with_metric(x.view(), y.view(), &window, &StepRule::Symmetric, metric, &RunControl::default())
+///         .unwrap()
+/// };
+/// let (euclidean, squared) = (run(Metric::Euclidean), run(Metric::SqEuclidean));
+/// // 1 goes with 0 (distance 1) or with 3 (distance 2): a cost of 1 or 1² = 1 against 2 or 2² = 4.
+/// assert_eq!(euclidean.path, squared.path);
+/// assert_eq!((euclidean.cost, squared.cost), (1.0, 1.0));
+/// assert_eq!(squared.distance, 1.0);
+/// ```
+pub fn dtw_with_metric(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    metric: Metric,
+    control: &RunControl,
+) -> Result<Alignment> {
+    solve_rule(x, y, window, rule, metric, f64::INFINITY, control, None)?
+        .ok_or_else(|| infeasible(window, rule))
 }
 
 /// [`dtw_with`] with early abandoning: `Ok(None)` as soon as the cost is certain to exceed `limit` (every
@@ -155,30 +205,32 @@ pub(crate) fn dtw_below(
     limit: f64,
     control: &RunControl,
 ) -> Result<Option<Alignment>> {
-    solve_rule(x, y, window, rule, limit, control, None)
+    solve_rule(x, y, window, rule, Metric::Euclidean, limit, control, None)
 }
 
-/// [`dtw_with`] with the low-memory programme forced to run with the checkpoint `strides` whatever the
-/// budget (the tests' way to exercise every depth).
+/// [`dtw_with_metric`] with the low-memory programme forced to run with the checkpoint `strides` whatever
+/// the budget (the tests' way to exercise every depth).
 #[cfg(test)]
 fn align(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     window: &Window,
-    rule: &StepRule,
+    (rule, metric): (&StepRule, Metric),
     control: &RunControl,
     strides: Option<&[usize]>,
 ) -> Result<Alignment> {
-    solve_rule(x, y, window, rule, f64::INFINITY, control, strides)?
+    solve_rule(x, y, window, rule, metric, f64::INFINITY, control, strides)?
         .ok_or_else(|| infeasible(window, rule))
 }
 
-/// [`dtw_below`], the low-memory programme's strides optionally forced (see [`align`]).
+/// [`dtw_below`] under any metric, the low-memory programme's strides optionally forced (see [`align`]).
+#[allow(clippy::too_many_arguments)]
 fn solve_rule(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     window: &Window,
     rule: &StepRule,
+    metric: Metric,
     limit: f64,
     control: &RunControl,
     strides: Option<&[usize]>,
@@ -200,7 +252,10 @@ fn solve_rule(
     }
     rule.validate(n, m)?;
     control.check()?;
-    let scale = overflow_scale(x, y);
+    let cost = LocalCost {
+        metric,
+        scale: overflow_scale(x, y),
+    };
     let width = widest_row(window);
     let plan = |code_bytes: usize, row_bytes: usize, state_values: usize, strip: usize| {
         let footprint = checkpoint::Footprint {
@@ -230,7 +285,7 @@ fn solve_rule(
     } else {
         one_set
     };
-    let limit = limit * scale;
+    let limit = limit * cost.cost_factor();
     let slope_plan = || {
         plan(
             1,
@@ -243,7 +298,7 @@ fn solve_rule(
         StepRule::Symmetric => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(Symmetric, m)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)?
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)?
         }
         StepRule::SlopeWeight {
             k,
@@ -251,7 +306,7 @@ fn solve_rule(
         } => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)?
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)?
         }
         StepRule::SlopeWeight {
             k,
@@ -259,7 +314,7 @@ fn solve_rule(
         } => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)?
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)?
         }
         StepRule::MaxRun(limits) => {
             let plan = |code_bytes, row_bytes, v_max| {
@@ -272,7 +327,7 @@ fn solve_rule(
                     <MaxRunRows<u8> as Recurrence>::STRIP,
                 )
             };
-            run_max_run(x, y, scale, window, limits, control, plan, limit)?
+            run_max_run(x, y, cost, window, limits, control, plan, limit)?
         }
         StepRule::Jump(jump) => {
             // Jumps reach back across columns, so the checkpointed programme's column cut does not apply.
@@ -286,22 +341,22 @@ fn solve_rule(
                     )
                 },
             )?;
-            let mut rows = JumpRows::new(jump, window, scale)?;
-            run_below(x, y, scale, window, &mut rows, control, limit)?
+            let mut rows = JumpRows::new(jump, window, cost.cost_factor())?;
+            run_below(x, y, cost, window, &mut rows, control, limit)?
         }
     };
     match solution {
         Some(Solution {
             path,
-            cost,
+            cost: total,
             distance,
         }) => rescale(
             Alignment {
                 path,
-                cost,
+                cost: total,
                 distance,
             },
-            scale,
+            cost,
         )
         .map(Some),
         None => Ok(None),
@@ -358,22 +413,28 @@ pub(crate) fn with_scaled_inputs(
         return align(x, y);
     }
     let (xs, ys) = (x.mapv(|v| v * scale), y.mapv(|v| v * scale));
-    rescale(align(xs.view(), ys.view())?, scale)
+    let cost = LocalCost {
+        metric: Metric::Euclidean,
+        scale,
+    };
+    rescale(align(xs.view(), ys.view())?, cost)
 }
 
-/// Undoes [`overflow_scale`] on the cost and distance of `alignment`; a result beyond the f64 range is
-/// [`StylewarpError::Overflow`].
-pub(crate) fn rescale(mut alignment: Alignment, scale: f64) -> Result<Alignment> {
-    if scale != 1.0 {
-        alignment.cost /= scale;
-        alignment.distance /= scale;
+/// Undoes [`overflow_scale`] on the cost (divided by [`LocalCost::cost_factor`]: the scale, or its square
+/// for squared costs) and the Euclidean distance (divided by the scale) of `alignment`; a result beyond the
+/// f64 range is [`StylewarpError::Overflow`].
+fn rescale(mut alignment: Alignment, cost: LocalCost) -> Result<Alignment> {
+    let factor = cost.cost_factor();
+    if cost.scale != 1.0 {
+        alignment.cost /= factor;
+        alignment.distance /= cost.scale;
     }
     if !(alignment.cost.is_finite() && alignment.distance.is_finite()) {
         return Err(StylewarpError::Overflow(format!(
             "the alignment cost ({:e} × 2^{}) is beyond the largest f64 (1.8e308); divide both series by a \
              common factor (e.g. their largest magnitude) before aligning",
-            alignment.cost * scale,
-            -(scale.log2() as i64)
+            alignment.cost * factor,
+            -(factor.log2() as i64)
         )));
     }
     Ok(alignment)
@@ -451,7 +512,7 @@ fn memory_plan(
 fn solve<R: Recurrence>(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
-    scale: f64,
+    cost: LocalCost,
     window: &Window,
     rec: &mut R,
     memory: &Memory,
@@ -459,8 +520,8 @@ fn solve<R: Recurrence>(
     limit: f64,
 ) -> Result<Option<Solution>> {
     match memory {
-        Memory::Full => run_below(x, y, scale, window, rec, control, limit),
-        Memory::Low(plan) => Ok(checkpoint::run(x, y, scale, window, rec, plan, control)?
+        Memory::Full => run_below(x, y, cost, window, rec, control, limit),
+        Memory::Low(plan) => Ok(checkpoint::run(x, y, cost, window, rec, plan, control)?
             .filter(|solution| solution.cost <= limit)),
     }
 }
@@ -558,7 +619,7 @@ fn check_series(a: ArrayView2<f64>, what: &'static str) -> Result<()> {
 fn run_max_run(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
-    scale: f64,
+    cost: LocalCost,
     window: &Window,
     limits: &RunLimits,
     control: &RunControl,
@@ -585,19 +646,19 @@ fn run_max_run(
     match code_bytes {
         1 => {
             let mut rows = MaxRunRows::<u8>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)
         }
         2 => {
             let mut rows = MaxRunRows::<u16>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)
         }
         4 => {
             let mut rows = MaxRunRows::<u32>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)
         }
         _ => {
             let mut rows = MaxRunRows::<u64>::new(h, v, window)?;
-            solve(x, y, scale, window, &mut rows, &memory, control, limit)
+            solve(x, y, cost, window, &mut rows, &memory, control, limit)
         }
     }
 }

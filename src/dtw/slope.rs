@@ -9,7 +9,7 @@
 //! one strip of codes (one `u64` per step, `8·(m + 8)` bytes, transposed into rows when the strip is done)
 //! and one byte of direction per window cell.
 
-use super::distance::{with_feature_count, SeriesPair};
+use super::distance::{with_local_cost, SeriesPair};
 use super::kernel::{Link, Recurrence, RowSpan, Step};
 #[cfg(target_arch = "x86_64")]
 use super::lanes::{Avx2, Avx512};
@@ -134,14 +134,16 @@ trait StepDistances<S: Simd, const NV: usize> {
     unsafe fn at(&self, j: usize) -> [S::V; NV];
 }
 
-/// Computed from the series, `D` features (0: read at run time); `xl[k][g]` holds feature `k` of lane
-/// `g`'s row.
-struct FromPair<'a, const D: usize> {
+/// Computed from the series, `D` features (0: read at run time), squared distances if `SQ`; `xl[k][g]`
+/// holds feature `k` of lane `g`'s row.
+struct FromPair<'a, const D: usize, const SQ: bool> {
     pair: &'a SeriesPair,
     xl: &'a [[f64; STRIP_ROWS]],
 }
 
-impl<S: Simd, const NV: usize, const D: usize> StepDistances<S, NV> for FromPair<'_, D> {
+impl<S: Simd, const NV: usize, const D: usize, const SQ: bool> StepDistances<S, NV>
+    for FromPair<'_, D, SQ>
+{
     #[inline(always)]
     fn check(&self, last: usize) {
         self.pair.check_skewed::<D>(self.xl, last);
@@ -149,7 +151,7 @@ impl<S: Simd, const NV: usize, const D: usize> StepDistances<S, NV> for FromPair
     #[inline(always)]
     unsafe fn at(&self, j: usize) -> [S::V; NV] {
         // SAFETY: `check_skewed` passed for `last ≥ j` (this method's contract).
-        unsafe { self.pair.skewed::<S, NV, D>(self.xl, j) }
+        unsafe { self.pair.skewed::<S, NV, D, SQ>(self.xl, j) }
     }
 }
 
@@ -397,8 +399,8 @@ impl<W: Weighting> SlopeRows<W> {
         Ok(())
     }
 
-    /// A strip whose local distances come from `pair`, with the number of features as a constant where it is
-    /// small (see [`with_feature_count`]).
+    /// A strip whose local distances come from `pair`, with the metric and (where it is small) the number of
+    /// features as constants (see [`with_local_cost`]).
     #[inline(always)]
     fn strip_with<S: Simd, const NV: usize>(
         &mut self,
@@ -409,8 +411,8 @@ impl<W: Weighting> SlopeRows<W> {
     ) -> Result<()> {
         let mut xl = std::mem::take(&mut self.xl);
         pair.lane_features(spans, &mut xl);
-        let done = with_feature_count!(pair.dim(), D => {
-            self.skewed::<S, NV>(spans, codes, &FromPair::<D> { pair, xl: &xl }, link)
+        let done = with_local_cost!(pair, D, SQ => {
+            self.skewed::<S, NV>(spans, codes, &FromPair::<D, SQ> { pair, xl: &xl }, link)
         });
         self.xl = xl;
         done

@@ -24,17 +24,36 @@ impl Rng {
 
 /// δ(i, j), the squares summed feature after feature (the textbook order, which the kernel keeps).
 fn delta(x: &Array2<f64>, y: &Array2<f64>) -> Array2<f64> {
+    delta_of(x, y, Metric::Euclidean)
+}
+
+/// The local costs of `metric`: [`delta`], or the sums of squares without the root.
+fn delta_of(x: &Array2<f64>, y: &Array2<f64>, metric: Metric) -> Array2<f64> {
     Array2::from_shape_fn((x.nrows(), y.nrows()), |(i, j)| {
-        (&x.row(i) - &y.row(j))
+        let squares = (&x.row(i) - &y.row(j))
             .iter()
-            .fold(0.0, |acc, v| acc + v * v)
-            .sqrt()
+            .fold(0.0, |acc, v| acc + v * v);
+        match metric {
+            Metric::SqEuclidean => squares,
+            _ => squares.sqrt(),
+        }
     })
 }
 
 /// Full-matrix DP of the one-state rules, cells outside the window at +inf.
 pub(super) fn naive(x: &Array2<f64>, y: &Array2<f64>, window: &Window, rule: &StepRule) -> f64 {
-    let dl = delta(x, y);
+    naive_of(x, y, window, rule, Metric::Euclidean)
+}
+
+/// [`naive`] under `metric`.
+fn naive_of(
+    x: &Array2<f64>,
+    y: &Array2<f64>,
+    window: &Window,
+    rule: &StepRule,
+    metric: Metric,
+) -> f64 {
+    let dl = delta_of(x, y, metric);
     let (n, m) = dl.dim();
     let mut g = Array2::from_elem((n, m), f64::INFINITY);
     for i in 0..n {
@@ -704,7 +723,7 @@ fn every_code_width_gives_the_same_programme() {
     let a = run_below(
         x.view(),
         y.view(),
-        1.0,
+        LocalCost::PLAIN,
         &window,
         &mut narrow,
         &control,
@@ -715,7 +734,7 @@ fn every_code_width_gives_the_same_programme() {
     let b = run_below(
         x.view(),
         y.view(),
-        1.0,
+        LocalCost::PLAIN,
         &window,
         &mut wide,
         &control,
@@ -802,29 +821,31 @@ fn an_accumulated_weight_that_overflows_is_named() {
     );
 }
 
-/// Runs a one-state rule on `backend` under `schedule` straight through the kernel.
+/// Runs a one-state rule under `metric` on `backend` under `schedule` straight through the kernel.
+#[allow(clippy::too_many_arguments)]
 fn one_state(
     x: &Array2<f64>,
     y: &Array2<f64>,
     window: &Window,
-    rule: &StepRule,
+    (rule, metric): (&StepRule, Metric),
     backend: lanes::Backend,
     schedule: kernel::Schedule,
     control: &RunControl,
 ) -> Result<Option<Solution>> {
     fn go<W: slope::Weighting>(
         weighting: W,
-        (x, y): (&Array2<f64>, &Array2<f64>),
+        (x, y, metric): (&Array2<f64>, &Array2<f64>, Metric),
         window: &Window,
         backend: lanes::Backend,
         schedule: kernel::Schedule,
         control: &RunControl,
     ) -> Result<Option<Solution>> {
         let mut rec = SlopeRows::on_backend(weighting, y.nrows(), backend)?;
+        let cost = LocalCost { metric, scale: 1.0 };
         kernel::run_scheduled(
             x.view(),
             y.view(),
-            1.0,
+            cost,
             window,
             &mut rec,
             control,
@@ -832,7 +853,7 @@ fn one_state(
             f64::INFINITY,
         )
     }
-    let xy = (x, y);
+    let xy = (x, y, metric);
     match *rule {
         StepRule::Symmetric => go(Symmetric, xy, window, backend, schedule, control),
         StepRule::SlopeWeight {
@@ -854,7 +875,7 @@ fn one_state(
     }
 }
 
-/// Every backend the CPU has (portable, AVX2, AVX-512 on this kind of machine) and every schedule (serial,
+/// Under both metrics, every backend the CPU has (portable, AVX2, AVX-512 on this kind of machine) and every schedule (serial,
 /// wavefronts of 2 and 3 workers synchronising every 1 to 40 columns or every 256) give the same path and the same cost and distance bits, and the cost is
 /// exactly the naive full-matrix DP's (the kernel adds and compares in the same order). Inputs include
 /// integer-valued series (many exact ties, so the tie rules are exercised), strips of fewer than 8 rows,
@@ -892,12 +913,16 @@ fn every_backend_and_schedule_gives_the_same_bits() {
         } else {
             1.0 + 2.0 * rng.next()
         };
-        for rule in one_state_rules(k) {
+        let rules = one_state_rules(k);
+        for (rule, metric) in rules
+            .iter()
+            .flat_map(|r| Metric::ALL.map(|m| (r.clone(), m)))
+        {
             let reference = one_state(
                 &x,
                 &y,
                 &window,
-                &rule,
+                (&rule, metric),
                 backends[0],
                 Schedule::Serial,
                 &control,
@@ -907,11 +932,11 @@ fn every_backend_and_schedule_gives_the_same_bits() {
             // (Open ends are checked against brute force in `open_end_tests`; here they only have to agree
             // across backends and schedules.)
             if window.ends() == crate::Ends::default() {
-                let want = naive(&x, &y, &window, &rule);
+                let want = naive_of(&x, &y, &window, &rule, metric);
                 assert_eq!(
                     reference.cost.to_bits(),
                     want.to_bits(),
-                    "{rule:?} {n}x{m}x{d} vs naive"
+                    "{rule:?} {metric} {n}x{m}x{d} vs naive"
                 );
                 check_path(
                     &Alignment {
@@ -938,10 +963,18 @@ fn every_backend_and_schedule_gives_the_same_bits() {
                         block: 256,
                     },
                 ] {
-                    let got = one_state(&x, &y, &window, &rule, backend, schedule, &control)
-                        .unwrap()
-                        .unwrap();
-                    let what = format!("{rule:?} {n}x{m}x{d} {backend:?} {schedule:?}");
+                    let got = one_state(
+                        &x,
+                        &y,
+                        &window,
+                        (&rule, metric),
+                        backend,
+                        schedule,
+                        &control,
+                    )
+                    .unwrap()
+                    .unwrap();
+                    let what = format!("{rule:?} {metric} {n}x{m}x{d} {backend:?} {schedule:?}");
                     assert_eq!(got.path, reference.path, "{what}");
                     assert_eq!(got.cost.to_bits(), reference.cost.to_bits(), "{what}");
                     assert_eq!(
@@ -973,7 +1006,7 @@ fn a_large_programme_runs_as_a_wavefront_with_the_serial_result() {
             &x,
             &y,
             &window,
-            &StepRule::Symmetric,
+            (&StepRule::Symmetric, Metric::Euclidean),
             lanes::Backend::Portable,
             Schedule::Serial,
             &control,
@@ -1012,7 +1045,7 @@ fn a_cancelled_wavefront_is_interrupted() {
             &x,
             &y,
             &window,
-            &StepRule::Symmetric,
+            (&StepRule::Symmetric, Metric::Euclidean),
             lanes::Backend::selected(),
             kernel::Schedule::Wavefront { workers, block: 16 },
             &control,
@@ -1116,7 +1149,7 @@ fn skewed_max_run_strips_give_the_row_passes_bits() {
             run_below(
                 x.view(),
                 y.view(),
-                1.0,
+                LocalCost::PLAIN,
                 &window,
                 &mut rows,
                 &control,
@@ -1156,4 +1189,185 @@ fn skewed_max_run_strips_give_the_row_passes_bits() {
             .count();
     }
     assert!(skewed_strips > 200, "{skewed_strips}");
+}
+
+/// Under the squared metric every rule gives the naive references' cost (the full-matrix DP, bit for bit,
+/// for the one-state rules; path enumeration for `max_run`); the cost is the sum of the squared distances
+/// along the path and the distance the sum of the Euclidean ones.
+#[test]
+fn sqeuclidean_matches_the_naive_references_for_every_rule() {
+    let mut rng = Rng(0x5a5a_0f0f_1234_8765);
+    let control = RunControl::default();
+    let sq = Metric::SqEuclidean;
+    for case in 0..300 {
+        let (n, m, d) = (1 + rng.below(12), 1 + rng.below(12), 1 + rng.below(10));
+        let (mut x, mut y) = (rng.series(n, d), rng.series(m, d));
+        if case % 2 == 0 {
+            x.mapv_inplace(|v| (v * 3.0).round());
+            y.mapv_inplace(|v| (v * 3.0).round());
+        }
+        let window = random_window(&mut rng, n, m);
+        let (euclidean, squared) = (delta(&x, &y), delta_of(&x, &y, sq));
+        for rule in one_state_rules(1.0 + rng.next()) {
+            let a = dtw_with_metric(x.view(), y.view(), &window, &rule, sq, &control).unwrap();
+            let want = naive_of(&x, &y, &window, &rule, sq);
+            assert_eq!(a.cost.to_bits(), want.to_bits(), "{rule:?} {n}x{m}x{d}");
+            check_path(&a, &window);
+            let plain: f64 = a.path.iter().map(|&(i, j)| euclidean[[i, j]]).sum();
+            assert!((a.distance - plain).abs() <= 1e-12 * plain.max(1.0));
+            if rule == StepRule::Symmetric {
+                let along: f64 = a.path.iter().map(|&(i, j)| squared[[i, j]]).sum();
+                assert!((a.cost - along).abs() <= 1e-12 * along.max(1.0));
+            }
+        }
+        if n <= 7 && m <= 7 {
+            let l = rng.below(4);
+            let rule = StepRule::MaxRun(RunLimits::uniform(l, n, m));
+            let want = enumerate_max_run(&squared, l, &window);
+            match dtw_with_metric(x.view(), y.view(), &window, &rule, sq, &control) {
+                Ok(a) => {
+                    assert!((a.cost - want).abs() <= 1e-12 * want.max(1.0), "L={l}");
+                    check_path(&a, &window);
+                    assert!(a.longest_run() <= l);
+                }
+                Err(StylewarpError::Infeasible(_)) => assert!(want.is_infinite()),
+                Err(e) => panic!("{e}"),
+            }
+        }
+    }
+}
+
+/// tslearn's `dtw_path` traceback over the full matrix: from `(n−1, m−1)`, the first minimum of the
+/// accumulated costs of the diagonal, upper and left neighbours (along row 0 or column 0, the only one).
+fn tslearn_path(x: &Array2<f64>, y: &Array2<f64>) -> Vec<(usize, usize)> {
+    let dl = delta_of(x, y, Metric::SqEuclidean);
+    let (n, m) = dl.dim();
+    let mut g = Array2::from_elem((n + 1, m + 1), f64::INFINITY);
+    g[[0, 0]] = 0.0;
+    for i in 0..n {
+        for j in 0..m {
+            g[[i + 1, j + 1]] = dl[[i, j]] + g[[i, j + 1]].min(g[[i + 1, j]]).min(g[[i, j]]);
+        }
+    }
+    let (mut i, mut j) = (n - 1, m - 1);
+    let mut path = vec![(i, j)];
+    while (i, j) != (0, 0) {
+        (i, j) = if i == 0 {
+            (0, j - 1)
+        } else if j == 0 {
+            (i - 1, 0)
+        } else {
+            let (diag, up, left) = (g[[i, j]], g[[i, j + 1]], g[[i + 1, j]]);
+            if diag <= up && diag <= left {
+                (i - 1, j - 1)
+            } else if up <= left {
+                (i - 1, j)
+            } else {
+                (i, j - 1)
+            }
+        };
+        path.push((i, j));
+    }
+    path.reverse();
+    path
+}
+
+/// Ties: on small integers (sums computed exactly, many equal-cost paths) the squared metric's path is
+/// tslearn's, whose traceback prefers the diagonal, then the vertical step, then the horizontal one.
+#[test]
+fn sqeuclidean_ties_are_broken_as_tslearn_does() {
+    let mut rng = Rng(0x7165_0000_aaaa_5555);
+    let mut differing = 0;
+    for case in 0..400 {
+        let (n, m, d) = (1 + rng.below(30), 1 + rng.below(30), 1 + rng.below(3));
+        let levels = if case % 2 == 0 { 1.0 } else { 3.0 };
+        let (x, y) = (rng.series(n, d), rng.series(m, d));
+        let (x, y) = (
+            x.mapv(|v| (v * levels).round()),
+            y.mapv(|v| (v * levels).round()),
+        );
+        let window = Window::full(n, m).unwrap();
+        let a = dtw_with_metric(
+            x.view(),
+            y.view(),
+            &window,
+            &StepRule::Symmetric,
+            Metric::SqEuclidean,
+            &RunControl::default(),
+        )
+        .unwrap();
+        let want = tslearn_path(&x, &y);
+        assert_eq!(a.path, want, "{n}x{m}x{d}");
+        // (The Euclidean path often differs: its roots are inexact and its objective is another.)
+        let e = dtw(x.view(), y.view(), &window, &StepRule::Symmetric).unwrap();
+        differing += usize::from(e.path != want);
+    }
+    assert!(differing > 0, "the metrics should not always agree");
+}
+
+/// Inputs scaled against overflow: squared costs are rescaled by the square of the power of two (exactly,
+/// jump penalty included), distances by the power itself; a squared cost beyond the f64 range is an error.
+#[test]
+fn sqeuclidean_costs_are_rescaled_by_the_square_of_the_scale() {
+    let mut rng = Rng(31);
+    let (x, y) = (rng.series(40, 3), rng.series(33, 3));
+    let window = Window::full(40, 33).unwrap();
+    let control = RunControl::default();
+    let jump = StepRule::Jump(JumpRule {
+        boundaries: vec![0, 11, 22, 33],
+        penalty: 0.75,
+        slope_weight: 1.0,
+    });
+    for rule in [StepRule::Symmetric, jump] {
+        let run = |x: &Array2<f64>, y: &Array2<f64>, rule: &StepRule| {
+            dtw_with_metric(
+                x.view(),
+                y.view(),
+                &window,
+                rule,
+                Metric::SqEuclidean,
+                &control,
+            )
+        };
+        let plain = run(&x, &y, &rule).unwrap();
+        for power in [450, -450] {
+            let f = 2f64.powi(power);
+            let scaled_rule = match &rule {
+                StepRule::Jump(j) => StepRule::Jump(JumpRule {
+                    penalty: j.penalty * f * f,
+                    ..j.clone()
+                }),
+                other => other.clone(),
+            };
+            let big = run(&x.mapv(|v| v * f), &y.mapv(|v| v * f), &scaled_rule).unwrap();
+            assert_eq!(big.path, plain.path, "2^{power} {rule:?}");
+            assert_eq!(big.cost, plain.cost * f * f, "2^{power} {rule:?}");
+            assert_eq!(big.distance, plain.distance * f, "2^{power} {rule:?}");
+        }
+    }
+    let f = 2f64.powi(515);
+    let err = run_overflowing(&x.mapv(|v| v * f), &y.mapv(|v| v * f));
+    assert!(matches!(err, StylewarpError::Overflow(_)), "{err}");
+    // The Euclidean cost of the same inputs is finite.
+    assert!(dtw(
+        x.mapv(|v| v * f).view(),
+        y.mapv(|v| v * f).view(),
+        &window,
+        &StepRule::Symmetric
+    )
+    .is_ok());
+
+    fn run_overflowing(x: &Array2<f64>, y: &Array2<f64>) -> StylewarpError {
+        let window = Window::full(x.nrows(), y.nrows()).unwrap();
+        let (rule, control) = (StepRule::Symmetric, RunControl::default());
+        dtw_with_metric(
+            x.view(),
+            y.view(),
+            &window,
+            &rule,
+            Metric::SqEuclidean,
+            &control,
+        )
+        .unwrap_err()
+    }
 }

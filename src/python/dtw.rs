@@ -54,8 +54,8 @@ fn explicit_window(
     Window::from_ranges(lo, hi, m)
 }
 
-/// DTW of `x` (n × d) and `y` (m × d) inside the window `lo[i]..=hi[i]`, under `method`'s step rule (its
-/// band must be unset); a `stylewarp.Alignment`. The GIL is released while the kernel runs.
+/// DTW of `x` (n × d) and `y` (m × d) inside the window `lo[i]..=hi[i]`, under `method`'s step rule, ends
+/// and metric (its band must be unset); a `stylewarp.Alignment`. The GIL is released while the kernel runs.
 #[pyfunction]
 #[pyo3(signature = (x, y, lo, hi, method, memory_limit=None))]
 fn dtw_window<'py>(
@@ -83,7 +83,7 @@ fn dtw_window<'py>(
     let cells = window.n_cells();
     let alignment = interruptible(py, cells, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
-        crate::dtw_with(xv, yv, &window, &rule, &control)
+        crate::dtw_with_metric(xv, yv, &window, &rule, params.metric, &control)
     })??;
     to_alignment(py, alignment)
 }

@@ -16,7 +16,7 @@ use crate::method::{
     DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, VelocityFeatures, VelocityParams,
 };
 use crate::multilevel::{AdaptiveParams, Schedule};
-use crate::{SlopeMode, StylewarpError};
+use crate::{Metric, SlopeMode, StylewarpError};
 
 /// Exact windowed DTW (`stylewarp.Dtw`): classic by default, or with a band, an exact run limit or a slope
 /// weight.
@@ -43,6 +43,7 @@ const DTW_PARAMETERS: &[&str] = &[
     "slope_weight_mode",
     "open_begin",
     "open_end",
+    "metric",
 ];
 /// The parameters of `FastDtw`.
 const FASTDTW_PARAMETERS: &[&str] = &["radius"];
@@ -170,6 +171,7 @@ impl PyDtw {
         slope_weight_mode: Option<&Bound<'_, PyAny>>,
         open_begin: Option<&Bound<'_, PyAny>>,
         open_end: Option<&Bound<'_, PyAny>>,
+        metric: Option<&Bound<'_, PyAny>>,
     ) -> Result<Self, StylewarpError> {
         let mut params = DtwParams {
             band: opt_count(band, "band")?,
@@ -177,6 +179,9 @@ impl PyDtw {
             open_end: opt_flag(open_end, "open_end")?,
             ..Default::default()
         };
+        if let Some(name) = opt_choice(metric, "metric", &Metric::NAMES)? {
+            params.metric = name.parse()?;
+        }
         let max_run = opt_count(max_run, "max_run")?;
         let k = opt_real(slope_weight, "slope_weight")?;
         let mode = opt_choice(slope_weight_mode, "slope_weight_mode", SLOPE_MODES)?;
@@ -214,10 +219,14 @@ impl PyDtw {
     /// or `"accumulated"` (the paper's formula `d + min(g↘, k·g↓, k·g→)`). `max_run` and `slope_weight`
     /// are exclusive. `open_begin` / `open_end` (default `False`) free the path's start / end: it may start at
     /// any frame of `y` matched to `x`'s first frame and end at any frame of `y` matched to `x`'s last one
-    /// (inside the band), so `x` is matched whole inside `y` (subsequence DTW).
+    /// (inside the band), so `x` is matched whole inside `y` (subsequence DTW). `metric` is the local cost:
+    /// `"euclidean"` (the default, `‖x_i − y_j‖`) or `"sqeuclidean"` (`‖x_i − y_j‖²`, the cost of tslearn's
+    /// `dtw_path` and dtaidistance; `cost` is then the sum of squared distances, their value squared, and
+    /// `distance` stays the sum of Euclidean distances along the path).
     #[new]
     #[pyo3(signature = (*, band=None, max_run=None, slope_weight=None, slope_weight_mode=None,
-                        open_begin=None, open_end=None))]
+                        open_begin=None, open_end=None, metric=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         band: Option<&Bound<'_, PyAny>>,
         max_run: Option<&Bound<'_, PyAny>>,
@@ -225,6 +234,7 @@ impl PyDtw {
         slope_weight_mode: Option<&Bound<'_, PyAny>>,
         open_begin: Option<&Bound<'_, PyAny>>,
         open_end: Option<&Bound<'_, PyAny>>,
+        metric: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         Ok(Self::build(
             band,
@@ -233,6 +243,7 @@ impl PyDtw {
             slope_weight_mode,
             open_begin,
             open_end,
+            metric,
         )?)
     }
 
@@ -293,6 +304,12 @@ impl PyDtw {
         self.0.open_end
     }
 
+    /// The local cost: `"euclidean"` or `"sqeuclidean"`.
+    #[getter]
+    fn metric(&self) -> &'static str {
+        self.0.metric.name()
+    }
+
     /// The parameters as a dict of plain values (``"method": "dtw"`` plus the parameters that are set).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -303,6 +320,7 @@ impl PyDtw {
         d.set_item("slope_weight_mode", self.slope_weight_mode())?;
         d.set_item("open_begin", self.0.open_begin)?;
         d.set_item("open_end", self.0.open_end)?;
+        d.set_item("metric", self.metric())?;
         Ok(d)
     }
 
@@ -317,6 +335,7 @@ impl PyDtw {
             item(data, "slope_weight_mode")?.as_ref(),
             item(data, "open_begin")?.as_ref(),
             item(data, "open_end")?.as_ref(),
+            item(data, "metric")?.as_ref(),
         )?)
     }
 
@@ -353,6 +372,9 @@ impl PyDtw {
         }
         if self.0.open_end {
             parts.push("open_end=True".into());
+        }
+        if self.0.metric != Metric::default() {
+            parts.push(format!("metric='{}'", self.0.metric));
         }
         format!("Dtw({})", parts.join(", "))
     }

@@ -7,7 +7,7 @@ use ndarray::Array2;
 
 use super::{plan, Footprint, MAX_LEVELS};
 use crate::dtw::kernel::{with_wavefront, Workers};
-use crate::dtw::{align, dtw_with, RunLimits, SlopeMode, StepRule};
+use crate::dtw::{align, dtw_with, dtw_with_metric, Metric, RunLimits, SlopeMode, StepRule};
 use crate::{Ends, RunControl, StylewarpError, Window};
 
 /// Deterministic xorshift generator.
@@ -113,9 +113,33 @@ fn assert_same_on(
     workers: Option<Workers>,
 ) {
     let control = RunControl::default();
-    let full = dtw_with(x.view(), y.view(), window, rule, &control);
+    for metric in Metric::ALL {
+        assert_same_metric(x, y, window, (rule, metric), plans, workers, &control);
+    }
+}
+
+/// [`assert_same_on`] under one metric.
+fn assert_same_metric(
+    x: &Array2<f64>,
+    y: &Array2<f64>,
+    window: &Window,
+    (rule, metric): (&StepRule, Metric),
+    plans: &[&[usize]],
+    workers: Option<Workers>,
+    control: &RunControl,
+) {
+    let full = dtw_with_metric(x.view(), y.view(), window, rule, metric, control);
     for strides in plans {
-        let run = || align(x.view(), y.view(), window, rule, &control, Some(strides));
+        let run = || {
+            align(
+                x.view(),
+                y.view(),
+                window,
+                (rule, metric),
+                control,
+                Some(strides),
+            )
+        };
         let low = match workers {
             Some(workers) => with_wavefront(workers, run),
             None => run(),
@@ -125,19 +149,23 @@ fn assert_same_on(
                 assert_eq!(
                     a.path,
                     b.path,
-                    "{rule:?} {strides:?} {}×{}",
+                    "{rule:?} {metric} {strides:?} {}×{}",
                     x.nrows(),
                     y.nrows()
                 );
-                assert_eq!(a.cost.to_bits(), b.cost.to_bits(), "{rule:?} {strides:?}");
+                assert_eq!(
+                    a.cost.to_bits(),
+                    b.cost.to_bits(),
+                    "{rule:?} {metric} {strides:?}"
+                );
                 assert_eq!(
                     a.distance.to_bits(),
                     b.distance.to_bits(),
-                    "{rule:?} {strides:?}"
+                    "{rule:?} {metric} {strides:?}"
                 );
             }
             (Err(StylewarpError::Infeasible(_)), Err(StylewarpError::Infeasible(_))) => {}
-            _ => panic!("{rule:?} {strides:?}: {full:?} vs {low:?}"),
+            _ => panic!("{rule:?} {metric} {strides:?}: {full:?} vs {low:?}"),
         }
     }
 }

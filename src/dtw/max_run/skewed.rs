@@ -18,7 +18,7 @@
 //! [`RunStrip::below`] (per state, by column, see [`Edge`]); the codes of step `t` are in
 //! [`RunStrip::codes`]`[t]`, lane `g` at index `g` (a strip runs only where codes fit in 31 bits).
 
-use super::super::distance::{with_feature_count, SeriesPair};
+use super::super::distance::{with_local_cost, SeriesPair};
 use super::super::kernel::RowSpan;
 #[cfg(target_arch = "x86_64")]
 use super::super::lanes::{Avx2, Avx512};
@@ -150,11 +150,11 @@ impl RunStrip {
         debug_assert!(sweep.steps <= self.capacity && (n_states == 2 || n_states == MAX_STATES));
         let mut xl = std::mem::take(&mut self.xl);
         sweep.pair.lane_features(sweep.spans, &mut xl);
-        with_feature_count!(sweep.pair.dim(), D => {
+        with_local_cost!(sweep.pair, D, SQ => {
             match (n_states, sweep.limited) {
-                (2, false) => self.sweep_on_backend::<2, false, D>(sweep, &xl),
-                (2, true) => self.sweep_on_backend::<2, true, D>(sweep, &xl),
-                _ => self.sweep_on_backend::<MAX_STATES, true, D>(sweep, &xl),
+                (2, false) => self.sweep_on_backend::<2, false, D, SQ>(sweep, &xl),
+                (2, true) => self.sweep_on_backend::<2, true, D, SQ>(sweep, &xl),
+                _ => self.sweep_on_backend::<MAX_STATES, true, D, SQ>(sweep, &xl),
             }
         });
         self.xl = xl;
@@ -163,7 +163,7 @@ impl RunStrip {
     /// The strip on this programme's backend. Every combination of constants is a function of its own (the
     /// target-feature wrappers are generic), so that no stack frame holds them all: in a debug build, where
     /// nothing is optimised away, one frame for all of them would overflow a thread's stack.
-    fn sweep_on_backend<const N: usize, const LIMITED: bool, const D: usize>(
+    fn sweep_on_backend<const N: usize, const LIMITED: bool, const D: usize, const SQ: bool>(
         &mut self,
         sweep: &Sweep,
         xl: &[[f64; ROWS]],
@@ -172,11 +172,11 @@ impl RunStrip {
             // SAFETY: a `Backend` other than `Portable` is only produced once the CPU was found to have
             // its instructions (`Backend::available`), and `self.backend` is one of those.
             #[cfg(target_arch = "x86_64")]
-            Backend::Avx512 => unsafe { self.sweep_avx512::<N, LIMITED, D>(sweep, xl) },
+            Backend::Avx512 => unsafe { self.sweep_avx512::<N, LIMITED, D, SQ>(sweep, xl) },
             // SAFETY: as above, for AVX2.
             #[cfg(target_arch = "x86_64")]
-            Backend::Avx2 => unsafe { self.sweep_avx2::<N, LIMITED, D>(sweep, xl) },
-            Backend::Portable => self.sweep::<Portable, 2, N, LIMITED, D>(sweep, xl),
+            Backend::Avx2 => unsafe { self.sweep_avx2::<N, LIMITED, D, SQ>(sweep, xl) },
+            Backend::Portable => self.sweep::<Portable, 2, N, LIMITED, D, SQ>(sweep, xl),
         }
     }
 
@@ -186,12 +186,12 @@ impl RunStrip {
     /// The CPU must support AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn sweep_avx2<const N: usize, const LIMITED: bool, const D: usize>(
+    unsafe fn sweep_avx2<const N: usize, const LIMITED: bool, const D: usize, const SQ: bool>(
         &mut self,
         sweep: &Sweep,
         xl: &[[f64; ROWS]],
     ) {
-        self.sweep::<Avx2, 2, N, LIMITED, D>(sweep, xl)
+        self.sweep::<Avx2, 2, N, LIMITED, D, SQ>(sweep, xl)
     }
 
     /// [`RunStrip::sweep`] compiled with AVX-512 F/VL/DQ enabled, on the AVX-512 backend.
@@ -200,17 +200,24 @@ impl RunStrip {
     /// The CPU must support AVX-512 F, VL and DQ.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512vl,avx512dq")]
-    unsafe fn sweep_avx512<const N: usize, const LIMITED: bool, const D: usize>(
+    unsafe fn sweep_avx512<const N: usize, const LIMITED: bool, const D: usize, const SQ: bool>(
         &mut self,
         sweep: &Sweep,
         xl: &[[f64; ROWS]],
     ) {
-        self.sweep::<Avx512, 1, N, LIMITED, D>(sweep, xl)
+        self.sweep::<Avx512, 1, N, LIMITED, D, SQ>(sweep, xl)
     }
 
     /// The strip: steps where a lane lies outside its row (or carries no row) are masked, the others not.
     #[inline(always)]
-    fn sweep<S: Simd, const NV: usize, const N: usize, const LIMITED: bool, const D: usize>(
+    fn sweep<
+        S: Simd,
+        const NV: usize,
+        const N: usize,
+        const LIMITED: bool,
+        const D: usize,
+        const SQ: bool,
+    >(
         &mut self,
         sweep: &Sweep,
         xl: &[[f64; ROWS]],
@@ -269,11 +276,11 @@ impl RunStrip {
             xl,
         };
         if phantom > 0 {
-            lanes.steps::<true, true, LIMITED, D>(&shape, (0, steps), &mut out);
+            lanes.steps::<true, true, LIMITED, D, SQ>(&shape, (0, steps), &mut out);
         } else {
-            lanes.steps::<true, false, LIMITED, D>(&shape, (0, inner_lo), &mut out);
-            lanes.steps::<false, false, LIMITED, D>(&shape, (inner_lo, inner_hi), &mut out);
-            lanes.steps::<true, false, LIMITED, D>(&shape, (inner_hi, steps), &mut out);
+            lanes.steps::<true, false, LIMITED, D, SQ>(&shape, (0, inner_lo), &mut out);
+            lanes.steps::<false, false, LIMITED, D, SQ>(&shape, (inner_lo, inner_hi), &mut out);
+            lanes.steps::<true, false, LIMITED, D, SQ>(&shape, (inner_hi, steps), &mut out);
         }
     }
 }
@@ -347,7 +354,13 @@ impl<S: Simd, const NV: usize, const N: usize> Lanes<S, NV, N> {
     /// comparison, as one of them is the minimum.
     #[inline(always)]
     #[allow(clippy::needless_range_loop)] // `v` and `r` index several parallel arrays
-    fn steps<const OUTSIDE: bool, const PHANTOM: bool, const LIMITED: bool, const D: usize>(
+    fn steps<
+        const OUTSIDE: bool,
+        const PHANTOM: bool,
+        const LIMITED: bool,
+        const D: usize,
+        const SQ: bool,
+    >(
         &mut self,
         shape: &Shape<S, NV, N>,
         (from, to): (usize, usize),
@@ -402,7 +415,7 @@ impl<S: Simd, const NV: usize, const N: usize> Lanes<S, NV, N> {
             // measured no faster here (adaptive_dtw within 1–3 %, either way, in interleaved runs).
             pair.check_skewed::<D>(xl, j);
             // SAFETY: checked just above.
-            let mut d = unsafe { pair.skewed::<S, NV, D>(xl, j) };
+            let mut d = unsafe { pair.skewed::<S, NV, D, SQ>(xl, j) };
             if OUTSIDE {
                 let column = S::splat(j as f64);
                 for v in 0..NV {

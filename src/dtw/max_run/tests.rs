@@ -3,7 +3,7 @@
 
 use super::skewed::MAX_STATES;
 use super::*;
-use crate::dtw::distance::SeriesPair;
+use crate::dtw::distance::{LocalCost, SeriesPair};
 use crate::dtw::tests::{random_window, Rng};
 use crate::dtw::{clamp_limits, RunLimits};
 use crate::Ends;
@@ -95,7 +95,7 @@ fn skewed_strips_write_the_row_passes_codes_and_state() {
             limits.vertical[rng.below(m)] = long;
         }
         let (h, v) = clamp_limits(&window, &limits);
-        let pair = SeriesPair::new(x.view(), y.view(), 1.0).unwrap();
+        let pair = SeriesPair::new(x.view(), y.view(), LocalCost::PLAIN).unwrap();
         for backend in Backend::available() {
             let make = |strips: Option<Backend>| {
                 let mut rows = MaxRunRows::<u64>::new(h.clone(), v.clone(), &window)
