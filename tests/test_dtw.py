@@ -57,13 +57,15 @@ def brute_dp(delta: np.ndarray, mask: np.ndarray, rule: str = "symmetric", k: fl
 
 
 def brute_max_run_states(delta: np.ndarray, mask: np.ndarray, max_run: int) -> float:
-    """Exhaustive DP over (cell, last step kind, run length) with explicit state tuples."""
+    """Exhaustive DP over (cell, last step kind, run length) with explicit state tuples, pushed forward cell by
+    cell in row-major order (every predecessor of a cell comes before it). The states are kept per cell, so each
+    stored state is expanded once: linear in the number of states."""
     n, m = delta.shape
-    best: dict[tuple[int, int, str, int], float] = {(0, 0, "d", 0): delta[0, 0]}
+    best: dict[tuple[int, int], dict[tuple[str, int], float]] = {(0, 0): {("d", 0): delta[0, 0]}}
     for i in range(n):
         for j in range(m):
-            here = {key: v for key, v in best.items() if key[:2] == (i, j)}
-            for (_, _, kind, run), cost in here.items():
+            here = best.get((i, j), {}) if (i, j) == (n - 1, m - 1) else best.pop((i, j), {})
+            for (kind, run), cost in here.items():
                 for step, di, dj in (("d", 1, 1), ("v", 1, 0), ("h", 0, 1)):
                     pi, pj = i + di, j + dj
                     if pi >= n or pj >= m or not mask[pi, pj]:
@@ -71,9 +73,9 @@ def brute_max_run_states(delta: np.ndarray, mask: np.ndarray, max_run: int) -> f
                     new_run = 0 if step == "d" else (run + 1 if step == kind else 1)
                     if new_run > max_run:
                         continue
-                    key = (pi, pj, step, new_run)
-                    best[key] = min(best.get(key, INF), cost + delta[pi, pj])
-    return min((v for key, v in best.items() if key[:2] == (n - 1, m - 1)), default=INF)
+                    states = best.setdefault((pi, pj), {})
+                    states[(step, new_run)] = min(states.get((step, new_run), INF), cost + delta[pi, pj])
+    return min(best.get((n - 1, m - 1), {}).values(), default=INF)
 
 
 def all_paths(n: int, m: int):

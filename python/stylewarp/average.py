@@ -288,7 +288,8 @@ def average_motion(
             needed shorter steps and stopped higher (README, "The fundamental motion").
         iterations: most updates (``0``: only the start and its alignments).
         tol: the run stops once an update lowers the total cost by less than this share of it (``>= 0``).
-        n_components, whiten: the basis fitted on the pooled takes (as for :func:`stylewarp.align`).
+        n_components: eigenpostures of the basis fitted on the pooled takes (as for :func:`stylewarp.align`).
+        whiten: whiten that basis's coordinates (as for :func:`stylewarp.align`).
         threads: worker threads of :func:`stylewarp.align_batch` (Dtw, FastDtw, Adaptive).
 
     Returns:

@@ -103,7 +103,8 @@ def cycles(
     Args:
         motion: a :class:`stylewarp.Motion` (or the path of a BVH file).
         n_components: eigenpostures of the basis fitted on the take.
-        min_period, max_period: the range of periods searched, in seconds.
+        min_period: the shortest period searched, in seconds.
+        max_period: the longest period searched, in seconds.
         threshold: the smallest autocorrelation at the period that counts as rhythmic, in ``(0, 1)``.
         min_cycles: the fewest cycles that count as rhythmic (≥ 2).
         basis: an :class:`stylewarp.EigenpostureBasis` to project with instead of one fitted on the take.

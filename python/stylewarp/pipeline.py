@@ -164,7 +164,8 @@ def align(
     """Aligns ``other`` to ``reference`` in the eigenposture space and warps it onto the reference timeline.
 
     Args:
-        reference, other: :class:`stylewarp.Motion` takes or paths of BVH files, with the same joints.
+        reference: a :class:`stylewarp.Motion` take or the path of a BVH file.
+        other: the same for the take to align, with the reference's joints.
         method: a method object (``stylewarp.Velocity()``, the default with its default parameters: it
             follows the timing of real style pairs best, see the README's phase-event evaluation;
             ``stylewarp.Adaptive()``, ``stylewarp.FastDtw(radius=10)``, ``stylewarp.Dtw(max_run=2)``,
@@ -178,13 +179,13 @@ def align(
             default: whitening amplifies the low-variance eigenpostures, where the style change and the noise
             live, and every method lands further from the true timing; the README's evaluation has the
             numbers). Ignored when ``basis`` is given.
-        open_begin, open_end: the reference's gesture is a part of the other take, which may have extra
-            frames before it (``open_begin``) or after it (``open_end``): the reference is matched whole
-            inside the other take, whose unmatched lead-in / lead-out is dropped (the result's ``other`` is
-            the matched span, ``other_span`` its first and last frame in the take given). Exact DTW only
-            (``"dtw"`` or a ``stylewarp.Dtw``); the other methods raise :class:`InvalidInputError`
-            (Velocity already plays idle lead-in and lead-out in real time, but not a different gesture
-            before or after). To align a reference that is the longer take, swap the two.
+        open_begin: the reference's gesture is a part of the other take, which may have extra frames before
+            it: the reference is matched whole inside the other take, whose unmatched lead-in is dropped (the
+            result's ``other`` is the matched span, ``other_span`` its first and last frame in the take given).
+            Exact DTW only (``"dtw"`` or a ``stylewarp.Dtw``); the other methods raise
+            :class:`InvalidInputError` (Velocity already plays idle lead-in and lead-out in real time, but not a
+            different gesture before or after). To align a reference that is the longer take, swap the two.
+        open_end: the same for extra frames after the gesture (an unmatched lead-out is dropped).
 
     Returns:
         a :class:`MotionAlignment` (path, cost, time_map, tempo, warped, ...).

@@ -190,9 +190,10 @@ def find(
     """The ``k`` best non-overlapping matches of ``query`` inside ``long``.
 
     Args:
-        query, long: two takes (:class:`stylewarp.Motion` or BVH paths, same skeleton and frame rate), both
-            projected on the query's eigenposture basis; or two feature arrays ``(n, d)`` / ``(m, d)``
-            (1-D: univariate) searched as they are.
+        query: a take (:class:`stylewarp.Motion` or BVH path) projected on its own eigenposture basis, or a
+            feature array ``(n, d)`` (1-D: univariate) searched as it is.
+        long: the take to search (same skeleton and frame rate), projected on the query's basis; or a feature
+            array ``(m, d)`` when the query is one.
         k: matches to return (at least 1).
         method: a :class:`stylewarp.Dtw` (or ``"dtw"``) whose step rule scores the candidates (classic DTW by
             default; ``Dtw(max_run=2)``, ``Dtw(slope_weight=...)``); its ``band`` is used when ``band`` is

@@ -90,7 +90,8 @@ def tempo_curve(
         time_map: ``(n,)`` fractional frames of the other take per reference frame
             (:func:`time_map_from_path`).
         sigma: standard deviation of the Gaussian smoothing in *seconds of the reference*; 0 disables it.
-        reference_frame_time, other_frame_time: seconds per frame of the two takes (default 1: frame units).
+        reference_frame_time: seconds per frame of the reference (default 1: frame units).
+        other_frame_time: seconds per frame of the other take (default 1: frame units).
     """
     tau = np.asarray(time_map, dtype=np.float64)
     if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
