@@ -1,7 +1,9 @@
-"""Rewriting a benchmark script's results block in the README.
+"""Rewriting a benchmark script's results block in the README or in a page of the documentation (``docs/``).
 
 Each script owns one block, between ``<!-- NAME:begin -->`` and ``<!-- NAME:end -->`` lines, and regenerates it
-(``--readme``) from the numbers it has just measured, so that the README's tables are never edited by hand.
+(``--readme``) from the numbers it has just measured, so that the tables are never edited by hand. ``BLOCKS``
+says which file holds each block: the README keeps one results table and one speed table, the rest lives on the
+documentation's performance page.
 """
 
 from __future__ import annotations
@@ -9,7 +11,19 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+PERFORMANCE = ROOT / "docs" / "performance.md"
+
+#: The file that holds each block, by block name (the name of the script that writes it).
+BLOCKS: dict[str, Path] = {
+    "bench_dtw": README,
+    "eval_phase_events": README,
+    "bench_align": PERFORMANCE,
+    "bench_io": PERFORMANCE,
+    "bench_memory": PERFORMANCE,
+    "bench_multilevel": PERFORMANCE,
+}
 
 
 def load_average() -> str:
@@ -24,22 +38,29 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def replace_block(name: str, body: str, readme: Path = README) -> None:
-    """Replaces the text between the ``<!-- name:begin -->`` and ``<!-- name:end -->`` lines of the README by
-    `body` (ValueError if the markers are missing or out of order)."""
-    text = readme.read_text(encoding="utf-8")
+def block_file(name: str) -> Path:
+    """The file that holds block `name` (``BLOCKS``; the README for a block not listed there)."""
+    return BLOCKS.get(name, README)
+
+
+def replace_block(name: str, body: str, path: Path | None = None) -> None:
+    """Replaces the text between the ``<!-- name:begin -->`` and ``<!-- name:end -->`` lines of `path` (by
+    default the file ``BLOCKS`` names for the block) by `body` (ValueError if the markers are missing, out of
+    order or there twice)."""
+    path = block_file(name) if path is None else path
+    text = path.read_text(encoding="utf-8")
     begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
     start, stop = text.find(begin), text.find(end)
-    if start < 0 or stop < start:
-        raise ValueError(f"{readme} has no '{begin}' ... '{end}' block")
+    if start < 0 or stop < start or text.count(begin) != 1 or text.count(end) != 1:
+        raise ValueError(f"{path} has no single '{begin}' ... '{end}' block")
     text = text[: start + len(begin)] + "\n" + body.strip("\n") + "\n" + text[stop:]
-    readme.write_text(text, encoding="utf-8")
-    print(f"rewrote the {name} block of {readme}")
+    path.write_text(text, encoding="utf-8")
+    print(f"rewrote the {name} block of {path}")
 
 
 def publish(script: str, title: str, header: list[str], rows: list[list[str]], rewrite: bool) -> None:
-    """Prints the Markdown table of `rows`; with `rewrite`, also makes it the README's `script` block, after
-    the line ``title (`python benches/SCRIPT.py --readme`, load average L):``."""
+    """Prints the Markdown table of `rows`; with `rewrite`, also makes it the `script` block (of the file
+    ``BLOCKS`` names), after the line ``title (`python benches/SCRIPT.py --readme`, load average L):``."""
     table = markdown_table(header, rows)
     print(table)
     if rewrite:

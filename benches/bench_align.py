@@ -15,7 +15,7 @@ stages before it:
 Then the whole, ``stylewarp.align(path, path).warped``, against the target of 2 ms. Threads: one core
 (``OPENBLAS_NUM_THREADS=1``, ``RAYON_NUM_THREADS=1``, set before numpy and stylewarp are imported). Times are
 the best of ``--repeats`` calls. Run: ``python benches/bench_align.py [--repeats 200] [--readme]``;
-``--readme`` rewrites the README's ``bench_align`` block.
+``--readme`` rewrites the ``bench_align`` block of docs/performance.md.
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def main() -> None:
     parser.add_argument("--reference", default="dataset-2_wave-right-hand_normal_002.bvh")
     parser.add_argument("--other", default="dataset-2_wave-right-hand_exhausted_001.bvh")
     parser.add_argument("--repeats", type=int, default=200)
-    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_align block")
+    parser.add_argument("--readme", action="store_true", help="rewrite the bench_align block of docs/performance.md")
     args = parser.parse_args()
     ref_path, other_path = MOCAP / args.reference, MOCAP / args.other
     repeats = args.repeats

@@ -10,7 +10,8 @@ allocations are not, so stylewarp's Rust-side peak is reported separately as the
 RSS, ``ru_maxrss``, across its first call, which runs before any peer).
 
 Run: ``python benches/bench_dtw.py [--n 7000] [--m 5950] [--repeat 5] [--write-readme]``; ``--write-readme``
-replaces the README's table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers. On a
+replaces the README's speed table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers
+(``_readme.replace_block``). On a
 busy machine the two wavefront workers are rarely scheduled at once; ``chrt -f 10 python benches/bench_dtw.py``
 (real-time priority, root) stands in for an idle machine, and the table's header then says so.
 """
@@ -28,12 +29,10 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from _readme import replace_block
 from _timing import best_time
 
 import stylewarp
-
-README = Path(__file__).resolve().parent.parent / "README.md"
-BEGIN, END = "<!-- bench_dtw:begin -->", "<!-- bench_dtw:end -->"
 
 
 def series(n: int, seed: int) -> np.ndarray:
@@ -136,7 +135,8 @@ def main() -> None:
     priority = ", real-time priority (`chrt -f`) for every contender" if realtime else ""
     rows = [
         f"DTW engine (`python benches/bench_dtw.py --write-readme`, {args.n}×{args.m}×4 = {cells / 1e6:.1f} M "
-        f"cells, best of {args.repeat}, {kernel} kernel, {os.cpu_count()} cores, load average {load:.1f}{priority}):",
+        f"cells, best of {args.repeat}, {kernel} kernel,",
+        f"{os.cpu_count()} cores, load average {load:.1f}{priority}):",
         "",
         "| workload | stylewarp | peer, same run | ratio | target |",
         "|---|---|---|---|---|",
@@ -161,13 +161,7 @@ def main() -> None:
     print(f"stylewarp cost {ours.cost:.3f}, path {len(ours.path)} cells")
     print(table)
     if args.write_readme:
-        text = README.read_text()
-        if BEGIN not in text or END not in text:
-            raise SystemExit(f"{README} has no {BEGIN} ... {END} block to replace")
-        head, rest = text.split(BEGIN, 1)
-        _, tail = rest.split(END, 1)
-        README.write_text(f"{head}{BEGIN}\n{table}\n{END}{tail}")
-        print(f"wrote the table into {README}")
+        replace_block("bench_dtw", table)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@
 
 Timings are the best of ``--repeats`` rounds, the contenders interleaved in each round, so that the ratios are
 same-run ratios even on a loaded machine. Run: ``python benches/bench_io.py [--repeats 7] [--readme]``;
-``--readme`` rewrites the README's ``bench_io`` block with the table.
+``--readme`` rewrites the ``bench_io`` block of docs/performance.md with the table.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def legacy_write(motion: stylewarp.Motion, path: Path) -> None:
 
 
 def compare_write(label: str, motion: stylewarp.Motion, folder: Path, repeats: int) -> list[str]:
-    """Times write_bvh against savetxt of as many values; prints them and returns the README table row."""
+    """Times write_bvh against savetxt of as many values; prints them and returns the table row."""
     n_values = len(motion) * sum(len(c) for c in motion.channels)
     table = np.random.default_rng(0).normal(scale=100.0, size=(len(motion), n_values // len(motion)))
     out, txt = folder / "out.bvh", folder / "out.txt"
@@ -112,7 +112,7 @@ def compare_read(label: str, path: Path, repeats: int) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_io block")
+    parser.add_argument("--readme", action="store_true", help="rewrite the bench_io block of docs/performance.md")
     args = parser.parse_args()
     repeats = args.repeats
     rows = []

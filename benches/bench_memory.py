@@ -14,7 +14,7 @@ Runs, all in one invocation so the ratios are same-run:
   its CPU version is slow enough that 100 000² would take hours) against stylewarp at the same size.
 
 Run: ``python benches/bench_memory.py [--n 100000] [--budget 134217728] [--peer-n 10000] [--readme]``;
-``--readme`` rewrites the README's ``bench_memory`` block.
+``--readme`` rewrites the ``bench_memory`` block of docs/performance.md.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def main() -> None:
     parser.add_argument("--peer-n", type=int, default=10_000)
     parser.add_argument("--repeat", type=int, default=5, help="calls per run below --n (best time)")
     parser.add_argument("--skip-large", action="store_true", help="skip the --n × --n runs")
-    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_memory block")
+    parser.add_argument("--readme", action="store_true", help="rewrite the bench_memory block of docs/performance.md")
     args = parser.parse_args()
     runs = []
     if not args.skip_large:

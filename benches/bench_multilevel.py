@@ -1,7 +1,7 @@
-"""Speed of the multi-level aligners, as same-run ratios (the README's speed tables).
+"""Speed of the multi-level aligners, as same-run ratios (the speed tables of docs/performance.md).
 
 Run: ``python benches/bench_multilevel.py [--readme]`` (after ``maturin develop --release``; ``--readme``
-rewrites the README's ``bench_multilevel`` block with the table). Series: smooth random 4-D
+rewrites the ``bench_multilevel`` block of docs/performance.md with the table). Series: smooth random 4-D
 signals; the second of each pair is a known warp of the first (local speed 0.6–1.6), scaled by 1.25, plus
 noise.
 
@@ -83,7 +83,7 @@ def main() -> None:
     import fastdtw as pypi_fastdtw
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--readme", action="store_true", help="rewrite the README's bench_multilevel block")
+    parser.add_argument("--readme", action="store_true", help="rewrite its block of docs/performance.md")
     args = parser.parse_args()
     rows: list[list[str]] = []
     x, y = warped_pair(7000, 1)

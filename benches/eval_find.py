@@ -1,4 +1,4 @@
-"""Subsequence search evaluation (the README's ``find`` tables): truth, speed, and peers in the same run.
+"""Subsequence search evaluation (the ``find`` tables of docs/evaluation.md): truth, speed, and peers in the same run.
 
 1. **Cut segments** of ``dataset-1_dance-short_normal_001.bvh`` (1901 frames, 30 fps): ``--trials`` segments of
    2–5 s at random starts inside the take's active span (frames 298–1846: the first 10 s are an idle lead-in,

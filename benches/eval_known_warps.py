@@ -1,4 +1,4 @@
-"""Known-warp evaluation (the README's known-warp table): how close does each method land to a known warp?
+"""Known-warp evaluation (the known-warp table of docs/evaluation.md): how close does each method land to a known warp?
 
 For every real take of ../shared/mocap/bandai (or --data DIR) and every (family, seed, global ratio):
 

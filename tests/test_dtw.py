@@ -207,11 +207,11 @@ def test_max_run_beats_a_greedy_run_counter_case():
     """A case where following the argmin predecessor's run counter is sub-optimal: the exact DP must find
     the cheaper constrained path found by enumeration."""
     rng = np.random.default_rng(7)
+    limited = [np.array(p) for p in all_paths(5, 7) if runs(p) <= 1]  # the paths do not depend on the series
     for _ in range(200):
         x, y = rng.normal(size=(5, 1)), rng.normal(size=(7, 1))
         delta = local_distances(x, y)
-        paths = list(all_paths(5, 7))
-        best = min(sum(delta[i, j] for i, j in p) for p in paths if runs(p) <= 1)
+        best = min(delta[p[:, 0], p[:, 1]].sum() for p in limited)
         assert stylewarp.dtw(x, y, max_run=1).cost == pytest.approx(best, rel=1e-10)
 
 

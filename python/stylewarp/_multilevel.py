@@ -66,8 +66,8 @@ def adaptive_dtw(
        true timing.
 
     The paper's literal schedule (slope weight incremented per finer level) is
-    ``stylewarp.Adaptive.paper().align(x, y)``. The defaults and how they were chosen are in the README's
-    evaluation tables; ``repr(stylewarp.Adaptive())`` shows them.
+    ``stylewarp.Adaptive.paper().align(x, y)``. The defaults and how they were chosen are in the evaluation
+    tables of docs/evaluation.md; ``repr(stylewarp.Adaptive())`` shows them.
 
     ``cost`` is the DP objective of the final pass (on the compensated ``y`` when compensation is on);
     ``distance`` is always the plain sum of Euclidean distances between the original ``x`` and ``y`` along the

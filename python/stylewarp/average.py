@@ -285,7 +285,7 @@ def average_motion(
             ``Dtw()``), matches each frame by the optimal path in the same space the cost is measured in; on
             the public normal takes it reaches a fixed point in 2-5 full updates with the lowest costs, where
             ``Adaptive()`` and ``Velocity()`` (whose paths are not optimal for the eigenposture distances)
-            needed shorter steps and stopped higher (README, "The fundamental motion").
+            needed shorter steps and stopped higher (docs/methods.md, "The fundamental motion").
         iterations: most updates (``0``: only the start and its alignments).
         tol: the run stops once an update lowers the total cost by less than this share of it (``>= 0``).
         n_components: eigenpostures of the basis fitted on the pooled takes (as for :func:`stylewarp.align`).

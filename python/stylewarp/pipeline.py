@@ -167,7 +167,7 @@ def align(
         reference: a :class:`stylewarp.Motion` take or the path of a BVH file.
         other: the same for the take to align, with the reference's joints.
         method: a method object (``stylewarp.Velocity()``, the default with its default parameters: it
-            follows the timing of real style pairs best, see the README's phase-event evaluation;
+            follows the timing of real style pairs best, see the phase-event evaluation in docs/evaluation.md;
             ``stylewarp.Adaptive()``, ``stylewarp.FastDtw(radius=10)``, ``stylewarp.Dtw(max_run=2)``,
             ``stylewarp.Adaptive.paper()``, ``stylewarp.Repetitions()`` for takes that repeat a rhythmic pattern
             a different number of times) or the name of one (``"velocity"``, ``"adaptive"``, ``"fastdtw"``,
@@ -177,7 +177,7 @@ def align(
         basis: a basis to reuse (e.g. fitted once for many takes); it must have the reference's joints.
         whiten: whiten the coordinates (the paper's ``Σ⁺Uᵀ M``) or use plain PCA scores (``Uᵀ M``, the
             default: whitening amplifies the low-variance eigenpostures, where the style change and the noise
-            live, and every method lands further from the true timing; the README's evaluation has the
+            live, and every method lands further from the true timing; docs/evaluation.md has the
             numbers). Ignored when ``basis`` is given.
         open_begin: the reference's gesture is a part of the other take, which may have extra frames before
             it: the reference is matched whole inside the other take, whose unmatched lead-in is dropped (the
