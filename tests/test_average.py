@@ -293,6 +293,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_cli_writes_a_readable_bvh_a_plot_and_json(tmp_path):
     out, plot, js = tmp_path / "mean.bvh", tmp_path / "spread.png", tmp_path / "mean.json"
     proc = run("average", *map(str, LEFT), "--out", str(out), "--plot", str(plot), "--json", str(js))
@@ -317,6 +318,7 @@ def test_cli_writes_a_readable_bvh_a_plot_and_json(tmp_path):
         (["--out", "{tmp}/mean.bvh", "--method", "velocity", "--band", "3"], "--band"),
     ],
 )
+@pytest.mark.slow
 def test_cli_checks_its_outputs_and_options_before_any_work(tmp_path, extra, fragment):
     before = LEFT[0].read_bytes()
     args = [a.format(input=LEFT[0], tmp=tmp_path) for a in extra]
@@ -327,11 +329,13 @@ def test_cli_checks_its_outputs_and_options_before_any_work(tmp_path, extra, fra
     assert not (tmp_path / "mean.bvh").exists()
 
 
+@pytest.mark.slow
 def test_cli_needs_two_takes(tmp_path):
     proc = run("average", str(LEFT[0]), "--out", str(tmp_path / "mean.bvh"))
     assert proc.returncode == 2 and "at least 2 takes" in proc.stderr
 
 
+@pytest.mark.slow
 def test_cli_help_and_data_errors(tmp_path):
     proc = run("average", "--help")
     assert proc.returncode == 0 and "--reference" in proc.stdout and "(default: dtw)" in proc.stdout

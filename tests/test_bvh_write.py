@@ -484,6 +484,7 @@ def make_two_channel_take(source: Path, target: Path) -> None:
     target.write_text("\n".join(lines[:start + 3] + rows) + "\n")
 
 
+@pytest.mark.slow
 def test_the_cli_writes_the_warp_of_a_two_channel_skeleton(tmp_path):
     data = Path(stylewarp.__file__).parent / "data"
     make_two_channel_take(data / "dataset-1_bye_normal_001.bvh", tmp_path / "ref.bvh")

@@ -12,6 +12,9 @@ import pytest
 
 import stylewarp
 
+#: Every test here starts the CLI in a subprocess: `pytest -m "not slow"` leaves them out.
+pytestmark = pytest.mark.slow
+
 PACKAGE_DATA = importlib.resources.files("stylewarp") / "data"
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -116,6 +116,7 @@ corpus.align_corpus(sys.argv[1], sys.argv[2], out=sys.argv[3], workers=1, chunk_
 """
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_without_redoing_finished_takes(tmp_path: Path, local_table: tuple[object, Path]) -> None:
     out = tmp_path / "table.parquet"
     partial = tmp_path / "table.parquet.partial"
@@ -136,6 +137,7 @@ def test_killed_run_resumes_without_redoing_finished_takes(tmp_path: Path, local
         np.testing.assert_array_equal(read_maps(out, k)[0], read_maps(local_table[1], k)[0])
 
 
+@pytest.mark.slow
 def test_cli_corpus_summary_and_exit_status(tmp_path: Path) -> None:
     out = tmp_path / "table.parquet"
     corrupt = tmp_path / "dataset-2_wave-both-hands_active_999.bvh"
@@ -168,6 +170,7 @@ def test_cli_corpus_summary_and_exit_status(tmp_path: Path) -> None:
     assert failed.returncode == 1
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_table(local_table: tuple[object, Path], tmp_path: Path) -> None:
     distributed = pytest.importorskip(
         "distributed", reason="the Dask engine needs the extra: pip install 'stylewarp[dask]'"
@@ -195,6 +198,7 @@ def test_dask_local_cluster_gives_the_local_table(local_table: tuple[object, Pat
             np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_compare_report_carries_inputs_method_version_and_time_maps(tmp_path: Path) -> None:
     import json
 

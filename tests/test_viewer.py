@@ -161,6 +161,7 @@ def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_cli_view_writes_the_page(tmp_path):
     out = tmp_path / "view.html"
     proc = run_cli("view", bye("normal"), bye("old"), "--method", "adaptive", "--out", str(out))
@@ -171,6 +172,7 @@ def test_cli_view_writes_the_page(tmp_path):
     assert data["rows"][0]["other"]["frames"] == 141
 
 
+@pytest.mark.slow
 def test_cli_view_refuses_a_bad_output_before_aligning(tmp_path):
     proc = run_cli("view", bye("normal"), bye("old"), "--out", str(tmp_path / "missing" / "v.html"))
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "does not exist" in proc.stderr
@@ -178,6 +180,7 @@ def test_cli_view_refuses_a_bad_output_before_aligning(tmp_path):
     assert proc.returncode == 2 and "--out" in proc.stderr
 
 
+@pytest.mark.slow
 def test_compare_writes_report_html(tmp_path):
     proc = run_cli("compare", bye("normal"), bye("angry"), "--out-dir", str(tmp_path), "--quiet")
     assert proc.returncode == 0, proc.stderr
@@ -212,6 +215,7 @@ def _go_to(browser: Browser, frame: int) -> None:
         browser.press("ArrowRight")
 
 
+@pytest.mark.slow
 @needs_chromium
 @pytest.mark.parametrize("page_kind", ["pair", "comparison"])
 def test_page_plays_and_steps_in_headless_chromium(page_kind, pair, comparison, tmp_path):
