@@ -1,15 +1,31 @@
 site_name: stylewarp
 site_description: Time-align motion-capture takes performed in different styles
-repo_url: ""
 docs_dir: docs
 strict: true
 exclude_docs: |
   _ext/
 nav:
   - Home: index.md
+  - Getting started: getting-started.md
+  - Methods and workflows: methods.md
   - API reference: api.md
+  - Evaluation: evaluation.md
+  - Performance: performance.md
+  - Limits: limits.md
+  - File formats: file-formats.md
+  - The Rust crate: rust.md
 theme:
   name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true
+  - admonition
+  - pymdownx.superfences
+  - pymdownx.highlight
 plugins:
   - search
   - mkdocstrings:

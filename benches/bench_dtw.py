@@ -144,8 +144,8 @@ def main() -> None:
         f"| tslearn `dtw_path` {t['tslearn']:.3f} s | {ratio:.1f}× | ≥ 15× (aim 20×){missed(ratio >= 15)} |",
         f"| same, one core (`RAYON_NUM_THREADS=1`) | {one_core:.4f} s ({ns(one_core):.2f} ns/cell) "
         f"| tslearn `dtw_path` | {t['tslearn'] / one_core:.1f}× | — |",
-        f"| same, one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
-        f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× the time | — |",
+        f"| one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
+        f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× time | — |",
         f"| full DTW + path | {t['ours']:.4f} s | dtaidistance C distance only, no path, {t['dtai_distance']:.3f} s "
         f"| {t['dtai_distance'] / t['ours']:.1f}× | ≥ 2.5×{missed(t['dtai_distance'] / t['ours'] >= 2.5)} |",
         f"| same | {t['ours']:.4f} s | dtaidistance C `warping_paths` {t['dtai_paths']:.3f} s "
@@ -153,7 +153,7 @@ def main() -> None:
         f"| exact `max_run=2`, full matrix (serial) | {t['max_run']:.3f} s ({ns(t['max_run']):.1f} ns/cell) "
         "| — | — | — |",
         f"| banded DTW, radius n/10 | {t['band']:.4f} s | — | — | — |",
-        f"| peak memory, full DTW + path | +{rss_growth:.0f} MB RSS (one direction byte per cell) "
+        f"| peak memory, full DTW + path | +{rss_growth:.0f} MB RSS (1 byte per cell) "
         f"| tslearn {results['tslearn'][1]:.0f} MB, dtaidistance {results['dtai_paths'][1]:.0f} MB traced "
         "| — | < 100 MB |",
     ]
