@@ -8,6 +8,8 @@
    ``stylewarp.__all__``, wherever it is defined) must then have a docstring: each one missing is a warning on
    MkDocs' logger, and ``mkdocs build --strict`` fails on it.
    Attributes (dataclass fields, constants) are described in their class's or module's docstring instead.
+3. The docstrings' Sphinx roles (``:class:`Motion```, ``:func:`stylewarp.align```) become Markdown: a link to
+   the object's entry where it is one of ``stylewarp.__all__`` (or a member of one), else inline code.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import logging
+import re
 from typing import Any
 
 import griffe
@@ -24,6 +27,7 @@ logger = logging.getLogger("mkdocs.plugins.griffe_stylewarp")
 
 PACKAGE = "stylewarp"
 COMPILED = ("stylewarp._core",)
+ROLE = re.compile(r":(?:class|func|meth|attr|mod|exc|data|obj):`~?([\w.]+)(?:\(\))?`")
 
 
 def _public(name: str) -> bool:
@@ -85,6 +89,35 @@ def _missing_docstrings(package: griffe.Module) -> list[str]:
     return sorted(missing)
 
 
+def _link_roles(package: griffe.Module) -> None:
+    """Rewrites the Sphinx roles of every docstring in the package as Markdown links or inline code."""
+    exports = set(package.exports or ())
+
+    def target(name: str) -> str | None:
+        parts = name.removeprefix(f"{PACKAGE}.").split(".")
+        if parts[0] not in exports:
+            return None
+        try:
+            package[".".join(parts)]
+        except (KeyError, griffe.AliasResolutionError):
+            return None
+        return ".".join([PACKAGE, *parts])
+
+    def rewrite(match: re.Match[str]) -> str:
+        name = match.group(1)
+        path = target(name)
+        return f"[`{name}`][{path}]" if path else f"`{name}`"
+
+    def walk(obj: griffe.Object) -> None:
+        if obj.docstring is not None:
+            obj.docstring.value = ROLE.sub(rewrite, obj.docstring.value)
+        for member in obj.members.values():
+            if not member.is_alias:
+                walk(member)
+
+    walk(package)
+
+
 class StylewarpDocstrings(griffe.Extension):
     """Copies the compiled module's docstrings into its stub, then warns about every missing docstring."""
 
@@ -97,6 +130,7 @@ class StylewarpDocstrings(griffe.Extension):
             _copy_runtime_docstrings(pkg.modules_collection[path])
         for path in _missing_docstrings(pkg):
             logger.warning("%s has no docstring (the API reference documents every public object)", path)
+        _link_roles(pkg)
 
     def on_package_loaded(self, *, pkg: griffe.Module, **kwargs: Any) -> None:
         """The same hook under its griffe 1 name."""
