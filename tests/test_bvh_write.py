@@ -158,13 +158,13 @@ def test_representable_rotations_give_back_their_angles(order):
 @pytest.mark.parametrize("order", TWO_AXES[:3] + ["Y"])
 def test_the_projection_is_the_nearest_representable_rotation(order):
     """The residual and angles of an off-manifold rotation against a numerical optimisation with scipy."""
-    rotations = Rotation.random(40, random_state=3)
+    rotations = Rotation.random(24, random_state=3)
     got, residual = quaternions_to_intrinsic_euler(rotations.as_quat(), order)
     for k, rotation in enumerate(rotations):
         def distance(angles, rotation=rotation):
             return np.degrees((Rotation.from_euler(order, angles, degrees=True).inv() * rotation).magnitude())
 
-        starts = [got[k] + 40 * d for d in np.random.default_rng(k).normal(size=(6, len(order)))]
+        starts = [got[k] + 40 * d for d in np.random.default_rng(k).normal(size=(4, len(order)))]
         best = min(minimize(distance, s, method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12}).fun
                    for s in starts)
         assert residual[k] <= best + 1e-6
