@@ -1,6 +1,8 @@
 site_name: stylewarp
 site_description: Time-align motion-capture takes performed in different styles
 docs_dir: docs
+# Built into target/ (git ignores it, beside the Rust build); CI builds into a temporary folder.
+site_dir: target/site
 strict: true
 exclude_docs: |
   _ext/
