@@ -40,6 +40,7 @@ plugins:
             extensions:
               - docs/_ext/griffe_stylewarp.py:StylewarpDocstrings
             show_source: false
+            merge_init_into_class: true
             members_order: source
             show_root_heading: true
             heading_level: 3

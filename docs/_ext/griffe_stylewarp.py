@@ -9,7 +9,8 @@
    MkDocs' logger, and ``mkdocs build --strict`` fails on it.
    Attributes (dataclass fields, constants) are described in their class's or module's docstring instead.
 3. The docstrings' Sphinx roles (``:class:`Motion```, ``:func:`stylewarp.align```) become Markdown: a link to
-   the object's entry where it is one of ``stylewarp.__all__`` (or a member of one), else inline code.
+   the object's entry where it is one of ``stylewarp.__all__`` (or a member of one), else inline code. An
+   ``Example:`` section is read as Google style's ``Examples:``, so that its doctest shows as code.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ logger = logging.getLogger("mkdocs.plugins.griffe_stylewarp")
 PACKAGE = "stylewarp"
 COMPILED = ("stylewarp._core",)
 ROLE = re.compile(r":(?:class|func|meth|attr|mod|exc|data|obj):`~?([\w.]+)(?:\(\))?`")
+EXAMPLE = re.compile(r"^(\s*)Example:[ \t]*$", re.M)
 
 
 def _public(name: str) -> bool:
@@ -90,7 +92,8 @@ def _missing_docstrings(package: griffe.Module) -> list[str]:
 
 
 def _link_roles(package: griffe.Module) -> None:
-    """Rewrites the Sphinx roles of every docstring in the package as Markdown links or inline code."""
+    """Rewrites the Sphinx roles of every docstring in the package as Markdown links or inline code, and its
+    ``Example:`` sections as ``Examples:``."""
     exports = set(package.exports or ())
 
     def target(name: str) -> str | None:
@@ -110,7 +113,7 @@ def _link_roles(package: griffe.Module) -> None:
 
     def walk(obj: griffe.Object) -> None:
         if obj.docstring is not None:
-            obj.docstring.value = ROLE.sub(rewrite, obj.docstring.value)
+            obj.docstring.value = EXAMPLE.sub(r"\1Examples:", ROLE.sub(rewrite, obj.docstring.value))
         for member in obj.members.values():
             if not member.is_alias:
                 walk(member)
