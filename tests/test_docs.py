@@ -4,10 +4,11 @@ Each block is a whole program. It runs in a fresh folder laid out like the repos
 ``tests/`` and the other top-level entries linked in, ``../shared`` beside it when the repository has one), so
 the relative paths the documentation uses resolve while whatever a block writes lands in the temporary folder.
 Blocks that start worker processes (``align_corpus``, or any block with an ``if __name__ == "__main__":``
-guard) run as a saved script in a subprocess, as a user would run them; the others are executed in this process,
-with ``__name__ == "__main__"``. A block that reads ``../shared/mocap`` skips, saying so, where that folder is
-absent. The markdown of the README is also held to its own rules: lines of at most 130 characters outside the
-tables that the benchmark scripts write, and every block those scripts own present once.
+guard) run as a saved script in a subprocess, as a user would run them (marked ``slow``, as the other tests
+that start subprocesses); the others are executed in this process, with ``__name__ == "__main__"``. A block
+that reads ``../shared/mocap`` skips, saying so, where that folder is absent. The markdown of the README is
+also held to its own rules: lines of at most 130 characters outside the tables that the benchmark scripts
+write, every block those scripts own present once, and links to files that exist.
 """
 
 from __future__ import annotations
@@ -76,7 +77,9 @@ def root_like(tmp_path: Path) -> Path:
     return work
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[block.id for block in BLOCKS])
+@pytest.mark.parametrize(
+    "block", [pytest.param(b, id=b.id, marks=[pytest.mark.slow] if b.as_script else []) for b in BLOCKS]
+)
 def test_python_block_runs_as_written(block: Block, root_like: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     if "../shared/mocap" in block.code and not (SHARED / "mocap").is_dir():
         pytest.skip(f"{block.id} reads ../shared/mocap, which is not beside this repository")
