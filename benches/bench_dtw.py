@@ -3,15 +3,16 @@
 Compared: ``stylewarp.dtw`` (full matrix, path) on all cores (the wavefront), on one core
 (``RAYON_NUM_THREADS=1``) and on one core with the portable kernel (``STYLEWARP_SIMD=portable``), the last two in
 child processes started from this run; the same with ``metric="sqeuclidean"`` (the peers' squared local cost) on
-all cores and on one core, against tslearn on that same cost (its path is checked to be ours); ``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths``
-(full cost matrix, path by ``best_path``) and ``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each
+all cores and on one core, against tslearn on that same cost (its path is checked to be ours);
+``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths`` (full cost matrix, path by ``best_path``) and ``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each
 is timed as the best of ``--repeat`` runs (after one warm-up run for the numba-compiled tslearn). Memory: the
 peak of Python-heap allocations traced by ``tracemalloc`` during one call (numpy buffers are traced; Rust's own
 allocations are not, so stylewarp's Rust-side peak is reported separately as the growth of the process's peak
 RSS, ``ru_maxrss``, across its first call, which runs before any peer).
 
 Run: ``python benches/bench_dtw.py [--n 7000] [--m 5950] [--repeat 5] [--write-readme]``; ``--write-readme``
-replaces the README's table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers. On a
+replaces the README's speed table between the ``<!-- bench_dtw:begin -->`` and ``<!-- bench_dtw:end -->`` markers
+(``_readme.replace_block``). On a
 busy machine the two wavefront workers are rarely scheduled at once; ``chrt -f 10 python benches/bench_dtw.py``
 (real-time priority, root) stands in for an idle machine, and the table's header then says so.
 """
@@ -29,12 +30,10 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from _readme import replace_block
 from _timing import best_time
 
 import stylewarp
-
-README = Path(__file__).resolve().parent.parent / "README.md"
-BEGIN, END = "<!-- bench_dtw:begin -->", "<!-- bench_dtw:end -->"
 
 
 def series(n: int, seed: int) -> np.ndarray:
@@ -148,7 +147,8 @@ def main() -> None:
     priority = ", real-time priority (`chrt -f`) for every contender" if realtime else ""
     rows = [
         f"DTW engine (`python benches/bench_dtw.py --write-readme`, {args.n}×{args.m}×4 = {cells / 1e6:.1f} M "
-        f"cells, best of {args.repeat}, {kernel} kernel, {os.cpu_count()} cores, load average {load:.1f}{priority}):",
+        f"cells, best of {args.repeat}, {kernel} kernel,",
+        f"{os.cpu_count()} cores, load average {load:.1f}{priority}):",
         "",
         "| workload | stylewarp | peer, same run | ratio | target |",
         "|---|---|---|---|---|",
@@ -162,8 +162,8 @@ def main() -> None:
         f"| ≥ 20× (aim 30×){missed(sq_ratio >= 20)} |",
         f"| same, one core | {sq_one_core:.4f} s ({ns(sq_one_core):.2f} ns/cell) | tslearn `dtw_path` "
         f"| {sq_one_ratio:.1f}× | ≥ 8×{missed(sq_one_ratio >= 8)} |",
-        f"| same, one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
-        f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× the time | — |",
+        f"| one core, portable kernel (`STYLEWARP_SIMD=portable`) | {portable:.4f} s "
+        f"({ns(portable):.2f} ns/cell) | our {kernel} kernel, one core | {portable / one_core:.2f}× time | — |",
         f"| full DTW + path | {t['ours']:.4f} s | dtaidistance C distance only, no path, {t['dtai_distance']:.3f} s "
         f"| {t['dtai_distance'] / t['ours']:.1f}× | ≥ 2.5×{missed(t['dtai_distance'] / t['ours'] >= 2.5)} |",
         f"| same | {t['ours']:.4f} s | dtaidistance C `warping_paths` {t['dtai_paths']:.3f} s "
@@ -171,7 +171,7 @@ def main() -> None:
         f"| exact `max_run=2`, full matrix (serial) | {t['max_run']:.3f} s ({ns(t['max_run']):.1f} ns/cell) "
         "| — | — | — |",
         f"| banded DTW, radius n/10 | {t['band']:.4f} s | — | — | — |",
-        f"| peak memory, full DTW + path | +{rss_growth:.0f} MB RSS (one direction byte per cell) "
+        f"| peak memory, full DTW + path | +{rss_growth:.0f} MB RSS (1 byte per cell) "
         f"| tslearn {results['tslearn'][1]:.0f} MB, dtaidistance {results['dtai_paths'][1]:.0f} MB traced "
         "| — | < 100 MB |",
     ]
@@ -183,13 +183,7 @@ def main() -> None:
     )
     print(table)
     if args.write_readme:
-        text = README.read_text()
-        if BEGIN not in text or END not in text:
-            raise SystemExit(f"{README} has no {BEGIN} ... {END} block to replace")
-        head, rest = text.split(BEGIN, 1)
-        _, tail = rest.split(END, 1)
-        README.write_text(f"{head}{BEGIN}\n{table}\n{END}{tail}")
-        print(f"wrote the table into {README}")
+        replace_block("bench_dtw", table)
 
 
 if __name__ == "__main__":
