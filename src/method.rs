@@ -10,7 +10,7 @@ use crate::control::RunControl;
 use crate::dtw::{dtw_with_metric, Alignment, Metric, RunLimits, SlopeMode, StepRule};
 use crate::multilevel::{adaptive_dtw_with, fastdtw_with, validate_pair, AdaptiveParams};
 use crate::window::Window;
-use crate::{Metric, Result, StylewarpError};
+use crate::{Result, StylewarpError};
 
 /// The step rule of [`DtwParams`], independent of the pair sizes.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -26,6 +26,8 @@ time map that warps the other take onto the reference timeline:
 5. **Smoothing**: the path's time map (:func:`stylewarp.warp.time_map_from_path`) smoothed by a Gaussian of
    ``map_sigma`` reference frames (point-reflected at the ends) and made monotone
    (:func:`stylewarp._smoothing.smooth_time_map`), so that the warped take has no jumps or freezes.
+"""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
