@@ -14,11 +14,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 PERFORMANCE = ROOT / "docs" / "performance.md"
+EVALUATION = ROOT / "docs" / "evaluation.md"
 
 #: The file that holds each block, by block name (the name of the script that writes it).
 BLOCKS: dict[str, Path] = {
     "bench_dtw": README,
-    "eval_phase_events": README,
+    "eval_out_of_sample": README,
+    "eval_out_of_sample_details": EVALUATION,
+    "eval_same_gesture": EVALUATION,
     "bench_align": PERFORMANCE,
     "bench_io": PERFORMANCE,
     "bench_memory": PERFORMANCE,

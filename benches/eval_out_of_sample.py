@@ -331,7 +331,8 @@ def main() -> None:
     parser.add_argument("--check", action="store_true",
                         help="score only the default and the peers; fail if the default loses to DDTW anywhere")
     parser.add_argument("--markdown", action="store_true", help="print Markdown tables")
-    parser.add_argument("--readme", action="store_true", help="also rewrite the README's results block")
+    parser.add_argument("--readme", action="store_true",
+                        help="also rewrite the results blocks (README and docs/evaluation.md)")
     args = parser.parse_args()
     gestures, dropped = load(args.data)
     print(f"{len(dropped)} takes dropped out (no clear rise and fall, or unstable wave events):")
@@ -373,11 +374,16 @@ def main() -> None:
         ablation = markdown_table(ah, arows)
         print(ablation)
         if args.readme:
-            body = (f"Phase-event error on the public gestures (`python benches/eval_out_of_sample.py --readme`, "
-                    f"load average {load_average()}), ms and × classic DTW on the same pairs; LOGO and LODO are "
-                    f"the default chosen with the gesture or the dataset left out:\n\n{table}\n\n"
-                    f"What each stage adds, out of sample:\n\n{ablation}")
-            replace_block("eval_out_of_sample", body)
+            replace_block("eval_out_of_sample", (
+                f"Phase-event error on the public gestures, out of sample (`python benches/eval_out_of_sample.py "
+                f"--readme`, load average {load_average()}): ms (× classic DTW on the same pairs). *LOGO*: the "
+                f"default's parameters chosen with the gesture left out; *LODO*: with its whole dataset left "
+                f"out.\n\n{table}"))
+            replace_block("eval_out_of_sample_details", (
+                f"Smoothness while the other take moves, and the same-style control (dataset 2's normal_002/003; "
+                f"dataset 1 has one take per style):\n\n{markdown_table(sh, srows)}\n\n"
+                f"What each stage adds, out of sample (each row redoes the leave-one-gesture-out choice on the "
+                f"grid with that stage held):\n\n{ablation}"))
     print("\nseconds per method (all pairs): " + ", ".join(f"{k} {v:.1f}" for k, v in seconds.items()
                                                             if k in methods))
     if args.check:

@@ -296,7 +296,9 @@ def test_the_velocity_method_recovers_a_known_warp_of_a_real_take():
     other = warp_motion(reference, tau)
     expected = np.interp(np.arange(n), tau, np.arange(m))  # the reference frame i is other frame tau⁻¹(i)
     error = np.abs(stylewarp.align(reference, other).time_map - expected)
-    assert error.mean() < 0.5 and error.max() < 1.0, (error.mean(), error.max())
+    # at most a frame: at the start the other take idles 1.3× as long as the reference, and the free rest
+    # plays in real time, skipping the extra idle frame rather than stretching the idle
+    assert error.mean() < 0.5 and error.max() <= 1.0 + 1e-9, (error.mean(), error.max())
 
 
 def test_the_parallel_engine_names_what_velocity_needs():

@@ -100,7 +100,7 @@ def test_python_block_runs_as_written(block: Block, root_like: Path, monkeypatch
 
 
 #: The blocks that benches/ rewrite in the README (the others are on docs/performance.md).
-README_BLOCKS = ("eval_phase_events", "bench_dtw")
+README_BLOCKS = ("eval_out_of_sample", "bench_dtw")
 
 
 def test_readme_lines_and_benchmark_blocks() -> None:

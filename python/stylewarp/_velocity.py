@@ -347,12 +347,14 @@ def _full_path(core: np.ndarray, n: int, m: int) -> np.ndarray:
 
 
 def _alignment(vm: VelocityMap, x: np.ndarray, y: np.ndarray) -> Any:
-    """The :class:`stylewarp.Alignment` of a velocity map: the full path (rests as straight segments), the
-    velocity DTW's cost, the plain distance between ``x`` and ``y`` along the path and the smoothed time map."""
+    """The :class:`stylewarp.Alignment` of a velocity map: the path the smoothed time map follows
+    (:func:`stylewarp.warp.path_of_time_map`, so that its holds and skips are those the warped take shows),
+    the velocity DTW's cost, the plain distance between ``x`` and ``y`` along that path and the smoothed map.
+    ``vm.path`` keeps the velocity DTW's own path."""
     from stylewarp._alignment import Alignment
+    from stylewarp.warp import path_of_time_map
 
-    n, m = len(x), len(y)
-    path = _full_path(vm.path, n, m)
+    path = path_of_time_map(vm.time_map, len(y))
     distance = float(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())
     return Alignment(path, vm.cost, distance, time_map=vm.time_map)
 

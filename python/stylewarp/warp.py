@@ -39,7 +39,14 @@ from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import lerp_at, slerp_at
 from stylewarp.motion import Motion
 
-__all__ = ["path_statistics", "tempo_curve", "time_map_from_path", "validate_path", "warp_motion"]
+__all__ = [
+    "path_of_time_map",
+    "path_statistics",
+    "tempo_curve",
+    "time_map_from_path",
+    "validate_path",
+    "warp_motion",
+]
 
 
 def _path_array(path: Any, n: int | None, m: int | None) -> tuple[np.ndarray, int, int]:
@@ -78,6 +85,30 @@ def time_map_from_path(path: Any, n: int | None = None, m: int | None = None) ->
     ``n`` and ``m`` default to the path's last cell plus one.
     """
     return _core.time_map(*_path_array(path, n, m))  # validates the path too
+
+
+def path_of_time_map(time_map: Any, m: int) -> np.ndarray:
+    """The warping path ``(K, 2)`` that a monotone time map follows: reference frame ``i`` on the other take's
+    frame ``round(τ(i))``, consecutive cells joined by horizontal steps where the map advances more than one
+    frame (a skip of that many frames, as the warped take shows it), a vertical step where it stays on a frame,
+    and from ``(0, 0)`` and to ``(n − 1, m − 1)`` by horizontal steps. The path of a smoothed map (the velocity
+    method's) has the holds and skips the warped take shows, not those of the path it was smoothed from.
+    """
+    tau = np.asarray(time_map, dtype=np.float64)
+    if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)) or np.any(np.diff(tau) < 0):
+        raise InvalidInputError("time_map must be a non-empty, non-decreasing 1-D array of finite frames")
+    if not isinstance(m, (int, np.integer)) or m < 1 or tau[0] < 0 or tau[-1] > m - 1 + 1e-9:
+        raise InvalidInputError(f"the time map must lie in [0, m - 1] for m = {m} frames of the other take")
+    cols = np.minimum(np.rint(tau).astype(np.int64), m - 1)
+    cols[-1] = m - 1
+    cols[0] = 0
+    cols = np.maximum.accumulate(cols)
+    # row i spans the columns cols[i] .. max(cols[i], cols[i+1] - 1), the last row cols[-1] .. m - 1
+    stop = np.maximum(cols, np.append(cols[1:] - 1, m - 1))
+    counts = stop - cols + 1
+    rows = np.repeat(np.arange(tau.size, dtype=np.int64), counts)
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.stack((rows, np.repeat(cols, counts) + offsets), axis=1)
 
 
 def tempo_curve(
