@@ -55,6 +55,11 @@ def load_motion(value: Any, what: str) -> Any:
     raise InvalidInputError(f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}")
 
 
+def _take_name(take: Any, default: str) -> str:
+    """What reports call a take: a path's file stem, else ``default``."""
+    return Path(take).stem if _is_pathlike(take) else default
+
+
 def check_same_skeleton(reference: Any, other: Any, what: str = "other") -> None:
     """Raises ``InvalidInputError`` naming the joints unless ``other`` has the reference's joints in its
     order."""
@@ -203,6 +208,7 @@ def align(
         ('velocity', True)
     """
     method = _with_open_ends(_core.as_method(method), open_begin, open_end)
+    names = (_take_name(reference, "reference"), _take_name(other, "other take"))
     reference = load_motion(reference, "reference")
     other = load_motion(other, "other")
     check_same_skeleton(reference, other)
@@ -217,6 +223,7 @@ def align(
     other, y, alignment, span = _cropped_to_match(other, y, alignment)
     result = MotionAlignment(reference, other, alignment, basis, method, x, y, reference_features)
     result.other_span = span
+    result.names = names
     if note:
         result._notes.append(note)
     return _emit(result)

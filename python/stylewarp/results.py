@@ -169,6 +169,10 @@ class MotionAlignment:
         #: ``(j0, j1)``: with ``align(..., open_begin=True/open_end=True)`` the frames of the original other
         #: take that matched the reference (``other`` is then that span); ``None`` for closed ends.
         self.other_span: tuple[int, int] | None = None
+        #: ``(reference name, other name)``: what the figures' titles and legends call the two takes (the
+        #: file stems when :func:`stylewarp.align` read them from files, the take's name in a
+        #: :class:`StyleComparison`); ``None`` for generic words. Assign it to name takes given as Motions.
+        self.names: tuple[str, str] | None = None
 
     @cached_property
     def warnings(self) -> list[str]:
@@ -393,6 +397,8 @@ class StyleComparison:
         self.basis = basis
         self.alignments = dict(alignments)
         self.method = method
+        for name, alignment in self.alignments.items():
+            alignment.names = (reference_name, name)
 
     def rows(self) -> list[dict[str, Any]]:
         """One JSON-ready dict per take: frames, duration ratio, cost, distance, longest run / hold / skip,
