@@ -427,7 +427,11 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
             write(target)
         written.append(_wrote(target, what, existed.get(target, False)))
 
-    save("report.md", "report", comparison.to_markdown)
+    figures = {
+        name: [(f"Fig. 3 of {name}", f"{stem}_fig3.png"), (f"Fig. 4 of {name}", f"{stem}_poses.png")]
+        for name, stem in zip(comparison.alignments, stems)
+    }
+    save("report.md", "report", lambda: comparison.to_markdown(tempo_figure="tempo.png", take_figures=figures))
     save("report.json", "report", lambda: comparison.to_json() + "\n")
     save("report.html", "viewer", comparison.to_html)
     save("tempo.png", "tempo curves", comparison.plot)

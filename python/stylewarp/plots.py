@@ -348,6 +348,9 @@ def plot_poses(result: Any, path: str | os.PathLike[str] | None = None, n_poses:
     return _finish(fig, path)
 
 
+#: The lowest tempo the tempo figure shows (its log axis needs a floor: a take that holds still has tempo 0).
+TEMPO_FLOOR = 1 / 64
+
 #: Up to this many takes the tempo legend stays inside the axes; beyond, it goes to the right of them.
 LEGEND_INSIDE = 20
 
@@ -366,7 +369,8 @@ def _tempo_colors(n: int) -> list[Any]:
 
 def plot_tempo(comparison: Any, path: str | os.PathLike[str] | None = None) -> Any:
     """Tempo curves of a :class:`stylewarp.StyleComparison`: for each take, the seconds of the take per second
-    of the reference along the alignment, over the reference's time (1 = the reference's tempo).
+    of the reference along the alignment, over the reference's time (1 = the reference's tempo), on a log
+    scale (powers of two; tempos below :data:`TEMPO_FLOOR` are drawn at the floor).
 
     The title names the reference and the method. Up to :data:`LEGEND_INSIDE` takes the legend stays inside
     the axes, in up to three columns above the curves (the vertical range grows to make room for it, and the
@@ -400,10 +404,16 @@ def plot_tempo(comparison: Any, path: str | os.PathLike[str] | None = None) -> A
         f"({_method_text(comparison.method)})",
         width,
     )
-    ax.grid(alpha=0.3)
-    pad = 0.05 * max(highest - lowest, 0.1)
-    low, high = lowest - pad, highest + pad
-    ax.set_ylim(low, high)
+    ax.grid(alpha=0.3, which="both")
+    # A tempo is a ratio: on a log scale twice as slow and twice as fast lie at one distance from 1.
+    ax.set_yscale("log", nonpositive="clip")
+    low, high = np.log2(max(lowest, TEMPO_FLOOR)), np.log2(max(highest, TEMPO_FLOOR))
+    pad = 0.05 * max(high - low, 0.5)
+    low, high = low - pad, high + pad
+    ticks = 2.0 ** np.arange(np.floor(low), np.ceil(high) + 1)
+    ax.set_yticks(ticks, [f"{t:g}" if t >= 1 else f"1/{1 / t:g}" for t in ticks])
+    ax.minorticks_off()
+    ax.set_ylim(2.0**low, 2.0**high)
     if not n:
         return _finish(fig, path)
     if not inside:
@@ -418,5 +428,5 @@ def plot_tempo(comparison: Any, path: str | os.PathLike[str] | None = None) -> A
     fig.draw_without_rendering()
     renderer = fig.canvas.get_renderer()
     share = legend.get_window_extent(renderer).height / ax.get_window_extent(renderer).height
-    ax.set_ylim(low, low + (high - low) / max(1.0 - share - 0.05, 0.2))
+    ax.set_ylim(2.0**low, 2.0 ** (low + (high - low) / max(1.0 - share - 0.05, 0.2)))
     return _finish(fig, path)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from functools import cached_property
 from typing import Any
 
@@ -27,7 +27,7 @@ from stylewarp.basis import EigenpostureBasis
 from stylewarp.skeleton import SUBSTRUCTURES
 from stylewarp.warp import tempo_curve, warp_motion
 
-__all__ = ["TEMPO_SIGMA", "AlignmentWarning", "MotionAlignment", "StyleComparison", "jsonable"]
+__all__ = ["TEMPO_SIGMA", "AlignmentWarning", "MotionAlignment", "StyleComparison", "jsonable", "markdown_text"]
 
 #: Smoothing of the tempo curves, seconds of the reference (see :func:`stylewarp.warp.tempo_curve`).
 TEMPO_SIGMA = 0.1
@@ -358,9 +358,31 @@ _ROW_COLUMNS = (
 )
 
 
+#: The characters :func:`markdown_text` escapes: Markdown's inline punctuation, the table's ``|``, and ``&``
+#: (an entity) and ``$`` (maths in many renderers).
+_MARKDOWN_SPECIAL = frozenset("\\`*_{}[]<>()#+!|~&$")
+
+
+def markdown_text(text: object) -> str:
+    """``text`` as literal Markdown text, safe in a table cell, a heading or an image's alt text: every
+    character Markdown could read as markup (:data:`_MARKDOWN_SPECIAL`, CommonMark's backslash escapes) is
+    escaped with a backslash, and line breaks become spaces (a take called ``a_*b*|c`` stays one cell that
+    reads ``a_*b*|c``)."""
+    flat = " ".join(str(text).splitlines())
+    return "".join("\\" + c if c in _MARKDOWN_SPECIAL else c for c in flat)
+
+
+def _markdown_link(target: str | os.PathLike[str]) -> str:
+    """A relative link target for Markdown: ``/`` separators, anything but unreserved characters
+    percent-encoded (spaces and parentheses included)."""
+    from urllib.parse import quote
+
+    return quote(os.fspath(target).replace(os.sep, "/"), safe="/-_.~")
+
+
 def _format_cell(key: str, value: Any) -> str:
     if key == "take":
-        return str(value)
+        return markdown_text(value)
     if key == "non_diagonal_share":
         return f"{value:.1%}"
     if isinstance(value, int):
@@ -478,12 +500,27 @@ class StyleComparison:
         """:meth:`to_dict` serialised to a JSON string."""
         return json.dumps(self.to_dict(), indent=indent)
 
-    def to_markdown(self) -> str:
-        """A Markdown report: a timing table (one row per take) and a table of residual-energy shares."""
+    def to_markdown(
+        self,
+        tempo_figure: str | os.PathLike[str] | None = None,
+        take_figures: Mapping[str, Sequence[tuple[str, str | os.PathLike[str]]]] | None = None,
+    ) -> str:
+        """A Markdown report: a timing table (one row per take) and a table of residual-energy shares; take
+        names are escaped (:func:`markdown_text`), so that any name keeps the tables whole.
+
+        Args:
+            tempo_figure: the tempo curves' image (:meth:`plot`), relative to the report's folder: embedded
+                under the timing table.
+            take_figures: ``{take name: [(caption, image path relative to the report), ...]}``: embedded at
+                the end, a section per take (``stylewarp compare`` passes its Fig. 3 and Fig. 4 files).
+        """
         rows = self.rows()
         ref_frames = int(self.reference.quaternions.shape[0])
+        unknown = sorted(set(take_figures or {}) - set(self.alignments))
+        if unknown:
+            raise _core.InvalidInputError(f"take_figures names takes that are not in the comparison: {unknown}")
         lines = [
-            f"# Style comparison against `{self.reference_name}`",
+            f"# Style comparison against {markdown_text(self.reference_name)}",
             "",
             f"Reference: {ref_frames} frames at {1.0 / float(self.reference.frame_time):.4g} fps. Method: "
             f"`{describe_method(self.method)}`; basis of {self.basis.n_components_} "
@@ -500,6 +537,8 @@ class StyleComparison:
         ]
         for row in rows:
             lines.append("| " + " | ".join(_format_cell(key, row[key]) for _, key in _ROW_COLUMNS) + " |")
+        if tempo_figure is not None:
+            lines += ["", f"![Tempo curves of every take]({_markdown_link(tempo_figure)})"]
         lines += [
             "",
             "## Which body parts carry the style",
@@ -512,7 +551,15 @@ class StyleComparison:
         ]
         for row in rows:
             shares = " | ".join(f"{row['residual_shares'][g]:.1%}" for g in SUBSTRUCTURES)
-            lines.append(f"| {row['take']} | {row['residual_energy']:.4g} | {shares} |")
+            lines.append(f"| {markdown_text(row['take'])} | {row['residual_energy']:.4g} | {shares} |")
+        if take_figures:
+            lines += ["", "## Figures per take"]
+            for name in self.alignments:
+                figures = take_figures.get(name, ())
+                if figures:
+                    lines += ["", f"### {markdown_text(name)}"]
+                    for caption, target in figures:
+                        lines += ["", f"![{markdown_text(caption)}]({_markdown_link(target)})"]
         return "\n".join(lines) + "\n"
 
     def to_html(self, path: str | os.PathLike[str] | None = None) -> str:
