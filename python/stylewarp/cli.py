@@ -10,10 +10,12 @@ or malformed file, incompatible skeletons, an infeasible alignment). Errors are 
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import importlib.resources
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -161,16 +163,22 @@ def _build_parser() -> argparse.ArgumentParser:
 
     corpus = commands.add_parser(
         "corpus",
-        help="align every take of a corpus to a reference into a Parquet table, with a summary per style",
-        description="Align every TAKE (files, folders of .bvh files or glob patterns) to REF on one basis and "
-        "write one row per take to --out (Parquet) and the time maps and paths beside it (<out>.maps.npz). "
-        "A take that fails is a row with its error. Rerunning with the same --out skips the takes already "
-        "done. Prints a summary per style (median duration ratio, tempo range, longest run, failures).",
+        help="align every take of a corpus to a reference into a table, with a summary per style",
+        description="Align every TAKE (BVH or AMASS .npz files, folders searched recursively for both, or glob "
+        "patterns such as \"takes/**/*.bvh\", quoted so that the shell leaves them alone) to REF on one basis "
+        "and write one row per take to --out (Parquet or CSV, by its extension) and the time maps and paths "
+        "beside it (<out>.maps.npz). A take that fails is a row with its error. Rerunning with the same --out "
+        "skips the takes already done. Prints a summary per style (median duration ratio, tempo range, longest "
+        "run, failures); the alignments' warnings go to stderr, with a count per kind at the end.",
     )
-    corpus.add_argument("reference", metavar="REF", help="reference take (BVH)")
-    corpus.add_argument("takes", metavar="TAKE", nargs="+", help="takes: BVH files, folders or glob patterns")
-    corpus.add_argument("--out", metavar="TABLE.parquet", required=True, help="the table to write (Parquet)")
-    corpus.add_argument("--csv", action="store_true", help="also write the table as CSV (TABLE.csv)")
+    corpus.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    corpus.add_argument(
+        "takes", metavar="TAKE", nargs="+", help="takes: BVH or .npz files, folders (recursive) or glob patterns"
+    )
+    corpus.add_argument(
+        "--out", metavar="TABLE.parquet|TABLE.csv", required=True, help="the table to write (.parquet or .csv)"
+    )
+    corpus.add_argument("--csv", action="store_true", help="also write the table as CSV beside it (TABLE.csv)")
     _add_method_options(corpus)
     engine = corpus.add_mutually_exclusive_group()
     engine.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
@@ -362,9 +370,46 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plural(n: int, word: str, plural: str | None = None) -> str:
+    """``"1 match"``, ``"2 matches"``: a count and its noun (``plural`` where adding ``s`` or ``es`` is wrong)."""
+    if n == 1:
+        return f"{n} {word}"
+    return f"{n} {plural or (word + 'es' if word.endswith(('s', 'sh', 'ch', 'x')) else word + 's')}"
+
+
 def _print_warnings(lines: Sequence[str], prefix: str = "") -> None:
     for line in lines:
         print(f"{_PROG}: warning: {prefix}{line}", file=sys.stderr)
+
+
+#: The numbers of a warning (times, shares, frame counts): what differs between two warnings of one kind.
+_NUMBER = re.compile(r"\d+(?:\.\d+)?")
+
+
+def warning_kind(line: str) -> str:
+    """What kind of warning a line is: its text with every number replaced by ``…`` (``"the path skips for
+    … s at … s of the reference (… s of the other take)"``)."""
+    return _NUMBER.sub("…", line)
+
+
+def _print_warning_counts(lines: Sequence[str]) -> None:
+    """After the warnings of many takes: one line on stderr counting them per kind, most frequent first
+    (``stylewarp: 3 warnings: 2 × "…", 1 × "…"``); nothing without warnings."""
+    if not lines:
+        return
+    counts = collections.Counter(warning_kind(line) for line in lines)
+    kinds = ", ".join(f'{n} × "{kind}"' for kind, n in sorted(counts.items(), key=lambda item: (-item[1], item[0])))
+    print(f"{_PROG}: {_plural(len(lines), 'warning')}: {kinds}", file=sys.stderr)
+
+
+def _report_warnings(by_take: Sequence[tuple[str, Sequence[str]]]) -> None:
+    """The warnings of several takes on stderr, one line each (``stylewarp: warning: <take>: ...``), then
+    their count per kind."""
+    every = []
+    for name, lines in by_take:
+        _print_warnings(lines, f"{name}: ")
+        every.extend(lines)
+    _print_warning_counts(every)
 
 
 def _safe_names(names: Sequence[str]) -> list[str]:
@@ -452,15 +497,14 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     if not args.quiet:
         for name, result in comparison.alignments.items():
             print(f"{name}: {_summary_line(result)}")
-    for name, result in comparison.alignments.items():
-        _print_warnings(result.warnings, f"{name}: ")
+    _report_warnings([(name, result.warnings) for name, result in comparison.alignments.items()])
     return written
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     written = _run_compare(args, args.reference, args.takes)
     if not args.quiet:
-        print(f"{len(written)} files in {args.out_dir}:")
+        print(f"{_plural(len(written), 'file')} in {args.out_dir}:")
         for line in written:
             print(f"  {line}")
     return 0
@@ -488,7 +532,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             )
         written = _run_compare(args, reference, takes)
     if not args.quiet:
-        print(f"{len(written)} files in {os.fspath(Path(args.out_dir).resolve())}:")
+        print(f"{_plural(len(written), 'file')} in {os.fspath(Path(args.out_dir).resolve())}:")
         for line in written:
             print(f"  {line}")
     return 0
@@ -516,10 +560,14 @@ def _summary_table(summary: Any) -> list[str]:
 
 
 def _cmd_corpus(args: argparse.Namespace) -> int:
-    from stylewarp.corpus import align_corpus, maps_path, style_summary
+    from stylewarp.corpus import align_corpus, maps_path, style_summary, table_format
 
     method = _method(args)
     out = Path(args.out)
+    try:
+        kind = table_format(out)
+    except ValueError as exc:
+        raise UsageError(f"--out {exc}") from None
     outputs = [("--out", out, "table"), ("--out", maps_path(out), "table")]
     csv_path = out.with_suffix(".csv")
     if args.csv:
@@ -554,18 +602,24 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
     failed = int(table["error"].notna().sum())
     if not args.quiet:
         print(
-            f"aligned {len(table) - failed} of {len(table)} takes to {args.reference} with "
+            f"aligned {len(table) - failed} of {_plural(len(table), 'take')} to {args.reference} with "
             f"{method.name} ({table.attrs['computed']} computed, {table.attrs['resumed']} from a previous run)"
         )
         for line in _summary_table(style_summary(table)):
             print(line)
-        print(_wrote(out, f"table, {len(table)} rows", existed[out]))
+        print(_wrote(out, f"table as {kind.upper() if kind == 'csv' else 'Parquet'}, {_plural(len(table), 'row')}",
+                     existed[out]))
         print(_wrote(maps_path(out), "time maps and paths", existed[maps_path(out)]))
         if args.csv:
             print(_wrote(csv_path, "table as CSV", existed[csv_path]))
     for name, error in zip(table["name"], table["error"]):
         if isinstance(error, str):
             print(f"{_PROG}: warning: {name}: failed: {error}", file=sys.stderr)
+    _report_warnings([
+        (name, text.split("\n"))
+        for name, text in zip(table["name"], table["warnings"])
+        if isinstance(text, str) and text
+    ])
     return 1 if failed == len(table) else 0  # some takes failing is data to report; all failing is an error
 
 
@@ -603,14 +657,13 @@ def _cmd_average(args: argparse.Namespace) -> int:
         written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
     costs = " -> ".join(f"{c:.4g}" for c in result.costs)
     print(
-        f"averaged {len(result.alignments)} takes with {describe_method(result.method)}, starting from "
-        f"{result.start}: {result.iterations} update(s), stopped: {result.stopped}"
+        f"averaged {_plural(len(result.alignments), 'take')} with {describe_method(result.method)}, starting "
+        f"from {result.start}: {_plural(result.iterations, 'update')}, stopped: {result.stopped}"
     )
     print(f"total cost {costs}; mean spread {np.degrees(result.spread.mean()):.2f} deg")
     for line in written:
         print(line)
-    for name, alignment in result.alignments.items():
-        _print_warnings(alignment.warnings, f"{name}: ")
+    _report_warnings([(name, alignment.warnings) for name, alignment in result.alignments.items()])
     return 0
 
 
@@ -626,9 +679,9 @@ def _cmd_find(args: argparse.Namespace) -> int:
         n_components=args.components,
     )
     print(
-        f"searched {args.long} for {args.query}: {len(result)} matches, {result.candidates} candidates, "
-        f"{result.pruned_share:.1%} pruned by the lower bounds, {result.abandoned} abandoned "
-        f"(band {result.band}, exclusion {result.exclusion} frames)"
+        f"searched {args.long} for {args.query}: {_plural(len(result), 'match')}, "
+        f"{_plural(result.candidates, 'candidate')}, {result.pruned_share:.1%} pruned by the lower bounds, "
+        f"{result.abandoned} abandoned (band {result.band}, exclusion {_plural(result.exclusion, 'frame')})"
     )
     for rank, match in enumerate(result, start=1):
         seconds = "" if match.start_time is None else f" ({match.start_time:.2f} s)"

@@ -9,10 +9,10 @@ so the table is bit-identical whichever engine computed it, row order included.
 One row per take (columns in :data:`COLUMNS`); a take that cannot be read or aligned is a row whose ``error``
 names the problem, never the end of the run. With ``out``, every finished chunk is written at once to a
 folder beside the table (``<out>.partial/``), so a run that is interrupted and started again with the same
-``out`` skips the takes already done; at the end the table is written as Parquet (``out``) and the per-take
-time maps and warping paths into one ``.npz`` file beside it (:func:`maps_path`, entries ``<row>.time_map``
-and ``<row>.path``), and the partial folder is removed. Nothing but the rows is held in memory: motions and
-arrays stream through the chunks to disk.
+``out`` skips the takes already done; at the end the table is written to ``out`` (Parquet or CSV, by its
+extension: :func:`table_format`) and the per-take time maps and warping paths into one ``.npz`` file beside it
+(:func:`maps_path`, entries ``<row>.time_map`` and ``<row>.path``), and the partial folder is removed.
+Nothing but the rows is held in memory: motions and arrays stream through the chunks to disk.
 """
 
 from __future__ import annotations
@@ -37,7 +37,23 @@ from stylewarp._core import InvalidInputError
 from stylewarp._multilevel import BatchMethod, MethodLike
 from stylewarp.skeleton import SUBSTRUCTURES
 
-__all__ = ["COLUMNS", "align_corpus", "maps_path", "parse_take_name", "read_maps", "style_summary"]
+__all__ = [
+    "COLUMNS",
+    "MOTION_SUFFIXES",
+    "TABLE_FORMATS",
+    "align_corpus",
+    "maps_path",
+    "parse_take_name",
+    "read_maps",
+    "style_summary",
+    "table_format",
+]
+
+#: The file endings a folder of takes is searched for (recursively): BVH and AMASS ``.npz``.
+MOTION_SUFFIXES = (".bvh", ".npz")
+
+#: The table formats of ``out``, by file ending.
+TABLE_FORMATS = {".parquet": "parquet", ".csv": "csv"}
 
 #: Bandai-style file names: ``dataset-N_<gesture>_<style>_<take>`` (the gesture may hold hyphens).
 _NAME = re.compile(r"^dataset-(?P<dataset>\d+)_(?P<gesture>.+)_(?P<style>[^_]+)_(?P<take>\d+)$")
@@ -95,6 +111,23 @@ def parse_take_name(name: str) -> dict[str, Any]:
     }
 
 
+def table_format(out: str | os.PathLike[str]) -> str:
+    """``"parquet"`` or ``"csv"``: the format of a corpus table written to ``out``, from its extension
+    (:data:`TABLE_FORMATS`, case-insensitive).
+
+    Raises:
+        InvalidInputError: any other extension (the message names the ones accepted).
+    """
+    suffix = Path(out).suffix.lower()
+    if suffix not in TABLE_FORMATS:
+        what = f"the extension {suffix!r}" if suffix else "no extension"
+        raise InvalidInputError(
+            f"{os.fspath(out)}: a corpus table is written as Parquet or CSV, chosen by the extension, and this "
+            f"has {what}; end it with .parquet or .csv"
+        )
+    return TABLE_FORMATS[suffix]
+
+
 def maps_path(out: str | os.PathLike[str]) -> Path:
     """The file beside the table ``out`` that holds the per-take time maps and paths
     (``table.parquet`` → ``table.maps.npz``)."""
@@ -111,8 +144,9 @@ def read_maps(out: str | os.PathLike[str], row: int) -> tuple[np.ndarray, np.nda
 
 # ------------------------------------------------------------------------------------------------ takes
 def _resolve_takes(takes: Any) -> list[Any]:
-    """A list of Motions and path strings from paths, a directory (its ``*.bvh``, sorted), a glob pattern
-    (sorted matches) or Motion objects."""
+    """A list of Motions and path strings from paths, a directory (every BVH and AMASS ``.npz`` file below it,
+    recursively, sorted by path), a glob pattern (sorted matches; ``**`` matches any depth of folders) or Motion
+    objects."""
     from stylewarp.motion import Motion
 
     if isinstance(takes, (str, os.PathLike)) or isinstance(takes, Motion):
@@ -126,9 +160,13 @@ def _resolve_takes(takes: Any) -> list[Any]:
         elif isinstance(take, (str, os.PathLike)):
             text = os.fspath(take)
             if os.path.isdir(text):
-                out.extend(sorted(str(p) for p in Path(text).glob("*.bvh")))
+                found = (p for p in Path(text).rglob("*") if p.suffix.lower() in MOTION_SUFFIXES and p.is_file())
+                files = sorted(str(p) for p in found)
+                if not files:
+                    raise FileNotFoundError(f"the folder {text} holds no take (no .bvh or .npz file below it)")
+                out.extend(files)
             elif not os.path.exists(text) and glob.has_magic(text):
-                matches = sorted(glob.glob(text))
+                matches = sorted(m for m in glob.glob(text, recursive=True) if os.path.isfile(m))
                 if not matches:
                     raise FileNotFoundError(f"no file matches the pattern {text!r}")
                 out.extend(matches)
@@ -361,6 +399,7 @@ class _Store:
 
         check_output_path(out)
         self.out = out
+        self.format = table_format(out)
         self.folder = out.with_name(out.name + ".partial")
         self.signature = signature
         self.done: dict[str, dict[str, Any]] = {}
@@ -385,16 +424,27 @@ class _Store:
             )
 
     def _load_finished(self) -> None:
-        """The rows of a finished table at ``out`` (a rerun of a complete run recomputes nothing)."""
-        import pyarrow.parquet as pq
+        """The rows of a finished table at ``out`` (a rerun of a complete run recomputes nothing): from the
+        Parquet table's metadata and rows, or for a CSV table from the ``run`` entry of the maps file (the
+        rows as JSON, exact where CSV text is not)."""
+        not_ours = InvalidInputError(f"{self.out} exists and was not written by align_corpus; give another out")
+        if self.format == "csv":
+            with np.load(maps_path(self.out)) as maps:
+                if "run" not in maps.files:
+                    raise not_ours
+                info = json.loads(bytes(maps["run"]).decode())
+            rows = info["rows"]
+        else:
+            import pyarrow.parquet as pq
 
-        table = pq.read_table(self.out)
-        meta = (table.schema.metadata or {}).get(b"stylewarp")
-        if meta is None:
-            raise InvalidInputError(f"{self.out} exists and was not written by align_corpus; give another out")
-        info = json.loads(meta)
+            table = pq.read_table(self.out)
+            meta = (table.schema.metadata or {}).get(b"stylewarp")
+            if meta is None:
+                raise not_ours
+            info = json.loads(meta)
+            rows = table.to_pylist()
         self._check(info["signature"], self.out)
-        for key, row in zip(info["keys"], table.to_pylist()):
+        for key, row in zip(info["keys"], rows):
             self.done[key] = row
         self.sources.append((maps_path(self.out), {str(n): key for n, key in enumerate(info["keys"])}))
 
@@ -422,8 +472,9 @@ class _Store:
         self.sources.append((part, {str(n): key for n, (key, _, _) in enumerate(results)}))
 
     def finish(self, keys: list[str], rows: list[dict[str, Any]]) -> None:
-        """Writes the maps file (entries ``<row>.time_map``, ``<row>.path``), then the table (its presence
-        marks a complete run), then removes the partial folder."""
+        """Writes the maps file (entries ``<row>.time_map``, ``<row>.path``; for a CSV table also ``run``,
+        what a rerun needs), then the table as Parquet or CSV (its presence marks a complete run), then
+        removes the partial folder."""
         import pyarrow.parquet as pq
 
         from stylewarp._atomic import write_atomically
@@ -444,14 +495,22 @@ class _Store:
                             for what in ("time_map", "path"):
                                 with archive.open(f"{n}.{what}.npy", "w", force_zip64=True) as handle:
                                     np.lib.format.write_array(handle, data[f"{prefix}.{what}"], allow_pickle=False)
+                if self.format == "csv":
+                    run = json.dumps({"signature": self.signature, "keys": keys, "rows": rows}).encode()
+                    with archive.open("run.npy", "w", force_zip64=True) as handle:
+                        np.lib.format.write_array(handle, np.frombuffer(run, dtype=np.uint8), allow_pickle=False)
             os.replace(temporary, maps)
         except BaseException:
             temporary.unlink(missing_ok=True)
             raise
         table = _arrow_table(rows, {"signature": self.signature, "keys": keys})
-        buffer = io.BytesIO()
-        pq.write_table(table, buffer)
-        write_atomically(self.out, [buffer.getvalue()])
+        if self.format == "csv":
+            data = _to_pandas(table).to_csv(index=False).encode("utf-8")
+        else:
+            buffer = io.BytesIO()
+            pq.write_table(table, buffer)
+            data = buffer.getvalue()
+        write_atomically(self.out, [data])
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
@@ -520,14 +579,16 @@ def align_corpus(
 
     Args:
         reference: the reference :class:`stylewarp.Motion` or the path of a BVH file.
-        takes: paths of BVH files, a directory (its ``*.bvh``, sorted), a glob pattern (sorted matches), or
-            :class:`stylewarp.Motion` objects; the table's rows follow this order.
+        takes: paths of BVH or AMASS ``.npz`` files, a directory (every ``.bvh`` and ``.npz`` file below it,
+            recursively, sorted by path), a glob pattern (sorted matches; ``**`` spans folders, as in
+            ``"takes/**/*.bvh"``), or :class:`stylewarp.Motion` objects; the table's rows follow this order.
         method: a method object or its name (see :func:`stylewarp.align`); ``"velocity"`` by default.
         basis: an :class:`stylewarp.EigenpostureBasis` to reuse; default: fitted on the reference
             (``n_components``, ``whiten``, as :func:`stylewarp.align` does).
         client: a ``dask.distributed.Client``; its workers align the chunks (they must see the takes' paths).
             Dask (``pip install 'stylewarp[dask]'``) is imported only then.
-        out: write the table as Parquet to this path, the time maps and paths to :func:`maps_path` beside it,
+        out: write the table to this path, as Parquet (``.parquet``) or CSV (``.csv``, :func:`table_format`;
+            any other extension is refused), the time maps and paths to :func:`maps_path` beside it,
             and every finished chunk to ``<out>.partial/`` as it finishes: a run started again with the same
             ``out`` (and the same reference, method and basis) skips the takes already done.
         workers: local cores to use (default: all): this process and ``workers - 1`` worker processes
@@ -547,11 +608,14 @@ def align_corpus(
         ``computed`` and ``resumed``: how many takes this call aligned and how many it took from ``out``.
 
     Raises:
-        InvalidInputError: a bad reference, method or basis, no takes, or an ``out`` that holds another run.
-        FileNotFoundError: a missing reference, or a glob pattern with no match. ImportError: pandas or
-            pyarrow (``stylewarp[corpus]``), or Dask with ``client``, is not installed.
+        InvalidInputError: a bad reference, method or basis, no takes, an ``out`` that holds another run or
+            whose extension is neither ``.parquet`` nor ``.csv``.
+        FileNotFoundError: a missing reference, a glob pattern with no match, or a folder with no take.
+        ImportError: pandas or pyarrow (``stylewarp[corpus]``), or Dask with ``client``, is not installed.
     """
     _require_table_packages()
+    if out is not None:
+        table_format(out)  # a table format it cannot write is refused before any work
     from stylewarp.basis import EigenpostureBasis
     from stylewarp.pipeline import _check_basis, load_motion
 

@@ -38,18 +38,20 @@ def _is_pathlike(value: Any) -> bool:
 
 
 def load_motion(value: Any, what: str) -> Any:
-    """A :class:`stylewarp.Motion` from a Motion (returned as is) or the path of a BVH file (read).
+    """A :class:`stylewarp.Motion` from a Motion (returned as is) or the path of a file: an AMASS ``.npz``
+    (:func:`stylewarp.read_amass`) or BVH (:func:`stylewarp.read_bvh`, any other extension).
 
     Raises:
         FileNotFoundError: the path does not exist.
         InvalidInputError: a directory, or anything else than a Motion or a path.
-        MalformedFileError: a malformed BVH file (from :func:`stylewarp.read_bvh`).
+        MalformedFileError: a malformed file (from the reader).
     """
     from stylewarp import read_bvh
+    from stylewarp.amass import read_amass
     from stylewarp.motion import Motion
 
     if _is_pathlike(value):
-        return read_bvh(value)
+        return read_amass(value) if Path(value).suffix.lower() == ".npz" else read_bvh(value)
     if isinstance(value, Motion):
         return value
     raise InvalidInputError(f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}")
@@ -60,10 +62,14 @@ def _take_name(take: Any, default: str) -> str:
     return Path(take).stem if _is_pathlike(take) else default
 
 
-def check_same_skeleton(reference: Any, other: Any, what: str = "other") -> None:
-    """Raises ``InvalidInputError`` naming the joints unless ``other`` has the reference's joints in its
-    order."""
-    check_joint_names(other.joint_names, reference.joint_names, what, "the reference")
+def check_same_skeleton(
+    reference: Any, other: Any, what: str = "the other take", files: tuple[Any, Any] = (None, None)
+) -> None:
+    """Raises ``InvalidInputError`` naming both takes (``what`` is the other take, ``files`` the inputs
+    ``(reference, other)`` as given: a path names its file) and the joints that differ unless ``other`` has
+    the reference's joints in its order."""
+    reference_file, other_file = (os.fspath(f) if _is_pathlike(f) else None for f in files)
+    check_joint_names(other.joint_names, reference.joint_names, what, "the reference", other_file, reference_file)
 
 
 def _check_basis(basis: Any) -> EigenpostureBasis:
@@ -209,9 +215,10 @@ def align(
     """
     method = _with_open_ends(_core.as_method(method), open_begin, open_end)
     names = (_take_name(reference, "reference"), _take_name(other, "other take"))
+    files = (reference, other)
     reference = load_motion(reference, "reference")
     other = load_motion(other, "other")
-    check_same_skeleton(reference, other)
+    check_same_skeleton(reference, other, files=files)
     other, note = _on_reference_rate(reference, other)
     if basis is None:
         basis, reference_features = EigenpostureBasis._fit_weighted(reference, n_components=n_components, whiten=whiten)
@@ -295,7 +302,7 @@ def compare_styles(
     take_paths = {name: (os.fspath(take) if _is_pathlike(take) else None) for name, take in given}
     named = [(name, load_motion(take, f"take {name!r}")) for name, take in given]
     for name, take in named:
-        check_same_skeleton(reference, take, f"take {name!r}")
+        check_same_skeleton(reference, take, f"take {name!r}", files=(reference_path, take_paths[name]))
     resampled = [_on_reference_rate(reference, take) for _, take in named]
     named = [(name, take) for (name, _), (take, _) in zip(named, resampled)]
     basis, reference_features = EigenpostureBasis._fit_weighted(reference, n_components=n_components, whiten=whiten)

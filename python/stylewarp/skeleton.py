@@ -444,24 +444,51 @@ def skeleton_weights(
     return analysis, weight
 
 
-def check_joint_names(names: Sequence[str], expected: Sequence[str], what: str, against: str) -> None:
+#: The most joint names an error message lists of one kind.
+_NAMES_SHOWN = 8
+
+
+def _some_names(names: Sequence[str]) -> str:
+    """``the joint 'a'``, ``the joints 'a', 'b'``, or the first :data:`_NAMES_SHOWN` and ``and N more``."""
+    shown = ", ".join(repr(n) for n in names[:_NAMES_SHOWN])
+    more = f" and {len(names) - _NAMES_SHOWN} more" if len(names) > _NAMES_SHOWN else ""
+    return f"the joint{'' if len(names) == 1 else 's'} {shown}{more}"
+
+
+def check_joint_names(
+    names: Sequence[str],
+    expected: Sequence[str],
+    what: str,
+    against: str,
+    what_file: str | None = None,
+    against_file: str | None = None,
+) -> None:
     """Raises ``InvalidInputError`` (a ValueError) unless ``names`` are ``expected`` in the same order.
 
-    The message names the joints missing or extra (or the first joint out of order) in ``what`` compared with
-    ``against`` (e.g. ``"the reference"``, ``"the basis"``) and says how to fix it.
+    The message names both sides, ``what`` and ``against`` (e.g. ``"the other take"`` and
+    ``"the reference"``, or ``"the basis"``) with their files when given, then only the differences there
+    are: the joints only ``against`` has and those only ``what`` has (at most :data:`_NAMES_SHOWN` of each,
+    then how many more), or the first joint out of order, and says how to fix it.
     """
     names, expected = list(names), list(expected)
     if names == expected:
         return
     missing = [n for n in expected if n not in names]
     extra = [n for n in names if n not in expected]
+    named_what = f"{what} {what_file}" if what_file else what
+    named_against = f"{against} {against_file}" if against_file else against
     if missing or extra:
+        differences = []
+        if missing:
+            differences.append(f"only {against} has {_some_names(missing)}")
+        if extra:
+            differences.append(f"only {what} has {_some_names(extra)}")
         raise InvalidInputError(
-            f"{what} has another skeleton than {against}: joints missing from it {missing}, joints {against} "
-            f"does not have {extra}; retarget it to the reference skeleton first"
+            f"{named_what} has another skeleton than {named_against}: {'; '.join(differences)}; retarget {what} "
+            f"to the skeleton of {against} first"
         )
     first = next(k for k, (a, b) in enumerate(zip(names, expected)) if a != b)
     raise InvalidInputError(
-        f"{what} has {against}'s joints in another order (position {first}: {names[first]!r} where {against} "
-        f"has {expected[first]!r}); reorder its joints to the reference's order"
+        f"{named_what} has the joints of {named_against} in another order (position {first}: {names[first]!r} "
+        f"where {against} has {expected[first]!r}); reorder its joints to the order of {against}"
     )
