@@ -374,7 +374,9 @@ def test_compare_styles_reports_every_take(bye_normal):
             assert row["residual_shares"][g] == pytest.approx(expected[g], abs=1e-9)
         assert row["residual_energy"] == pytest.approx(energy.sum(), rel=1e-9)
     markdown = comparison.to_markdown()
-    assert all(p.stem in markdown for p in takes) and "| take |" in markdown and "right_hand" in markdown
+    # names are escaped for Markdown: dataset-1_bye_angry_001 is dataset-1\_bye\_angry\_001 in the tables
+    assert all(p.stem.replace("_", "\\_") in markdown for p in takes)
+    assert "| take |" in markdown and "right_hand" in markdown
     # the same alignments as one-by-one align() calls on the same basis
     single = stylewarp.align(bye_normal, takes[1], basis=basis)
     np.testing.assert_array_equal(comparison.alignments[takes[1].stem].path, single.path)

@@ -405,7 +405,7 @@ def _print_warning_counts(lines: Sequence[str]) -> None:
 def _report_warnings(by_take: Sequence[tuple[str, Sequence[str]]]) -> None:
     """The warnings of several takes on stderr, one line each (``stylewarp: warning: <take>: ...``), then
     their count per kind."""
-    every = []
+    every: list[str] = []
     for name, lines in by_take:
         _print_warnings(lines, f"{name}: ")
         every.extend(lines)

@@ -205,14 +205,13 @@ def _sided_joints(joint_names: Sequence[str], parents: Sequence[int]) -> dict[st
     with warnings.catch_warnings():  # a joint whose name says nothing is reported by the basis, not here
         warnings.simplefilter("ignore")
         analysis = analyse_skeleton(joint_names, parents)
-    out = {}
-    for part, segments in (("hips", ("thigh",)), ("shoulders", ("clavicle", "upper_arm"))):
-        sides = tuple(
-            [j for j, (side, seg) in enumerate(zip(analysis.sides, analysis.segments)) if side == s and seg in segments]
-            for s in ("left", "right")
-        )
-        out[part] = sides
-    return out
+    def joints(side: str, segments: tuple[str, ...]) -> list[int]:
+        return [j for j, (s, seg) in enumerate(zip(analysis.sides, analysis.segments)) if s == side and seg in segments]
+
+    return {
+        part: (joints("left", segments), joints("right", segments))
+        for part, segments in (("hips", ("thigh",)), ("shoulders", ("clavicle", "upper_arm")))
+    }
 
 
 def _widest_axis(positions: np.ndarray) -> np.ndarray:
