@@ -132,8 +132,8 @@ def _build_parser() -> argparse.ArgumentParser:
         help="align one take to a reference and warp it onto the reference timeline",
         description="Align OTHER to REF in the eigenposture space of REF and warp OTHER onto REF's timeline.",
     )
-    align.add_argument("reference", metavar="REF", help="reference take (BVH)")
-    align.add_argument("other", metavar="OTHER", help="take to align (BVH, same skeleton)")
+    align.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    align.add_argument("other", metavar="OTHER", help="take to align (BVH or AMASS .npz, same skeleton)")
     _add_method_options(align)
     out = align.add_argument_group("output")
     out.add_argument("--out", metavar="WARPED.bvh", help="write the warped take as BVH")
@@ -147,8 +147,8 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Align OTHER to REF and write one self-contained HTML page (no network): the reference, "
         "OTHER in its own timing and OTHER warped, animated in sync, with the tempo curve and the path.",
     )
-    view.add_argument("reference", metavar="REF", help="reference take (BVH)")
-    view.add_argument("other", metavar="OTHER", help="take to align (BVH, same skeleton)")
+    view.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    view.add_argument("other", metavar="OTHER", help="take to align (BVH or AMASS .npz, same skeleton)")
     _add_method_options(view)
     view.add_argument("--out", metavar="VIEW.html", required=True, help="the HTML page to write")
 
@@ -193,11 +193,13 @@ def _build_parser() -> argparse.ArgumentParser:
         "rotations to the Karcher mean of the rotations matched to it (root translation: their mean), repeat "
         "while the total alignment cost falls by at least --tol. Writes the average as BVH.",
     )
-    average.add_argument("takes", metavar="TAKE", nargs="+", help="takes to average (BVH, same skeleton)")
+    average.add_argument("takes", metavar="TAKE", nargs="+", help="takes to average (BVH or AMASS .npz, same skeleton)")
     average.add_argument("--out", metavar="MEAN.bvh", required=True, help="the average motion to write (BVH)")
     average.add_argument("--plot", metavar="SPREAD.png", help="write the spread per frame and the cost per iteration")
     average.add_argument("--json", metavar="RESULT.json", help="write the result (costs, spread, time maps)")
-    average.add_argument("--reference", metavar="REF", help="start from this take instead of the medoid (BVH)")
+    average.add_argument(
+        "--reference", metavar="REF", help="start from this take instead of the medoid (BVH or AMASS .npz)"
+    )
     average.add_argument(
         "--iterations", type=_non_negative_int, default=10, help="most updates of the average (default: %(default)s)"
     )
@@ -215,8 +217,10 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Search LONG for the K best non-overlapping matches of QUERY (both projected on QUERY's "
         "eigenposture basis; banded DTW with lower-bound pruning) and print each match's frames, time and cost.",
     )
-    find.add_argument("query", metavar="QUERY", help="the gesture to look for (BVH)")
-    find.add_argument("long", metavar="LONG", help="the take to search (BVH, same skeleton and frame rate)")
+    find.add_argument("query", metavar="QUERY", help="the gesture to look for (BVH or AMASS .npz)")
+    find.add_argument(
+        "long", metavar="LONG", help="the take to search (BVH or AMASS .npz, same skeleton and frame rate)"
+    )
     find.add_argument("--k", type=_positive_int, default=5, help="matches to report (default 5)")
     find.add_argument("--band", type=_non_negative_int, help="band half-width in frames (default 10%% of QUERY)")
     find.add_argument(
@@ -238,8 +242,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def _add_compare_arguments(parser: argparse.ArgumentParser, takes: bool) -> None:
     if takes:
-        parser.add_argument("reference", metavar="REF", help="reference take (BVH)")
-        parser.add_argument("takes", metavar="TAKE", nargs="+", help="takes to compare (BVH, same skeleton)")
+        parser.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+        parser.add_argument(
+            "takes", metavar="TAKE", nargs="+", help="takes to compare (BVH or AMASS .npz, same skeleton)"
+        )
         parser.add_argument("--out-dir", metavar="DIR", required=True, help="folder for the report and files")
         parser.add_argument("--json", metavar="REPORT.json", help="also write the report (with time maps) here")
         parser.add_argument("--csv", metavar="TABLE.csv", help="write the per-take table as CSV")
@@ -607,8 +613,8 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
         )
         for line in _summary_table(style_summary(table)):
             print(line)
-        print(_wrote(out, f"table as {kind.upper() if kind == 'csv' else 'Parquet'}, {_plural(len(table), 'row')}",
-                     existed[out]))
+        written_as = {"csv": "CSV", "parquet": "Parquet"}[kind]
+        print(_wrote(out, f"table as {written_as}, {_plural(len(table), 'row')}", existed[out]))
         print(_wrote(maps_path(out), "time maps and paths", existed[maps_path(out)]))
         if args.csv:
             print(_wrote(csv_path, "table as CSV", existed[csv_path]))
