@@ -21,6 +21,7 @@ from stylewarp.motion import Motion
 
 pytest.importorskip("matplotlib", reason="the figures need the plot extra (pip install 'stylewarp[plot]')")
 
+from stylewarp.cli import main  # noqa: E402
 from stylewarp.plots import (  # noqa: E402  (after the importorskip)
     LEGEND_INSIDE,
     body_roots,
@@ -29,6 +30,7 @@ from stylewarp.plots import (  # noqa: E402  (after the importorskip)
     plot_alignment,
     plot_poses,
     plot_tempo,
+    pose_problem,
     skeleton_bones,
 )
 from stylewarp.results import markdown_text  # noqa: E402
@@ -293,3 +295,20 @@ def test_report_md_keeps_tables_whole_and_embeds_its_figures():
     assert "### a\\_\\*b\\*\\|c" in lines
     with pytest.raises(ValueError, match="not in the comparison"):
         renamed.to_markdown(take_figures={"nobody": [("x", "x.png")]})
+
+
+def test_fig4_refuses_a_skeleton_without_bone_lengths_and_compare_leaves_it_out(tmp_path, capsys):
+    walk = stylewarp.read_bvh(WALK)
+    flat = Motion.from_arrays(walk.quaternions, walk.joint_names, walk.parents)  # offsets: zeros, as AMASS
+    assert pose_problem(walk) is None and "no length" in pose_problem(flat)
+    result = quiet_align(flat, flat)
+    with pytest.raises(ValueError, match="Fig. 4 cannot draw reference: its bones have no length"):
+        plot_poses(result)
+    plot_alignment(result)  # Fig. 3 does not need bone lengths
+    path = tmp_path / "flat.bvh"
+    stylewarp.write_bvh(flat, path)
+    assert main(["compare", str(path), str(path), "--out-dir", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "left out" in out and "Fig. 4 of flat cannot be drawn" in out
+    assert not (tmp_path / "out" / "flat_poses.png").exists() and (tmp_path / "out" / "flat_fig3.png").exists()
+    assert "poses" not in (tmp_path / "out" / "report.md").read_text()

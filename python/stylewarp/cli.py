@@ -438,6 +438,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     file written."""
     from stylewarp import compare_styles, write_bvh
     from stylewarp._progress import ProgressBar
+    from stylewarp.plots import pose_problem
 
     method = _method(args)
     out_dir = Path(args.out_dir)
@@ -469,6 +470,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     )
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[str] = []
+    left_out: list[str] = []
 
     def save(name: str, what: str, write: Any) -> None:
         target = out_dir / name
@@ -478,8 +480,15 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
             write(target)
         written.append(_wrote(target, what, existed.get(target, False)))
 
+    # Fig. 4 of a take whose skeleton has no bone lengths (AMASS) would be empty: it is left out, and said
+    undrawable = {
+        name: problem
+        for name, result in comparison.alignments.items()
+        if (problem := pose_problem(result.reference) or pose_problem(result.other))
+    }
     figures = {
-        name: [(f"Fig. 3 of {name}", f"{stem}_fig3.png"), (f"Fig. 4 of {name}", f"{stem}_poses.png")]
+        name: [(f"Fig. 3 of {name}", f"{stem}_fig3.png")]
+        + ([] if name in undrawable else [(f"Fig. 4 of {name}", f"{stem}_poses.png")])
         for name, stem in zip(comparison.alignments, stems)
     }
     save("report.md", "report", lambda: comparison.to_markdown(tempo_figure="tempo.png", take_figures=figures))
@@ -496,13 +505,19 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     bar = ProgressBar(len(comparison.alignments), "writing", enabled=not args.quiet and len(takes) > 1)
     for k, ((name, result), stem) in enumerate(zip(comparison.alignments.items(), stems)):
         save(f"{stem}_fig3.png", f"Fig. 3 of {name}", result.plot)
-        save(f"{stem}_poses.png", f"Fig. 4 of {name}", result.plot_poses)
+        if name in undrawable:
+            left_out.append(f"left out {out_dir / f'{stem}_poses.png'}: Fig. 4 of {name} cannot be drawn, "
+                            f"{undrawable[name]}")
+        else:
+            save(f"{stem}_poses.png", f"Fig. 4 of {name}", result.plot_poses)
         save(f"{stem}_warped.bvh", f"{name} warped", lambda p, r=result: write_bvh(r.warped, p))
         bar.update(k + 1, name)
     bar.close()
     if not args.quiet:
         for name, result in comparison.alignments.items():
             print(f"{name}: {_summary_line(result)}")
+        for line in left_out:
+            print(line)
     _report_warnings([(name, result.warnings) for name, result in comparison.alignments.items()])
     return written
 

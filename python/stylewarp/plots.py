@@ -23,7 +23,16 @@ import numpy as np
 from stylewarp._core import InvalidInputError
 from stylewarp.kinematics import joint_positions, parents_first
 
-__all__ = ["plot_alignment", "plot_poses", "plot_tempo"]
+__all__ = [
+    "body_roots",
+    "facing_axes",
+    "front_view",
+    "plot_alignment",
+    "plot_poses",
+    "plot_tempo",
+    "pose_problem",
+    "skeleton_bones",
+]
 
 _COLORS = {"reference": "black", "original": "tab:blue", "warped": "tab:orange"}
 
@@ -285,6 +294,18 @@ def front_view(motion: Any, frames: Sequence[int] | np.ndarray) -> tuple[list[tu
     return skeleton_bones(parents), np.stack([u, chosen[..., 1]], axis=-1)
 
 
+def pose_problem(motion: Any) -> str | None:
+    """Why Fig. 4 cannot draw a :class:`stylewarp.Motion`, or ``None`` when it can: a skeleton whose bones have
+    no length (every joint of a frame on one spot, as in an AMASS take, whose offsets are zeros without the
+    SMPL body model) has no pose to show."""
+    children = [child for _, child in skeleton_bones(motion.parents)]
+    # the local translations of the bones' children (their offsets, or position channels): the bone lengths
+    if np.abs(np.asarray(motion.positions, dtype=np.float64)[:, children]).max(initial=0.0) == 0.0:
+        return "its bones have no length (all its joints on one spot, as in an AMASS take read without the SMPL " \
+            "body model), so it has no pose to draw"
+    return None
+
+
 def plot_poses(result: Any, path: str | os.PathLike[str] | None = None, n_poses: int = 6) -> Any:
     """Fig. 4 of the paper for a :class:`stylewarp.MotionAlignment`: ``n_poses`` stick figures at equal time
     steps for the reference, the original take (equal steps of its own duration) and the warped take (the
@@ -295,6 +316,10 @@ def plot_poses(result: Any, path: str | os.PathLike[str] | None = None, n_poses:
         raise InvalidInputError(f"n_poses={n_poses} must be at least 1")
     n_poses = int(n_poses)
     ref_name, other_name = _names(result)
+    for name, motion in ((ref_name, result.reference), (other_name, result.other)):
+        problem = pose_problem(motion)
+        if problem:
+            raise InvalidInputError(f"Fig. 4 cannot draw {name}: {problem}")
     rows = [
         (f"reference\n{ref_name}", "reference", result.reference),
         (f"original\n{other_name}", "original", result.other),
