@@ -82,8 +82,9 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
 
     Left, top: eigenposture coordinate ``component`` of the reference and of the original take, each on its
     own time axis. Left, bottom: the reference and the warped take (the warped motion projected into the same
-    basis) on the reference timeline. Right: the Euclidean distance matrix between the reference's and the
-    other take's coordinates with the warping path drawn over it.
+    basis) on the reference timeline (an axis of its own, spanning the reference's duration). Right: the
+    Euclidean distance matrix between the reference's and the other take's coordinates with the warping path
+    drawn over it. The title names both takes (:attr:`stylewarp.MotionAlignment.names`) and the method.
     """
     r = result.reference_coords.shape[1]
     if not 0 <= component < r:
@@ -97,7 +98,7 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
     _title(fig, f"Fig. 3: {other_name} aligned to {ref_name} ({_method_text(result.method)})", 11.0)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.6, 1.0))
     before = fig.add_subplot(grid[0, 0])
-    after = fig.add_subplot(grid[1, 0], sharex=before, sharey=before)
+    after = fig.add_subplot(grid[1, 0], sharey=before)  # on the reference's timeline, not the take's
     matrix = fig.add_subplot(grid[:, 1])
     label = f"eigenposture {component + 1}"
     before.plot(ref_t, result.reference_coords[:, component], color=_COLORS["reference"], label=_text(ref_name))
@@ -106,7 +107,8 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
     after.plot(ref_t, result.reference_coords[:, component], color=_COLORS["reference"], label=_text(ref_name))
     after.plot(ref_t, warped[:, component], color=_COLORS["warped"], label=_text(f"{other_name} warped"))
     after.set_title(f"after alignment (longest run {result.longest_run})")
-    after.set_xlabel("time (s)")
+    before.set_xlabel("time of each take (s)")
+    after.set_xlabel(_text(f"time of the reference {ref_name} (s)"))
     for ax in (before, after):
         ax.set_ylabel(label)
         ax.legend(loc="best", fontsize="small")
