@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -134,8 +135,6 @@ def _text(text: object) -> str:
 def _wrap(text: str, width: int) -> str:
     """``text`` broken into lines of at most about ``width`` characters, at spaces or after the ``_`` and ``-``
     of take names (a name with neither is broken anywhere)."""
-    import re
-
     lines: list[str] = []
     for paragraph in text.split("\n"):
         line = ""
@@ -236,11 +235,10 @@ def _widest_axis(positions: np.ndarray) -> np.ndarray:
     return np.asarray(vt[0])
 
 
-def _lateral_axis(positions: np.ndarray, roots: np.ndarray, groups: Any) -> np.ndarray:
-    """The horizontal unit vector (x, z) along which one take's body is widest, pointing to the body's left
-    hand (``groups``: the substructure of every joint): the viewer's fallback when the shoulders say nothing.
-    ``roots`` is not used (each frame is centred on its centroid, so a walk's trajectory does not count)."""
-    del roots
+def _lateral_axis(positions: np.ndarray, groups: Any) -> np.ndarray:
+    """The horizontal unit vector (x, z) along which one take's body is widest about each frame's centroid
+    (so that a walk's trajectory does not count), pointing to the body's left hand (``groups``: the
+    substructure of every joint): the viewer's fallback when the shoulders say nothing."""
     axis = _widest_axis(positions)
     groups = np.asarray(groups)
     left, right = groups == "left_hand", groups == "right_hand"

@@ -8,9 +8,10 @@ report's table beside them. The page needs no network: its script, style and dat
 What the page gets from Python: the world positions of every joint (forward kinematics,
 :func:`stylewarp.kinematics.joint_positions`) of the reference, the other take and the warped take, as integers
 in units of :data:`quantum` (1 mm for skeletons in cm or m: the largest power of ten at most 1/1000 of the
-skeleton's height), each take's facing direction (the horizontal axis along which the body is widest, fitted on
-that take, as Fig. 4 does for the reference), the tempo curve, the time map, the path and the distance matrix
-as a small PNG. The page projects the positions onto each take's front view and draws line segments on canvases.
+skeleton's height), each take's facing direction (one horizontal axis per take, from its shoulders:
+:func:`facing_axis`; Fig. 4, a still image, turns each pose to face the reader instead), the tempo curve, the
+time map, the path and the distance matrix as a small PNG. The page projects the positions onto each take's
+front view and draws line segments on canvases.
 
 Timeline: the page plays the reference's clock. At reference frame ``k`` the reference and the warped take show
 frame ``k``, the other take in its own timing its frame at the same time (``k · dt_ref / dt_other``); the
@@ -136,7 +137,7 @@ def facing_axis(motion: Any, groups: Any) -> np.ndarray:
     frames of the horizontal vector from the right to the left shoulder (the first two joints of each arm,
     ``groups`` naming the substructure of every joint: ``"left_hand"``, ``"right_hand"``, ...). Shoulders move
     little with the gesture, so the axis follows the body, not the waving arm. Without both arms, or when they
-    coincide, the axis along which the take is widest (:func:`stylewarp.plots._lateral_axis`, as Fig. 4)."""
+    coincide, the axis along which the take is widest (:func:`stylewarp.plots._lateral_axis`)."""
     from stylewarp.plots import _lateral_axis
 
     parents = np.asarray(motion.parents)
@@ -153,7 +154,7 @@ def facing_axis(motion: Any, groups: Any) -> np.ndarray:
         norm = float(np.hypot(*lateral))
         if norm > 1e-9 * max(float(np.ptp(positions)), 1e-300):
             return np.asarray(lateral / norm)
-    return _lateral_axis(positions, np.flatnonzero(parents == -1), groups)
+    return _lateral_axis(positions, groups)
 
 
 def _row(name: str, result: Any, step: float) -> dict[str, Any]:
