@@ -170,7 +170,7 @@ def test_corpus_and_compare_print_each_warning_then_a_count_per_kind(tmp_path, c
     faster = at_frame_rate(TAKES[1], tmp_path / "faster.bvh", 50.0)
     takes = [fast, faster, TAKES[2]]
     for args in (["corpus", REFERENCE, *takes, "--out", tmp_path / "t.parquet", "--workers", "1"],
-                 ["compare", REFERENCE, *takes, "--out-dir", tmp_path / "report", "--quiet"]):
+                 ["compare", REFERENCE, fast, faster, "--out-dir", tmp_path / "report", "--quiet"]):
         status, _, stderr = run(capsys, *args)
         assert status == 0, stderr
         lines = warning_lines(stderr)
