@@ -340,7 +340,8 @@ def _cmd_align(args: argparse.Namespace) -> int:
     written = []
     if args.out:
         write_bvh(result.warped, args.out)
-        written.append(_wrote(Path(args.out), f"warped take, {len(result.warped)} frames", existed[Path(args.out)]))
+        what = f"warped take, {_plural(len(result.warped), 'frame')}"
+        written.append(_wrote(Path(args.out), what, existed[Path(args.out)]))
     if args.plot:
         result.plot(args.plot)
         written.append(_wrote(Path(args.plot), "Fig. 3", existed[Path(args.plot)]))
@@ -351,8 +352,8 @@ def _cmd_align(args: argparse.Namespace) -> int:
         _write_json(Path(args.json), result.to_dict())
         written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
     print(
-        f"aligned {args.other} ({len(result.other)} frames) to {args.reference} "
-        f"({len(result.reference)} frames) with {describe_method(result.method)}"
+        f"aligned {args.other} ({_plural(len(result.other), 'frame')}) to {args.reference} "
+        f"({_plural(len(result.reference), 'frame')}) with {describe_method(result.method)}"
     )
     print(_summary_line(result))
     for line in written:
@@ -369,7 +370,10 @@ def _cmd_view(args: argparse.Namespace) -> int:
     existed = _check_outputs([("--out", out, "html")], [args.reference, args.other])
     result = align(args.reference, args.other, method=method, n_components=args.components, whiten=args.whiten)
     result.to_html(out, names=(Path(args.reference).stem, Path(args.other).stem))
-    print(f"aligned {args.other} ({len(result.other)} frames) to {args.reference} ({len(result.reference)} frames)")
+    print(
+        f"aligned {args.other} ({_plural(len(result.other), 'frame')}) to {args.reference} "
+        f"({_plural(len(result.reference), 'frame')})"
+    )
     print(_summary_line(result))
     print(_wrote(out, "viewer", existed[out]))
     _print_warnings(result.warnings)
@@ -669,7 +673,7 @@ def _cmd_average(args: argparse.Namespace) -> int:
         whiten=args.whiten,
     )
     write_bvh(result.motion, args.out)
-    written = [_wrote(Path(args.out), f"average, {len(result.motion)} frames", existed[Path(args.out)])]
+    written = [_wrote(Path(args.out), f"average, {_plural(len(result.motion), 'frame')}", existed[Path(args.out)])]
     if args.plot:
         result.plot(args.plot)
         written.append(_wrote(Path(args.plot), "spread and costs", existed[Path(args.plot)]))
