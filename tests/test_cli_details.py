@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import stylewarp
-from stylewarp.cli import _plural, main, warning_kind
+from stylewarp.cli import _plural, _warning_kind, main
 from stylewarp.corpus import read_maps, table_format
 from stylewarp.skeleton import check_joint_names
 
@@ -186,7 +186,7 @@ def test_corpus_and_compare_print_each_warning_then_a_count_per_kind(tmp_path, c
         assert total == len(lines) and sum(kinds.values()) == total
         expected: dict[str, int] = {}
         for line in lines:
-            kind = warning_kind(line.split(": ", 1)[1])
+            kind = _warning_kind(line.split(": ", 1)[1])
             expected[kind] = expected.get(kind, 0) + 1
         assert kinds == expected
         assert kinds["the other take was resampled from … fps to the reference's … fps (slerp; … to … frames) "

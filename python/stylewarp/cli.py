@@ -396,7 +396,7 @@ def _print_warnings(lines: Sequence[str], prefix: str = "") -> None:
 _NUMBER = re.compile(r"\d+(?:\.\d+)?")
 
 
-def warning_kind(line: str) -> str:
+def _warning_kind(line: str) -> str:
     """What kind of warning a line is: its text with every number replaced by ``…`` (``"the path skips for
     … s at … s of the reference (… s of the other take)"``)."""
     return _NUMBER.sub("…", line)
@@ -407,7 +407,7 @@ def _print_warning_counts(lines: Sequence[str]) -> None:
     (``stylewarp: 3 warnings: 2 × "…", 1 × "…"``); nothing without warnings."""
     if not lines:
         return
-    counts = collections.Counter(warning_kind(line) for line in lines)
+    counts = collections.Counter(_warning_kind(line) for line in lines)
     kinds = ", ".join(f'{n} × "{kind}"' for kind, n in sorted(counts.items(), key=lambda item: (-item[1], item[0])))
     print(f"{_PROG}: {_plural(len(lines), 'warning')}: {kinds}", file=sys.stderr)
 
