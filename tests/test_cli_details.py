@@ -139,12 +139,6 @@ def test_corpus_takes_a_quoted_recursive_glob(tmp_path, capsys):
     status, _, stderr = run(capsys, "corpus", REFERENCE, pattern, "--out", out, "--workers", "1")
     assert status == 0, stderr
     assert sorted(pd.read_parquet(out)["name"]) == sorted(t.stem for t in TAKES[:3])
-    # a folder and a pattern that overlap: each file once, where it first comes
-    both = tmp_path / "both.csv"
-    status, _, stderr = run(capsys, "corpus", REFERENCE, tmp_path / "a", pattern, "--out", both, "--workers", "1")
-    assert status == 0, stderr
-    names = list(pd.read_csv(both)["name"])
-    assert names == [TAKES[2].stem, TAKES[1].stem, "smpl", TAKES[0].stem]  # the folder sorted by path
     status, _, stderr = run(capsys, "corpus", REFERENCE, str(tmp_path / "**" / "*.fbx"), "--out", out)
     assert status == 1 and "no file matches the pattern" in stderr
 

@@ -146,7 +146,7 @@ def read_maps(out: str | os.PathLike[str], row: int) -> tuple[np.ndarray, np.nda
 def _resolve_takes(takes: Any) -> list[Any]:
     """A list of Motions and path strings from paths, a directory (every BVH and AMASS ``.npz`` file below it,
     recursively, sorted by path), a glob pattern (sorted matches; ``**`` matches any depth of folders) or Motion
-    objects. A file found twice is taken once, where it first comes."""
+    objects."""
     from stylewarp.motion import Motion
 
     if isinstance(takes, (str, os.PathLike)) or isinstance(takes, Motion):
@@ -178,18 +178,7 @@ def _resolve_takes(takes: Any) -> list[Any]:
             )
     if not out:
         raise InvalidInputError("takes is empty: give at least one take (paths, a directory or a glob pattern)")
-    # a file named twice (a folder and a pattern that overlap) is one take, where it came first: one row per
-    # file, and one key per row for resuming
-    seen: set[str] = set()
-    unique = []
-    for take in out:
-        if isinstance(take, str):
-            key = os.path.abspath(take)
-            if key in seen:
-                continue
-            seen.add(key)
-        unique.append(take)
-    return unique
+    return out
 
 
 def _take_key(take: Any, index: int) -> str:
@@ -592,8 +581,7 @@ def align_corpus(
         reference: the reference :class:`stylewarp.Motion` or the path of a BVH file.
         takes: paths of BVH or AMASS ``.npz`` files, a directory (every ``.bvh`` and ``.npz`` file below it,
             recursively, sorted by path), a glob pattern (sorted matches; ``**`` spans folders, as in
-            ``"takes/**/*.bvh"``), or :class:`stylewarp.Motion` objects; the table's rows follow this order, a
-            file found twice (by a folder and a pattern that overlap) being one row, where it first comes.
+            ``"takes/**/*.bvh"``), or :class:`stylewarp.Motion` objects; the table's rows follow this order.
         method: a method object or its name (see :func:`stylewarp.align`); ``"velocity"`` by default.
         basis: an :class:`stylewarp.EigenpostureBasis` to reuse; default: fitted on the reference
             (``n_components``, ``whiten``, as :func:`stylewarp.align` does).
