@@ -10,10 +10,12 @@ or malformed file, incompatible skeletons, an infeasible alignment). Errors are 
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import importlib.resources
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -130,8 +132,8 @@ def _build_parser() -> argparse.ArgumentParser:
         help="align one take to a reference and warp it onto the reference timeline",
         description="Align OTHER to REF in the eigenposture space of REF and warp OTHER onto REF's timeline.",
     )
-    align.add_argument("reference", metavar="REF", help="reference take (BVH)")
-    align.add_argument("other", metavar="OTHER", help="take to align (BVH, same skeleton)")
+    align.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    align.add_argument("other", metavar="OTHER", help="take to align (BVH or AMASS .npz, same skeleton)")
     _add_method_options(align)
     out = align.add_argument_group("output")
     out.add_argument("--out", metavar="WARPED.bvh", help="write the warped take as BVH")
@@ -145,8 +147,8 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Align OTHER to REF and write one self-contained HTML page (no network): the reference, "
         "OTHER in its own timing and OTHER warped, animated in sync, with the tempo curve and the path.",
     )
-    view.add_argument("reference", metavar="REF", help="reference take (BVH)")
-    view.add_argument("other", metavar="OTHER", help="take to align (BVH, same skeleton)")
+    view.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    view.add_argument("other", metavar="OTHER", help="take to align (BVH or AMASS .npz, same skeleton)")
     _add_method_options(view)
     view.add_argument("--out", metavar="VIEW.html", required=True, help="the HTML page to write")
 
@@ -161,16 +163,22 @@ def _build_parser() -> argparse.ArgumentParser:
 
     corpus = commands.add_parser(
         "corpus",
-        help="align every take of a corpus to a reference into a Parquet table, with a summary per style",
-        description="Align every TAKE (files, folders of .bvh files or glob patterns) to REF on one basis and "
-        "write one row per take to --out (Parquet) and the time maps and paths beside it (<out>.maps.npz). "
-        "A take that fails is a row with its error. Rerunning with the same --out skips the takes already "
-        "done. Prints a summary per style (median duration ratio, tempo range, longest run, failures).",
+        help="align every take of a corpus to a reference into a table, with a summary per style",
+        description="Align every TAKE (BVH or AMASS .npz files, folders searched recursively for both, or glob "
+        "patterns such as \"takes/**/*.bvh\", quoted so that the shell leaves them alone) to REF on one basis "
+        "and write one row per take to --out (Parquet or CSV, by its extension) and the time maps and paths "
+        "beside it (<out>.maps.npz). A take that fails is a row with its error. Rerunning with the same --out "
+        "skips the takes already done. Prints a summary per style (median duration ratio, tempo range, longest "
+        "run, failures); the alignments' warnings go to stderr, with a count per kind at the end.",
     )
-    corpus.add_argument("reference", metavar="REF", help="reference take (BVH)")
-    corpus.add_argument("takes", metavar="TAKE", nargs="+", help="takes: BVH files, folders or glob patterns")
-    corpus.add_argument("--out", metavar="TABLE.parquet", required=True, help="the table to write (Parquet)")
-    corpus.add_argument("--csv", action="store_true", help="also write the table as CSV (TABLE.csv)")
+    corpus.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    corpus.add_argument(
+        "takes", metavar="TAKE", nargs="+", help="takes: BVH or .npz files, folders (recursive) or glob patterns"
+    )
+    corpus.add_argument(
+        "--out", metavar="TABLE.parquet|TABLE.csv", required=True, help="the table to write (.parquet or .csv)"
+    )
+    corpus.add_argument("--csv", action="store_true", help="also write the table as CSV beside it (TABLE.csv)")
     _add_method_options(corpus)
     engine = corpus.add_mutually_exclusive_group()
     engine.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
@@ -185,11 +193,13 @@ def _build_parser() -> argparse.ArgumentParser:
         "rotations to the Karcher mean of the rotations matched to it (root translation: their mean), repeat "
         "while the total alignment cost falls by at least --tol. Writes the average as BVH.",
     )
-    average.add_argument("takes", metavar="TAKE", nargs="+", help="takes to average (BVH, same skeleton)")
+    average.add_argument("takes", metavar="TAKE", nargs="+", help="takes to average (BVH or AMASS .npz, same skeleton)")
     average.add_argument("--out", metavar="MEAN.bvh", required=True, help="the average motion to write (BVH)")
     average.add_argument("--plot", metavar="SPREAD.png", help="write the spread per frame and the cost per iteration")
     average.add_argument("--json", metavar="RESULT.json", help="write the result (costs, spread, time maps)")
-    average.add_argument("--reference", metavar="REF", help="start from this take instead of the medoid (BVH)")
+    average.add_argument(
+        "--reference", metavar="REF", help="start from this take instead of the medoid (BVH or AMASS .npz)"
+    )
     average.add_argument(
         "--iterations", type=_non_negative_int, default=10, help="most updates of the average (default: %(default)s)"
     )
@@ -207,8 +217,10 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Search LONG for the K best non-overlapping matches of QUERY (both projected on QUERY's "
         "eigenposture basis; banded DTW with lower-bound pruning) and print each match's frames, time and cost.",
     )
-    find.add_argument("query", metavar="QUERY", help="the gesture to look for (BVH)")
-    find.add_argument("long", metavar="LONG", help="the take to search (BVH, same skeleton and frame rate)")
+    find.add_argument("query", metavar="QUERY", help="the gesture to look for (BVH or AMASS .npz)")
+    find.add_argument(
+        "long", metavar="LONG", help="the take to search (BVH or AMASS .npz, same skeleton and frame rate)"
+    )
     find.add_argument("--k", type=_positive_int, default=5, help="matches to report (default 5)")
     find.add_argument("--band", type=_non_negative_int, help="band half-width in frames (default 10%% of QUERY)")
     find.add_argument(
@@ -230,8 +242,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def _add_compare_arguments(parser: argparse.ArgumentParser, takes: bool) -> None:
     if takes:
-        parser.add_argument("reference", metavar="REF", help="reference take (BVH)")
-        parser.add_argument("takes", metavar="TAKE", nargs="+", help="takes to compare (BVH, same skeleton)")
+        parser.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+        parser.add_argument(
+            "takes", metavar="TAKE", nargs="+", help="takes to compare (BVH or AMASS .npz, same skeleton)"
+        )
         parser.add_argument("--out-dir", metavar="DIR", required=True, help="folder for the report and files")
         parser.add_argument("--json", metavar="REPORT.json", help="also write the report (with time maps) here")
         parser.add_argument("--csv", metavar="TABLE.csv", help="write the per-take table as CSV")
@@ -326,7 +340,8 @@ def _cmd_align(args: argparse.Namespace) -> int:
     written = []
     if args.out:
         write_bvh(result.warped, args.out)
-        written.append(_wrote(Path(args.out), f"warped take, {len(result.warped)} frames", existed[Path(args.out)]))
+        what = f"warped take, {_plural(len(result.warped), 'frame')}"
+        written.append(_wrote(Path(args.out), what, existed[Path(args.out)]))
     if args.plot:
         result.plot(args.plot)
         written.append(_wrote(Path(args.plot), "Fig. 3", existed[Path(args.plot)]))
@@ -337,8 +352,8 @@ def _cmd_align(args: argparse.Namespace) -> int:
         _write_json(Path(args.json), result.to_dict())
         written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
     print(
-        f"aligned {args.other} ({len(result.other)} frames) to {args.reference} "
-        f"({len(result.reference)} frames) with {describe_method(result.method)}"
+        f"aligned {args.other} ({_plural(len(result.other), 'frame')}) to {args.reference} "
+        f"({_plural(len(result.reference), 'frame')}) with {describe_method(result.method)}"
     )
     print(_summary_line(result))
     for line in written:
@@ -355,16 +370,56 @@ def _cmd_view(args: argparse.Namespace) -> int:
     existed = _check_outputs([("--out", out, "html")], [args.reference, args.other])
     result = align(args.reference, args.other, method=method, n_components=args.components, whiten=args.whiten)
     result.to_html(out, names=(Path(args.reference).stem, Path(args.other).stem))
-    print(f"aligned {args.other} ({len(result.other)} frames) to {args.reference} ({len(result.reference)} frames)")
+    print(
+        f"aligned {args.other} ({_plural(len(result.other), 'frame')}) to {args.reference} "
+        f"({_plural(len(result.reference), 'frame')})"
+    )
     print(_summary_line(result))
     print(_wrote(out, "viewer", existed[out]))
     _print_warnings(result.warnings)
     return 0
 
 
+def _plural(n: int, word: str, plural: str | None = None) -> str:
+    """``"1 match"``, ``"2 matches"``: a count and its noun (``plural`` where adding ``s`` or ``es`` is wrong)."""
+    if n == 1:
+        return f"{n} {word}"
+    return f"{n} {plural or (word + 'es' if word.endswith(('s', 'sh', 'ch', 'x')) else word + 's')}"
+
+
 def _print_warnings(lines: Sequence[str], prefix: str = "") -> None:
     for line in lines:
         print(f"{_PROG}: warning: {prefix}{line}", file=sys.stderr)
+
+
+#: The numbers of a warning (times, shares, frame counts): what differs between two warnings of one kind.
+_NUMBER = re.compile(r"\d+(?:\.\d+)?")
+
+
+def _warning_kind(line: str) -> str:
+    """What kind of warning a line is: its text with every number replaced by ``…`` (``"the path skips for
+    … s at … s of the reference (… s of the other take)"``)."""
+    return _NUMBER.sub("…", line)
+
+
+def _print_warning_counts(lines: Sequence[str]) -> None:
+    """After the warnings of many takes: one line on stderr counting them per kind, most frequent first
+    (``stylewarp: 3 warnings: 2 × "…", 1 × "…"``); nothing without warnings."""
+    if not lines:
+        return
+    counts = collections.Counter(_warning_kind(line) for line in lines)
+    kinds = ", ".join(f'{n} × "{kind}"' for kind, n in sorted(counts.items(), key=lambda item: (-item[1], item[0])))
+    print(f"{_PROG}: {_plural(len(lines), 'warning')}: {kinds}", file=sys.stderr)
+
+
+def _report_warnings(by_take: Sequence[tuple[str, Sequence[str]]]) -> None:
+    """The warnings of several takes on stderr, one line each (``stylewarp: warning: <take>: ...``), then
+    their count per kind."""
+    every: list[str] = []
+    for name, lines in by_take:
+        _print_warnings(lines, f"{name}: ")
+        every.extend(lines)
+    _print_warning_counts(every)
 
 
 def _safe_names(names: Sequence[str]) -> list[str]:
@@ -387,6 +442,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     file written."""
     from stylewarp import compare_styles, write_bvh
     from stylewarp._progress import ProgressBar
+    from stylewarp.plots import pose_problem
 
     method = _method(args)
     out_dir = Path(args.out_dir)
@@ -418,6 +474,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     )
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[str] = []
+    left_out: list[str] = []
 
     def save(name: str, what: str, write: Any) -> None:
         target = out_dir / name
@@ -427,7 +484,18 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
             write(target)
         written.append(_wrote(target, what, existed.get(target, False)))
 
-    save("report.md", "report", comparison.to_markdown)
+    # Fig. 4 of a take whose skeleton has no bone lengths (AMASS) would be empty: it is left out, and said
+    undrawable = {
+        name: problem
+        for name, result in comparison.alignments.items()
+        if (problem := pose_problem(result.reference) or pose_problem(result.other))
+    }
+    figures = {
+        name: [(f"Fig. 3 of {name}", f"{stem}_fig3.png")]
+        + ([] if name in undrawable else [(f"Fig. 4 of {name}", f"{stem}_poses.png")])
+        for name, stem in zip(comparison.alignments, stems)
+    }
+    save("report.md", "report", lambda: comparison.to_markdown(tempo_figure="tempo.png", take_figures=figures))
     save("report.json", "report", lambda: comparison.to_json() + "\n")
     save("report.html", "viewer", comparison.to_html)
     save("tempo.png", "tempo curves", comparison.plot)
@@ -441,22 +509,27 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     bar = ProgressBar(len(comparison.alignments), "writing", enabled=not args.quiet and len(takes) > 1)
     for k, ((name, result), stem) in enumerate(zip(comparison.alignments.items(), stems)):
         save(f"{stem}_fig3.png", f"Fig. 3 of {name}", result.plot)
-        save(f"{stem}_poses.png", f"Fig. 4 of {name}", result.plot_poses)
+        if name in undrawable:
+            left_out.append(f"left out {out_dir / f'{stem}_poses.png'}: Fig. 4 of {name} cannot be drawn, "
+                            f"{undrawable[name]}")
+        else:
+            save(f"{stem}_poses.png", f"Fig. 4 of {name}", result.plot_poses)
         save(f"{stem}_warped.bvh", f"{name} warped", lambda p, r=result: write_bvh(r.warped, p))
         bar.update(k + 1, name)
     bar.close()
     if not args.quiet:
         for name, result in comparison.alignments.items():
             print(f"{name}: {_summary_line(result)}")
-    for name, result in comparison.alignments.items():
-        _print_warnings(result.warnings, f"{name}: ")
+        for line in left_out:
+            print(line)
+    _report_warnings([(name, result.warnings) for name, result in comparison.alignments.items()])
     return written
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     written = _run_compare(args, args.reference, args.takes)
     if not args.quiet:
-        print(f"{len(written)} files in {args.out_dir}:")
+        print(f"{_plural(len(written), 'file')} in {args.out_dir}:")
         for line in written:
             print(f"  {line}")
     return 0
@@ -484,7 +557,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             )
         written = _run_compare(args, reference, takes)
     if not args.quiet:
-        print(f"{len(written)} files in {os.fspath(Path(args.out_dir).resolve())}:")
+        print(f"{_plural(len(written), 'file')} in {os.fspath(Path(args.out_dir).resolve())}:")
         for line in written:
             print(f"  {line}")
     return 0
@@ -512,10 +585,14 @@ def _summary_table(summary: Any) -> list[str]:
 
 
 def _cmd_corpus(args: argparse.Namespace) -> int:
-    from stylewarp.corpus import align_corpus, maps_path, style_summary
+    from stylewarp.corpus import align_corpus, maps_path, style_summary, table_format
 
     method = _method(args)
     out = Path(args.out)
+    try:
+        kind = table_format(out)
+    except ValueError as exc:
+        raise UsageError(f"--out {exc}") from None
     outputs = [("--out", out, "table"), ("--out", maps_path(out), "table")]
     csv_path = out.with_suffix(".csv")
     if args.csv:
@@ -550,18 +627,24 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
     failed = int(table["error"].notna().sum())
     if not args.quiet:
         print(
-            f"aligned {len(table) - failed} of {len(table)} takes to {args.reference} with "
+            f"aligned {len(table) - failed} of {_plural(len(table), 'take')} to {args.reference} with "
             f"{method.name} ({table.attrs['computed']} computed, {table.attrs['resumed']} from a previous run)"
         )
         for line in _summary_table(style_summary(table)):
             print(line)
-        print(_wrote(out, f"table, {len(table)} rows", existed[out]))
+        written_as = {"csv": "CSV", "parquet": "Parquet"}[kind]
+        print(_wrote(out, f"table as {written_as}, {_plural(len(table), 'row')}", existed[out]))
         print(_wrote(maps_path(out), "time maps and paths", existed[maps_path(out)]))
         if args.csv:
             print(_wrote(csv_path, "table as CSV", existed[csv_path]))
     for name, error in zip(table["name"], table["error"]):
         if isinstance(error, str):
             print(f"{_PROG}: warning: {name}: failed: {error}", file=sys.stderr)
+    _report_warnings([
+        (name, text.split("\n"))
+        for name, text in zip(table["name"], table["warnings"])
+        if isinstance(text, str) and text
+    ])
     return 1 if failed == len(table) else 0  # some takes failing is data to report; all failing is an error
 
 
@@ -590,7 +673,7 @@ def _cmd_average(args: argparse.Namespace) -> int:
         whiten=args.whiten,
     )
     write_bvh(result.motion, args.out)
-    written = [_wrote(Path(args.out), f"average, {len(result.motion)} frames", existed[Path(args.out)])]
+    written = [_wrote(Path(args.out), f"average, {_plural(len(result.motion), 'frame')}", existed[Path(args.out)])]
     if args.plot:
         result.plot(args.plot)
         written.append(_wrote(Path(args.plot), "spread and costs", existed[Path(args.plot)]))
@@ -599,14 +682,13 @@ def _cmd_average(args: argparse.Namespace) -> int:
         written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
     costs = " -> ".join(f"{c:.4g}" for c in result.costs)
     print(
-        f"averaged {len(result.alignments)} takes with {describe_method(result.method)}, starting from "
-        f"{result.start}: {result.iterations} update(s), stopped: {result.stopped}"
+        f"averaged {_plural(len(result.alignments), 'take')} with {describe_method(result.method)}, starting "
+        f"from {result.start}: {_plural(result.iterations, 'update')}, stopped: {result.stopped}"
     )
     print(f"total cost {costs}; mean spread {np.degrees(result.spread.mean()):.2f} deg")
     for line in written:
         print(line)
-    for name, alignment in result.alignments.items():
-        _print_warnings(alignment.warnings, f"{name}: ")
+    _report_warnings([(name, alignment.warnings) for name, alignment in result.alignments.items()])
     return 0
 
 
@@ -622,9 +704,9 @@ def _cmd_find(args: argparse.Namespace) -> int:
         n_components=args.components,
     )
     print(
-        f"searched {args.long} for {args.query}: {len(result)} matches, {result.candidates} candidates, "
-        f"{result.pruned_share:.1%} pruned by the lower bounds, {result.abandoned} abandoned "
-        f"(band {result.band}, exclusion {result.exclusion} frames)"
+        f"searched {args.long} for {args.query}: {_plural(len(result), 'match')}, "
+        f"{_plural(result.candidates, 'candidate')}, {result.pruned_share:.1%} pruned by the lower bounds, "
+        f"{result.abandoned} abandoned (band {result.band}, exclusion {_plural(result.exclusion, 'frame')})"
     )
     for rank, match in enumerate(result, start=1):
         seconds = "" if match.start_time is None else f" ({match.start_time:.2f} s)"
