@@ -84,6 +84,15 @@ def doubtful_result_warnings(result: MotionAlignment) -> list[str]:
         what, dt = ("skips", other_dt) if kind == 1 else ("holds a frame of the other take", ref_dt)
         if steps * dt > SATURATION_SECONDS:
             i0, j0 = piece[start]
+            # a skip from the first cell or into the last one is a cut: that part of the other take is not shown
+            at_start = piece is pieces[0] and start == 0
+            at_end = piece is pieces[-1] and start + steps == len(piece) - 1
+            if kind == 1 and (at_start or at_end):
+                out.append(
+                    f"the warped take leaves out the other take's {'first' if at_start else 'last'} "
+                    f"{steps * dt:.2f} s: it idles or moves longer there than the reference does"
+                )
+                continue
             out.append(
                 f"the path {what} for {steps * dt:.2f} s at {i0 * ref_dt:.2f} s of the reference "
                 f"({j0 * other_dt:.2f} s of the other take)"
@@ -576,6 +585,10 @@ class StyleComparison:
         for row in rows:
             shares = " | ".join(f"{row['residual_shares'][g]:.1%}" for g in SUBSTRUCTURES)
             lines.append(f"| {markdown_text(row['take'])} | {row['residual_energy']:.4g} | {shares} |")
+        notes = [(row["take"], line) for row in rows for line in row["warnings"]]
+        if notes:
+            lines += ["", "## Notes", "", "What may make a take's alignment doubtful (the same lines as the warnings):", ""]
+            lines += [f"- **{markdown_text(take)}**: {markdown_text(line)}" for take, line in notes]
         if take_figures:
             lines += ["", "## Figures per take"]
             for name in self.alignments:

@@ -99,10 +99,8 @@ def path_of_time_map(time_map: Any, m: int) -> np.ndarray:
         raise InvalidInputError("time_map must be a non-empty, non-decreasing 1-D array of finite frames")
     if not isinstance(m, (int, np.integer)) or m < 1 or tau[0] < 0 or tau[-1] > m - 1 + 1e-9:
         raise InvalidInputError(f"the time map must lie in [0, m - 1] for m = {m} frames of the other take")
-    cols = np.minimum(np.rint(tau).astype(np.int64), m - 1)
-    cols[-1] = m - 1
+    cols = np.maximum.accumulate(np.minimum(np.rint(tau).astype(np.int64), m - 1))
     cols[0] = 0
-    cols = np.maximum.accumulate(cols)
     # row i spans the columns cols[i] .. max(cols[i], cols[i+1] - 1), the last row cols[-1] .. m - 1
     stop = np.maximum(cols, np.append(cols[1:] - 1, m - 1))
     counts = stop - cols + 1
