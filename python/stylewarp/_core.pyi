@@ -350,7 +350,7 @@ class Velocity:
         features: str | None = None,
         velocity_sigma: float | None = None,
         rest_share: float | Literal[False] | None = None,
-        metric: str | None = None,
+        metric: Literal["euclidean", "sqeuclidean"] | None = None,
         joint_weight_power: float | None = None,
         refine_passes: int | None = None,
         refine_radius: int | None = None,
@@ -367,7 +367,7 @@ class Velocity:
     @property
     def rest_share(self) -> float | None: ...
     @property
-    def metric(self) -> str: ...
+    def metric(self) -> Literal["euclidean", "sqeuclidean"]: ...
     @property
     def joint_weight_power(self) -> float: ...
     @property

@@ -31,7 +31,7 @@ time map that warps the other take onto the reference timeline:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -193,7 +193,7 @@ def velocity_time_map(
     max_run: int | None | bool = None,
     compensation_sigma: float | None = None,
     joint_weight_power: float | None = None,
-    metric: str | None = None,
+    metric: Literal["euclidean", "sqeuclidean"] | None = None,
     basis: Any = None,
     reference_features: np.ndarray | None = None,
     other_features: np.ndarray | None = None,
@@ -300,7 +300,7 @@ def _map_from_features(
     compensation_sigma: float,
     memory_limit: int | None = None,
     weighting: tuple[float, int] = (0.0, 1),
-    metric: str = "euclidean",
+    metric: Literal["euclidean", "sqeuclidean"] = "euclidean",
 ) -> VelocityMap:
     """Steps 3-5 of the pipeline on velocity features ``fx``, ``fy`` whose active spans are ``ra``, ``oa``;
     ``x``, ``y`` are the series the refinement compensates (unused without refinement passes).

@@ -587,7 +587,7 @@ class StyleComparison:
             lines.append(f"| {markdown_text(row['take'])} | {row['residual_energy']:.4g} | {shares} |")
         notes = [(row["take"], line) for row in rows for line in row["warnings"]]
         if notes:
-            lines += ["", "## Notes", "", "What may make a take's alignment doubtful (the same lines as the warnings):", ""]
+            lines += ["", "## Notes", "", "What may make an alignment doubtful (the lines of its warnings):", ""]
             lines += [f"- **{markdown_text(take)}**: {markdown_text(line)}" for take, line in notes]
         if take_figures:
             lines += ["", "## Figures per take"]
