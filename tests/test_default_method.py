@@ -151,3 +151,24 @@ def test_a_take_that_keeps_its_hand_raised_is_said_to_start_mid_gesture():
     notes = aligned_warnings(bye, tired)
     assert any("middle of the gesture" in w and "starts" in w and "ends" in w for w in notes)
     assert not any("middle of the gesture" in w for w in aligned_warnings(bye, angry))
+
+
+def test_a_skeleton_without_bone_lengths_aligns_its_eigenposture_velocities(tmp_path):
+    # AMASS takes have zero offsets: their joint positions never move, so the default says so and aligns the
+    # velocities of the eigenposture coordinates; the truth is the known time change between the two takes
+    def take(t):
+        poses = np.zeros((len(t), 156))
+        for j, (amplitude, frequency) in enumerate([(0.8, 1.0), (0.5, 1.7), (0.3, 2.3), (0.6, 0.7), (0.4, 1.3)]):
+            poses[:, 3 * (15 + j) + j % 3] = amplitude * np.sin(frequency * t)
+        return poses
+
+    ta, tb = np.linspace(0, 6, 90), 6 * np.linspace(0, 1, 120) ** 1.3
+    for name, t in (("a", ta), ("b", tb)):
+        np.savez(tmp_path / f"{name}.npz", poses=take(t), trans=np.zeros((len(t), 3)), mocap_framerate=30.0)
+    a, b = stylewarp.read_amass(tmp_path / "a.npz"), stylewarp.read_amass(tmp_path / "b.npz")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", stylewarp.AlignmentWarning)
+        result = stylewarp.align(a, b)
+    assert any("no bone lengths" in str(w.message) for w in caught)
+    truth = np.interp(ta, tb, np.arange(len(tb), dtype=float))  # reference frame i is shown at other frame τ(i)
+    assert np.mean(np.abs(result.time_map - truth)) < 1.0

@@ -30,6 +30,7 @@ time map that warps the other take onto the reference timeline:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -37,6 +38,7 @@ import numpy as np
 
 from stylewarp._core import InvalidInputError
 from stylewarp._smoothing import span_time_map
+from stylewarp.results import AlignmentWarning
 from stylewarp.features import (
     DEFAULT_VELOCITY_SIGMA,
     active_span,
@@ -234,6 +236,14 @@ def velocity_time_map(
     }
     p = {**_defaults(), **{k: v for k, v in given.items() if v is not None}}
     features, velocity_sigma, map_sigma = p["features"], p["velocity_sigma"], p["map_sigma"]
+    if features == "positions" and not np.any(np.asarray(reference.offsets)):
+        warnings.warn(
+            "the skeleton has no bone lengths (every offset is zero, as in AMASS files), so its joint positions do "
+            "not move: the velocities of the eigenposture coordinates are aligned instead",
+            AlignmentWarning,
+            stacklevel=3,
+        )
+        features = "eigenpostures"
     ends, rest_share, refine_passes = p["ends"], p["rest_share"], p["refine_passes"]
     refine_radius, compensation_sigma = p["refine_radius"], p["compensation_sigma"]
     max_run = p["max_run"] if p["max_run"] is not False else None
