@@ -38,7 +38,6 @@ import numpy as np
 
 from stylewarp._core import InvalidInputError
 from stylewarp._smoothing import span_time_map
-from stylewarp.results import AlignmentWarning
 from stylewarp.features import (
     DEFAULT_VELOCITY_SIGMA,
     active_span,
@@ -49,6 +48,7 @@ from stylewarp.features import (
     position_velocity_features,
     take_velocity,
 )
+from stylewarp.results import AlignmentWarning
 
 __all__ = [
     "VelocityMap",
