@@ -68,6 +68,14 @@ def _defaults() -> dict[str, Any]:
     return _keywords(Velocity())
 
 
+def _usable_features(features: str, reference: Any) -> str:
+    """``features``, or ``"eigenpostures"`` for ``"positions"`` on a skeleton without bone lengths (every offset
+    zero, as in AMASS files), whose joint positions do not move."""
+    if features == "positions" and not np.any(np.asarray(reference.offsets)):
+        return "eigenpostures"
+    return features
+
+
 def _keywords(method: Any) -> dict[str, Any]:
     """A ``stylewarp.Velocity``'s parameters as keyword arguments of :func:`velocity_time_map`."""
     return {
@@ -236,7 +244,7 @@ def velocity_time_map(
     }
     p = {**_defaults(), **{k: v for k, v in given.items() if v is not None}}
     features, velocity_sigma, map_sigma = p["features"], p["velocity_sigma"], p["map_sigma"]
-    if features == "positions" and not np.any(np.asarray(reference.offsets)):
+    if _usable_features(features, reference) != features:
         warnings.warn(
             "the skeleton has no bone lengths (every offset is zero, as in AMASS files), so its joint positions do "
             "not move: the velocities of the eigenposture coordinates are aligned instead",
@@ -374,9 +382,8 @@ def reference_precomputation(method: Any, reference: Any, basis: Any) -> dict[st
     span), for many pairs with one reference: pass it as ``velocity_alignment(..., **precomputed)``; the
     results are the same bits as without it."""
     p = _keywords(method)
-    out: dict[str, Any] = {
-        "reference_features": velocity_features(reference, p["features"], p["velocity_sigma"], basis)
-    }
+    features = _usable_features(p["features"], reference)
+    out: dict[str, Any] = {"reference_features": velocity_features(reference, features, p["velocity_sigma"], basis)}
     if p["ends"] == "rest":
         out["reference_span"] = active_span(joint_speed(reference, p["velocity_sigma"]), p["rest_share"])
     return out
