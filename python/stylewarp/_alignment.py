@@ -22,9 +22,11 @@ class Alignment:
         ``y[j0:j1 + 1]`` is the span matched to ``x`` (:attr:`span`); the statistics and the time map are
         those of that span (the time map in frames of the whole ``y``).
     cost : float
-        The dynamic programme's objective at the end cell (includes slope weights when they are used).
+        The dynamic programme's objective at the end cell: the sum of the local costs along the path
+        (squared distances under ``Dtw(metric="sqeuclidean")``), including slope weights when they are used.
     distance : float
-        The plain sum of Euclidean frame distances along the path (equals ``cost`` for unweighted rules).
+        The plain sum of Euclidean frame distances along the path, whatever the metric (equals ``cost`` for
+        unweighted rules under the default Euclidean metric).
 
     A method that smooths its timing (``stylewarp.Velocity``) gives its own time map, which
     :meth:`time_map` then returns instead of the path's.

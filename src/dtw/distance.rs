@@ -101,13 +101,26 @@ impl LocalCost {
         scale: 1.0,
     };
 
-    /// The factor by which the input scaling multiplies every cost: `scale` for the Euclidean metric,
-    /// `scale²` for the squared one (exact: a power of two).
-    pub(crate) fn cost_factor(self) -> f64 {
+    /// The power of `scale` by which the input scaling multiplies every cost: 1 for the Euclidean metric,
+    /// 2 for the squared one.
+    pub(crate) fn cost_power(self) -> i32 {
         match self.metric {
-            Metric::Euclidean => self.scale,
-            Metric::SqEuclidean => self.scale * self.scale,
+            Metric::Euclidean => 1,
+            Metric::SqEuclidean => 2,
         }
+    }
+
+    /// A cost in the units of the inputs in those of the scaled inputs: `c · scale^power`, one exact
+    /// multiplication by `scale` after the other (`scale²` alone may leave the f64 range where the product
+    /// does not; an infinite `c` stays infinite).
+    pub(crate) fn scaled(self, c: f64) -> f64 {
+        (0..self.cost_power()).fold(c, |c, _| c * self.scale)
+    }
+
+    /// The inverse of [`LocalCost::scaled`]: `c / scale^power`, one division after the other (exact unless
+    /// the result leaves the f64 range).
+    pub(crate) fn unscaled(self, c: f64) -> f64 {
+        (0..self.cost_power()).fold(c, |c, _| c / self.scale)
     }
 }
 

@@ -123,10 +123,10 @@ pub(crate) struct JumpRows {
 }
 
 impl JumpRows {
-    /// Rows for a validated `rule` over `window`, whose costs are multiplied by `cost_factor` by the input
-    /// scaling (the penalty is scaled with them, see [`super::distance::LocalCost::cost_factor`]). Allocated
-    /// fallibly.
-    pub(crate) fn new(rule: &JumpRule, window: &Window, cost_factor: f64) -> Result<Self> {
+    /// Rows for a validated `rule` over `window` whose costs are scaled with the inputs: a jump costs
+    /// `penalty`, the rule's penalty in the scaled units ([`super::distance::LocalCost::scaled`]).
+    /// Allocated fallibly.
+    pub(crate) fn new(rule: &JumpRule, window: &Window, penalty: f64) -> Result<Self> {
         let (n, m) = (window.n_rows(), window.n_cols());
         let b = &rule.boundaries;
         let mut ends = try_with_capacity(b.len(), "the cycle ends")?;
@@ -138,7 +138,7 @@ impl JumpRows {
         Ok(JumpRows {
             ends,
             is_start,
-            penalty: rule.penalty * cost_factor,
+            penalty,
             k: rule.slope_weight,
             prev: try_vec(m, f64::INFINITY, "a rolling row of the jump programme")?,
             cur: try_vec(m, f64::INFINITY, "a rolling row of the jump programme")?,

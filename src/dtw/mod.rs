@@ -285,7 +285,7 @@ fn solve_rule(
     } else {
         one_set
     };
-    let limit = limit * cost.cost_factor();
+    let limit = cost.scaled(limit);
     let slope_plan = || {
         plan(
             1,
@@ -341,7 +341,7 @@ fn solve_rule(
                     )
                 },
             )?;
-            let mut rows = JumpRows::new(jump, window, cost.cost_factor())?;
+            let mut rows = JumpRows::new(jump, window, cost.scaled(jump.penalty))?;
             run_below(x, y, cost, window, &mut rows, control, limit)?
         }
     };
@@ -420,21 +420,26 @@ pub(crate) fn with_scaled_inputs(
     rescale(align(xs.view(), ys.view())?, cost)
 }
 
-/// Undoes [`overflow_scale`] on the cost (divided by [`LocalCost::cost_factor`]: the scale, or its square
+/// Undoes [`overflow_scale`] on the cost ([`LocalCost::unscaled`]: divided by the scale, or by its square
 /// for squared costs) and the Euclidean distance (divided by the scale) of `alignment`; a result beyond the
 /// f64 range is [`StylewarpError::Overflow`].
 fn rescale(mut alignment: Alignment, cost: LocalCost) -> Result<Alignment> {
-    let factor = cost.cost_factor();
+    let scaled = (alignment.cost, alignment.distance);
     if cost.scale != 1.0 {
-        alignment.cost /= factor;
+        alignment.cost = cost.unscaled(alignment.cost);
         alignment.distance /= cost.scale;
     }
     if !(alignment.cost.is_finite() && alignment.distance.is_finite()) {
+        // The value in the scaled units and the power of two that undoes the scaling.
+        let (value, power) = if alignment.cost.is_finite() {
+            (scaled.1, 1)
+        } else {
+            (scaled.0, cost.cost_power())
+        };
         return Err(StylewarpError::Overflow(format!(
-            "the alignment cost ({:e} × 2^{}) is beyond the largest f64 (1.8e308); divide both series by a \
-             common factor (e.g. their largest magnitude) before aligning",
-            alignment.cost * factor,
-            -(factor.log2() as i64)
+            "the alignment cost ({value:e} × 2^{}) is beyond the largest f64 (1.8e308); divide both series \
+             by a common factor (e.g. their largest magnitude) before aligning",
+            -(cost.scale.log2() as i64) * i64::from(power)
         )));
     }
     Ok(alignment)

@@ -1345,6 +1345,32 @@ fn sqeuclidean_costs_are_rescaled_by_the_square_of_the_scale() {
             assert_eq!(big.distance, plain.distance * f, "2^{power} {rule:?}");
         }
     }
+    // Magnitudes whose scale squared leaves the f64 range, in both memory plans: the squared cost of
+    // 2^950-sized inputs is an overflow named as such, that of 2^-950-sized ones rounds to 0 (the path and
+    // the Euclidean distance are exact).
+    let plain = dtw_with_metric(
+        x.view(),
+        y.view(),
+        &window,
+        &StepRule::Symmetric,
+        Metric::SqEuclidean,
+        &control,
+    )
+    .unwrap();
+    let sq = (&StepRule::Symmetric, Metric::SqEuclidean);
+    for strides in [None, Some(&[8usize][..])] {
+        let f = 2f64.powi(950);
+        let (xb, yb) = (x.mapv(|v| v * f), y.mapv(|v| v * f));
+        let err = align(xb.view(), yb.view(), &window, sq, &control, strides).unwrap_err();
+        assert!(matches!(err, StylewarpError::Overflow(_)), "{err}");
+        assert!(err.to_string().contains("divide both series"), "{err}");
+        let f = 2f64.powi(-950);
+        let (xt, yt) = (x.mapv(|v| v * f), y.mapv(|v| v * f));
+        let tiny = align(xt.view(), yt.view(), &window, sq, &control, strides).unwrap();
+        assert_eq!(tiny.path, plain.path);
+        assert_eq!(tiny.cost, 0.0);
+        assert_eq!(tiny.distance, plain.distance * f);
+    }
     let f = 2f64.powi(515);
     let err = run_overflowing(&x.mapv(|v| v * f), &y.mapv(|v| v * f));
     assert!(matches!(err, StylewarpError::Overflow(_)), "{err}");
