@@ -3,8 +3,9 @@
 Compared: ``stylewarp.dtw`` (full matrix, path) on all cores (the wavefront), on one core
 (``RAYON_NUM_THREADS=1``) and on one core with the portable kernel (``STYLEWARP_SIMD=portable``), the last two in
 child processes started from this run; the same with ``metric="sqeuclidean"`` (the peers' squared local cost) on
-all cores and on one core, against tslearn on that same cost (its path is checked to be ours); ``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths``
-(full cost matrix, path by ``best_path``) and ``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each
+all cores and on one core, against tslearn on that same cost (its path is checked to be ours);
+``tslearn.metrics.dtw_path`` (path), ``dtaidistance.dtw_ndim.warping_paths`` (full cost matrix, path by
+``best_path``) and ``dtaidistance.dtw_ndim.distance`` (C, distance only, no path). Each
 is timed as the best of ``--repeat`` runs (after one warm-up run for the numba-compiled tslearn). Memory: the
 peak of Python-heap allocations traced by ``tracemalloc`` during one call (numpy buffers are traced; Rust's own
 allocations are not, so stylewarp's Rust-side peak is reported separately as the growth of the process's peak

@@ -29,6 +29,7 @@ SET_METHODS = [
     stylewarp.Dtw(band=7),
     stylewarp.Dtw(max_run=3),
     stylewarp.Dtw(band=4, slope_weight=1.5, slope_weight_mode="accumulated"),
+    stylewarp.Dtw(open_end=True, metric="sqeuclidean"),
     stylewarp.FastDtw(radius=12),
     stylewarp.Adaptive(radius=4, max_run=3, compensation_passes=0, compensation_sigma=3.5),
     stylewarp.Adaptive.paper(k0=2.0, increment=0.5, mode="local", radius=6),

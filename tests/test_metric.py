@@ -194,9 +194,7 @@ def test_rules_bands_and_open_ends_match_brute_force(seed):
         ({"slope_weight": k}, ("local", k)),
         ({"slope_weight": k, "slope_weight_mode": "accumulated"}, ("accumulated", k)),
     ):
-        got = stylewarp.dtw(
-            x, y, band=band, open_begin=open_begin, open_end=open_end, metric="sqeuclidean", **kwargs
-        )
+        got = stylewarp.dtw(x, y, band=band, open_begin=open_begin, open_end=open_end, metric="sqeuclidean", **kwargs)
         cost, path = brute_dtw(delta, mask, *rule, open_begin=open_begin, open_end=open_end)
         assert got.cost == pytest.approx(cost, rel=1e-12, abs=1e-12), kwargs
         if integers:
@@ -260,8 +258,8 @@ def test_low_memory_gives_the_same_path_and_cost():
     x, y = rng.integers(0, 3, (700, 2)).astype(float), rng.integers(0, 3, (650, 2)).astype(float)
     for kwargs in ({}, {"max_run": 3}, {"band": 80}):
         full = stylewarp.dtw(x, y, metric="sqeuclidean", **kwargs)
-        # 455 000 cells: the full traceback does not fit in 200 kB, the checkpointed one does.
-        low = stylewarp.dtw(x, y, metric="sqeuclidean", memory_limit=200_000, **kwargs)
+        # 455 000 cells: the full traceback (about 0.7 MB) does not fit in 550 kB, the checkpointed one does.
+        low = stylewarp.dtw(x, y, metric="sqeuclidean", memory_limit=550_000, **kwargs)
         assert low.path.tolist() == full.path.tolist(), kwargs
         assert low.cost == full.cost and low.distance == full.distance, kwargs
 
