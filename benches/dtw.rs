@@ -1,12 +1,13 @@
 //! Criterion benches of the DTW engine: full and banded classic DTW with path on 4-D series of 1k–7k frames
-//! (as a wavefront on the global pool, and serially: the same call inside a one-thread pool), plus the exact
-//! `max_run = 2` rule on the full matrix. `STYLEWARP_SIMD=portable|avx2` picks a lesser kernel.
+//! (as a wavefront on the global pool, and serially: the same call inside a one-thread pool), the full matrix
+//! under the squared Euclidean cost (`Metric::SqEuclidean`, both ways too), plus the exact `max_run = 2` rule
+//! on the full matrix. `STYLEWARP_SIMD=portable|avx2` picks a lesser kernel.
 
 mod common;
 
 use common::random_walk;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use stylewarp::{dtw, RunLimits, StepRule, Window};
+use stylewarp::{dtw, dtw_with_metric, Metric, RunControl, RunLimits, StepRule, Window};
 
 fn bench_dtw(c: &mut Criterion) {
     let serial = rayon::ThreadPoolBuilder::new()
@@ -27,6 +28,18 @@ fn bench_dtw(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("full_serial", n), &full, |b, w| {
             b.iter(|| serial.install(|| dtw(x.view(), y.view(), w, &StepRule::Symmetric).unwrap()))
         });
+        let squared = |w: &Window| {
+            let (rule, control) = (StepRule::Symmetric, RunControl::default());
+            dtw_with_metric(x.view(), y.view(), w, &rule, Metric::SqEuclidean, &control).unwrap()
+        };
+        group.bench_with_input(BenchmarkId::new("full_sqeuclidean", n), &full, |b, w| {
+            b.iter(|| squared(w))
+        });
+        group.bench_with_input(
+            BenchmarkId::new("full_sqeuclidean_serial", n),
+            &full,
+            |b, w| b.iter(|| serial.install(|| squared(w))),
+        );
         let band = Window::band(n, m, n / 10).unwrap();
         group.throughput(Throughput::Elements(band.n_cells() as u64));
         group.bench_with_input(BenchmarkId::new("band_10pct", n), &band, |b, w| {
