@@ -17,6 +17,7 @@ arrays stream through the chunks to disk.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import hashlib
 import io
@@ -143,11 +144,49 @@ def _resolve_takes(takes: Any) -> list[Any]:
     return out
 
 
-def _take_key(take: Any, index: int) -> str:
-    """What identifies a take across runs (for resuming): its absolute path, or a Motion's name and index."""
+def _motion_digest(motion: Any) -> str:
+    """SHA-256 of everything a Motion aligns with: its arrays (dtype, shape and bytes), joint names,
+    channels and frame time."""
+    digest = hashlib.sha256(b"motion\0")
+    for array in (motion.quaternions, motion.positions, motion.offsets, motion.parents):
+        if array is None:
+            digest.update(b"none\0")
+            continue
+        array = np.ascontiguousarray(array)
+        digest.update(f"{array.dtype.str}{array.shape}\0".encode())
+        digest.update(array.tobytes())
+    extra = [list(motion.joint_names), [list(c) for c in motion.channels], repr(float(motion.frame_time))]
+    digest.update(json.dumps(extra).encode())
+    return digest.hexdigest()
+
+
+def _file_digest(path: str) -> str:
+    """SHA-256 of a file's bytes (``missing``/``unreadable`` for a file that cannot be read: its error row is
+    recomputed once the file is there)."""
+    digest = hashlib.sha256(b"file\0")
+    try:
+        with open(path, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as exc:
+        return f"unreadable:{exc.errno}"
+    return digest.hexdigest()
+
+
+def _take_key(take: Any, index: int, signature_digest: str) -> str:
+    """What identifies a finished take across runs (for resuming): the digest of its content (the file's
+    bytes, or the Motion's arrays), its path and name as the row shows them, and the run's signature (method,
+    basis, reference, version). A changed take, another Motion at the same index or another method gives
+    another key, so a resumed run never returns a stale row."""
+    row = _base_row(take, index)
     if isinstance(take, str):
-        return os.path.abspath(take)
-    return f"motion:{index}:{getattr(take, 'name', None) or ''}"
+        content = _file_digest(take)
+        where = [take, os.path.abspath(take)]
+    else:
+        content = _motion_digest(take)
+        where = [None, None]
+    text = json.dumps([signature_digest, where, row["name"], content])
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _base_row(take: Any, index: int) -> dict[str, Any]:
@@ -350,31 +389,132 @@ def _save_npz(arrays: dict[str, np.ndarray]) -> bytes:
     return buffer.getvalue()
 
 
+def _signature_digest(signature: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(signature, sort_keys=True).encode()).hexdigest()
+
+
+_PARQUET_MAGIC = b"PAR1"
+#: ``part-<first key>-<sha256 of the file's bytes>.npz``: the name carries the checksum of the content.
+_PART = re.compile(r"^part-[0-9a-f]{16}-(?P<sha>[0-9a-f]{64})\.npz$")
+
+
+def _damaged(what: str) -> None:
+    import warnings
+
+    warnings.warn(f"align_corpus: {what}", UserWarning, stacklevel=4)
+
+
+def _is_parquet(path: Path) -> bool:
+    try:
+        with open(path, "rb") as handle:
+            return handle.read(4) == _PARQUET_MAGIC
+    except OSError:
+        return False
+
+
+class _Lock:
+    """An exclusive lock on ``<out>.lock`` (``fcntl.flock``, released when the process dies): a second run on
+    the same ``out`` is refused with a message instead of redoing the work and racing the first. No-op where
+    ``fcntl`` does not exist."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = out.with_name(out.name + ".lock")
+        self.fd: int | None = None
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            return
+        for _ in range(100):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                owner = ""
+                with contextlib.suppress(OSError, ValueError):
+                    owner = f" (process {int(self.path.read_text().split()[0])})"
+                raise InvalidInputError(
+                    f"another align_corpus run{owner} is writing {out}; wait for it to finish, or give another "
+                    f"out (if no run is active, remove {self.path})"
+                ) from None
+            try:  # the file may have been removed by the run that held it: lock the one at the path
+                if os.fstat(fd).st_ino == os.stat(self.path).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            os.close(fd)
+        else:  # pragma: no cover
+            raise InvalidInputError(f"could not lock {self.path}")
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self.fd = fd
+
+    def release(self, remove: bool) -> None:
+        if self.fd is None:
+            return
+        if remove:
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)
+        os.close(self.fd)
+        self.fd = None
+
+
 class _Store:
     """The partial results of a run with ``out``: ``<out>.partial/run.json`` (what the run computes) and one
-    ``part-<hash>.npz`` per finished chunk (its rows as JSON, its time maps and paths), each written
-    atomically, so that a killed run leaves only complete chunks. Only the rows are kept in memory; the arrays
-    stay in the files until :meth:`finish` copies them, one at a time, into the maps file."""
+    ``part-<key>-<sha256>.npz`` per finished chunk (its rows as JSON, its time maps and paths; no pickle),
+    each written atomically, so that a killed run leaves only complete chunks. The part's name carries the
+    SHA-256 of its bytes: a truncated, garbage or tampered part is ignored with one warning and its takes are
+    recomputed. Rows are keyed by content (:func:`_take_key`), so a changed take is never resumed. Only the
+    rows are kept in memory; the arrays stay in the files until :meth:`finish` copies them, one at a time,
+    into the maps file. ``<out>.lock`` keeps a second run off the same ``out``."""
 
     def __init__(self, out: Path, signature: dict[str, Any]) -> None:
-        from stylewarp._atomic import check_output_path, write_atomically
-
-        check_output_path(out)
         self.out = out
         self.folder = out.with_name(out.name + ".partial")
         self.signature = signature
         self.done: dict[str, dict[str, Any]] = {}
         #: ``(file, {entry prefix: key})``: where the arrays of finished takes are
         self.sources: list[tuple[Path, dict[str, str]]] = []
+        self.lock = _Lock(out)
+        try:
+            self._open()
+        except BaseException:
+            self.lock.release(remove=False)
+            raise
+
+    def _open(self) -> None:
+        from stylewarp._atomic import write_atomically
+
         state = self.folder / _STATE
-        if out.exists() and maps_path(out).exists():
+        if self.out.exists():
             self._load_finished()
-        if state.exists():
-            self._check(json.loads(state.read_text()), state)
+        if self.folder.is_dir():
+            previous = None
+            if state.exists():
+                try:
+                    previous = json.loads(state.read_text(encoding="utf-8"))
+                    if not isinstance(previous, dict):
+                        raise ValueError("not an object")
+                except (OSError, ValueError) as exc:
+                    _damaged(f"{state} is damaged ({type(exc).__name__}); its parts are checked one by one")
+                    previous = None
+            if previous is not None:
+                self._check(previous, state)
+            damaged = []
             for part in sorted(self.folder.glob("part-*.npz")):
-                self._load_part(part)
+                if not self._load_part(part):
+                    damaged.append(part.name)
+                    with contextlib.suppress(OSError):
+                        part.unlink()
+            if damaged:
+                _damaged(
+                    f"{len(damaged)} damaged part file(s) in {self.folder} ignored ({', '.join(damaged[:3])}"
+                    f"{', ...' if len(damaged) > 3 else ''}); their takes are recomputed"
+                )
+        elif self.folder.exists():
+            raise InvalidInputError(f"{self.folder} exists and is not a folder; remove it or give another out")
         self.folder.mkdir(exist_ok=True)
-        write_atomically(state, [json.dumps(signature, indent=1).encode()])
+        write_atomically(state, [json.dumps(self.signature, indent=1).encode()])
 
     def _check(self, previous: dict[str, Any], where: Any) -> None:
         if previous != self.signature:
@@ -385,27 +525,47 @@ class _Store:
             )
 
     def _load_finished(self) -> None:
-        """The rows of a finished table at ``out`` (a rerun of a complete run recomputes nothing)."""
+        """The rows of a finished table at ``out`` (a rerun of a complete run recomputes nothing). A damaged
+        table or maps file is recomputed with a warning."""
         import pyarrow.parquet as pq
 
-        table = pq.read_table(self.out)
-        meta = (table.schema.metadata or {}).get(b"stylewarp")
-        if meta is None:
+        try:
+            table = pq.read_table(self.out)
+            meta = (table.schema.metadata or {}).get(b"stylewarp")
+            info = None if meta is None else json.loads(meta)
+        except Exception as exc:
+            _damaged(f"{self.out} is damaged ({_error_text(exc)}); it is recomputed")
+            return
+        if not isinstance(info, dict) or "signature" not in info:
             raise InvalidInputError(f"{self.out} exists and was not written by align_corpus; give another out")
-        info = json.loads(meta)
         self._check(info["signature"], self.out)
-        for key, row in zip(info["keys"], table.to_pylist()):
+        maps = maps_path(self.out)
+        expected = info.get("maps_sha256")
+        if expected is None or not maps.exists() or _sha256_of(maps) != expected:
+            _damaged(f"{maps} is missing or damaged; the table {self.out} is recomputed")
+            return
+        keys = info.get("keys", [])
+        for key, row in zip(keys, table.to_pylist()):
             self.done[key] = row
-        self.sources.append((maps_path(self.out), {str(n): key for n, key in enumerate(info["keys"])}))
+        self.sources.append((maps, {str(n): key for n, key in enumerate(keys)}))
 
-    def _load_part(self, part: Path) -> None:
-        with np.load(part) as data:
-            entries = json.loads(bytes(data["rows"]).decode())
+    def _load_part(self, part: Path) -> bool:
+        """Loads one part file; ``False`` (nothing loaded) when it is damaged."""
+        match = _PART.match(part.name)
+        try:
+            data = part.read_bytes()
+            if match is None or hashlib.sha256(data).hexdigest() != match["sha"]:
+                return False
+            with np.load(io.BytesIO(data), allow_pickle=False) as arrays:
+                entries = json.loads(bytes(arrays["rows"]).decode())
+        except Exception:
+            return False
         names = {}
         for n, (key, row) in enumerate(entries):
             self.done[key] = row
             names[str(n)] = key
         self.sources.append((part, names))
+        return True
 
     def save_chunk(self, results: list[tuple[str, dict[str, Any], Any]]) -> None:
         """Writes one finished chunk ``[(key, row, (time_map, path) or None)]`` to its part file."""
@@ -417,42 +577,58 @@ class _Store:
                 arrays[f"{n}.time_map"], arrays[f"{n}.path"] = pair
         rows = [[key, row] for key, row, _ in results]
         arrays["rows"] = np.frombuffer(json.dumps(rows).encode(), dtype=np.uint8)
-        part = self.folder / f"part-{hashlib.sha256(results[0][0].encode()).hexdigest()[:16]}.npz"
-        write_atomically(part, [_save_npz(arrays)])
+        data = _save_npz(arrays)
+        part = self.folder / f"part-{results[0][0][:16]}-{hashlib.sha256(data).hexdigest()}.npz"
+        write_atomically(part, [data])
         self.sources.append((part, {str(n): key for n, (key, _, _) in enumerate(results)}))
 
     def finish(self, keys: list[str], rows: list[dict[str, Any]]) -> None:
         """Writes the maps file (entries ``<row>.time_map``, ``<row>.path``), then the table (its presence
-        marks a complete run), then removes the partial folder."""
+        marks a complete run; its metadata holds the maps file's SHA-256), then removes the partial folder."""
         import pyarrow.parquet as pq
 
         from stylewarp._atomic import write_atomically
 
-        row_of = {key: n for n, key in enumerate(keys)}
-        written: set[int] = set()
+        rows_of: dict[str, list[int]] = {}
+        for n, key in enumerate(keys):
+            rows_of.setdefault(key, []).append(n)
+        written: set[str] = set()
         maps = maps_path(self.out)
         temporary = maps.with_name(f".{maps.name}.{os.getpid()}.tmp")
         try:
             with zipfile.ZipFile(temporary, "w", allowZip64=True) as archive:
                 for source, names in reversed(self.sources):  # the newest first: it wins
-                    with np.load(source) as data:
+                    with np.load(source, allow_pickle=False) as data:
                         for prefix, key in names.items():
-                            n = row_of.get(key)
-                            if n is None or n in written or f"{prefix}.time_map" not in data.files:
+                            if key not in rows_of or key in written or f"{prefix}.time_map" not in data.files:
                                 continue
-                            written.add(n)
+                            written.add(key)
                             for what in ("time_map", "path"):
-                                with archive.open(f"{n}.{what}.npy", "w", force_zip64=True) as handle:
-                                    np.lib.format.write_array(handle, data[f"{prefix}.{what}"], allow_pickle=False)
+                                array = data[f"{prefix}.{what}"]
+                                for n in rows_of[key]:  # a take listed twice: the same arrays on each row
+                                    with archive.open(f"{n}.{what}.npy", "w", force_zip64=True) as handle:
+                                        np.lib.format.write_array(handle, array, allow_pickle=False)
             os.replace(temporary, maps)
         except BaseException:
             temporary.unlink(missing_ok=True)
             raise
-        table = _arrow_table(rows, {"signature": self.signature, "keys": keys})
+        metadata = {"signature": self.signature, "keys": keys, "maps_sha256": _sha256_of(maps)}
+        table = _arrow_table(rows, metadata)
         buffer = io.BytesIO()
         pq.write_table(table, buffer)
         write_atomically(self.out, [buffer.getvalue()])
         shutil.rmtree(self.folder, ignore_errors=True)
+
+    def close(self, finished: bool) -> None:
+        self.lock.release(remove=finished)
+
+
+def _sha256_of(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _arrow_table(rows: list[dict[str, Any]], metadata: dict[str, Any] | None = None) -> Any:
@@ -496,6 +672,52 @@ def _require_table_packages() -> None:
         raise ImportError(
             f"align_corpus needs pandas and pyarrow ({exc}); install them with: pip install 'stylewarp[corpus]'"
         ) from None
+
+
+def _count_option(value: Any, name: str) -> int | None:
+    """``None`` or a positive int (``workers``, ``chunk_size``); anything else is an InvalidInputError."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= int(value) <= 1 << 20:
+        raise InvalidInputError(f"{name} must be a whole number from 1 to {1 << 20}, not {value!r}")
+    return int(value)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except (OSError, RuntimeError, ValueError):
+        return False
+
+
+def _check_out(out: Path, inputs: Sequence[Any]) -> None:
+    """Refuses an ``out`` that would destroy something: an input file (the reference, a take, also one
+    reached through a folder or a pattern) as the table or its maps file, an existing file that is not a
+    Parquet table, or a path that is not a regular file (a device, a FIFO, ``-``)."""
+    from stylewarp._atomic import check_output_path, is_in_place
+
+    if os.fspath(out) == "-" or is_in_place(out):
+        raise InvalidInputError(f"out={os.fspath(out)!r} is not a regular file; give the path of a .parquet file")
+    try:
+        check_output_path(out)
+    except OSError as exc:
+        raise InvalidInputError(f"out={os.fspath(out)!r}: {exc.strerror or exc}") from None
+    paths = [Path(os.fspath(p)) for p in inputs if isinstance(p, (str, os.PathLike))]
+    for written in (out, maps_path(out)):
+        for source in paths:
+            if _same_file(written, source):
+                raise InvalidInputError(
+                    f"out={os.fspath(out)!r} would overwrite the input {os.fspath(source)!r}; give another out"
+                )
+    if out.exists() and not _is_parquet(out):
+        raise InvalidInputError(
+            f"out={os.fspath(out)!r} exists and is not a Parquet table; give another out (it is not overwritten)"
+        )
+    maps = maps_path(out)
+    if maps.exists() and not zipfile.is_zipfile(maps):
+        raise InvalidInputError(
+            f"{os.fspath(maps)!r} (the maps file of out) exists and is not an .npz file; give another out"
+        )
 
 
 def align_corpus(
@@ -547,7 +769,10 @@ def align_corpus(
         ``computed`` and ``resumed``: how many takes this call aligned and how many it took from ``out``.
 
     Raises:
-        InvalidInputError: a bad reference, method or basis, no takes, or an ``out`` that holds another run.
+        InvalidInputError: a bad reference, method or basis, no takes, ``workers`` or ``chunk_size`` not a
+            positive whole number, or an ``out`` that holds another run, is an input file (also one reached
+            through a folder), exists and is not a Parquet table, is not a regular file, or is being written
+            by another run (``<out>.lock``).
         FileNotFoundError: a missing reference, or a glob pattern with no match. ImportError: pandas or
             pyarrow (``stylewarp[corpus]``), or Dask with ``client``, is not installed.
     """
@@ -555,57 +780,70 @@ def align_corpus(
     from stylewarp.basis import EigenpostureBasis
     from stylewarp.pipeline import _check_basis, load_motion
 
+    n_workers_given = _count_option(workers, "workers")
+    size_given = _count_option(chunk_size, "chunk_size")
     method = _core.as_method(method)
     reference_key = os.path.abspath(reference) if isinstance(reference, (str, os.PathLike)) else "motion"
+    resolved = _resolve_takes(takes)
+    if out is not None:
+        _check_out(Path(out), [reference, *resolved])
     reference = load_motion(reference, "reference")
     if basis is None:
         basis, _ = EigenpostureBasis._fit_weighted(reference, n_components=n_components, whiten=whiten)
     else:
         _check_basis(basis)._check_skeleton(list(reference.joint_names), reference.n_joints, "the reference")
-    items = list(enumerate(_resolve_takes(takes)))
-    keys = [_take_key(take, index) for index, take in items]
+    items = list(enumerate(resolved))
     context = _Context(reference, basis, method)
+    signature = _signature(context, reference_key, n_components, whiten)
+    signature_digest = _signature_digest(signature)
+    keys = [_take_key(take, index, signature_digest) for index, take in items]
 
     store = None
     if out is not None:
-        store = _Store(Path(out), _signature(context, reference_key, n_components, whiten))
-    rows: list[dict[str, Any] | None] = [None] * len(items)
-    todo = []
-    for (index, take), key in zip(items, keys):
-        if store is not None and key in store.done:
-            rows[index] = store.done[key]
-        else:
-            todo.append((index, take))
-    resumed = len(items) - len(todo)
-
-    if client is None:
-        n_workers = max(1, workers or os.cpu_count() or 1)
-    else:
-        import distributed  # noqa: F401  (the optional extra: a clear ImportError if it is missing)
-
-        n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-    size = chunk_size or max(1, min(16, -(-len(todo) // (4 * n_workers))))
-    if size < 1:
-        raise InvalidInputError(f"chunk_size must be at least 1, not {chunk_size}")
-    chunks = _chunks(todo, size)
-    engine = _dask_engine(context, chunks, client) if client is not None else _local_engine(context, chunks, n_workers)
-    bar = _progress_bar(len(items), resumed, progress)
+        store = _Store(Path(out), signature)
+    finished = False
     try:
-        for results in engine:
-            if store is not None:
-                store.save_chunk([(keys[index], row, pair) for index, row, pair in results])
-            for index, row, _ in results:
-                rows[index] = row
+        rows: list[dict[str, Any] | None] = [None] * len(items)
+        todo = []
+        for (index, take), key in zip(items, keys):
+            if store is not None and key in store.done:
+                rows[index] = store.done[key]
+            else:
+                todo.append((index, take))
+        resumed = len(items) - len(todo)
+
+        if client is None:
+            n_workers = max(1, min(n_workers_given or os.cpu_count() or 1, 1024, max(1, len(todo))))
+        else:
+            import distributed  # noqa: F401  (the optional extra: a clear ImportError if it is missing)
+
+            n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+        size = size_given or max(1, min(16, -(-len(todo) // (4 * n_workers))))
+        chunks = _chunks(todo, size)
+        engine = (
+            _dask_engine(context, chunks, client) if client is not None else _local_engine(context, chunks, n_workers)
+        )
+        bar = _progress_bar(len(items), resumed, progress)
+        try:
+            for results in engine:
+                if store is not None:
+                    store.save_chunk([(keys[index], row, pair) for index, row, pair in results])
+                for index, row, _ in results:
+                    rows[index] = row
+                if bar is not None:
+                    bar.update(len(results))
+        finally:
             if bar is not None:
-                bar.update(len(results))
+                bar.close()
+        complete = [row for row in rows if row is not None]
+        if len(complete) != len(rows):  # an engine that lost a chunk: a bug, never silently a short table
+            raise RuntimeError(f"align_corpus: {len(rows) - len(complete)} takes have no row")
+        if store is not None:
+            store.finish(keys, complete)
+        finished = True
     finally:
-        if bar is not None:
-            bar.close()
-    complete = [row for row in rows if row is not None]
-    if len(complete) != len(rows):  # an engine that lost a chunk: a bug, never silently a short table
-        raise RuntimeError(f"align_corpus: {len(rows) - len(complete)} takes have no row")
-    if store is not None:
-        store.finish(keys, complete)
+        if store is not None:
+            store.close(finished)
     frame = _to_pandas(_arrow_table(complete))
     frame.attrs = {"computed": len(todo), "resumed": resumed}
     return frame
