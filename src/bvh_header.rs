@@ -313,7 +313,10 @@ fn motion_header(lines: &mut Lines) -> Option<(usize, f64)> {
         [t] => finite_float(t)?,
         _ => return None,
     };
-    (frame_time > 0.0).then_some((usize::try_from(n_frames).ok()?, frame_time))
+    // The Python reader's FRAME_TIME_RANGE (1 µs to 10 s); anything else falls back to it for the message.
+    (1e-6..=10.0)
+        .contains(&frame_time)
+        .then_some((usize::try_from(n_frames).ok()?, frame_time))
 }
 
 #[cfg(test)]

@@ -123,6 +123,23 @@ pub(crate) fn try_with_capacity<T>(len: usize, what: &str) -> Result<Vec<T>> {
     Ok(v)
 }
 
+/// A zero-filled `shape` array, allocated fallibly (an element count beyond `usize` is refused too).
+pub(crate) fn try_zeros<D: ndarray::Dimension>(
+    shape: D,
+    what: &str,
+) -> Result<ndarray::Array<f64, D>> {
+    let len = shape
+        .slice()
+        .iter()
+        .try_fold(1usize, |acc, &k| acc.checked_mul(k))
+        .ok_or_else(|| StylewarpError::OutOfMemory {
+            what: what.to_string(),
+            needed: usize::MAX,
+        })?;
+    let data = try_vec(len, 0.0, what)?;
+    Ok(ndarray::Array::from_shape_vec(shape, data).expect("the length is the shape's product"))
+}
+
 /// `a · b` saturated at `usize::MAX` (for byte estimates).
 #[inline]
 pub(crate) fn sat_mul(a: usize, b: usize) -> usize {

@@ -221,6 +221,9 @@ impl EulerOrder {
     /// the residual is `2·atan2(σ₂, σ₁)`: exactly 0 on the two-axis manifold, with both angles anywhere in
     /// (-180°, 180°]. One axis: `α = 2·atan2(q_a, w)`; none: the residual is the rotation's own angle.
     ///
+    /// A quaternion with a NaN or infinite component has no nearest angles: the angles and the residual are
+    /// NaN, so that every tolerance check (`residual <= tol`) refuses it.
+    ///
     /// ```
     /// use stylewarp::euler::EulerOrder;
     /// let order = EulerOrder::parse("XZ").unwrap();
@@ -231,6 +234,12 @@ impl EulerOrder {
     /// assert!(fit.residual < 1e-15);
     /// ```
     pub fn nearest_angles(&self, q: [f64; 4]) -> EulerFit {
+        if !q.iter().all(|c| c.is_finite()) {
+            return EulerFit {
+                angles: [f64::NAN; 3],
+                residual: f64::NAN,
+            };
+        }
         let w = q[3];
         let comp = |a: Axis| q[a.index()];
         match self.len {
@@ -631,6 +640,17 @@ mod tests {
         ] {
             let err = intrinsic_euler_to_quaternions(angles.view(), order).unwrap_err();
             assert!(err.to_string().contains(needle), "{order:?}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_non_finite_quaternion_has_a_nan_residual() {
+        for order in ["", "X", "ZX", "ZXY"] {
+            let order = EulerOrder::parse(order).unwrap();
+            for bad in [[f64::NAN; 4], [0.0, 0.0, f64::INFINITY, 1.0]] {
+                let fit = order.nearest_angles(bad);
+                assert!(fit.residual.is_nan() && !(fit.residual <= 1e-6), "{fit:?}");
+            }
         }
     }
 }

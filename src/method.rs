@@ -108,9 +108,14 @@ impl DtwParams {
 
     /// The window of an `n × m` problem: the band, or the full matrix, with the path's [`DtwParams::ends`].
     pub fn window(&self, n: usize, m: usize) -> Result<Window> {
+        self.window_with(n, m, &RunControl::default())
+    }
+
+    /// [`DtwParams::window`] with its bounds counted against `control`'s memory budget.
+    pub fn window_with(&self, n: usize, m: usize, control: &RunControl) -> Result<Window> {
         let window = match self.band {
-            Some(radius) => Window::band(n, m, radius)?,
-            None => Window::full(n, m)?,
+            Some(radius) => Window::band_with(n, m, radius, control)?,
+            None => Window::full_with(n, m, control)?,
         };
         Ok(window.with_ends(self.ends()))
     }
@@ -199,7 +204,7 @@ impl Method {
                 dtw_with(
                     x,
                     y,
-                    &params.window(n, m)?,
+                    &params.window_with(n, m, control)?,
                     &params.rule.for_size(n, m),
                     control,
                 )

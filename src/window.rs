@@ -11,8 +11,14 @@
 //! any cell of the last row inside the window (open end). The first sequence (rows) is always matched
 //! whole; the second one's lead-in and lead-out are free.
 
-use crate::control::try_vec;
-use crate::{Result, StylewarpError};
+use crate::control::{sat_mul, try_vec, try_with_capacity};
+use crate::{Result, RunControl, StylewarpError};
+
+/// A radius beyond `m` columns widens nothing (every row is then the whole row): clamp it, so that
+/// `r · (n − 1)` cannot overflow `u128` for any `usize` radius.
+fn m1_bound(m: usize) -> u128 {
+    m as u128
+}
 
 /// An inclusive column range `lo[i]..=hi[i]` for every row `i` of an `n × m` cost matrix.
 ///
@@ -88,16 +94,30 @@ impl Window {
     /// assert!(Window::full(0, 5).is_err());
     /// ```
     pub fn full(n: usize, m: usize) -> Result<Window> {
+        Window::full_with(n, m, &RunControl::default())
+    }
+
+    /// [`Window::full`] with the bounds' `16 n` bytes counted against `control`'s memory budget
+    /// ([`StylewarpError::MemoryLimit`] above it, nothing allocated).
+    pub fn full_with(n: usize, m: usize, control: &RunControl) -> Result<Window> {
         if n == 0 || m == 0 {
             return Err(StylewarpError::InvalidWindow(format!(
                 "a window needs at least one row and one column, got {n} × {m}"
             )));
         }
+        Self::reserve_bounds(n, control)?;
         Ok(Window {
             lo: try_vec(n, 0, "the window's lower bounds")?,
             hi: try_vec(n, m - 1, "the window's upper bounds")?,
             n_cols: m,
             ends: Ends::CLOSED,
+        })
+    }
+
+    /// `Err(MemoryLimit)` when the `2n` bounds of an `n`-row window exceed `control`'s budget.
+    fn reserve_bounds(n: usize, control: &RunControl) -> Result<()> {
+        control.reserve(sat_mul(n, 2 * std::mem::size_of::<usize>()), || {
+            format!("the column bounds of a window of {n} rows")
         })
     }
 
@@ -115,51 +135,80 @@ impl Window {
     /// assert!(Window::band(3, 9, 2).is_ok());
     /// ```
     pub fn band(n: usize, m: usize, radius: usize) -> Result<Window> {
+        Window::band_with(n, m, radius, &RunControl::default())
+    }
+
+    /// [`Window::band`] with the bounds' `16 n` bytes counted against `control`'s memory budget
+    /// ([`StylewarpError::MemoryLimit`] above it, nothing allocated; [`StylewarpError::OutOfMemory`] when
+    /// the system refuses them).
+    ///
+    /// ```
+    /// use stylewarp::{RunControl, StylewarpError, Window};
+    /// let err = Window::band(400_000_000, 400_000_000, 0).unwrap_err(); // 6 GiB of bounds > 1 GiB
+    /// assert!(matches!(err, StylewarpError::MemoryLimit { .. }));
+    /// let small = RunControl::default().memory_limit(1000);
+    /// assert!(Window::band_with(100, 100, 3, &small).is_err());
+    /// ```
+    pub fn band_with(n: usize, m: usize, radius: usize, control: &RunControl) -> Result<Window> {
         if n == 0 || m == 0 {
             return Err(StylewarpError::InvalidWindow(format!(
                 "a band needs at least one row and one column, got {n} × {m}"
             )));
         }
         if n == 1 || m == 1 {
-            return Window::full(n, m);
-        }
-        let window = Self::band_ranges(n, m, radius);
-        if window.first_gap().is_none() {
-            return Ok(window);
+            return Window::full_with(n, m, control);
         }
         let min_radius = Self::min_connected_band(n, m);
-        Err(StylewarpError::InvalidWindow(format!(
-            "a band of radius {radius} over {n} × {m} cells is not connected (the diagonal moves {:.3} columns \
-             per row); use a band radius of at least {min_radius}",
-            (m - 1) as f64 / (n - 1) as f64
-        )))
+        if radius < min_radius {
+            return Err(StylewarpError::InvalidWindow(format!(
+                "a band of radius {radius} over {n} × {m} cells is not connected (the diagonal moves {:.3} \
+                 columns per row); use a band radius of at least {min_radius}",
+                (m - 1) as f64 / (n - 1) as f64
+            )));
+        }
+        Self::reserve_bounds(n, control)?;
+        let window = Self::band_ranges(n, m, radius)?;
+        debug_assert!(window.first_gap().is_none());
+        Ok(window)
     }
 
-    /// The smallest radius for which [`Window::band`] over `n × m` cells is connected.
+    /// The smallest radius for which [`Window::band`] over `n × m` cells is connected, in O(1) and without
+    /// allocating.
+    ///
+    /// With `d = n − 1` and `m − 1 = Q·d + R`, consecutive rows `i`, `i + 1` of the radius-`r` band connect
+    /// when `2r ≥ ⌈((i+1)(m−1))/d⌉ − ⌊i(m−1)/d⌋ − 1`. Over all rows the largest right side is `Q + c − 1`,
+    /// with `c = 0` when `R = 0`, `1` when `R` divides `d` and `2` otherwise (the residues `i(m−1) mod d`
+    /// are the multiples of `gcd(R, d)` below `d`). Rows are empty at radius 0 unless `R = 0`. Checked against
+    /// the row-by-row definition for every `n, m` below 80 in the tests.
+    ///
+    /// ```
+    /// use stylewarp::Window;
+    /// assert_eq!(Window::min_connected_band(3, 9), 2);
+    /// assert_eq!(Window::min_connected_band(usize::MAX, 3), 1);
+    /// ```
     pub fn min_connected_band(n: usize, m: usize) -> usize {
         if n <= 1 || m <= 1 {
             return 0;
         }
-        // Connectedness is monotone in the radius; radius max(n, m) is the full matrix.
-        let (mut lo, mut hi) = (0usize, n.max(m));
-        while lo < hi {
-            let mid = lo + (hi - lo) / 2;
-            if Self::band_ranges(n, m, mid).first_gap().is_none() {
-                hi = mid;
-            } else {
-                lo = mid + 1;
-            }
-        }
-        lo
+        let (d, m1) = (n - 1, m - 1);
+        let (q, r) = (m1 / d, m1 % d);
+        let c = match r {
+            0 => 0,
+            _ if d % r == 0 => 1,
+            _ => 2,
+        };
+        let widest = q + c; // ≤ m1 / d + 2: no overflow
+        (widest / 2).max(usize::from(r != 0))
     }
 
-    /// Band ranges without validation (rows may be empty or disconnected for small radii).
-    fn band_ranges(n: usize, m: usize, radius: usize) -> Window {
+    /// Band ranges without validation (rows may be empty or disconnected for small radii); the bounds are
+    /// allocated fallibly.
+    fn band_ranges(n: usize, m: usize, radius: usize) -> Result<Window> {
         // |j(n-1) - i(m-1)| <= r(n-1)  <=>  ceil((i(m-1) - r(n-1)) / (n-1)) <= j <= floor((i(m-1) + r(n-1)) / (n-1))
         let den = (n - 1) as u128;
-        let (m1, r) = ((m - 1) as u128, radius as u128);
-        let mut lo = Vec::new();
-        let mut hi = Vec::new();
+        let (m1, r) = ((m - 1) as u128, (radius as u128).min(m1_bound(m)));
+        let mut lo = try_with_capacity(n, "the window's lower bounds")?;
+        let mut hi = try_with_capacity(n, "the window's upper bounds")?;
         for i in 0..n as u128 {
             let centre = i * m1;
             let low = centre.saturating_sub(r * den).div_ceil(den);
@@ -167,18 +216,18 @@ impl Window {
             lo.push(low as usize);
             hi.push(high as usize);
         }
-        Window {
+        Ok(Window {
             lo,
             hi,
             n_cols: m,
             ends: Ends::CLOSED,
-        }
+        })
     }
 
     /// First row `i` whose range is empty or does not connect to row `i − 1`.
     fn first_gap(&self) -> Option<usize> {
         (0..self.lo.len())
-            .find(|&i| self.lo[i] > self.hi[i] || (i > 0 && self.lo[i] > self.hi[i - 1] + 1))
+            .find(|&i| self.lo[i] > self.hi[i] || (i > 0 && self.lo[i] > self.hi[i - 1].saturating_add(1)))
     }
 
     /// A window from explicit inclusive ranges `lo[i]..=hi[i]` over `n_cols` columns, validated in O(n).
@@ -242,7 +291,7 @@ impl Window {
                         hi[i]
                     ));
                 }
-                if lo[i] > hi[i - 1] + 1 {
+                if lo[i] > hi[i - 1].saturating_add(1) {
                     return bad(format!(
                         "rows {} and {i} are not connected (row {} ends at column {}, row {i} starts at {}); \
                          need lo[i] ≤ hi[i-1] + 1",
@@ -299,9 +348,13 @@ impl Window {
         &self.hi
     }
 
-    /// Number of cells inside the window.
+    /// Number of cells inside the window (saturated at `usize::MAX`, so that a memory estimate of an
+    /// absurd window is refused rather than overflowing).
     pub fn n_cells(&self) -> usize {
-        self.lo.iter().zip(&self.hi).map(|(l, h)| h - l + 1).sum()
+        self.lo
+            .iter()
+            .zip(&self.hi)
+            .fold(0usize, |sum, (l, h)| sum.saturating_add((h - l).saturating_add(1)))
     }
 
     /// Whether cell `(i, j)` lies inside the window.
@@ -360,5 +413,36 @@ mod tests {
         assert!(Window::from_ranges(vec![0], vec![0, 1], 2).is_err());
         let w = Window::from_ranges(vec![0, 0, 2], vec![1, 3, 3], 4).unwrap();
         assert_eq!((w.n_rows(), w.n_cols(), w.n_cells()), (3, 4, 8));
+    }
+
+    /// The closed form of `min_connected_band` against the row-by-row definition.
+    #[test]
+    fn min_connected_band_is_the_smallest_connected_radius() {
+        for n in 2..80 {
+            for m in 2..80 {
+                let need = Window::min_connected_band(n, m);
+                assert!(Window::band_ranges(n, m, need).unwrap().first_gap().is_none(), "{n} {m} {need}");
+                if need > 0 {
+                    let below = Window::band_ranges(n, m, need - 1).unwrap();
+                    assert!(below.first_gap().is_some(), "{n} {m} {need}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn huge_windows_are_errors_not_aborts() {
+        let err = Window::band(400_000_000, 400_000_000, 0).unwrap_err();
+        assert!(matches!(err, StylewarpError::MemoryLimit { .. }), "{err}");
+        assert!(Window::full(usize::MAX, 3).is_err());
+        assert!(Window::band(usize::MAX, 3, 1).is_err());
+        assert!(Window::band(3, usize::MAX, usize::MAX).is_ok_and(|w| w.n_rows() == 3));
+        assert_eq!(Window::min_connected_band(usize::MAX, 3), 1);
+        assert_eq!(Window::min_connected_band(3, usize::MAX), (usize::MAX - 1) / 4);
+        let w = Window::from_ranges(vec![0, 0], vec![usize::MAX - 1, usize::MAX - 1], usize::MAX).unwrap();
+        assert_eq!(w.n_cells(), usize::MAX);
+        let tight = RunControl::default().memory_limit(100);
+        let err = Window::full_with(100, 100, &tight).unwrap_err();
+        assert!(matches!(err, StylewarpError::MemoryLimit { .. }), "{err}");
     }
 }

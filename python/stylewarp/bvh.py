@@ -52,6 +52,9 @@ class _Node:
 
 #: The most frames a BVH file may declare (``Frames:``); larger counts are refused before anything is read.
 MAX_FRAMES = 100_000_000
+#: The range of ``Frame Time:`` (seconds) a BVH file may hold: 1 µs (1 MHz) to 10 s (0.1 fps). Beyond it the
+#: value is a typo or a unit error, and resampling such a take to a reference's rate would be absurd.
+FRAME_TIME_RANGE = (1e-6, 10.0)
 #: The most joint-frames (frames × joints) a BVH file may hold: a Motion keeps 7 float64 per joint and frame, so
 #: this bounds its arrays at about 1.1 GB. Larger files are refused before anything is allocated.
 MAX_JOINT_FRAMES = 20_000_000
@@ -69,6 +72,9 @@ def read_bvh(path: str | os.PathLike) -> Motion:
         raise MalformedFileError(f"{os.fspath(path)}: {err}") from None
 
 
+#: The UTF-8 byte order mark some editors put at the start of a text file.
+_BOM = b"\xef\xbb\xbf"
+
 #: Bytes of a file decoded at first to parse its header; a longer header is decoded in ever larger heads.
 _HEAD_BYTES = 1 << 16
 
@@ -81,7 +87,9 @@ def _parse_bvh_bytes(raw: bytes) -> Motion:
     """Parses a BVH file's bytes: in one Rust call when its header is plain ASCII and well formed
     (``_core.read_bvh_fast``, which accepts exactly what :func:`_parse` accepts there, with the same values);
     otherwise — a non-ASCII header, any malformed part — with :func:`_parse`, which gives the result or the
-    error message."""
+    error message. A UTF-8 byte order mark at the start is skipped."""
+    if raw.startswith(_BOM):
+        raw = raw[len(_BOM) :]
     fast = read_bvh_fast(raw)
     if fast is not None:
         names, parents, offsets, channels, end_sites, frame_time, quaternions, positions, deviation = fast
@@ -130,7 +138,7 @@ def _floats(tokens: list[str], count: int, line: int, what: str) -> list[float]:
 
 def parse_bvh(text: str) -> Motion:
     """Parses the text of a BVH file (see :func:`read_bvh`); errors name the line but not the file."""
-    return _parse(text, True, None, "utf-8")
+    return _parse(text[1:] if text.startswith("\ufeff") else text, True, None, "utf-8")
 
 
 def _parse(text: str, complete: bool, data: bytes | None, encoding: str) -> Motion:
@@ -304,8 +312,13 @@ def _motion_header(text: str, position: int, line_no: int, complete: bool) -> tu
     if n_frames == 0:
         raise _fail(frames_line, "the file holds no frames (Frames: 0)")
     (frame_time,) = _floats(time_tokens, 1, time_line, "'Frame Time:'")
-    if frame_time <= 0:
-        raise _fail(time_line, f"'Frame Time:' must be positive; got {frame_time}")
+    low, high = FRAME_TIME_RANGE
+    if not low <= frame_time <= high:
+        raise _fail(
+            time_line,
+            f"'Frame Time:' must be between {low:g} and {high:g} seconds per frame ({1 / high:g} to "
+            f"{1 / low:g} fps); got {frame_time:g}",
+        )
     return n_frames, frame_time, line_no + 1, position
 
 

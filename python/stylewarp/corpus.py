@@ -189,13 +189,23 @@ def _take_key(take: Any, index: int, signature_digest: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _text(name: str) -> str:
+    """A file name as table text: a name that is not UTF-8 (decoded by Python with surrogate escapes) has its
+    undecodable bytes shown as ``\\xNN``, since Arrow strings and Parquet are UTF-8."""
+    try:
+        name.encode("utf-8")
+        return name
+    except UnicodeEncodeError:
+        return name.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def _base_row(take: Any, index: int) -> dict[str, Any]:
     row: dict[str, Any] = {column: None for column, _ in COLUMNS}
     if isinstance(take, str):
-        row["path"] = take
-        row["name"] = Path(take).stem
+        row["path"] = _text(take)
+        row["name"] = _text(Path(take).stem)
     else:
-        row["name"] = str(getattr(take, "name", None) or f"take_{index + 1}")
+        row["name"] = _text(str(getattr(take, "name", None) or f"take_{index + 1}"))
     row.update(parse_take_name(row["name"]))
     return row
 
@@ -219,7 +229,7 @@ class _Context:
 
 
 def _error_text(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {' '.join(str(exc).split()) or type(exc).__name__}"
+    return _text(f"{type(exc).__name__}: {' '.join(str(exc).split()) or type(exc).__name__}")
 
 
 def _run_chunk(context: _Context, chunk: Sequence[tuple[int, Any]]) -> list[tuple[int, dict[str, Any], Any]]:
@@ -404,12 +414,17 @@ def _damaged(what: str) -> None:
     warnings.warn(f"align_corpus: {what}", UserWarning, stacklevel=4)
 
 
-def _is_parquet(path: Path) -> bool:
+def _starts_with(path: Path, magics: tuple[bytes, ...]) -> bool:
+    """Whether the file starts with one of ``magics`` (a damaged table or maps file of ours still does)."""
     try:
         with open(path, "rb") as handle:
-            return handle.read(4) == _PARQUET_MAGIC
+            return handle.read(4) in magics
     except OSError:
         return False
+
+
+def _is_parquet(path: Path) -> bool:
+    return _starts_with(path, (_PARQUET_MAGIC,))
 
 
 class _Lock:
@@ -714,7 +729,7 @@ def _check_out(out: Path, inputs: Sequence[Any]) -> None:
             f"out={os.fspath(out)!r} exists and is not a Parquet table; give another out (it is not overwritten)"
         )
     maps = maps_path(out)
-    if maps.exists() and not zipfile.is_zipfile(maps):
+    if maps.exists() and not _starts_with(maps, (b"PK\x03\x04", b"PK\x05\x06")):
         raise InvalidInputError(
             f"{os.fspath(maps)!r} (the maps file of out) exists and is not an .npz file; give another out"
         )

@@ -109,7 +109,8 @@ def cycles(
         basis: an :class:`stylewarp.EigenpostureBasis` to project with instead of one fitted on the take.
 
     Returns:
-        :class:`Cycles` (``boundaries``, ``period``, ``strength``), or ``None``.
+        :class:`Cycles` (``boundaries``, ``period``, ``strength``), or ``None`` (also for a take that does
+        not move; a take with fewer independent postures than ``n_components`` uses the ones it has).
 
     Raises:
         InvalidInputError: bad parameters or input.
@@ -128,7 +129,15 @@ def cycles(
     if basis is None:
         if len(motion) <= n_components:
             return None
-        basis = EigenpostureBasis.fit(motion, n_components=n_components, weights="uniform", whiten=False)
+        try:
+            basis = EigenpostureBasis.fit(motion, n_components=n_components, weights="uniform", whiten=False)
+        except InvalidInputError:
+            # Fewer distinct postures than n_components (a held pose, a few poses): the basis the take
+            # holds, every eigenposture of it; a take that does not move at all has no cycles.
+            try:
+                basis = EigenpostureBasis.fit(motion, variance=1.0, weights="uniform", whiten=False)
+            except InvalidInputError:
+                return None
     coords = basis.transform(motion)
     dt = float(motion.frame_time)
     return cycles_of_series(

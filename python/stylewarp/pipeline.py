@@ -70,6 +70,10 @@ def _check_basis(basis: Any) -> EigenpostureBasis:
     return basis
 
 
+#: The memory budget of a resampled take: the Rust core's default ``memory_limit`` (1 GiB).
+_RESAMPLE_LIMIT = 1 << 30
+
+
 def _on_reference_rate(reference: Any, other: Any) -> tuple[Any, str | None]:
     """``other`` resampled (slerp, lerp for translations) to the reference's frame rate when the two differ,
     with a note saying so; unchanged and ``None`` otherwise."""
@@ -79,7 +83,16 @@ def _on_reference_rate(reference: Any, other: Any) -> tuple[Any, str | None]:
     from stylewarp.warp import warp_motion
 
     duration = (len(other) - 1) * other_dt
-    n_frames = int(np.floor(duration / ref_dt + 1e-9)) + 1
+    frames = np.floor(duration / ref_dt + 1e-9) + 1
+    # The resampled take's rotations and positions (8 bytes a number), under the default memory budget.
+    needed = frames * max(1, other.n_joints) * 7 * 8 if np.isfinite(frames) else float("inf")
+    if not needed <= _RESAMPLE_LIMIT:
+        raise InvalidInputError(
+            f"the other take ({len(other)} frames at {other_dt:g} s per frame) resampled to the reference's "
+            f"{ref_dt:g} s per frame would need {frames:.3g} frames ({needed / 2**30:.3g} GiB), above the "
+            f"memory limit of {_RESAMPLE_LIMIT / 2**30:g} GiB; check the frame times of both takes"
+        )
+    n_frames = int(frames)
     times = np.minimum(np.arange(n_frames) * (ref_dt / other_dt), len(other) - 1.0)
     resampled = warp_motion(other, times, frame_time=ref_dt)
     note = (

@@ -41,6 +41,7 @@ pub use grouped::{grouped_means, GroupedMeans};
 pub use mean::{KARCHER_MAX_ITERATIONS, KARCHER_TOLERANCE};
 pub use rotvec::{exp_map, log_map};
 
+use crate::control::try_zeros;
 use crate::{Result, StylewarpError};
 
 /// Quaternions whose norm differs from 1 by more than this are rejected; closer ones are normalised.
@@ -92,7 +93,7 @@ pub fn linearize(
     let flat = q.as_slice().expect("a standard-layout array is contiguous");
     validate_quaternions(flat, n_joints)?;
 
-    let mut features = Array2::<f64>::zeros((n_frames, 3 * n_joints));
+    let mut features = try_zeros(ndarray::Dim([n_frames, 3 * n_joints]), "the features")?;
     let mut out_means = Array2::<f64>::zeros((n_joints, 4));
     let per_joint = |(joint, (mut columns, mut mean_row)): (
         usize,
@@ -161,7 +162,7 @@ pub fn delinearize(features: ArrayView2<f64>, means: ArrayView2<f64>) -> Result<
             col,
         });
     }
-    let mut q = Array3::<f64>::zeros((n_frames, n_joints, 4));
+    let mut q = try_zeros(ndarray::Dim([n_frames, n_joints, 4]), "the quaternions")?;
     Zip::from(q.outer_iter_mut())
         .and(features.rows())
         .par_for_each(|mut frame, f| {

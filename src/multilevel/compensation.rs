@@ -13,6 +13,7 @@
 use ndarray::{Array1, Array2, ArrayView2, Axis};
 
 use super::adaptive::MAX_COMPENSATION_SIGMA;
+use crate::control::{try_vec, try_zeros};
 use crate::{Result, StylewarpError};
 
 /// Gains are clipped to this range: a style does not scale a motion by more than a factor of two.
@@ -56,8 +57,8 @@ pub(crate) fn compensate(
             x.nrows()
         )));
     }
-    let mut matched = Array2::<f64>::zeros((m, d));
-    let mut count = vec![0usize; m];
+    let mut matched = try_zeros(ndarray::Dim([m, d]), "the compensation's matched frames")?;
+    let mut count = try_vec(m, 0usize, "the compensation's counts")?;
     for &(i, j) in path {
         matched.row_mut(j).zip_mut_with(&x.row(i), |a, &b| *a += b);
         count[j] += 1;
@@ -70,14 +71,16 @@ pub(crate) fn compensate(
             let (xm, yc) = (matched.column(c), y.column(c));
             let num = xm.dot(&yc);
             let den = xm.dot(&xm);
-            if den <= 1e-12 * (1.0 + yc.dot(&yc)) {
+            // Relative to the data (no absolute floor), so that the gain is the same at every scale.
+            if !den.is_normal() || den <= 1e-12 * yc.dot(&yc) {
                 1.0
             } else {
                 (num / den).clamp(GAIN_RANGE.0, GAIN_RANGE.1)
             }
         })
         .collect();
-    let mut out = y.to_owned();
+    let mut out = try_zeros(ndarray::Dim([m, d]), "the compensated series")?;
+    out.assign(&y);
     for c in 0..d {
         let residual: Vec<f64> = (0..m)
             .map(|j| y[[j, c]] - gains[c] * matched[[j, c]])

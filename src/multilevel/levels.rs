@@ -59,8 +59,8 @@ pub(crate) fn solve(
     for _ in 0..refinement_levels(x.nrows(), y.nrows(), radius) {
         control.check()?;
         let next = match coarse.last() {
-            Some((cx, cy)) => (coarsen(cx.view()), coarsen(cy.view())),
-            None => (coarsen(x), coarsen(y)),
+            Some((cx, cy)) => (coarsen(cx.view())?, coarsen(cy.view())?),
+            None => (coarsen(x)?, coarsen(y)?),
         };
         coarse.push(next);
     }

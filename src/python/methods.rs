@@ -1263,9 +1263,19 @@ fn as_method<'py>(value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
 
 /// `method_from_dict(data)`: the method object that `data` (a method's `to_dict()`) describes.
 #[pyfunction]
-fn method_from_dict<'py>(data: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny>> {
+fn method_from_dict<'py>(data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let py = data.py();
-    let name: Option<String> = data
+    let Ok(dict) = data.cast::<PyDict>() else {
+        return Err(StylewarpError::InvalidParameter {
+            name: "method",
+            reason: format!(
+                "method_from_dict takes the dict of Method.to_dict(), e.g. {{\"method\": \"dtw\"}}; got {}",
+                short_repr(data)
+            ),
+        }
+        .into());
+    };
+    let name: Option<String> = dict
         .get_item("method")?
         .and_then(|v| v.extract::<String>().ok());
     let class = match name.as_deref() {
@@ -1281,13 +1291,13 @@ fn method_from_dict<'py>(data: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyAny
                     "a method dict names its method as \"velocity\", \"adaptive\", \"fastdtw\", \"dtw\" or \
                      \"repetitions\" \
                      under the key \"method\"; got {}",
-                    short_repr(data.as_any())
+                    short_repr(data)
                 ),
             }
             .into())
         }
     };
-    class.call_method1("from_dict", (data,))
+    class.call_method1("from_dict", (dict,))
 }
 
 /// Adds the method classes and functions to the module.

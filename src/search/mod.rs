@@ -215,6 +215,16 @@ pub fn find(
         format!("the subsequence search over {candidates} candidates")
     })?;
     let exclusion = params.exclusion_for(n);
+    // The results: at most one match per `exclusion` frames, each with a path of at most n + (n + r) cells
+    // (16 bytes each) and its record; a huge `k` is refused here, before any candidate is verified.
+    let most_matches = params.k.min(candidates.div_ceil(exclusion.max(1)));
+    let result_bytes = crate::control::sat_mul(
+        most_matches,
+        (2 * n + r).saturating_mul(16).saturating_add(64),
+    );
+    control.reserve(result_bytes, || {
+        format!("{most_matches} matches of a {n}-frame query (k = {})", params.k)
+    })?;
     let (query_c, long_c) = (query.as_standard_layout(), long.as_standard_layout());
     let (qs, ls) = (
         query_c.as_slice().expect("standard layout"),
