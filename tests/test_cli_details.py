@@ -245,3 +245,22 @@ def test_the_demo_folder_is_ignored_by_git():
         assert check.returncode == 0, f"{path} is not ignored"
     demo = stylewarp.cli._build_parser().parse_args(["demo"])
     assert demo.out_dir == "stylewarp-demo"  # the folder .gitignore names is the demo's default
+
+
+def test_a_csv_out_that_is_not_ours_is_kept_and_an_edited_one_recomputed(tmp_path):
+    foreign = tmp_path / "notes.csv"
+    foreign.write_text("my,notes\n")
+    with pytest.raises(stylewarp.InvalidInputError, match="not a CSV table written by align_corpus"):
+        stylewarp.align_corpus(REFERENCE, TAKES[:1], out=foreign, workers=1, progress=False)
+    assert foreign.read_text() == "my,notes\n"
+    out = tmp_path / "table.csv"
+    first = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, workers=1, progress=False)
+    again = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, workers=1, progress=False)
+    assert again.attrs == {"computed": 0, "resumed": 2}
+    written = out.read_text()
+    out.write_text(written.replace("dataset-2", "edited", 1))
+    with pytest.warns(UserWarning, match="was changed since it was written"):
+        redone = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, workers=1, progress=False)
+    assert redone.attrs == {"computed": 2, "resumed": 0}  # an edited table is not trusted: recomputed
+    assert out.read_text() == written
+    pd.testing.assert_frame_equal(redone, first)
