@@ -226,8 +226,9 @@ impl Window {
 
     /// First row `i` whose range is empty or does not connect to row `i − 1`.
     fn first_gap(&self) -> Option<usize> {
-        (0..self.lo.len())
-            .find(|&i| self.lo[i] > self.hi[i] || (i > 0 && self.lo[i] > self.hi[i - 1].saturating_add(1)))
+        (0..self.lo.len()).find(|&i| {
+            self.lo[i] > self.hi[i] || (i > 0 && self.lo[i] > self.hi[i - 1].saturating_add(1))
+        })
     }
 
     /// A window from explicit inclusive ranges `lo[i]..=hi[i]` over `n_cols` columns, validated in O(n).
@@ -351,10 +352,9 @@ impl Window {
     /// Number of cells inside the window (saturated at `usize::MAX`, so that a memory estimate of an
     /// absurd window is refused rather than overflowing).
     pub fn n_cells(&self) -> usize {
-        self.lo
-            .iter()
-            .zip(&self.hi)
-            .fold(0usize, |sum, (l, h)| sum.saturating_add((h - l).saturating_add(1)))
+        self.lo.iter().zip(&self.hi).fold(0usize, |sum, (l, h)| {
+            sum.saturating_add((h - l).saturating_add(1))
+        })
     }
 
     /// Whether cell `(i, j)` lies inside the window.
@@ -421,7 +421,13 @@ mod tests {
         for n in 2..80 {
             for m in 2..80 {
                 let need = Window::min_connected_band(n, m);
-                assert!(Window::band_ranges(n, m, need).unwrap().first_gap().is_none(), "{n} {m} {need}");
+                assert!(
+                    Window::band_ranges(n, m, need)
+                        .unwrap()
+                        .first_gap()
+                        .is_none(),
+                    "{n} {m} {need}"
+                );
                 if need > 0 {
                     let below = Window::band_ranges(n, m, need - 1).unwrap();
                     assert!(below.first_gap().is_some(), "{n} {m} {need}");
@@ -438,8 +444,12 @@ mod tests {
         assert!(Window::band(usize::MAX, 3, 1).is_err());
         assert!(Window::band(3, usize::MAX, usize::MAX).is_ok_and(|w| w.n_rows() == 3));
         assert_eq!(Window::min_connected_band(usize::MAX, 3), 1);
-        assert_eq!(Window::min_connected_band(3, usize::MAX), (usize::MAX - 1) / 4);
-        let w = Window::from_ranges(vec![0, 0], vec![usize::MAX - 1, usize::MAX - 1], usize::MAX).unwrap();
+        assert_eq!(
+            Window::min_connected_band(3, usize::MAX),
+            (usize::MAX - 1) / 4
+        );
+        let w = Window::from_ranges(vec![0, 0], vec![usize::MAX - 1, usize::MAX - 1], usize::MAX)
+            .unwrap();
         assert_eq!(w.n_cells(), usize::MAX);
         let tight = RunControl::default().memory_limit(100);
         let err = Window::full_with(100, 100, &tight).unwrap_err();

@@ -279,3 +279,191 @@ def test_corpus_with_a_file_name_that_is_not_utf8(tmp_path: Path) -> None:
     table = _run(REFERENCE, folder, out)
     assert table["error"].isna().all()
     assert table["name"][0] == "take-\\xff\\xfe"
+
+
+# ------------------------------------------------------------------------------- [3] no abort
+_ABORT_SCRIPT = """
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (int(3.5 * 2**30), int(3.5 * 2**30)))
+import numpy as np, stylewarp
+x = np.zeros((150_000_000, 1))
+try:
+    stylewarp.dtw(x, x, band=0)
+except stylewarp.StylewarpError as err:
+    print("refused:", type(err).__name__, err)
+"""
+
+
+def test_a_huge_banded_dtw_is_refused_not_aborted() -> None:
+    done = subprocess.run([sys.executable, "-c", _ABORT_SCRIPT], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "refused: InvalidInputError" in done.stdout and "memory limit" in done.stdout, done.stdout
+
+
+def test_find_with_a_huge_k_is_refused_at_once() -> None:
+    rng = np.random.default_rng(0)
+    long = np.cumsum(rng.normal(size=(200_000, 2)), axis=0)
+    query = long[1000:1200].copy()
+    with pytest.raises(stylewarp.StylewarpError, match="memory limit"):
+        stylewarp.find(query, long, k=10**9, exclusion=1)
+
+
+# ------------------------------------------------------------------------------- [7] frame time bounds
+def _with_frame_time(tmp_path: Path, value: str) -> Path:
+    text = TAKES[0].read_text()
+    lines = [f"Frame Time: {value}" if line.startswith("Frame Time:") else line for line in text.splitlines()]
+    path = tmp_path / f"take-{len(list(tmp_path.iterdir()))}.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("value", ["1e6", "1e300", "1e-320", "1e-7", "11"])
+def test_a_frame_time_out_of_bounds_is_a_clear_error(tmp_path: Path, value: str) -> None:
+    path = _with_frame_time(tmp_path, value)
+    with pytest.raises(stylewarp.MalformedFileError, match="'Frame Time:' must be between"):
+        stylewarp.read_bvh(path)
+
+
+def test_the_resampled_take_is_under_the_memory_guard() -> None:
+    take = stylewarp.read_bvh(TAKES[0])
+    slow = stylewarp.Motion(
+        take.joint_names, take.parents, take.offsets, take.quaternions, take.positions, take.channels,
+        take.end_sites, 1e6,
+    )
+    with pytest.raises(stylewarp.InvalidInputError, match="memory limit"):
+        stylewarp.align(REFERENCE, slow, method="fastdtw")
+
+
+# ------------------------------------------------------------------------------- [8] few distinct poses
+def test_repetitions_and_cycles_on_a_held_pose() -> None:
+    walk = stylewarp.read_bvh(Path(__file__).parent / "data" / "dataset-1_walk_normal_001.bvh")
+    held = stylewarp.Motion(
+        walk.joint_names, walk.parents, walk.offsets, np.repeat(walk.quaternions[:1], 100, axis=0),
+        np.repeat(walk.positions[:1], 100, axis=0), walk.channels, walk.end_sites, walk.frame_time,
+    )
+    assert stylewarp.cycles(held) is None
+    two = stylewarp.Motion(
+        walk.joint_names, walk.parents, walk.offsets, np.repeat(walk.quaternions[:60:30], 50, axis=0),
+        np.repeat(walk.positions[:60:30], 50, axis=0), walk.channels, walk.end_sites, walk.frame_time,
+    )
+    stylewarp.cycles(two)  # two poses: rank 1 or 2 < 8, no error
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = stylewarp.align(walk, held, method="repetitions")
+    assert len(result.path) >= len(walk)
+
+
+# ------------------------------------------------------------------------------- [9] scale invariance
+def _coordinates() -> tuple[np.ndarray, np.ndarray]:
+    ref, other = stylewarp.read_bvh(REFERENCE), stylewarp.read_bvh(TAKES[1])
+    basis = stylewarp.EigenpostureBasis.fit(ref)
+    return basis.transform(ref), basis.transform(other)
+
+
+@pytest.mark.parametrize("aligner", ["adaptive", "velocity"])
+def test_paths_do_not_depend_on_the_scale_of_the_input(aligner: str) -> None:
+    x, y = _coordinates()
+
+    def path(scale: float) -> np.ndarray:
+        if aligner == "adaptive":
+            return np.asarray(stylewarp.adaptive_dtw(x * scale, y * scale).path)
+        return np.asarray(stylewarp.Velocity().align(x * scale, y * scale).path)
+
+    base = path(1.0)
+    for exponent in range(-12, 13, 2):
+        assert np.array_equal(path(10.0**exponent), base), f"scale 1e{exponent}"
+
+
+# ------------------------------------------------------------------------------- [10] smaller ones
+def test_a_utf8_bom_is_accepted(tmp_path: Path) -> None:
+    path = tmp_path / "bom.bvh"
+    path.write_bytes(b"\xef\xbb\xbf" + TAKES[0].read_bytes())
+    back, plain = stylewarp.read_bvh(path), stylewarp.read_bvh(TAKES[0])
+    assert np.array_equal(back.quaternions, plain.quaternions)
+    assert stylewarp.bvh.parse_bvh("\ufeff" + TAKES[0].read_text()).joint_names == plain.joint_names
+
+
+@pytest.mark.parametrize(
+    "source",
+    [REFERENCE, Path(__file__).parent / "data" / "dataset-1_walk_normal_001.bvh"],
+    ids=["dataset-2", "dataset-1"],
+)
+def test_writing_is_idempotent(tmp_path: Path, source: Path) -> None:
+    first, second = tmp_path / "first.bvh", tmp_path / "second.bvh"
+    stylewarp.write_bvh(stylewarp.read_bvh(source), first)
+    stylewarp.write_bvh(stylewarp.read_bvh(first), second)
+    assert second.read_bytes() == first.read_bytes()
+    # and from arrays that never came from a file: a warped take
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        warped = stylewarp.align(REFERENCE, TAKES[0], method="fastdtw").warped
+    stylewarp.write_bvh(warped, first)
+    stylewarp.write_bvh(stylewarp.read_bvh(first), second)
+    assert second.read_bytes() == first.read_bytes()
+
+
+def test_method_from_dict_refuses_a_non_dict() -> None:
+    for bad in (None, 3, "dtw", ["method", "dtw"]):
+        with pytest.raises(stylewarp.StylewarpError, match="method"):
+            stylewarp._core.method_from_dict(bad)
+
+
+# ------------------------------------------------------------------------------- [6] orphaned workers
+def _descendants(pid: int) -> set[int]:
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as handle:
+                ppid = int(handle.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        children.setdefault(ppid, []).append(int(entry))
+    found, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            if child not in found:
+                found.add(child)
+                todo.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+def test_workers_exit_when_the_run_is_killed(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    _corpus()
+    script = (
+        "import sys, stylewarp\n"
+        f"stylewarp.align_corpus({str(REFERENCE)!r}, {str(DATA)!r}, method='velocity', workers=2, chunk_size=1,"
+        " progress=False)\n"
+    )
+    process = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        deadline = time.monotonic() + 60
+        workers: set[int] = set()
+        while time.monotonic() < deadline and len(workers) < 2:  # the fork server and a worker
+            time.sleep(0.2)
+            workers = _descendants(process.pid)
+        assert len(workers) >= 2, "no worker started"
+        time.sleep(0.5)
+        workers = _descendants(process.pid)
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(_alive(p) for p in workers):
+            time.sleep(0.2)
+        assert not [p for p in workers if _alive(p)]
+    finally:
+        if process.poll() is None:
+            process.kill()

@@ -315,6 +315,26 @@ def _chunks(items: list[tuple[int, Any]], size: int) -> list[list[tuple[int, Any
     return [items[k : k + size] for k in range(0, len(items), size)]
 
 
+def _watch_parent(parent: int, interval: float = 0.5) -> None:
+    """Worker initializer: a daemon thread that ends this worker as soon as the process that started the
+    run (``parent``) is gone (killed, crashed), so that no worker outlives it. Its actual parent is the fork
+    server, which exits on its own when the run's process dies."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while True:
+            time.sleep(interval)
+            try:
+                os.kill(parent, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except OSError:  # pragma: no cover - e.g. EPERM: the pid exists
+                pass
+
+    threading.Thread(target=watch, name="stylewarp-parent-watch", daemon=True).start()
+
+
 def _local_engine(context: _Context, chunks: list[Any], workers: int) -> Iterator[list[Any]]:
     """Chunk results as they finish, on ``workers`` local cores: this process and ``workers - 1`` worker
     processes. This process aligns chunks itself while the workers start and between their results, so a
@@ -338,7 +358,9 @@ def _local_engine(context: _Context, chunks: list[Any], workers: int) -> Iterato
         context_mp = multiprocessing.get_context("spawn")
     queue = collections.deque(chunks)
     helpers = workers - 1
-    with ProcessPoolExecutor(max_workers=helpers, mp_context=context_mp) as pool:
+    with ProcessPoolExecutor(
+        max_workers=helpers, mp_context=context_mp, initializer=_watch_parent, initargs=(os.getpid(),)
+    ) as pool:
         pending: set[Any] = set()
 
         def top_up() -> None:  # at most two chunks per worker in flight: the corpus is never all in memory

@@ -34,7 +34,12 @@ fn adaptive_runs_equal_exact_max_run_when_the_window_covers_the_matrix() {
     let (x, y) = (smooth(25, 2, 3, 1.0), smooth(23, 2, 3, 1.08));
     let params = AdaptiveParams::default().radius(20).compensation_passes(0);
     let adaptive = adaptive_dtw(x.view(), y.view(), &params).unwrap();
-    let coarse = fastdtw(coarsen(x.view()).unwrap().view(), coarsen(y.view()).unwrap().view(), 20).unwrap();
+    let coarse = fastdtw(
+        coarsen(x.view()).unwrap().view(),
+        coarsen(y.view()).unwrap().view(),
+        20,
+    )
+    .unwrap();
     let limits = slope_run_limits(&coarse.path, 25, 23, 2).unwrap();
     assert!(
         limits

@@ -223,7 +223,10 @@ pub fn find(
         (2 * n + r).saturating_mul(16).saturating_add(64),
     );
     control.reserve(result_bytes, || {
-        format!("{most_matches} matches of a {n}-frame query (k = {})", params.k)
+        format!(
+            "{most_matches} matches of a {n}-frame query (k = {})",
+            params.k
+        )
     })?;
     let (query_c, long_c) = (query.as_standard_layout(), long.as_standard_layout());
     let (qs, ls) = (
