@@ -619,6 +619,43 @@ fn stable_one_axis(axis: Axis, q: [f64; 4], radians: f64) -> f64 {
 /// Ulps searched on either side of the nearest angle of a one-channel joint ([`stable_one_axis`]).
 const ONE_AXIS_SEARCH: usize = 8;
 
+/// The MOTION data lines `data` (whose first line is line `first_line` of the file; `n_rows` lines of
+/// `n_cols` numbers) printed again as [`format_motion_block`] prints numbers: shortest round trip, one space
+/// between values, `\n` after each line. Writing a take read from a file this way reproduces its values
+/// exactly, and the output of the writer byte for byte.
+///
+/// # Errors
+/// Those of [`crate::table::parse_number_table_bytes`]; [`StylewarpError::OutOfMemory`].
+///
+/// ```
+/// let text = stylewarp::bvh_motion::reformat_number_table(b"1.50 -0\r\n\n2 1e3\n", 7, 2, 2).unwrap();
+/// assert_eq!(text, b"1.5 -0\n2 1000\n");
+/// ```
+pub fn reformat_number_table(
+    data: &[u8],
+    first_line: usize,
+    n_rows: usize,
+    n_cols: usize,
+) -> Result<Vec<u8>> {
+    let table = crate::table::parse_number_table_bytes(data, first_line, n_rows, n_cols)?;
+    let bytes = n_rows
+        .saturating_mul(n_cols)
+        .saturating_mul(MAX_NUMBER_LEN + 1)
+        .saturating_add(n_rows);
+    let mut out: Vec<u8> = crate::control::try_with_capacity(bytes, "the MOTION data lines")?;
+    let mut buffer = zmij::Buffer::new();
+    for row in table.rows() {
+        for (k, &value) in row.iter().enumerate() {
+            if k > 0 {
+                out.push(b' ');
+            }
+            push_number(&mut out, &mut buffer, value);
+        }
+        out.push(b'\n');
+    }
+    Ok(out)
+}
+
 /// The longest text [`push_number`] writes: `-1.7976931348623157e+308` (zmij's longest f64 output).
 const MAX_NUMBER_LEN: usize = 24;
 

@@ -275,6 +275,10 @@ def quaternions_to_intrinsic_euler(
     The inverse of ``intrinsic_euler_to_quaternions``. The GIL is released.
     """
 
+def reformat_number_table(data: bytes, start: int, first_line: int, n_rows: int, n_cols: int) -> bytes:
+    """The MOTION data lines of ``data[start:]`` printed again as the writer prints numbers (shortest round
+    trip, one space between values, ``\\n`` after each line). MalformedFileError names a bad line."""
+
 def format_motion_block(
     quaternions: NDArray[np.float64],
     positions: NDArray[np.float64],

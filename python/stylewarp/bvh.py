@@ -16,7 +16,10 @@ a copy, which parses the numbers and converts the channels to quaternions and tr
 from __future__ import annotations
 
 import os
+import re
+import weakref
 from collections import defaultdict
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +33,7 @@ from stylewarp._core import (
     format_motion_block,
     read_bvh_fast,
     read_motion_block,
+    reformat_number_table,
 )
 from stylewarp._files import check_input_file
 from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS, UNIT_TO_ROUNDING, Motion
@@ -67,9 +71,89 @@ def read_bvh(path: str | os.PathLike) -> Motion:
     with open(path, "rb") as handle:
         raw = handle.read()
     try:
-        return _parse_bvh_bytes(raw)
+        motion = _parse_bvh_bytes(raw)
     except StylewarpError as err:  # the Motion's own checks (e.g. duplicate joint names) are file errors here
         raise MalformedFileError(f"{os.fspath(path)}: {err}") from None
+    _remember_source(motion, raw[len(_BOM) :] if raw.startswith(_BOM) else raw)
+    return motion
+
+
+# ------------------------------------------------------------------------------ the numbers a take was read from
+#: ``id(motion.quaternions)`` → (weak references to the Motion's quaternion and position arrays, its channels,
+#: the file's bytes, the MOTION data's byte offset and first line). A Motion read from a file and written
+#: unchanged prints the file's own numbers again (shortest round trip) instead of angles recomputed from its
+#: quaternions, which may differ in the last digits: writing is then idempotent, write(read(write(m))) is
+#: write(m) byte for byte. The entry (and the bytes) go with the Motion's arrays.
+_SOURCES: dict[int, tuple[Any, Any, Any, Any, bytes, int, int]] = {}
+
+#: The MOTION line, then the ``Frames:``/``Frame Time:`` lines (either order) and blank lines before the data.
+_MOTION_LINE = re.compile(rb"(?m)^[ \t]*MOTION[ \t]*\r?$")
+
+
+def _data_start(raw: bytes) -> tuple[int, int] | None:
+    """Byte offset and 1-based line number of the first MOTION data line of a file that was read, or
+    ``None`` when it cannot be told for sure."""
+    found = list(_MOTION_LINE.finditer(raw))
+    if len(found) != 1:
+        return None
+    position = raw.find(b"\n", found[0].end())
+    if position < 0:
+        return None
+    position += 1
+    seen: set[str] = set()
+    while len(seen) < 2:
+        end = raw.find(b"\n", position)
+        line = raw[position : len(raw) if end < 0 else end].strip().lower()
+        if line.startswith(b"frame time:"):
+            seen.add("time")
+        elif line.startswith(b"frames:"):
+            seen.add("frames")
+        elif line:
+            return None
+        if end < 0:
+            return None
+        position = end + 1
+    return position, raw.count(b"\n", 0, position) + 1
+
+
+def _remember_source(motion: Motion, raw: bytes) -> None:
+    start = _data_start(raw)
+    if start is None:
+        return
+    key = id(motion.quaternions)
+
+    def forget(_: Any, key: int = key) -> None:
+        _SOURCES.pop(key, None)
+
+    try:
+        _SOURCES[key] = (
+            weakref.ref(motion.quaternions, forget), weakref.ref(motion.positions), weakref.ref(motion.offsets),
+            motion.channels, raw, *start,
+        )
+    except TypeError:  # pragma: no cover - arrays always take weak references
+        return
+
+
+def _source_block(motion: Motion, order: list[int]) -> bytes | None:
+    """The MOTION data lines of the file `motion` was read from, printed as the writer prints numbers, when
+    `motion` is that file's take unchanged (its very arrays, channels and joint order); else ``None``."""
+    key = id(motion.quaternions)
+    entry = _SOURCES.get(key)
+    if entry is None:
+        return None
+    quaternions, positions, offsets, channels, raw, start, line = entry
+    if (
+        quaternions() is not motion.quaternions
+        or positions() is not motion.positions
+        or offsets() is not motion.offsets
+        or channels != motion.channels
+        or list(order) != list(range(motion.n_joints))
+    ):
+        return None
+    try:
+        return reformat_number_table(raw, start, line, len(motion), sum(len(c) for c in motion.channels))
+    except StylewarpError:
+        return None
 
 
 #: The UTF-8 byte order mark some editors put at the start of a text file.
@@ -464,10 +548,14 @@ def write_bvh(
     target = check_output_path(path)
     header, order = _hierarchy(motion)
     n_frames = len(motion)
-    body, residual = format_motion_block(
-        motion.quaternions, motion.positions, motion.offsets, order, motion.joint_names,
-        [list(c) for c in motion.channels], max(tolerance, _ROUNDING_DEG), DEFAULT_POSITION_TOLERANCE,
-    )
+    source = _source_block(motion, order)
+    if source is not None:  # a take read from a file, unchanged: its own numbers
+        body, residual = source, 0.0
+    else:
+        body, residual = format_motion_block(
+            motion.quaternions, motion.positions, motion.offsets, order, motion.joint_names,
+            [list(c) for c in motion.channels], max(tolerance, _ROUNDING_DEG), DEFAULT_POSITION_TOLERANCE,
+        )
     header += f"MOTION\nFrames: {n_frames}\nFrame Time: {_number(motion.frame_time)}\n"
     write_atomically(target, (header.encode("utf-8"), body))
     return residual

@@ -181,7 +181,7 @@ def _take_key(take: Any, index: int, signature_digest: str) -> str:
     row = _base_row(take, index)
     if isinstance(take, str):
         content = _file_digest(take)
-        where = [take, os.path.abspath(take)]
+        where: list[str | None] = [take, os.path.abspath(take)]
     else:
         content = _motion_digest(take)
         where = [None, None]
@@ -788,7 +788,11 @@ def align_corpus(
             Dask (``pip install 'stylewarp[dask]'``) is imported only then.
         out: write the table as Parquet to this path, the time maps and paths to :func:`maps_path` beside it,
             and every finished chunk to ``<out>.partial/`` as it finishes: a run started again with the same
-            ``out`` (and the same reference, method and basis) skips the takes already done.
+            ``out`` (and the same reference, method and basis) skips the takes already done. Finished takes
+            are keyed by their content (the file's bytes or the Motion's arrays), so a take changed since
+            is aligned again; a damaged part file or table is recomputed with one warning; ``<out>.lock``
+            keeps a second run off the same ``out``. ``out`` must be a regular file path that is not one of
+            the inputs; an existing file there must be a Parquet table.
         workers: local cores to use (default: all): this process and ``workers - 1`` worker processes
             (started from a fork server, so a script that calls this needs the usual
             ``if __name__ == "__main__":`` guard on platforms without ``fork``); ignored with ``client``.

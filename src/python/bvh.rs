@@ -199,6 +199,30 @@ fn format_motion_block<'py>(
     Ok((bytes, block.max_rotation_residual_deg))
 }
 
+/// The MOTION data lines of `data[start:]` (line `first_line` of the file on; `n_rows` × `n_cols` numbers)
+/// printed again as the writer prints numbers (see `bvh_motion::reformat_number_table`). The GIL is
+/// released.
+#[pyfunction]
+fn reformat_number_table<'py>(
+    py: Python<'py>,
+    data: &[u8],
+    start: usize,
+    first_line: usize,
+    n_rows: usize,
+    n_cols: usize,
+) -> PyResult<Bound<'py, PyBytes>> {
+    let Some(block) = data.get(start..) else {
+        return Err(to_py(StylewarpError::InvalidParameter {
+            name: "start",
+            reason: format!("{start} is beyond the {} bytes of the data", data.len()),
+        }));
+    };
+    let text = py
+        .detach(|| bvh_motion::reformat_number_table(block, first_line, n_rows, n_cols))
+        .map_err(to_py)?;
+    Ok(PyBytes::new(py, &text))
+}
+
 /// Angles (m, k) and residuals (m,), as returned to Python.
 type EulerArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
@@ -231,5 +255,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_motion_block, m)?)?;
     m.add_function(wrap_pyfunction!(read_bvh_fast, m)?)?;
     m.add_function(wrap_pyfunction!(format_motion_block, m)?)?;
+    m.add_function(wrap_pyfunction!(reformat_number_table, m)?)?;
     m.add_function(wrap_pyfunction!(quaternions_to_intrinsic_euler, m)?)
 }
