@@ -734,8 +734,14 @@ mod tests {
                     .to_vec()
             };
             let first = write(q.view(), p.view());
-            let back =
-                read_motion_block(&first, 1, n, &[joint.channels.clone()], offsets.view()).unwrap();
+            let back = read_motion_block(
+                &first,
+                1,
+                n,
+                std::slice::from_ref(&joint.channels),
+                offsets.view(),
+            )
+            .unwrap();
             let second = write(back.quaternions.view(), back.positions.view());
             let (first, second) = (
                 String::from_utf8(first).unwrap(),

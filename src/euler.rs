@@ -649,7 +649,7 @@ mod tests {
             let order = EulerOrder::parse(order).unwrap();
             for bad in [[f64::NAN; 4], [0.0, 0.0, f64::INFINITY, 1.0]] {
                 let fit = order.nearest_angles(bad);
-                assert!(fit.residual.is_nan() && !(fit.residual <= 1e-6), "{fit:?}");
+                assert!(fit.residual.is_nan(), "{fit:?}");
             }
         }
     }

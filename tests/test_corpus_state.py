@@ -88,8 +88,10 @@ class CorpusRuns(RuleBasedStateMachine):
 
     @rule(after=st.integers(0, 2))
     def killed_run(self, after: int) -> None:
-        with pytest.raises(_Killed):
+        try:  # killed after `after` saved chunks (a run with nothing left to compute finishes)
             _align(self.takes, self.out, kill_after=after)
+        except _Killed:
+            pass
         self.last = None
 
     @rule(which=st.integers(0, 2), how=st.sampled_from(["truncate", "garbage", "empty", "tamper"]))
@@ -106,6 +108,11 @@ class CorpusRuns(RuleBasedStateMachine):
              "tamper": data.replace(b'"cost": ', b'"cost": 9', 1) if b'"cost": ' in data
              else data[:-8] + b"tampered"}[how]
         )
+        if victim == self.out and how == "garbage":
+            # no longer a Parquet table: never overwritten, the run is refused until the user removes it
+            with pytest.raises(stylewarp.InvalidInputError, match="not a Parquet table"):
+                _align(self.takes, self.out)
+            victim.unlink()
 
     @rule(which=st.integers(0, 2), source=st.integers(0, len(SOURCES) - 1))
     def change_a_take(self, which: int, source: int) -> None:

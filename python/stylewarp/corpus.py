@@ -746,7 +746,7 @@ def _check_out(out: Path, inputs: Sequence[Any]) -> None:
                 raise InvalidInputError(
                     f"out={os.fspath(out)!r} would overwrite the input {os.fspath(source)!r}; give another out"
                 )
-    if out.exists() and not _is_parquet(out):
+    if out.exists() and out.stat().st_size > 0 and not _is_parquet(out):  # an empty file holds nothing
         raise InvalidInputError(
             f"out={os.fspath(out)!r} exists and is not a Parquet table; give another out (it is not overwritten)"
         )
