@@ -1,13 +1,17 @@
 //! The whole BVH round trip on arbitrary bytes: header (`parse_header`) → MOTION block
 //! (`read_motion_block`) → written again (`format_motion_block`) → read again. Every step returns `Ok` or an
-//! error, never a panic; what is read back holds the same rotations (to rounding) and the same translations,
-//! and writing what was read back gives the same bytes (the writer is idempotent).
+//! error, never a panic; what is read back holds the same rotations (to rounding) and the same translations;
+//! the file's numbers printed again (`reformat_number_table`, what `write_bvh` prints for a take read and
+//! written unchanged) read back to the same bits, and reprinting the writer's output gives the same bytes
+//! (so `write(read(write(m))) == write(m)`).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 use ndarray::Array2;
 use stylewarp::bvh_header::parse_header;
-use stylewarp::bvh_motion::{format_motion_block, JointLayout, WriteOptions};
+use stylewarp::bvh_motion::{
+    format_motion_block, reformat_number_table, JointLayout, WriteOptions,
+};
 use stylewarp::bvh_read::read_motion_block;
 
 fuzz_target!(|data: &[u8]| {
@@ -55,10 +59,26 @@ fuzz_target!(|data: &[u8]| {
     for (a, b) in motion.positions.iter().zip(back.positions.iter()) {
         assert_eq!(a.to_bits(), b.to_bits(), "a translation changed");
     }
-    let second = write(&back.quaternions, &back.positions).expect("what was read back writes");
-    assert_eq!(
-        second.to_vec(),
-        text,
-        "write(read(write(m))) differs from write(m)"
-    );
+    let n_cols: usize = header.channels.iter().map(Vec::len).sum();
+    let again = reformat_number_table(&text, 1, header.n_frames, n_cols)
+        .expect("the writer's output reprints");
+    assert_eq!(again, text, "reprinting the writer's output changed it");
+    // The file's own numbers printed again read back to the same arrays, bit for bit.
+    let block = &data[header.data_start..];
+    let reprinted = reformat_number_table(block, header.first_data_line, header.n_frames, n_cols)
+        .expect("a block that was read reprints");
+    let same = read_motion_block(
+        &reprinted,
+        1,
+        header.n_frames,
+        &header.channels,
+        offsets.view(),
+    )
+    .expect("the reprinted block reads back");
+    for (a, b) in motion.quaternions.iter().zip(same.quaternions.iter()) {
+        assert_eq!(a.to_bits(), b.to_bits(), "a reprinted rotation changed");
+    }
+    for (a, b) in motion.positions.iter().zip(same.positions.iter()) {
+        assert_eq!(a.to_bits(), b.to_bits(), "a reprinted translation changed");
+    }
 });
