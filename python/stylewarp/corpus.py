@@ -219,7 +219,7 @@ def _take_key(take: Any, index: int, signature_digest: str) -> str:
     row = _base_row(take, index)
     if isinstance(take, str):
         content = _file_digest(take)
-        where = [take, os.path.abspath(take)]
+        where: list[str | None] = [take, os.path.abspath(take)]
     else:
         content = _motion_digest(take)
         where = [None, None]
@@ -835,7 +835,7 @@ def _check_out(out: Path, inputs: Sequence[Any]) -> None:
                 raise InvalidInputError(
                     f"out={os.fspath(out)!r} would overwrite the input {os.fspath(source)!r}; give another out"
                 )
-    if out.exists() and not _is_ours(out):
+    if out.exists() and out.stat().st_size > 0 and not _is_ours(out):  # an empty file holds nothing
         kind = "a Parquet table" if table_format(out) == "parquet" else "a CSV table written by align_corpus"
         raise InvalidInputError(
             f"out={os.fspath(out)!r} exists and is not {kind}; give another out (it is not overwritten)"
@@ -880,7 +880,11 @@ def align_corpus(
         out: write the table to this path, as Parquet (``.parquet``) or CSV (``.csv``, :func:`table_format`;
             any other extension is refused), the time maps and paths to :func:`maps_path` beside it,
             and every finished chunk to ``<out>.partial/`` as it finishes: a run started again with the same
-            ``out`` (and the same reference, method and basis) skips the takes already done.
+            ``out`` (and the same reference, method and basis) skips the takes already done. Finished takes
+            are keyed by their content (the file's bytes or the Motion's arrays), so a take changed since
+            is aligned again; a damaged part file or table is recomputed with one warning; ``<out>.lock``
+            keeps a second run off the same ``out``. ``out`` must be a regular file path that is not one of
+            the inputs; an existing non-empty file there must be a table align_corpus wrote.
         workers: local cores to use (default: all): this process and ``workers - 1`` worker processes
             (started from a fork server, so a script that calls this needs the usual
             ``if __name__ == "__main__":`` guard on platforms without ``fork``); ignored with ``client``.
