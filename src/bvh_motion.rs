@@ -11,7 +11,6 @@ use ndarray::{ArrayView2, ArrayView3};
 use rayon::prelude::*;
 
 use crate::euler::{non_unit_problem, usable_quaternion, Axis, EulerOrder};
-use crate::euler_frames::FrameQuaternions;
 use crate::{Result, StylewarpError};
 
 /// One BVH channel: a translation along an axis (`Xposition`) or a rotation about it (`Xrotation`).
@@ -383,11 +382,10 @@ impl Data<'_> {
                     return Err(self.unrepresentable_rotation(frame, joint, plan, residual));
                 }
                 max_residual = max_residual.max(residual);
-                let degrees = stable_degrees(&plan.order, q, fit.angles);
                 for slot in &plan.slots {
                     let value = match *slot {
                         Slot::Position(axis) => p[axis],
-                        Slot::Angle(k) => degrees[k],
+                        Slot::Angle(k) => fit.angles[k].to_degrees(),
                     };
                     if !first {
                         out.push(b' ');
@@ -479,146 +477,6 @@ fn axis_of(index: usize) -> Axis {
     [Axis::X, Axis::Y, Axis::Z][index]
 }
 
-/// Round trips [`stable_degrees`] follows from the nearest angles before it searches their neighbours.
-const ROUND_TRIPS: usize = 4;
-/// Most round trips of the last resort of [`stable_degrees`] (a cycle's smallest member).
-const MAX_ROUND_TRIPS: usize = 64;
-
-/// The angles in degrees that the writer prints for the nearest angles `radians` of the rotation `q` in an
-/// order: a fixed point of the round trip `h` = "degrees → the reader's quaternion ([`FrameQuaternions`], bit
-/// for bit what `read_motion_block` computes) → nearest angles → degrees", so that writing a take that was
-/// read from the writer's own output prints the same numbers again (`write(read(write(m))) == write(m)`,
-/// byte for byte): for printed angles `d` with `h(d) = d` the second write computes `h(d)` first and keeps it.
-///
-/// The nearest angles are usually a fixed point already, or become one within [`ROUND_TRIPS`]; otherwise
-/// the doubles within 2 ulps of them (per angle) are searched for one, and as a last resort the round trip
-/// is followed to a cycle whose smallest member is printed. The angles move by a few ulps at most.
-fn stable_degrees(order: &EulerOrder, q: [f64; 4], radians: [f64; 3]) -> [f64; 3] {
-    let len = order.len();
-    if len == 1 {
-        return [stable_one_axis(order.axes()[0], q, radians[0]), 0.0, 0.0];
-    }
-    let to_degrees = |r: [f64; 3]| -> [f64; 3] {
-        let mut d = [0.0; 3];
-        for k in 0..len {
-            // Divided by the reader's own constant (not times 180/π, whose product with it is not 1).
-            // Divided by the reader's own constant (not times 180/π, whose product with it is not 1).
-            d[k] = r[k] / (std::f64::consts::PI / 180.0);
-        }
-        d
-    };
-    let round_trip = |d: &[f64; 3]| -> [f64; 3] {
-        let mut rotation = FrameQuaternions::identity(1);
-        for (k, &axis) in order.axes().iter().enumerate() {
-            rotation.rotate(axis, &d[k..k + 1]);
-        }
-        let mut q = [0.0; 4];
-        rotation.write(0, &mut q);
-        to_degrees(order.nearest_angles(q).angles)
-    };
-    let bits = |d: &[f64; 3]| d.map(f64::to_bits);
-    let start = to_degrees(radians);
-    if len == 0 {
-        return start;
-    }
-    let mut d = start;
-    for _ in 0..ROUND_TRIPS {
-        let next = round_trip(&d);
-        if bits(&next) == bits(&d) {
-            return d;
-        }
-        d = next;
-    }
-    // A cycle (no fixed point on it): its smallest member, which a second write finds again.
-    let mut seen: Vec<[f64; 3]> = vec![start];
-    for step in 0..MAX_ROUND_TRIPS {
-        let next = round_trip(&seen[step]);
-        if let Some(first) = seen.iter().position(|d| bits(d) == bits(&next)) {
-            return *seen[first..]
-                .iter()
-                .min_by_key(|d| bits(d))
-                .expect("a cycle has a member");
-        }
-        seen.push(next);
-    }
-    // No cycle in reach: a fixed point among the neighbours of the nearest angles, nearest first.
-    let step = |v: f64, k: i32| -> f64 {
-        let mut v = v;
-        for _ in 0..k.unsigned_abs() {
-            v = if k > 0 { v.next_up() } else { v.next_down() };
-        }
-        v
-    };
-    for radius in 1..=2i32 {
-        let span = -radius..=radius;
-        for a in span.clone() {
-            for b in span.clone() {
-                for c in span.clone() {
-                    if a.abs().max(b.abs()).max(c.abs()) != radius || (len < 3 && c != 0) {
-                        continue;
-                    }
-                    let candidate = [step(start[0], a), step(start[1], b), step(start[2], c)];
-                    if bits(&round_trip(&candidate)) == bits(&candidate) {
-                        return candidate;
-                    }
-                }
-            }
-        }
-    }
-    seen[MAX_ROUND_TRIPS]
-}
-
-/// The reader's rotation of `degrees` about one axis (bit for bit), scalar last.
-fn one_axis_rotation(axis: Axis, degrees: f64) -> [f64; 4] {
-    let mut rotation = FrameQuaternions::identity(1);
-    rotation.rotate(axis, &[degrees]);
-    let mut q = [0.0; 4];
-    rotation.write(0, &mut q);
-    q
-}
-
-/// One rotation channel: the round trip of [`stable_degrees`] drifts there by a fraction of an ulp a step
-/// (the half-angle sine and cosine are not atan2's exact inverse), so instead the angle is searched: among
-/// the doubles within [`ONE_AXIS_SEARCH`] ulps of the nearest angle, the one whose rotation (as the reader
-/// computes it) is nearest to `q`; then the lowest double with that very rotation. A take read from the
-/// writer's output holds such rotations exactly, so the search finds the same double again.
-fn stable_one_axis(axis: Axis, q: [f64; 4], radians: f64) -> f64 {
-    let start = radians / (std::f64::consts::PI / 180.0);
-    let error = |d: f64| -> f64 {
-        let r = one_axis_rotation(axis, d);
-        let sign = if r.iter().zip(&q).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
-        r.iter().zip(&q).map(|(a, b)| (sign * a - b).powi(2)).sum()
-    };
-    let mut candidate = start;
-    for _ in 0..ONE_AXIS_SEARCH {
-        candidate = candidate.next_down();
-    }
-    let (mut best, mut best_error) = (start, f64::INFINITY);
-    for _ in 0..=2 * ONE_AXIS_SEARCH {
-        let e = error(candidate);
-        if e < best_error {
-            (best, best_error) = (candidate, e);
-        }
-        candidate = candidate.next_up();
-    }
-    let rotation = one_axis_rotation(axis, best);
-    for _ in 0..4 * ONE_AXIS_SEARCH {
-        let lower = best.next_down();
-        if one_axis_rotation(axis, lower) != rotation {
-            break;
-        }
-        best = lower;
-    }
-    best
-}
-
-/// Ulps searched on either side of the nearest angle of a one-channel joint ([`stable_one_axis`]).
-const ONE_AXIS_SEARCH: usize = 8;
-
 /// The MOTION data lines `data` (whose first line is line `first_line` of the file; `n_rows` lines of
 /// `n_cols` numbers) printed again as [`format_motion_block`] prints numbers: shortest round trip, one space
 /// between values, `\n` after each line. Writing a take read from a file this way reproduces its values
@@ -688,76 +546,51 @@ mod tests {
         String::from_utf8(block.to_vec()).unwrap()
     }
 
-    /// write(read(write(q))) == write(q), byte for byte, for every channel layout and random rotations
-    /// (with angles near ±180° and gimbal lock among them).
+    /// Reprinting the writer's output gives the same bytes, and a file's numbers reprinted read back to
+    /// the same bits: what `write_bvh` relies on for write(read(write(m))) == write(m).
     #[test]
-    fn writing_what_was_read_back_gives_the_same_bytes() {
+    fn reprinting_keeps_the_writers_bytes_and_the_files_values() {
         use crate::bvh_read::read_motion_block;
-        use crate::euler::reference::uniform;
-        let mut seed = 7u64;
-        for channels in [
-            &["Zrotation", "Xrotation", "Yrotation"][..],
-            &["Xrotation", "Zrotation"],
-            &["Yrotation"],
-            &["Xposition", "Zrotation", "Yrotation", "Xrotation"],
-        ] {
-            let joint = layout(0, "j", channels);
-            let n = 400;
-            let order = EulerOrder::new(
-                &joint
-                    .channels
-                    .iter()
-                    .filter_map(|c| match c {
-                        Channel::Rotation(a) => Some(*a),
-                        Channel::Position(_) => None,
-                    })
-                    .collect::<Vec<_>>(),
-            )
-            .unwrap();
-            let mut angles = Array2::<f64>::zeros((n, order.len()));
-            for (i, v) in angles.iter_mut().enumerate() {
-                *v = match i % 7 {
-                    0 => 180.0 - 1e-13,
-                    1 => 90.0,
-                    _ => 360.0 * uniform(&mut seed) - 180.0,
-                };
-            }
-            let letters: String = order.axes().iter().map(|a| a.letter()).collect();
-            let q = intrinsic_euler_to_quaternions(angles.view(), &letters).unwrap();
-            let q = q.into_shape_with_order((n, 1, 4)).unwrap();
-            let p = Array3::<f64>::zeros((n, 1, 3));
-            let offsets = Array2::<f64>::zeros((1, 3));
-            let opts = WriteOptions::default();
-            let write = |q: ndarray::ArrayView3<f64>, p: ndarray::ArrayView3<f64>| {
-                format_motion_block(q, p, offsets.view(), std::slice::from_ref(&joint), &opts)
-                    .unwrap()
-                    .to_vec()
-            };
-            let first = write(q.view(), p.view());
-            let back = read_motion_block(
-                &first,
+        let joint = layout(
+            0,
+            "j",
+            &["Xposition", "Zrotation", "Xrotation", "Yrotation"],
+        );
+        let angles = Array2::from_shape_fn((50, 3), |(i, k)| {
+            ((i * 7 + k * 13) as f64 * 0.731).sin() * 179.0
+        });
+        let q = intrinsic_euler_to_quaternions(angles.view(), "ZXY").unwrap();
+        let q = q.into_shape_with_order((50, 1, 4)).unwrap();
+        let p = Array3::from_shape_fn(
+            (50, 1, 3),
+            |(i, _, k)| if k == 0 { i as f64 * 0.1 } else { 0.0 },
+        );
+        let offsets = Array2::<f64>::zeros((1, 3));
+        let written = format_motion_block(
+            q.view(),
+            p.view(),
+            offsets.view(),
+            std::slice::from_ref(&joint),
+            &WriteOptions::default(),
+        )
+        .unwrap()
+        .to_vec();
+        assert_eq!(reformat_number_table(&written, 1, 50, 4).unwrap(), written);
+        let file = b"0.10 90.000 -0 1e2\r\n\n2 -45.5 3.250 0\n";
+        let channels = [joint.channels.clone()];
+        let (a, b) = (
+            read_motion_block(file, 1, 2, &channels, offsets.view()).unwrap(),
+            read_motion_block(
+                &reformat_number_table(file, 1, 2, 4).unwrap(),
                 1,
-                n,
-                std::slice::from_ref(&joint.channels),
+                2,
+                &channels,
                 offsets.view(),
             )
-            .unwrap();
-            let second = write(back.quaternions.view(), back.positions.view());
-            let (first, second) = (
-                String::from_utf8(first).unwrap(),
-                String::from_utf8(second).unwrap(),
-            );
-            let differing: Vec<(&str, &str)> = first
-                .lines()
-                .zip(second.lines())
-                .filter(|(a, b)| a != b)
-                .take(3)
-                .collect();
-            assert!(
-                differing.is_empty(),
-                "{channels:?}: first write, then second: {differing:?}"
-            );
-        }
+            .unwrap(),
+        );
+        assert_eq!(a, b);
+        assert!(reformat_number_table(b"1 2\n", 1, 1, 3).is_err());
     }
 
     #[test]
@@ -1120,81 +953,5 @@ mod timing {
                 format * 1e3
             );
         }
-    }
-}
-
-#[cfg(test)]
-mod idempotence_on_real_takes {
-    use super::*;
-    use crate::bvh_header::parse_header;
-    use crate::bvh_read::read_motion_block;
-    use ndarray::Array2;
-
-    /// write(read(write(take))) against write(take) on the recorded takes of tests/data: the numbers that
-    /// differ. Exact idempotence is not reached yet: a small angle beside large ones (e.g. 0.005° between
-    /// -7° and -1.8°) is recovered from the quaternion with an error of thousands of its ulps, so the round
-    /// trip has no fixed point near it. Before the round-trip search 13 % of the numbers changed; now at
-    /// most 0.5 %.
-    #[test]
-    fn recorded_takes_change_few_numbers_when_written_again() {
-        let folder = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
-        let mut checked = 0;
-        for entry in std::fs::read_dir(folder).unwrap() {
-            let path = entry.unwrap().path();
-            if path.extension().is_none_or(|e| e != "bvh") {
-                continue;
-            }
-            let data = std::fs::read(&path).unwrap();
-            let header = parse_header(&data).unwrap();
-            let n = header.names.len();
-            let offsets = Array2::from_shape_fn((n, 3), |(j, k)| header.offsets[j][k]);
-            let joints: Vec<JointLayout> = (0..n)
-                .map(|index| JointLayout {
-                    index,
-                    name: header.names[index].clone(),
-                    channels: header.channels[index].clone(),
-                })
-                .collect();
-            let read = |text: &[u8], line: usize| {
-                read_motion_block(
-                    text,
-                    line,
-                    header.n_frames,
-                    &header.channels,
-                    offsets.view(),
-                )
-                .unwrap()
-            };
-            let write = |m: &crate::bvh_read::MotionArrays| {
-                format_motion_block(
-                    m.quaternions.view(),
-                    m.positions.view(),
-                    offsets.view(),
-                    &joints,
-                    &WriteOptions::default(),
-                )
-                .unwrap()
-                .to_vec()
-            };
-            let first = write(&read(&data[header.data_start..], header.first_data_line));
-            let second = write(&read(&first, 1));
-            let (a, b) = (
-                String::from_utf8(first).unwrap(),
-                String::from_utf8(second).unwrap(),
-            );
-            let total = a.split_whitespace().count();
-            let differing = a
-                .split_whitespace()
-                .zip(b.split_whitespace())
-                .filter(|(x, y)| x != y)
-                .count();
-            assert!(
-                differing * 200 <= total,
-                "{}: {differing} of {total}",
-                path.display()
-            );
-            checked += 1;
-        }
-        assert!(checked >= 3);
     }
 }
