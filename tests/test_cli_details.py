@@ -264,3 +264,21 @@ def test_a_csv_out_that_is_not_ours_is_kept_and_an_edited_one_recomputed(tmp_pat
     assert redone.attrs == {"computed": 2, "resumed": 0}  # an edited table is not trusted: recomputed
     assert out.read_text() == written
     pd.testing.assert_frame_equal(redone, first)
+
+
+def test_compare_and_view_take_file_names_that_are_not_utf8(tmp_path, capsys):
+    # a file name with a byte that is not UTF-8 (Python decodes it with a surrogate escape) is shown as \xff
+    import os
+
+    reference = tmp_path / "ref.bvh"
+    shutil.copy(bye("normal"), reference)
+    odd = os.fsdecode(os.fsencode(tmp_path) + b"/ang\xffry.bvh")
+    shutil.copy(bye("angry"), odd)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", stylewarp.AlignmentWarning)
+        status, _, err = run(capsys, "compare", reference, odd, "--out-dir", tmp_path / "out")
+        assert status == 0, err
+        assert "ang\\\\xffry" in (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
+        status, _, err = run(capsys, "view", reference, odd, "--out", tmp_path / "v.html")
+    assert status == 0, err
+    assert "ang\\xffry" in (tmp_path / "v.html").read_text(encoding="utf-8")

@@ -21,6 +21,8 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from stylewarp._files import file_label, readable_text
+
 __all__ = ["DEMO_REFERENCE", "DEMO_TAKES", "main"]
 
 #: The demo's reference take and the takes compared with it, by style (files in the package's ``data``).
@@ -352,7 +354,8 @@ def _cmd_align(args: argparse.Namespace) -> int:
         _write_json(Path(args.json), result.to_dict())
         written.append(_wrote(Path(args.json), "result", existed[Path(args.json)]))
     print(
-        f"aligned {args.other} ({_plural(len(result.other), 'frame')}) to {args.reference} "
+        f"aligned {readable_text(args.other)} ({_plural(len(result.other), 'frame')}) to "
+        f"{readable_text(args.reference)} "
         f"({_plural(len(result.reference), 'frame')}) with {describe_method(result.method)}"
     )
     print(_summary_line(result))
@@ -369,9 +372,10 @@ def _cmd_view(args: argparse.Namespace) -> int:
     out = Path(args.out)
     existed = _check_outputs([("--out", out, "html")], [args.reference, args.other])
     result = align(args.reference, args.other, method=method, n_components=args.components, whiten=args.whiten)
-    result.to_html(out, names=(Path(args.reference).stem, Path(args.other).stem))
+    result.to_html(out, names=(file_label(args.reference), file_label(args.other)))
     print(
-        f"aligned {args.other} ({_plural(len(result.other), 'frame')}) to {args.reference} "
+        f"aligned {readable_text(args.other)} ({_plural(len(result.other), 'frame')}) to "
+        f"{readable_text(args.reference)} "
         f"({_plural(len(result.reference), 'frame')})"
     )
     print(_summary_line(result))
@@ -448,7 +452,7 @@ def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[s
     out_dir = Path(args.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
-    names = list(takes) if isinstance(takes, dict) else [Path(t).stem for t in takes]
+    names = list(takes) if isinstance(takes, dict) else [file_label(t) for t in takes]
     stems = _safe_names(names)
     planned = [("report.md", "report"), ("report.json", "report"), ("report.html", "viewer")]
     planned.append(("tempo.png", "tempo curves"))

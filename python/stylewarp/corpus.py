@@ -35,6 +35,7 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
+from stylewarp._files import file_label, readable_text
 from stylewarp._multilevel import BatchMethod, MethodLike
 from stylewarp.skeleton import SUBSTRUCTURES
 
@@ -227,23 +228,13 @@ def _take_key(take: Any, index: int, signature_digest: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _text(name: str) -> str:
-    """A file name as table text: a name that is not UTF-8 (decoded by Python with surrogate escapes) has its
-    undecodable bytes shown as ``\\xNN``, since Arrow strings and Parquet are UTF-8."""
-    try:
-        name.encode("utf-8")
-        return name
-    except UnicodeEncodeError:
-        return name.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-
-
 def _base_row(take: Any, index: int) -> dict[str, Any]:
     row: dict[str, Any] = {column: None for column, _ in COLUMNS}
     if isinstance(take, str):
-        row["path"] = _text(take)
-        row["name"] = _text(Path(take).stem)
+        row["path"] = readable_text(take)
+        row["name"] = file_label(take)
     else:
-        row["name"] = _text(str(getattr(take, "name", None) or f"take_{index + 1}"))
+        row["name"] = readable_text(str(getattr(take, "name", None) or f"take_{index + 1}"))
     row.update(parse_take_name(row["name"]))
     return row
 
@@ -267,7 +258,7 @@ class _Context:
 
 
 def _error_text(exc: BaseException) -> str:
-    return _text(f"{type(exc).__name__}: {' '.join(str(exc).split()) or type(exc).__name__}")
+    return readable_text(f"{type(exc).__name__}: {' '.join(str(exc).split()) or type(exc).__name__}")
 
 
 def _run_chunk(context: _Context, chunk: Sequence[tuple[int, Any]]) -> list[tuple[int, dict[str, Any], Any]]:

@@ -25,6 +25,7 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
+from stylewarp._files import file_label
 from stylewarp._multilevel import BatchMethod, MethodLike
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
@@ -59,7 +60,7 @@ def load_motion(value: Any, what: str) -> Any:
 
 def _take_name(take: Any, default: str) -> str:
     """What reports call a take: a path's file stem, else ``default``."""
-    return Path(take).stem if _is_pathlike(take) else default
+    return file_label(take) if _is_pathlike(take) else default
 
 
 def check_same_skeleton(
@@ -258,7 +259,7 @@ def _name_takes(takes: Any) -> list[tuple[str, Any]]:
         named = []
         for k, take in enumerate(takes):
             if _is_pathlike(take):
-                named.append((Path(take).stem, take))
+                named.append((file_label(take), take))
             else:
                 named.append((str(getattr(take, "name", None) or f"take_{k + 1}"), take))
     else:
@@ -308,7 +309,7 @@ def compare_styles(
     method = _core.as_method(method)
     reference_path = os.fspath(reference) if _is_pathlike(reference) else None
     if _is_pathlike(reference):
-        reference_name = Path(reference).stem
+        reference_name = file_label(reference)
     else:
         reference_name = str(getattr(reference, "name", None) or "reference")
     reference = load_motion(reference, "reference")
