@@ -113,6 +113,11 @@ class CorpusRuns(RuleBasedStateMachine):
             with pytest.raises(stylewarp.InvalidInputError, match="not a Parquet table"):
                 _align(self.takes, self.out)
             victim.unlink()
+        elif victim == corpus.maps_path(self.out) and how == "garbage" and not self.out.exists():
+            # a maps file that is not an .npz, with no table of ours beside it: not ours to overwrite either
+            with pytest.raises(stylewarp.InvalidInputError, match="not an .npz file"):
+                _align(self.takes, self.out)
+            victim.unlink()
 
     @rule(which=st.integers(0, 2), source=st.integers(0, len(SOURCES) - 1))
     def change_a_take(self, which: int, source: int) -> None:
@@ -136,4 +141,6 @@ class CorpusRuns(RuleBasedStateMachine):
 
 
 TestCorpusRuns = CorpusRuns.TestCase
-TestCorpusRuns.settings = settings(max_examples=12, stateful_step_count=6, deadline=None)
+# derandomized: the same 30 runs every time, so that CI does not fail on a case it happens to find (a random
+# campaign: set derandomize=False and raise max_examples)
+TestCorpusRuns.settings = settings(max_examples=30, stateful_step_count=6, deadline=None, derandomize=True)

@@ -474,17 +474,6 @@ def _starts_with(path: Path, magics: tuple[bytes, ...]) -> bool:
         return False
 
 
-def _written_here(out: Path) -> bool:
-    """Whether ``out`` is a table align_corpus wrote (its Parquet metadata says so): then the maps file
-    beside it is ours too, and a damaged one may be replaced."""
-    try:
-        import pyarrow.parquet as pq
-
-        return b"stylewarp" in (pq.read_schema(out).metadata or {})
-    except Exception:
-        return False
-
-
 def _is_parquet(path: Path) -> bool:
     return _starts_with(path, (_PARQUET_MAGIC,))
 
@@ -843,7 +832,8 @@ def _check_out(out: Path, inputs: Sequence[Any]) -> None:
             f"out={os.fspath(out)!r} exists and is not {kind}; give another out (it is not overwritten)"
         )
     maps = maps_path(out)
-    if maps.exists() and not _starts_with(maps, (b"PK\x03\x04", b"PK\x05\x06")) and not _written_here(out):
+    if (maps.exists() and maps.stat().st_size > 0 and not _starts_with(maps, (b"PK\x03\x04", b"PK\x05\x06"))
+            and not (out.exists() and _is_ours(out))):  # an empty file holds nothing; beside our table, it is ours
         raise InvalidInputError(
             f"{os.fspath(maps)!r} (the maps file of out) exists and is not an .npz file; give another out"
         )
