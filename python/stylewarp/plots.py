@@ -85,7 +85,7 @@ def plot_alignment(result: Any, path: str | os.PathLike[str] | None = None, comp
     own time axis. Left, bottom: the reference and the warped take (the warped motion projected into the same
     basis) on the reference timeline (an axis of its own, spanning the reference's duration). Right: the
     Euclidean distance matrix between the reference's and the other take's coordinates with the warping path
-    drawn over it. The title names both takes (:attr:`stylewarp.MotionAlignment.names`) and the method.
+    drawn over it. The title names both takes (``MotionAlignment.names``) and the method.
     """
     r = result.reference_coords.shape[1]
     if not 0 <= component < r:
