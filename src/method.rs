@@ -254,7 +254,8 @@ pub const MAX_SIGMA_FRAMES: f64 = 1e4;
 /// refinements near that path are available and off by default. The pipeline runs in the Python package (it
 /// needs forward kinematics); its parameters and defaults live here. The defaults were chosen out of sample
 /// (each gesture, and each dataset, left out of the choice) on the phase-event evaluation of real style pairs
-/// (`benches/eval_out_of_sample.py`; numbers and the ablation in the README).
+/// (`benches/eval_out_of_sample.py`; the numbers in the README, the ablation on the documentation's evaluation
+/// page).
 ///
 /// ```
 /// use stylewarp::method::VelocityParams;

@@ -220,8 +220,8 @@ const MAX_PLAIN_MISSES: usize = 4;
 /// Both `m` and `10^|p|` are exact in an `f64`, so the one correctly rounded IEEE division or
 /// multiplication gives the correctly rounded decimal: the same bits as `str::parse::<f64>` (Clinger's fast
 /// path; `-0` and `-0.000` give `-0.0` as there). One byte at a time: mocap lines repeat their tokens'
-/// lengths from frame to frame, which the branch predictor learns (see the README for the variants
-/// measured).
+/// lengths from frame to frame, which the branch predictor learns (the documentation's performance page
+/// lists the variants measured).
 #[inline(always)]
 fn plain_decimal(text: &[u8]) -> Option<(f64, usize)> {
     let negative = text.first() == Some(&b'-');

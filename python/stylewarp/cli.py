@@ -212,7 +212,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="stop when the cost falls by less than this share (default: %(default)s)",
     )
     _add_method_options(average)
-    average.set_defaults(method="dtw")  # exact DTW minimises the averaged cost (README, "The fundamental motion")
+    average.set_defaults(method="dtw")  # exact DTW minimises the averaged cost (docs/evaluation.md, "Averaging")
     find = commands.add_parser(
         "find",
         help="find where a gesture occurs inside a long take",

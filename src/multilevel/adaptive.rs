@@ -120,7 +120,7 @@ pub const MAX_COMPENSATION_PASSES: usize = 100;
 ///
 /// The defaults (radius 10, [`Schedule::SlopeAdaptiveRuns`] with `max_run = 2`, two compensation passes,
 /// `sigma = 8` frames) are the ones the known-warp evaluation chose (`benches/eval_known_warps.py`; the
-/// numbers are in the README's tables). A narrower compensation window (radius/2 or ¾·radius around the
+/// numbers are on the documentation's evaluation page). A narrower compensation window (radius/2 or ¾·radius around the
 /// previous path) measured worse.
 ///
 /// ```
