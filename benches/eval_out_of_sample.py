@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 import stylewarp
+from stylewarp._velocity import _keywords
 from stylewarp.features import gaussian_velocity, hip_relative_positions
 from stylewarp.warp import time_map_from_path
 
@@ -133,20 +134,9 @@ def peers() -> dict[str, Callable[[epe.Pair], np.ndarray]]:
 # ---------------------------------------------------------------------------------------------- candidates
 def velocity_method(params: dict[str, Any]) -> Callable[[epe.Pair], np.ndarray]:
     """``stylewarp.Velocity(**params)``'s time map on a pair (its velocity features cached on the takes)."""
-    method = stylewarp.Velocity(**params)
-    keywords = {
-        "features": method.features,
-        "velocity_sigma": method.velocity_sigma,
-        "map_sigma": method.map_sigma,
-        "ends": "rest" if method.rest_share is not None else "fixed",
-        "rest_share": method.rest_share,
-        "refine_passes": method.refine_passes,
-        "refine_radius": method.refine_radius,
-        "max_run": method.max_run if method.max_run is not None else False,
-        "compensation_sigma": method.compensation_sigma,
-        "joint_weight_power": method.joint_weight_power,
-        "metric": method.metric,
-    }
+    keywords = _keywords(stylewarp.Velocity(**params))  # the library's own mapping of the method's parameters
+    if keywords["max_run"] is None:  # velocity_time_map reads None as "the default" and False as "no limit"
+        keywords["max_run"] = False
     return epe._velocity(**keywords)
 
 

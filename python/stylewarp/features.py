@@ -242,7 +242,12 @@ SAME_GESTURE_SIMILARITY: float = 0.8
 def joint_activity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.ndarray:
     """``(J,)`` how much a take moves each joint: the root-mean-square speed of the joint relative to the hips
     (Gaussian-derivative velocity of :func:`hip_relative_positions`, ``sigma`` frames), per frame."""
-    rel = hip_relative_positions(motion, heading=False)
+    return _rms_joint_speed(hip_relative_positions(motion, heading=False), sigma)
+
+
+def _rms_joint_speed(rel: np.ndarray, sigma: float) -> np.ndarray:
+    """``(J,)`` root-mean-square speed per joint of positions ``(n, J, 3)`` (a turn about the vertical does not
+    change it)."""
     v = _gaussian(rel, sigma, 1) if sigma > 0 else np.gradient(rel, axis=0)
     return np.sqrt(np.mean(np.sum(v * v, axis=2), axis=0))
 
@@ -275,7 +280,7 @@ def end_pose_offsets(reference: Any, other: Any) -> tuple[float, float]:
     b = hip_relative_positions(other)
     if a.shape[1] != b.shape[1]:
         raise InvalidInputError(f"the takes have {a.shape[1]} and {b.shape[1]} joints")
-    w = joint_activity(reference)
+    w = _rms_joint_speed(a, DEFAULT_VELOCITY_SIGMA)  # joint_activity of the reference, from the same positions
     if not np.any(w > 0):
         return 0.0, 0.0
     w = w / w.sum()
