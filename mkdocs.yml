@@ -10,6 +10,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Methods and workflows: methods.md
+  - Using an alignment: using-alignments.md
   - API reference: api.md
   - Evaluation: evaluation.md
   - Performance: performance.md

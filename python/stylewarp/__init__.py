@@ -23,6 +23,13 @@ from stylewarp._dtw import dtw
 from stylewarp._multilevel import adaptive_dtw, align_batch, fastdtw
 from stylewarp._repetitions import RepetitionAlignment
 from stylewarp.amass import read_amass
+from stylewarp.annotations import (
+    MissingExtraError,
+    read_annotations_csv,
+    read_eaf,
+    write_annotations_csv,
+    write_eaf,
+)
 from stylewarp.average import AverageMotion, average_motion
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.bvh import read_bvh, write_bvh
@@ -47,6 +54,7 @@ __all__ = [
     "InfeasibleAlignmentError",
     "InvalidInputError",
     "MalformedFileError",
+    "MissingExtraError",
     "Motion",
     "MotionAlignment",
     "SearchResult",
@@ -70,7 +78,11 @@ __all__ = [
     "linearize",
     "method_from_dict",
     "read_amass",
+    "read_annotations_csv",
     "read_bvh",
+    "read_eaf",
     "warp_motion",
+    "write_annotations_csv",
     "write_bvh",
+    "write_eaf",
 ]

@@ -1,5 +1,6 @@
 """The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, align a ``corpus``
-into a table, ``average`` takes into their fundamental motion, run the ``demo``.
+into a table, ``average`` takes into their fundamental motion, ``annotate`` takes with a reference's ELAN or
+CSV annotations, run the ``demo``.
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
@@ -231,6 +232,22 @@ def _build_parser() -> argparse.ArgumentParser:
     find.add_argument("--max-run", type=_positive_int, dest="max_run", help="at most this many holds or skips in a row")
     find.add_argument("--components", type=_positive_int, default=4, help="eigenpostures of QUERY's basis (default 4)")
     find.add_argument("--json", metavar="MATCHES.json", help="write the matches (with paths) and the pruning counts")
+
+    annotate = commands.add_parser(
+        "annotate",
+        help="carry the annotations of a reference take (ELAN .eaf or CSV) onto other takes",
+        description="Align every TAKE to REF on one basis and carry every tier of ANNOTATIONS (an ELAN .eaf "
+        "file or a CSV file with the columns tier,start_s,end_s,label, on REF's timeline) onto each TAKE's "
+        "timeline through the time map: DIR/<take>.eaf (linked to the take as its media) or DIR/<take>.csv, "
+        "the format of ANNOTATIONS. Existing files are overwritten (and said so); inputs never.",
+    )
+    annotate.add_argument("reference", metavar="REF", help="reference take (BVH or AMASS .npz)")
+    annotate.add_argument("annotations", metavar="ANNOTATIONS", help="REF's annotations (.eaf or .csv)")
+    annotate.add_argument("takes", metavar="TAKE", nargs="+", help="takes to annotate (BVH or AMASS .npz)")
+    annotate.add_argument("--out-dir", metavar="DIR", required=True, help="folder for the annotation files")
+    _add_method_options(annotate)
+    annotate.add_argument("--threads", type=_positive_int, help="worker threads (default: all cores)")
+    annotate.add_argument("--quiet", action="store_true", help="no progress bar and no listing of the files")
 
     demo = commands.add_parser(
         "demo",
@@ -723,6 +740,57 @@ def _cmd_find(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_annotate(args: argparse.Namespace) -> int:
+    from stylewarp import compare_styles
+    from stylewarp.annotations import check_eaf_times, read_annotations, write_annotations
+
+    suffix = Path(args.annotations).suffix.lower()
+    if suffix not in (".eaf", ".csv"):
+        raise UsageError(f"ANNOTATIONS must be an ELAN .eaf or a .csv file, got {args.annotations}")
+    method = _method(args)
+    out_dir = Path(args.out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out-dir {out_dir} exists and is not a folder")
+    names = [file_label(t) for t in args.takes]
+    stems = _safe_names(names)
+    targets = [out_dir / f"{stem}{suffix}" for stem in stems]
+    inputs = [args.reference, args.annotations, *args.takes]
+    existed = _check_outputs([("--out-dir", t, "file") for t in targets], inputs) if out_dir.is_dir() else {}
+    tiers = read_annotations(args.annotations)
+    unique = names if len(set(names)) == len(names) else stems
+    comparison = compare_styles(
+        args.reference,
+        dict(zip(unique, args.takes)),
+        method=method,
+        n_components=args.components,
+        whiten=args.whiten,
+        threads=args.threads,
+        progress=not args.quiet and len(args.takes) > 1,
+    )
+    # every take's tiers are transferred (and checked for ELAN) before any file is written
+    transferred = []
+    for name, result in comparison.alignments.items():
+        moved = {tier: result.transfer(intervals) for tier, intervals in tiers.items()}
+        if suffix == ".eaf":
+            check_eaf_times(moved)
+        transferred.append((name, moved))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    count = sum(len(intervals) for intervals in tiers.values())
+    for (name, moved), take, target in zip(transferred, args.takes, targets):
+        write_annotations(target, moved, media=take)
+        what = f"{_plural(count, 'annotation')} on {_plural(len(moved), 'tier')} for {name}"
+        written.append(_wrote(target, what, existed.get(target, False)))
+    if not args.quiet:
+        for name, result in comparison.alignments.items():
+            print(f"{name}: {_summary_line(result)}")
+        print(f"{_plural(len(written), 'file')} in {out_dir}:")
+        for line in written:
+            print(f"  {line}")
+    _report_warnings([(name, result.warnings) for name, result in comparison.alignments.items()])
+    return 0
+
+
 _COMMANDS = {
     "align": _cmd_align,
     "find": _cmd_find,
@@ -731,6 +799,7 @@ _COMMANDS = {
     "corpus": _cmd_corpus,
     "demo": _cmd_demo,
     "average": _cmd_average,
+    "annotate": _cmd_annotate,
 }
 
 

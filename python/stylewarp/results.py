@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from functools import cached_property
 from typing import Any
 
@@ -248,6 +248,43 @@ class MotionAlignment:
         if hasattr(self.alignment, "warp_motion"):
             return self.alignment.warp_motion(self.other, frame_time=float(self.reference.frame_time))
         return warp_motion(self.other, self.time_map, frame_time=float(self.reference.frame_time))
+
+    def transfer(self, intervals: Iterable[Any], inverse: bool = False) -> list[tuple[float, float, str]]:
+        """Intervals on the reference's timeline carried onto the other take's through :attr:`time_map`
+        (:func:`stylewarp.annotations.transfer_intervals`); with ``inverse`` the other take's intervals carried
+        onto the reference's.
+
+        Args:
+            intervals: ``(start_s, end_s, label)`` tuples, seconds from the take's first frame (the other
+                take's as given to :func:`stylewarp.align`, also when open ends matched only a part of it).
+            inverse: map from the other take onto the reference.
+
+        Returns:
+            the ``(start_s, end_s, label)`` tuples on the other timeline, in the order given.
+
+        Raises:
+            InvalidInputError: a bad interval or one outside its take; with a repetition-aware path, an interval
+            across a jump back, or ``inverse`` (its map is not invertible).
+
+        Example:
+            >>> import stylewarp
+            >>> take = "python/stylewarp/data/dataset-1_bye_normal_001.bvh"
+            >>> [(round(s, 6), round(e, 6), label) for s, e, label in
+            ...  stylewarp.align(take, take).transfer([(0.5, 1.25, "stroke")])]
+            [(0.5, 1.25, 'stroke')]
+        """
+        from stylewarp.annotations import transfer_intervals
+
+        offset = 0 if self.other_span is None else self.other_span[0]
+        return transfer_intervals(
+            intervals,
+            np.asarray(self.time_map),
+            reference_frame_time=float(self.reference.frame_time),
+            other_frame_time=float(self.other.frame_time),
+            other_frames=len(self.other),
+            inverse=inverse,
+            other_offset=offset * float(self.other.frame_time),
+        )
 
     @cached_property
     def warped_features(self) -> np.ndarray:
