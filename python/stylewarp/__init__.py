@@ -40,7 +40,7 @@ from stylewarp.motion import Motion
 from stylewarp.pipeline import align, compare_styles
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
 from stylewarp.search import SearchResult, find
-from stylewarp.warp import warp_motion
+from stylewarp.warp import retime, warp_motion
 
 __all__ = [
     "Adaptive",
@@ -81,6 +81,7 @@ __all__ = [
     "read_annotations_csv",
     "read_bvh",
     "read_eaf",
+    "retime",
     "warp_motion",
     "write_annotations_csv",
     "write_bvh",

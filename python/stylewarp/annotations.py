@@ -34,6 +34,7 @@ import numpy as np
 from stylewarp._atomic import write_atomically
 from stylewarp._core import InvalidInputError, MalformedFileError, StylewarpError
 from stylewarp._files import check_input_file
+from stylewarp.warp import inverse_time_map
 
 __all__ = [
     "CSV_COLUMNS",
@@ -131,18 +132,6 @@ def _extended_map(time_map: Any) -> np.ndarray:
     return np.append(tau, tau[-1] + 1.0)
 
 
-def _inverse_map(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(other frames, reference frames)``, strictly increasing, of the inverse of a non-decreasing map:
-    each run of equal values (a hold) collapsed to the middle of its reference frames."""
-    if np.any(np.diff(tau) < 0):
-        raise InvalidInputError(
-            "the time map jumps back (a repetition-aware alignment plays some of the other take more than once): "
-            "its inverse is not a function, so intervals cannot be transferred back"
-        )
-    values, first, counts = np.unique(tau, return_index=True, return_counts=True)
-    return values, first + 0.5 * (counts - 1)
-
-
 def transfer_intervals(
     intervals: Iterable[Any],
     time_map: Any,
@@ -177,11 +166,9 @@ def transfer_intervals(
     if inverse:
         source_dt, target_dt, source_frames, offset_in, offset_out = (
             other_frame_time, reference_frame_time, other_frames, other_offset, 0.0)
-        xp, fp = _inverse_map(tau)
     else:
         source_dt, target_dt, source_frames, offset_in, offset_out = (
             reference_frame_time, other_frame_time, n, 0.0, other_offset)
-        xp, fp = np.arange(n + 1, dtype=np.float64), tau
     duration = source_frames * source_dt
     out: list[Interval] = []
     for k, (start, end, label) in enumerate(checked):
@@ -192,7 +179,10 @@ def transfer_intervals(
                 f"intervals[{k}] {(start, end, label)!r} lies outside the {take} (from {offset_in:g} s to "
                 f"{offset_in + duration:g} s)"
             )
-        mapped = np.interp(frames, xp, fp) * target_dt + offset_out
+        if inverse:
+            mapped = inverse_time_map(tau, frames) * target_dt + offset_out
+        else:
+            mapped = np.interp(frames, np.arange(n + 1, dtype=np.float64), tau) * target_dt + offset_out
         if mapped[1] < mapped[0]:
             raise InvalidInputError(
                 f"intervals[{k}] {(start, end, label)!r} comes out reversed: the time map jumps back inside it "

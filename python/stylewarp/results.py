@@ -249,6 +249,22 @@ class MotionAlignment:
             return self.alignment.warp_motion(self.other, frame_time=float(self.reference.frame_time))
         return warp_motion(self.other, self.time_map, frame_time=float(self.reference.frame_time))
 
+    @cached_property
+    def retimed(self) -> Any:
+        """``reference`` played with the other take's timing: the other take's frame count and frame time,
+        the reference's poses and skeleton, resampled at the inverse of :attr:`time_map`
+        (:func:`stylewarp.warp.inverse_time_map`; a hold of the map plays the middle of its reference frames)
+        by :func:`stylewarp.retime`. Neutral poses with angry timing, say; :attr:`warped` is the converse.
+
+        Raises:
+            InvalidInputError: a repetition-aware map that jumps back between cycles (no inverse).
+        """
+        from stylewarp.warp import inverse_time_map, retime
+
+        frames = np.arange(len(self.other), dtype=np.float64)
+        return retime(self.reference, inverse_time_map(np.asarray(self.time_map), frames),
+                      frame_time=float(self.other.frame_time))
+
     def transfer(self, intervals: Iterable[Any], inverse: bool = False) -> list[tuple[float, float, str]]:
         """Intervals on the reference's timeline carried onto the other take's through :attr:`time_map`
         (:func:`stylewarp.annotations.transfer_intervals`); with ``inverse`` the other take's intervals carried

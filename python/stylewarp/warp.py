@@ -26,6 +26,11 @@ while keeping changes of tempo that last a few tenths of a second.
 
 **Warping** (:func:`warp_motion`): rotations are slerped between the two frames bracketing ``τ(i)`` (shorter
 arc, per joint), local translations (position channels; ``Motion.positions``) linearly interpolated.
+
+**Inverse and retiming** (:func:`inverse_time_map`, :func:`retime`): the inverse of a monotone time map gives
+each frame of the other take a fractional reference frame (a hold, several reference frames on one other frame,
+maps back to its middle); :func:`retime` plays a take along any monotone time map or tempo curve with the same
+slerp as :func:`warp_motion`.
 """
 
 from __future__ import annotations
@@ -40,7 +45,9 @@ from stylewarp._quaternion import lerp_at, slerp_at
 from stylewarp.motion import Motion
 
 __all__ = [
+    "inverse_time_map",
     "path_of_time_map",
+    "retime",
     "path_statistics",
     "tempo_curve",
     "time_map_from_path",
@@ -184,3 +191,89 @@ def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> A
     quaternions = slerp_at(np.asarray(other.quaternions, dtype=np.float64), tau)
     positions = lerp_at(np.asarray(other.positions, dtype=np.float64), tau)
     return other.with_quaternions(quaternions, positions=positions, frame_time=new_frame_time)
+
+
+def inverse_time_map(time_map: Any, frames: Any) -> np.ndarray:
+    """The inverse of a non-decreasing time map at fractional frames of the other take: the reference's
+    fractional frame for each of ``frames``, piecewise linear.
+
+    Each run of equal values of the map (a hold: several reference frames on one frame of the other take) is
+    collapsed to the middle of its reference frames; frames of the other take before the map's first value or
+    after its last land on the first or last of those points (the reference's start or end).
+
+    Raises:
+        InvalidInputError: a map that is not a non-empty 1-D array of finite frames, or that decreases (a
+        repetition-aware map jumps back between cycles: its inverse is not a function).
+    """
+    tau = np.asarray(time_map, dtype=np.float64)
+    if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
+        raise InvalidInputError("the time map must be a non-empty 1-D array of finite fractional frames")
+    if np.any(np.diff(tau) < 0):
+        raise InvalidInputError(
+            "the time map jumps back (a repetition-aware alignment plays some of the other take more than once): "
+            "its inverse is not a function"
+        )
+    values, first, counts = np.unique(tau, return_index=True, return_counts=True)
+    return np.interp(np.asarray(frames, dtype=np.float64), values, first + 0.5 * (counts - 1))
+
+
+def _positive_tempo(tempo: Any) -> np.ndarray:
+    curve = np.atleast_1d(np.asarray(tempo, dtype=np.float64))
+    if curve.ndim != 1 or curve.size == 0 or not np.all(np.isfinite(curve)) or not np.all(curve > 0):
+        raise InvalidInputError("tempo must be a positive number or a non-empty 1-D array of positive numbers")
+    return curve
+
+
+def retime(take: Any, time_map: Any = None, *, tempo: Any = None, frame_time: float | None = None) -> Any:
+    """The take played along a monotone time map or a tempo curve: a :class:`stylewarp.Motion` with the take's
+    skeleton, resampled by :func:`warp_motion` (slerp of the rotations, lerp of the translations).
+
+    Give exactly one of:
+
+    - ``time_map``: ``(k,)`` non-decreasing fractional frames of the take, one per frame of the result (the
+      inverse map of an alignment, for example).
+    - ``tempo``: seconds of the take played per second of the result, as :attr:`MotionAlignment.tempo
+      <stylewarp.MotionAlignment.tempo>` measures it: a positive number (2 plays the take twice as fast) or a
+      curve with one value per frame of the result. The time map is its running integral from frame 0
+      (trapezoids); a constant tempo gives as many frames as fit in the take, a curve must not run past the
+      take's last frame.
+
+    Args:
+        take: the :class:`stylewarp.Motion` to play.
+        frame_time: seconds per frame of the result (default the take's).
+
+    Raises:
+        InvalidInputError: both or neither of ``time_map`` and ``tempo``; a map that decreases or leaves the
+        take; a tempo that is not positive or runs past the take's end.
+
+    Example:
+        >>> import stylewarp
+        >>> take = stylewarp.read_bvh("python/stylewarp/data/dataset-1_bye_normal_001.bvh")
+        >>> len(take), len(stylewarp.retime(take, tempo=2.0)), len(stylewarp.retime(take, tempo=0.5))
+        (111, 56, 221)
+    """
+    if (time_map is None) == (tempo is None):
+        raise InvalidInputError("retime needs exactly one of time_map and tempo")
+    n = int(take.quaternions.shape[0])
+    out_dt = float(take.frame_time if frame_time is None else frame_time)
+    if not (np.isfinite(out_dt) and out_dt > 0):
+        raise InvalidInputError(f"frame_time must be a positive number of seconds, got {frame_time!r}")
+    step = out_dt / float(take.frame_time)  # frames of the take per frame of the result at tempo 1
+    if tempo is not None:
+        curve = _positive_tempo(tempo)
+        if curve.size == 1 and np.ndim(tempo) == 0:
+            count = int(np.floor((n - 1) / (curve[0] * step) + 1e-9)) + 1
+            tau = np.minimum(np.arange(count) * (curve[0] * step), n - 1.0)
+        else:
+            tau = np.concatenate(([0.0], np.cumsum(0.5 * (curve[1:] + curve[:-1]) * step)))
+            if tau[-1] > n - 1 + 1e-9:
+                raise InvalidInputError(
+                    f"the tempo curve plays {tau[-1] + 1:.6g} frames but the take has {n}; shorten the curve or "
+                    "slow it down"
+                )
+            tau = np.minimum(tau, n - 1.0)
+    else:
+        tau = np.asarray(time_map, dtype=np.float64)
+        if tau.ndim == 1 and tau.size > 1 and np.all(np.isfinite(tau)) and np.any(np.diff(tau) < 0):
+            raise InvalidInputError("time_map must be non-decreasing (a monotone time map); it decreases")
+    return warp_motion(take, tau, frame_time=out_dt)
