@@ -131,3 +131,16 @@ def test_retimed_onto_the_same_take_is_the_take(take):
     retimed = stylewarp.align(take, take).retimed
     assert angles_deg(retimed.quaternions, take.quaternions).max() < 1e-6
     np.testing.assert_allclose(retimed.positions, take.positions, atol=1e-9)
+
+
+def test_the_exact_inverse_is_undone_by_the_map():
+    rng = np.random.default_rng(5)
+    steps = rng.choice([0.0, 0.0, 0.4, 1.0, 2.5], size=60)  # holds (zero steps), slow and fast stretches
+    tau = np.concatenate(([0.0], np.cumsum(steps)))
+    y = np.linspace(0.0, tau[-1], 500)
+    back = inverse_time_map(tau, y, holds="exact")
+    np.testing.assert_allclose(np.interp(back, np.arange(tau.size), tau), y, atol=1e-9)
+    middle = inverse_time_map(tau, y)  # continuous: a hold maps to its middle
+    assert np.all(np.diff(middle) >= 0)
+    with pytest.raises(stylewarp.InvalidInputError, match="holds"):
+        inverse_time_map(tau, y, holds="first")

@@ -32,6 +32,7 @@ from stylewarp.annotations import (
 )
 from stylewarp.average import AverageMotion, average_motion
 from stylewarp.basis import EigenpostureBasis
+from stylewarp.blend import blend
 from stylewarp.bvh import read_bvh, write_bvh
 from stylewarp.corpus import align_corpus
 from stylewarp.cycles import Cycles, cycles
@@ -69,6 +70,7 @@ __all__ = [
     "align_batch",
     "align_corpus",
     "average_motion",
+    "blend",
     "compare_styles",
     "cycles",
     "delinearize",

@@ -147,7 +147,8 @@ def transfer_intervals(
         intervals: ``(start_s, end_s, label)`` tuples, seconds of the reference (of the other take with
             ``inverse``).
         time_map: ``(n,)`` fractional frame of the other take per reference frame.
-        reference_frame_time, other_frame_time: seconds per frame of the two takes.
+        reference_frame_time: seconds per frame of the reference.
+        other_frame_time: seconds per frame of the other take.
         other_frames: frames of the other take the map indexes.
         inverse: map the other take's times onto the reference's.
         other_offset: seconds of the other take's timeline before its frame 0 (an alignment with open ends
@@ -157,8 +158,9 @@ def transfer_intervals(
         a list of ``(start_s, end_s, label)``, in the order given.
 
     Raises:
-        InvalidInputError: a bad interval, one outside the take it is on, or a map that jumps back (repetitions)
-        where an interval would come out reversed (forward) or cannot be inverted (``inverse``).
+        InvalidInputError: a bad interval, one outside the take it is on, or a map that jumps back
+            (repetitions) where an interval would come out reversed (forward) or cannot be inverted
+            (``inverse``).
     """
     checked = check_intervals(intervals)
     tau = _extended_map(time_map)
@@ -202,8 +204,9 @@ def read_eaf(path: _PathLike) -> Tiers:
 
     Raises:
         MissingExtraError: pympi-ling is not installed.
-        FileNotFoundError: no such file. MalformedFileError: not an ELAN file, or an annotation whose time slot
-        has no time (a subdivision ELAN has not aligned).
+        FileNotFoundError: no such file.
+        MalformedFileError: not an ELAN file, or an annotation whose time slot has no time (a subdivision ELAN
+            has not aligned).
     """
     elan = _pympi()
     check_input_file(path, "ELAN file")
@@ -295,8 +298,9 @@ def read_annotations_csv(path: _PathLike) -> Tiers:
     the order the tiers first appear, each tier's intervals in time order.
 
     Raises:
-        FileNotFoundError: no such file. MalformedFileError: another header, or a row without a tier or with
-        times that are not numbers (the message names the line).
+        FileNotFoundError: no such file.
+        MalformedFileError: another header, or a row without a tier or with times that are not numbers (the
+            message names the line).
     """
     check_input_file(path, "annotation CSV file")
     with open(path, newline="", encoding="utf-8") as handle:

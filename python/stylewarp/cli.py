@@ -1,6 +1,6 @@
 """The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, align a ``corpus``
 into a table, ``average`` takes into their fundamental motion, ``annotate`` takes with a reference's ELAN or
-CSV annotations, run the ``demo``.
+CSV annotations, ``blend`` takes of several styles, run the ``demo``.
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
@@ -248,6 +248,20 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_method_options(annotate)
     annotate.add_argument("--threads", type=_positive_int, help="worker threads (default: all cores)")
     annotate.add_argument("--quiet", action="store_true", help="no progress bar and no listing of the files")
+
+    blend = commands.add_parser(
+        "blend",
+        help="blend takes of one gesture in different styles (timing and poses) into one take",
+        description="Align every TAKE to a common timeline (--reference, or the takes' average motion), blend "
+        "their time maps with --weights (the timing) and per frame their joint rotations (weighted Karcher "
+        "mean) and root translations (headings aligned to the heaviest take's), and write the blend as BVH.",
+    )
+    blend.add_argument("takes", metavar="TAKE", nargs="+", help="takes to blend (BVH or AMASS .npz, same skeleton)")
+    blend.add_argument("--weights", metavar="W", type=float, nargs="+", required=True,
+                       help="one weight per take, >= 0 (normalised to sum 1)")
+    blend.add_argument("--out", metavar="BLEND.bvh", required=True, help="the blended take to write (BVH)")
+    blend.add_argument("--reference", metavar="REF", help="the common timeline (default: the average motion)")
+    _add_method_options(blend)
 
     demo = commands.add_parser(
         "demo",
@@ -791,6 +805,31 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_blend(args: argparse.Namespace) -> int:
+    from stylewarp import blend, write_bvh
+    from stylewarp.pipeline import load_motion
+
+    if len(args.takes) < 2:
+        raise UsageError(f"blend needs at least 2 takes; got {len(args.takes)}")
+    if len(args.weights) != len(args.takes):
+        raise UsageError(f"--weights needs one weight per take ({len(args.takes)}); got {len(args.weights)}")
+    if any(not (w >= 0 and w != float("inf")) for w in args.weights) or sum(args.weights) <= 0:
+        raise UsageError(f"--weights must be finite, >= 0 and not all 0; got {args.weights}")
+    method = _method(args)
+    out = Path(args.out)
+    inputs = [*args.takes, *([args.reference] if args.reference else [])]
+    existed = _check_outputs([("--out", out, "bvh")], inputs)
+    takes = [load_motion(take, f"take {readable_text(take)}") for take in args.takes]
+    result = blend(takes, args.weights, reference=args.reference, method=method, n_components=args.components)
+    write_bvh(result, out)
+    frames = ", ".join(f"{readable_text(t)} {_plural(len(m), 'frame')}" for t, m in zip(args.takes, takes))
+    weights = ", ".join(f"{w:g}" for w in args.weights)
+    timeline = "the average motion" if args.reference is None else readable_text(args.reference)
+    print(f"blended {frames} with weights {weights} on the timeline of {timeline}")
+    print(_wrote(out, f"blend, {_plural(len(result), 'frame')}", existed[out]))
+    return 0
+
+
 _COMMANDS = {
     "align": _cmd_align,
     "find": _cmd_find,
@@ -800,6 +839,7 @@ _COMMANDS = {
     "demo": _cmd_demo,
     "average": _cmd_average,
     "annotate": _cmd_annotate,
+    "blend": _cmd_blend,
 }
 
 

@@ -279,8 +279,8 @@ class MotionAlignment:
             the ``(start_s, end_s, label)`` tuples on the other timeline, in the order given.
 
         Raises:
-            InvalidInputError: a bad interval or one outside its take; with a repetition-aware path, an interval
-            across a jump back, or ``inverse`` (its map is not invertible).
+            InvalidInputError: a bad interval or one outside its take; with a repetition-aware path, an
+                interval across a jump back, or ``inverse`` (its map is not invertible).
 
         Example:
             >>> import stylewarp

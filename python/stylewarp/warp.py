@@ -193,17 +193,26 @@ def warp_motion(other: Any, time_map: Any, frame_time: float | None = None) -> A
     return other.with_quaternions(quaternions, positions=positions, frame_time=new_frame_time)
 
 
-def inverse_time_map(time_map: Any, frames: Any) -> np.ndarray:
+def inverse_time_map(time_map: Any, frames: Any, holds: str = "middle") -> np.ndarray:
     """The inverse of a non-decreasing time map at fractional frames of the other take: the reference's
     fractional frame for each of ``frames``, piecewise linear.
 
-    Each run of equal values of the map (a hold: several reference frames on one frame of the other take) is
-    collapsed to the middle of its reference frames; frames of the other take before the map's first value or
-    after its last land on the first or last of those points (the reference's start or end).
+    ``holds`` says where a run of equal values of the map (a hold: several reference frames on one frame of the
+    other take) maps back to:
+
+    - ``"middle"``: the middle of its reference frames, so that the inverse is continuous and a take played along
+      it glides through the hold (:attr:`stylewarp.MotionAlignment.retimed`);
+    - ``"exact"``: the inverse that the map undoes exactly, ``τ(τ⁻¹(y)) = y`` for every ``y`` the map reaches
+      (a value just above a hold maps to just after it, the hold's own value to a frame inside it), as
+      :func:`stylewarp.blend` needs it (its weights ``(1, 0)`` return the first take's own frames).
+
+    Frames of the other take before the map's first value or after its last land on the first or last of those
+    points (the reference's start or end).
 
     Raises:
         InvalidInputError: a map that is not a non-empty 1-D array of finite frames, or that decreases (a
-        repetition-aware map jumps back between cycles: its inverse is not a function).
+            repetition-aware map jumps back between cycles: its inverse is not a function), or another
+            ``holds``.
     """
     tau = np.asarray(time_map, dtype=np.float64)
     if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
@@ -213,8 +222,19 @@ def inverse_time_map(time_map: Any, frames: Any) -> np.ndarray:
             "the time map jumps back (a repetition-aware alignment plays some of the other take more than once): "
             "its inverse is not a function"
         )
-    values, first, counts = np.unique(tau, return_index=True, return_counts=True)
-    return np.interp(np.asarray(frames, dtype=np.float64), values, first + 0.5 * (counts - 1))
+    y = np.asarray(frames, dtype=np.float64)
+    if holds == "middle":
+        values, first, counts = np.unique(tau, return_index=True, return_counts=True)
+        return np.interp(y, values, first + 0.5 * (counts - 1))
+    if holds != "exact":
+        raise InvalidInputError(f"holds must be 'middle' or 'exact', got {holds!r}")
+    if tau.size == 1:
+        return np.zeros(y.shape)
+    # the segment [i, i + 1] whose values bracket y, the last such (right of a hold) except at the map's end
+    i = np.clip(np.searchsorted(tau, y, side="right") - 1, 0, tau.size - 2)
+    rise = tau[i + 1] - tau[i]
+    fraction = np.divide(y - tau[i], rise, out=np.zeros(y.shape), where=rise > 0)
+    return np.clip(i + np.clip(fraction, 0.0, 1.0), 0.0, tau.size - 1.0)
 
 
 def _positive_tempo(tempo: Any) -> np.ndarray:
@@ -244,7 +264,7 @@ def retime(take: Any, time_map: Any = None, *, tempo: Any = None, frame_time: fl
 
     Raises:
         InvalidInputError: both or neither of ``time_map`` and ``tempo``; a map that decreases or leaves the
-        take; a tempo that is not positive or runs past the take's end.
+            take; a tempo that is not positive or runs past the take's end.
 
     Example:
         >>> import stylewarp
