@@ -8,6 +8,8 @@ pose change between frames and the inputs' resting feet (forward kinematics).
 
 from __future__ import annotations
 
+import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,6 +21,7 @@ from scipy.spatial.transform import Rotation, Slerp
 import stylewarp
 from stylewarp.blend import blend_with_frames, weighted_karcher_mean
 from stylewarp.kinematics import joint_positions
+from stylewarp.viewer import blend_html
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
 import phase_events as pe  # noqa: E402
@@ -150,6 +153,23 @@ def test_bad_blends_are_refused(wave):
         assert fragment in str(info.value)
 
 
+# ---------------------------------------------------------------------------------------------- viewer
+def test_the_viewer_shows_the_blend_beside_its_inputs(halves):
+    (a, b), mixed, _ = halves["wave"]
+    page = blend_html(mixed, {"normal": a, "exhausted": b})
+    found = re.search(r'<script type="application/json" id="stylewarp-data">(.*?)</script>', page, re.S)
+    assert found
+    data = json.loads(found.group(1))
+    step, n_joints = data["quantum"], len(data["parents"])
+    assert data["reference"]["name"] == "blend" and data["reference"]["frames"] == len(mixed)
+    assert [row["name"] for row in data["rows"]] == ["normal", "exhausted"]
+    for take, motion in ((data["reference"], mixed), (data["rows"][0]["other"], a), (data["rows"][1]["other"], b)):
+        shown = np.asarray(take["positions"], dtype=np.float64).reshape(take["frames"], n_joints, 3) * step
+        np.testing.assert_allclose(shown, joint_positions(motion), rtol=0, atol=step / 2 + 1e-9)
+    assert all(row["warped"]["frames"] == len(mixed) for row in data["rows"])
+    assert "blend of normal, exhausted" in page
+
+
 # ---------------------------------------------------------------------------------------------- CLI
 def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "stylewarp.cli", *args], capture_output=True, text=True,
@@ -165,8 +185,11 @@ def test_cli_blend_writes_the_blend(tmp_path, wave):
     assert f"wrote {out} (blend, {len(wave[1])} frames)" in proc.stdout
     written = stylewarp.read_bvh(out)
     assert np.degrees(angles(written.quaternions, wave[1].quaternions)).max() < 1e-3  # BVH's printed digits
-    again = run("blend", *takes, "--weights", "0.3", "0.7", "--out", str(out), "--reference", takes[0])
-    assert again.returncode == 0 and f"overwrote {out}" in again.stdout
+    page = tmp_path / "blend.html"
+    again = run("blend", *takes, "--weights", "0.3", "0.7", "--out", str(out), "--reference", takes[0],
+                "--html", str(page))
+    assert again.returncode == 0 and f"overwrote {out}" in again.stdout and f"wrote {page} (viewer)" in again.stdout
+    assert "dataset-2_wave-right-hand_exhausted_001" in page.read_text()
     assert len(stylewarp.read_bvh(out)) == int(np.floor(0.3 * (len(wave[0]) - 1) + 0.7 * (len(wave[1]) - 1))) + 1
     for args, fragment in [(["--weights", "1"], "one weight per take"), (["--weights", "1", "-1"], ">= 0")]:
         proc = run("blend", *takes, *args, "--out", str(tmp_path / "x.bvh"))

@@ -261,6 +261,9 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="one weight per take, >= 0 (normalised to sum 1)")
     blend.add_argument("--out", metavar="BLEND.bvh", required=True, help="the blended take to write (BVH)")
     blend.add_argument("--reference", metavar="REF", help="the common timeline (default: the average motion)")
+    blend.add_argument(
+        "--html", metavar="VIEW.html", help="also write a page that animates the blend beside its inputs"
+    )
     _add_method_options(blend)
 
     demo = commands.add_parser(
@@ -818,15 +821,24 @@ def _cmd_blend(args: argparse.Namespace) -> int:
     method = _method(args)
     out = Path(args.out)
     inputs = [*args.takes, *([args.reference] if args.reference else [])]
-    existed = _check_outputs([("--out", out, "bvh")], inputs)
+    requested = [("--out", out, "bvh"), *([("--html", Path(args.html), "html")] if args.html else [])]
+    existed = _check_outputs(requested, inputs)
     takes = [load_motion(take, f"take {readable_text(take)}") for take in args.takes]
     result = blend(takes, args.weights, reference=args.reference, method=method, n_components=args.components)
     write_bvh(result, out)
+    written = [_wrote(out, f"blend, {_plural(len(result), 'frame')}", existed[out])]
+    if args.html:
+        from stylewarp.viewer import blend_html, write_html
+
+        names = _safe_names([file_label(t) for t in args.takes])
+        write_html(args.html, blend_html(result, dict(zip(names, takes))))
+        written.append(_wrote(Path(args.html), "viewer", existed[Path(args.html)]))
     frames = ", ".join(f"{readable_text(t)} {_plural(len(m), 'frame')}" for t, m in zip(args.takes, takes))
     weights = ", ".join(f"{w:g}" for w in args.weights)
     timeline = "the average motion" if args.reference is None else readable_text(args.reference)
     print(f"blended {frames} with weights {weights} on the timeline of {timeline}")
-    print(_wrote(out, f"blend, {_plural(len(result), 'frame')}", existed[out]))
+    for line in written:
+        print(line)
     return 0
 
 

@@ -3,7 +3,8 @@ warping path over the distance matrix.
 
 :func:`alignment_html` (``MotionAlignment.to_html``, ``stylewarp view``) shows one pair, :func:`comparison_html`
 (``StyleComparison.to_html``, ``report.html`` of ``stylewarp compare`` and ``demo``) one row per take with the
-report's table beside them. The page needs no network: its script, style and data are inline.
+report's table beside them, :func:`blend_html` (``stylewarp blend --html``) a blend beside its inputs. The page
+needs no network: its script, style and data are inline.
 
 What the page gets from Python: the world positions of every joint (forward kinematics,
 :func:`stylewarp.kinematics.joint_positions`) of the reference, the other take and the warped take, as integers
@@ -38,7 +39,7 @@ import numpy as np
 
 from stylewarp.kinematics import joint_positions
 
-__all__ = ["COLORS", "alignment_html", "comparison_html", "facing_axis", "quantum", "write_html"]
+__all__ = ["COLORS", "alignment_html", "blend_html", "comparison_html", "facing_axis", "quantum", "write_html"]
 
 #: Colours of the three skeletons (Okabe-Ito, readable with the common colour-vision deficiencies).
 COLORS = {"reference": "#000000", "other": "#0072B2", "warped": "#D55E00"}
@@ -228,6 +229,25 @@ def comparison_html(comparison: Any, title: str | None = None) -> str:
     title = title or f"stylewarp: styles compared with {comparison.reference_name}"
     data = _data(comparison.reference, comparison.reference_name, comparison.basis.groups_, comparison.alignments)
     return _page(title, data, table)
+
+
+def blend_html(blend: Any, takes: Mapping[str, Any], title: str | None = None) -> str:
+    """The viewer page of a blend (:func:`stylewarp.blend`) beside its inputs: the blend is the page's
+    reference, and each input has a row with the input in its own timing and the input warped onto the
+    blend's timing (each aligned to the blend by :func:`stylewarp.compare_styles`, default method), all in
+    sync.
+
+    Args:
+        blend: the blended :class:`stylewarp.Motion`.
+        takes: ``{name: Motion or path}``, the inputs.
+        title: the page's title (default: "stylewarp: blend of <names>").
+    """
+    from stylewarp.pipeline import compare_styles
+    from stylewarp.results import StyleComparison
+
+    aligned = compare_styles(blend, dict(takes), progress=False)
+    comparison = StyleComparison(blend, "blend", aligned.basis, aligned.alignments, aligned.method)
+    return comparison_html(comparison, title or f"stylewarp: blend of {', '.join(takes)}")
 
 
 def write_html(path: str | os.PathLike[str], page: str) -> None:
