@@ -39,7 +39,7 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, code: int, *fragmen
 
 
 def test_help_everywhere():
-    for args in ([], ["align"], ["view"], ["compare"], ["demo"], ["annotate"]):
+    for args in ([], ["align"], ["view"], ["compare"], ["demo"], ["annotate"], ["retime"], ["blend"]):
         proc = run(*args, "--help")
         assert proc.returncode == 0 and "usage: stylewarp" in proc.stdout
 

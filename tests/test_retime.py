@@ -8,6 +8,7 @@ of a strictly increasing time map), compared to 1e-6 degrees; and the phase even
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -144,3 +145,31 @@ def test_the_exact_inverse_is_undone_by_the_map():
     assert np.all(np.diff(middle) >= 0)
     with pytest.raises(stylewarp.InvalidInputError, match="holds"):
         inverse_time_map(tau, y, holds="first")
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "stylewarp.cli", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.slow
+def test_cli_retime(tmp_path, take):
+    other = stylewarp.read_bvh(str(WAVE) + "exhausted_001.bvh")
+    out = tmp_path / "retimed.bvh"
+    proc = run("retime", str(WAVE) + "normal_001.bvh", "--timing-of", str(WAVE) + "exhausted_001.bvh",
+               "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    retimed = stylewarp.read_bvh(out)
+    assert len(retimed) == len(other) and f"wrote {out} (retimed take, {len(other)} frames)" in proc.stdout
+    kind = pe.scalar_kind(take, "wave-right-hand")
+    error = np.mean(np.abs(pe.phase_events(pe.gesture_scalar(retimed, kind))
+                           - pe.phase_events(pe.gesture_scalar(other, kind)))) * other.frame_time * 1000.0
+    assert error <= WAVE_EVENT_ERROR_MS
+    proc = run("retime", str(WAVE) + "normal_001.bvh", "--tempo", "2", "--out", str(out))
+    assert proc.returncode == 0 and f"overwrote {out}" in proc.stdout
+    q, _ = slerp_reference(take, 2.0 * np.arange((len(take) - 1) // 2 + 1))
+    assert angles_deg(stylewarp.read_bvh(out).quaternions, q).max() < 1e-3  # BVH's printed digits
+    for args, fragment in [(["--tempo", "0"], "> 0"), ([], "required"),
+                           (["--tempo", "1", "--timing-of", str(WAVE) + "exhausted_001.bvh"], "not allowed")]:
+        proc = run("retime", str(WAVE) + "normal_001.bvh", *args, "--out", str(tmp_path / "x.bvh"))
+        assert proc.returncode == 2 and fragment in proc.stderr, proc.stderr

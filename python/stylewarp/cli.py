@@ -1,6 +1,6 @@
 """The ``stylewarp`` command line: ``align`` two takes, ``compare`` styles with a reference, align a ``corpus``
 into a table, ``average`` takes into their fundamental motion, ``annotate`` takes with a reference's ELAN or
-CSV annotations, ``blend`` takes of several styles, run the ``demo``.
+CSV annotations, ``retime`` a take with another's timing, ``blend`` takes of several styles, run the ``demo``.
 
 Exit codes: 0 on success, 2 for a usage error (unknown option, bad option value), 1 for bad data (a missing
 or malformed file, incompatible skeletons, an infeasible alignment). Errors are one line on stderr,
@@ -248,6 +248,20 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_method_options(annotate)
     annotate.add_argument("--threads", type=_positive_int, help="worker threads (default: all cores)")
     annotate.add_argument("--quiet", action="store_true", help="no progress bar and no listing of the files")
+
+    retime = commands.add_parser(
+        "retime",
+        help="play a take with another take's timing, or at a tempo",
+        description="Write TAKE played with the timing of --timing-of OTHER (TAKE aligned to OTHER and played "
+        "along the inverse time map: TAKE's poses, OTHER's frame count) or at a constant --tempo (seconds of "
+        "TAKE per second of the result: 2 plays it twice as fast), as BVH.",
+    )
+    retime.add_argument("take", metavar="TAKE", help="the take to play (BVH or AMASS .npz)")
+    timing = retime.add_mutually_exclusive_group(required=True)
+    timing.add_argument("--timing-of", metavar="OTHER", help="a take of the same gesture whose timing to take")
+    timing.add_argument("--tempo", type=float, help="a constant tempo > 0")
+    retime.add_argument("--out", metavar="RETIMED.bvh", required=True, help="the retimed take to write (BVH)")
+    _add_method_options(retime)
 
     blend = commands.add_parser(
         "blend",
@@ -808,6 +822,31 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_retime(args: argparse.Namespace) -> int:
+    from stylewarp import align, retime, write_bvh
+    from stylewarp.pipeline import load_motion
+
+    if args.tempo is not None and not (args.tempo > 0 and args.tempo != float("inf")):
+        raise UsageError(f"--tempo must be a finite number > 0; got {args.tempo}")
+    method = _method(args)
+    out = Path(args.out)
+    existed = _check_outputs([("--out", out, "bvh")], [args.take, *([args.timing_of] if args.timing_of else [])])
+    if args.timing_of:
+        result = align(args.take, args.timing_of, method=method, n_components=args.components, whiten=args.whiten)
+        retimed = result.retimed
+        how = f"with the timing of {readable_text(args.timing_of)} ({_summary_line(result)})"
+        warnings = result.warnings
+    else:
+        take = load_motion(args.take, "take")
+        retimed = retime(take, tempo=args.tempo)
+        how, warnings = f"at tempo {args.tempo:g}", []
+    write_bvh(retimed, out)
+    print(f"played {readable_text(args.take)} {how}")
+    print(_wrote(out, f"retimed take, {_plural(len(retimed), 'frame')}", existed[out]))
+    _print_warnings(warnings)
+    return 0
+
+
 def _cmd_blend(args: argparse.Namespace) -> int:
     from stylewarp import blend, write_bvh
     from stylewarp.pipeline import load_motion
@@ -852,6 +891,7 @@ _COMMANDS = {
     "average": _cmd_average,
     "annotate": _cmd_annotate,
     "blend": _cmd_blend,
+    "retime": _cmd_retime,
 }
 
 
