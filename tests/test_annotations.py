@@ -276,3 +276,27 @@ def test_cli_annotate_refuses_bad_annotations_and_overwriting_inputs(tmp_path):
                "--out-dir", str(tmp_path))
     assert proc.returncode == 2 and "input file" in proc.stderr
     assert stylewarp.read_annotations_csv(annotations) == {"x": [(0.1, 0.5, "a")]}
+
+
+def test_open_ends_transfer_onto_the_whole_take_given():
+    # the reference is frames 30..149 of the take: exact DTW with open ends matches it there, 1 s in
+    motion = stylewarp.read_bvh(take("wave-right-hand", "normal_001"))
+    result = stylewarp.align(motion[30:150], motion, method="dtw", open_begin=True, open_end=True)
+    assert result.other_span == (30, 149)
+    [(start, end, _)] = result.transfer([(0.5, 2.0, "x")])
+    assert start == pytest.approx(0.5 + 30 * motion.frame_time) and end == pytest.approx(2.0 + 30 * motion.frame_time)
+    [(start, end, _)] = result.transfer([(0.5 + 30 * motion.frame_time, 2.0 + 30 * motion.frame_time, "x")],
+                                       inverse=True)
+    assert start == pytest.approx(0.5) and end == pytest.approx(2.0)
+
+
+def test_an_annotation_without_a_time_is_refused(tmp_path):
+    eaf = pympi.Elan.Eaf()
+    eaf.add_annotation("default", 100, 900, "unaligned")
+    first_slot = next(iter(eaf.timeslots))
+    eaf.timeslots[first_slot] = None  # a time slot ELAN has not aligned (no TIME_VALUE)
+    path = tmp_path / "unaligned.eaf"
+    pympi.Elan.to_eaf(str(path), eaf)
+    assert 'TIME_VALUE' not in path.read_text().split("TIME_SLOT_ID")[1].split("/>")[0]
+    with pytest.raises(stylewarp.MalformedFileError, match="without a time"):
+        stylewarp.read_eaf(path)
