@@ -278,7 +278,7 @@ def test_the_velocity_method_gives_a_valid_path_and_a_smooth_monotone_time_map()
     assert np.all((steps >= 0) & (steps <= 1)) and np.all(steps.sum(axis=1) >= 1)
     tau = result.time_map
     assert tau.shape == (n,) and np.all(np.diff(tau) >= 0) and tau[0] >= 0 and tau[-1] <= m - 1
-    np.testing.assert_array_equal(tau, result.alignment.time_map())  # one time map
+    np.testing.assert_array_equal(tau, result.alignment.time_map)  # one time map
     np.testing.assert_allclose(
         result.distance,
         np.linalg.norm(result.reference_coords[path[:, 0]] - result.other_coords[path[:, 1]], axis=1).sum(),

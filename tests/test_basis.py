@@ -67,7 +67,7 @@ def test_body_mass_weights_scale_the_feature_columns(reference, scipy_features):
 
 def test_whitened_reference_coordinates_are_orthonormal(reference):
     for weights in ("body-mass", "uniform"):
-        coords = EigenpostureBasis.fit(reference, n_components=6, weights=weights).transform(reference)
+        coords = EigenpostureBasis.fit(reference, n_components=6, weights=weights, whiten=True).transform(reference)
         assert coords.shape == (reference.quaternions.shape[0], 6)
         np.testing.assert_allclose(coords.T @ coords, np.eye(6), atol=1e-9)
 
@@ -159,7 +159,7 @@ def test_zero_weight_joints_reconstruct_to_their_mean(reference):
 
 
 def test_other_style_projects_finite_and_near_the_reference_range(reference):
-    basis = EigenpostureBasis.fit(reference)
+    basis = EigenpostureBasis.fit(reference, whiten=True)
     own = basis.transform(reference)
     for path in (SAME_STYLE, OTHER_STYLE):
         coords = basis.transform(take(path))

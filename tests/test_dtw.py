@@ -294,7 +294,7 @@ def test_alignment_metrics_on_a_known_path():
     assert a.non_diagonal_share == pytest.approx(4 / 6)
     # Rows 0-2 hold column 0: one anchor at their centre (row 1), interpolated towards (3, 2); row 3 matches
     # columns 1-3 (mean 2).
-    np.testing.assert_allclose(a.time_map(), [0, 0, 1, 2, 4])
+    np.testing.assert_allclose(a.time_map, [0, 0, 1, 2, 4])
     assert "5×5 frames" in repr(a) and "cost=1.5" in repr(a) and "longest_run=2" in repr(a)
     h_then_v = Alignment(np.array([[0, 0], [0, 1], [1, 1], [1, 2]]), 0, 0)
     assert h_then_v.longest_run == 1  # a horizontal step then a vertical one are two runs of 1
@@ -415,7 +415,7 @@ def test_real_takes_full_resolution_against_dtw_python(wave_takes):
     peer = dtw_python.dtw(x, y, dist_method="euclidean", step_pattern="symmetric1")
     assert a.cost == pytest.approx(peer.distance, rel=1e-9)
     assert_valid_path(a.path, len(x), len(y))
-    tm = a.time_map()
+    tm = a.time_map
     assert tm.shape == (len(x),) and np.all(np.diff(tm) >= 0)
 
 

@@ -87,7 +87,7 @@ def test_open_ends_equal_the_best_closed_dtw_over_every_prefix_suffix_and_sub_ra
         if not end:
             assert path[-1, 1] == m - 1
         j0, j1 = a.span
-        assert a.time_map()[0] >= j0 and a.time_map()[-1] <= j1
+        assert a.time_map[0] >= j0 and a.time_map[-1] <= j1
 
 
 def test_dtw_method_carries_the_switches():

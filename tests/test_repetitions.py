@@ -48,7 +48,7 @@ def test_three_cycles_against_five_skip_two_whole_cycles():
     assert all(c["status"] != "repeated" for c in report)
     # the three cycles of x are matched one to one: every frame of x inside its cycles lands on the same phase
     # of y, one frame of y per frame of x
-    tau = a.time_map()
+    tau = a.time_map
     rows = np.arange(REST, REST + 3 * PERIOD)
     assert phase_error(tau, rows).max() <= 1.0
     steps = np.diff(tau[rows])
@@ -65,7 +65,7 @@ def test_five_cycles_against_three_repeat_two_cycles():
     assert visits.sum() - len(visits) == 2  # two extra traversals
     assert all(c["status"] in ("matched", "repeated") for c in a.cycle_report())
     assert len(a.jumps) >= 1 and np.all(a.jumps[:, 2] < a.jumps[:, 1])  # backward jumps only
-    tau = a.time_map()
+    tau = a.time_map
     rows = np.arange(REST, REST + 5 * PERIOD)
     assert phase_error(tau, rows).max() <= 1.0
 

@@ -29,7 +29,7 @@ class Alignment:
         unweighted rules under the default Euclidean metric).
 
     A method that smooths its timing (``stylewarp.Velocity``) gives its own time map, which
-    :meth:`time_map` then returns instead of the path's.
+    :attr:`time_map` then returns instead of the path's.
     """
 
     __slots__ = ("_path", "_cost", "_distance", "_statistics", "_time_map")
@@ -109,15 +109,19 @@ class Alignment:
         """Share of the path's steps that are not ``(1, 1)`` (0.0 for a single-cell path)."""
         return float(self.statistics()["non_diagonal_share"])
 
+    @property
     def time_map(self) -> np.ndarray:
-        """For each frame ``i`` of ``x``, the matched fractional frame of ``y`` (float64, length n): the map a
-        warped motion uses (:func:`stylewarp.warp.time_map_from_path`). Monotone, strictly increasing except
-        where the path begins or ends with a hold. A method that smooths its timing gives its own map."""
-        if self._time_map is not None:
-            return self._time_map.copy()
-        n, m = self.n_frames
-        j0 = int(self._path[0, 1])
-        return _core.time_map(self._span_path(), n, m - j0) + j0
+        """For each frame ``i`` of ``x``, the matched fractional frame of ``y`` (read-only float64, length n):
+        the map a warped motion uses (:func:`stylewarp.warp.time_map_from_path`). Monotone, strictly increasing
+        except where the path begins or ends with a hold. A method that smooths its timing gives its own map.
+        A property, as :attr:`stylewarp.MotionAlignment.time_map` is."""
+        if self._time_map is None:
+            n, m = self.n_frames
+            j0 = int(self._path[0, 1])
+            tau = _core.time_map(self._span_path(), n, m - j0) + j0
+            tau.setflags(write=False)
+            self._time_map = tau
+        return self._time_map
 
     def __len__(self) -> int:
         return len(self._path)

@@ -147,7 +147,7 @@ class RepetitionAlignment(Alignment):
         return dict(self._statistics)
 
     def warp_motion(self, other: Any, frame_time: float | None = None, blend: float | None = None) -> Any:
-        """``other`` sampled at :meth:`time_map` (:func:`stylewarp.warp_motion`), spliced at every jump.
+        """``other`` sampled at :attr:`time_map` (:func:`stylewarp.warp_motion`), spliced at every jump.
 
         * The root's horizontal trajectory continues across a jump from frame ``f`` to frame ``g``: the root
           translations after it are shifted by ``p(f + 1) − p(g)`` in the ground plane (the BVH's X and Z), so
@@ -160,7 +160,7 @@ class RepetitionAlignment(Alignment):
         """
         from stylewarp._quaternion import lerp_at, slerp, slerp_at
 
-        tau = self.time_map()
+        tau = self.time_map
         q_src = np.asarray(other.quaternions, dtype=np.float64)
         p_src = np.asarray(other.positions, dtype=np.float64)
         m, n = len(q_src), len(tau)

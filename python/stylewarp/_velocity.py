@@ -393,7 +393,7 @@ def velocity_alignment(
     method: Any, reference: Any, other: Any, basis: Any, x: np.ndarray, y: np.ndarray, **precomputed: Any
 ) -> Any:
     """``method`` (a ``stylewarp.Velocity``) on two takes whose eigenposture coordinates in ``basis`` are
-    ``x`` and ``y``: an :class:`stylewarp.Alignment` whose ``time_map()`` is the smoothed map.
+    ``x`` and ``y``: an :class:`stylewarp.Alignment` whose ``time_map`` is the smoothed map.
     ``precomputed``: :func:`reference_precomputation` of the reference (optional)."""
     vm = velocity_time_map(
         reference, other, **_keywords(method), basis=basis, reference_coords=x, other_coords=y, **precomputed

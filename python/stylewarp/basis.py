@@ -152,7 +152,7 @@ class EigenpostureBasis:
         reference: Any,
         n_components: int | None = 4,
         weights: str | Sequence[float] | np.ndarray = "body-mass",
-        whiten: bool = True,
+        whiten: bool = False,
         variance: float | None = None,
         groups: Mapping[str, str] | None = None,
         *,
@@ -168,8 +168,10 @@ class EigenpostureBasis:
             n_components: ``r``, the number of eigenpostures (the paper's 4); ``None`` to pick it by
                 ``variance``.
             weights: ``"body-mass"`` (the paper's weighted PCA), ``"uniform"`` (plain PCA) or ``J`` weights.
-            whiten: divide coordinates by the singular values (the paper's ``Σ_r⁺``); ``False`` gives PCA
-                scores.
+            whiten: divide coordinates by the singular values (the paper's ``Σ_r⁺``); ``False``, the default
+                everywhere in stylewarp (``align``, ``compare_styles``, ``average_motion``, the CLI), gives plain
+                PCA scores, which aligned closer to the phase-event truth than whitened coordinates (the
+                documentation's evaluation page).
             variance: with ``n_components=None``, the smallest ``r`` whose explained-variance share reaches
                 this fraction, in ``(0, 1]``.
             groups: ``{joint_name: substructure}`` overrides of the name-based classification.
@@ -192,7 +194,7 @@ class EigenpostureBasis:
         reference: Any,
         n_components: int | None = 4,
         weights: str | Sequence[float] | np.ndarray = "body-mass",
-        whiten: bool = True,
+        whiten: bool = False,
         variance: float | None = None,
         groups: Mapping[str, str] | None = None,
         *,
@@ -213,7 +215,7 @@ class EigenpostureBasis:
         reference: Any,
         n_components: int | None = 4,
         weights: str | Sequence[float] | np.ndarray = "body-mass",
-        whiten: bool = True,
+        whiten: bool = False,
         variance: float | None = None,
         groups: Mapping[str, str] | None = None,
         *,

@@ -217,8 +217,8 @@ class MotionAlignment:
     @cached_property
     def time_map(self) -> np.ndarray:
         """``(n,)`` fractional frame of ``other`` for every reference frame: the map the warped take uses
-        (:meth:`stylewarp.Alignment.time_map`; monotone but where a repetition-aware path jumps)."""
-        tau = self.alignment.time_map()
+        (:attr:`stylewarp.Alignment.time_map`; monotone but where a repetition-aware path jumps)."""
+        tau = self.alignment.time_map
         tau.setflags(write=False)
         return tau
 

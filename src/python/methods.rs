@@ -986,7 +986,7 @@ impl PyVelocity {
 
     /// `align(x, y, *, memory_limit=None)`: the method on two series (one frame per row): velocities of the
     /// series themselves, rests where they barely change, refinement on the series; a `stylewarp.Alignment`
-    /// whose `time_map()` is the smoothed map. On two takes, `stylewarp.align` uses joint positions.
+    /// whose `time_map` is the smoothed map. On two takes, `stylewarp.align` uses joint positions.
     #[pyo3(signature = (x, y, *, memory_limit=None))]
     fn align<'py>(
         slf: &Bound<'py, Self>,
