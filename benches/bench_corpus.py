@@ -7,10 +7,10 @@ takes of ``../shared/mocap/bandai-corpus``, reference ``normal_001``, the defaul
   and fits the basis per take and computes no statistics);
 * ``align_corpus(reference, takes, out=table.parquet)`` on all local cores: read, fit once, align, statistics
   (tempo, residual energy per body part, warnings), write the Parquet table and the maps (target ≥ 1.8×
-  faster than the loop); the first call includes starting the worker processes;
+  faster than the loop, on a cold call); the engine is threads of this process;
 * the same on a ``dask.distributed.LocalCluster(n_workers=2, processes=True)`` (cluster started before the
   clock; target ≤ 1.5× the local time);
-* a scaling model ``T(W) = T0 + N·c/W + ceil(N/s)·o/W`` from the measured per-take cost ``c`` (``workers=1``),
+* a scaling model ``T(W) = T0 + N·c/W + ceil(N/s)·o/W`` from the measured per-take cost ``c`` (``threads=1``),
   the Dask overhead per task ``o`` (chunks of one take against chunks of 16) and the fixed cost ``T0``
   (reference, basis, scatter, final write), for AMASS's 11 000 sequences on 1, 8 and 64 workers.
 """
@@ -63,11 +63,11 @@ def main() -> None:
         second, _ = local("local")
         local_time = min(first, second)
         assert table["error"].isna().all()
-        print(f"align_corpus local, all cores: first call {first:.2f} s (starts the workers), again {second:.2f} s")
+        print(f"align_corpus local, all cores: first call {first:.2f} s, again {second:.2f} s")
         print(f"  speed-up over the naive loop: {naive / first:.2f}x (first call), {naive / local_time:.2f}x (best)")
-        serial, _ = local("serial", workers=1)
+        serial, _ = local("serial", threads=1)
         c = serial / n
-        print(f"align_corpus workers=1: {serial:.2f} s ({c * 1e3:.1f} ms/take incl. statistics and write)")
+        print(f"align_corpus threads=1: {serial:.2f} s ({c * 1e3:.1f} ms/take incl. statistics and write)")
         if args.no_dask:
             return
         import pandas as pd

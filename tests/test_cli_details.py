@@ -60,7 +60,7 @@ def write_amass(path: Path, n: int = 90, phase: float = 0.0, rate: float = 30.0)
 # ------------------------------------------------------------------------------------------------- --out
 def test_corpus_out_csv_is_written_as_csv_and_resumes(tmp_path, capsys):
     out = tmp_path / "table.csv"
-    status, stdout, _ = run(capsys, "corpus", REFERENCE, *TAKES[:2], "--out", out, "--workers", "1")
+    status, stdout, _ = run(capsys, "corpus", REFERENCE, *TAKES[:2], "--out", out, "--threads", "1")
     assert status == 0
     assert not out.read_bytes().startswith(b"PAR1")  # Parquet's magic: it is not a Parquet file
     table = pd.read_csv(out)
@@ -70,11 +70,11 @@ def test_corpus_out_csv_is_written_as_csv_and_resumes(tmp_path, capsys):
         assert table["cost"][k] == pytest.approx(expected.cost, rel=1e-15)
         np.testing.assert_array_equal(read_maps(out, k)[0], expected.time_map)
     assert f"wrote {out} (table as CSV, 2 rows)" in stdout
-    status, stdout, _ = run(capsys, "corpus", REFERENCE, *TAKES[:2], "--out", out, "--workers", "1")
+    status, stdout, _ = run(capsys, "corpus", REFERENCE, *TAKES[:2], "--out", out, "--threads", "1")
     assert status == 0 and "(0 computed, 2 from a previous run)" in stdout
     pd.testing.assert_frame_equal(pd.read_csv(out), table)
     parquet = tmp_path / "table.parquet"
-    assert run(capsys, "corpus", REFERENCE, TAKES[0], "--out", parquet, "--workers", "1")[0] == 0
+    assert run(capsys, "corpus", REFERENCE, TAKES[0], "--out", parquet, "--threads", "1")[0] == 0
     assert parquet.read_bytes().startswith(b"PAR1")
     assert pd.read_parquet(parquet)["cost"][0] == table["cost"][0]
 
@@ -100,7 +100,7 @@ def test_corpus_searches_a_folder_tree_for_bvh_and_amass_files(tmp_path, capsys)
     write_amass(tree / "b" / "smpl_take.npz")
     (tree / "b" / "notes.txt").write_text("not a take")
     out = tmp_path / "tree.parquet"
-    status, stdout, stderr = run(capsys, "corpus", REFERENCE, tree, "--out", out, "--workers", "1")
+    status, stdout, stderr = run(capsys, "corpus", REFERENCE, tree, "--out", out, "--threads", "1")
     assert status == 0, stderr
     table = pd.read_parquet(out)
     assert sorted(Path(p).name for p in table["path"]) == sorted(
@@ -119,7 +119,7 @@ def test_corpus_of_amass_takes_against_an_amass_reference(tmp_path, capsys):
     write_amass(tmp_path / "smpl" / "deeper" / "fast.npz", n=70, phase=0.1)
     out = tmp_path / "amass.csv"
     status, stdout, stderr = run(
-        capsys, "corpus", tmp_path / "reference.npz", tmp_path / "smpl", "--out", out, "--workers", "1"
+        capsys, "corpus", tmp_path / "reference.npz", tmp_path / "smpl", "--out", out, "--threads", "1"
     )
     assert status == 0, stderr
     table = pd.read_csv(out)
@@ -136,7 +136,7 @@ def test_corpus_takes_a_quoted_recursive_glob(tmp_path, capsys):
     write_amass(tmp_path / "a" / "smpl.npz")
     out = tmp_path / "glob.parquet"
     pattern = str(tmp_path / "**" / "*.bvh")  # as the shell passes it when quoted
-    status, _, stderr = run(capsys, "corpus", REFERENCE, pattern, "--out", out, "--workers", "1")
+    status, _, stderr = run(capsys, "corpus", REFERENCE, pattern, "--out", out, "--threads", "1")
     assert status == 0, stderr
     assert sorted(pd.read_parquet(out)["name"]) == sorted(t.stem for t in TAKES[:3])
     status, _, stderr = run(capsys, "corpus", REFERENCE, str(tmp_path / "**" / "*.fbx"), "--out", out)
@@ -169,7 +169,7 @@ def test_corpus_and_compare_print_each_warning_then_a_count_per_kind(tmp_path, c
     fast = at_frame_rate(TAKES[0], tmp_path / "fast.bvh", 40.0)
     faster = at_frame_rate(TAKES[1], tmp_path / "faster.bvh", 50.0)
     takes = [fast, faster, TAKES[2]]
-    for args in (["corpus", REFERENCE, *takes, "--out", tmp_path / "t.parquet", "--workers", "1"],
+    for args in (["corpus", REFERENCE, *takes, "--out", tmp_path / "t.parquet", "--threads", "1"],
                  ["compare", REFERENCE, fast, faster, "--out-dir", tmp_path / "report", "--quiet"]):
         status, _, stderr = run(capsys, *args)
         assert status == 0, stderr
@@ -188,7 +188,7 @@ def test_corpus_and_compare_print_each_warning_then_a_count_per_kind(tmp_path, c
 
 
 def test_no_count_line_without_warnings(tmp_path, capsys):
-    status, _, stderr = run(capsys, "corpus", REFERENCE, TAKES[0], "--out", tmp_path / "t.parquet", "--workers", "1")
+    status, _, stderr = run(capsys, "corpus", REFERENCE, TAKES[0], "--out", tmp_path / "t.parquet", "--threads", "1")
     assert status == 0
     expected = single(REFERENCE, TAKES[0]).warnings
     assert warning_lines(stderr) == [f"{TAKES[0].stem}: {line}" for line in expected]
@@ -205,7 +205,7 @@ def test_plurals():
 def test_one_match_and_one_row_read_right(tmp_path, capsys):
     status, stdout, _ = run(capsys, "find", bye("angry"), bye("tired"), "--k", "1")
     assert status == 0 and ": 1 match, " in stdout and "1 matches" not in stdout
-    status, stdout, _ = run(capsys, "corpus", REFERENCE, TAKES[0], "--out", tmp_path / "one.parquet", "--workers", "1")
+    status, stdout, _ = run(capsys, "corpus", REFERENCE, TAKES[0], "--out", tmp_path / "one.parquet", "--threads", "1")
     assert status == 0 and "aligned 1 of 1 take to" in stdout and "Parquet, 1 row)" in stdout
     assert "1 rows" not in stdout and "1 takes" not in stdout
 
@@ -251,16 +251,16 @@ def test_a_csv_out_that_is_not_ours_is_kept_and_an_edited_one_recomputed(tmp_pat
     foreign = tmp_path / "notes.csv"
     foreign.write_text("my,notes\n")
     with pytest.raises(stylewarp.InvalidInputError, match="not a CSV table written by align_corpus"):
-        stylewarp.align_corpus(REFERENCE, TAKES[:1], out=foreign, workers=1, progress=False)
+        stylewarp.align_corpus(REFERENCE, TAKES[:1], out=foreign, threads=1, progress=False)
     assert foreign.read_text() == "my,notes\n"
     out = tmp_path / "table.csv"
-    first = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, workers=1, progress=False)
-    again = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, workers=1, progress=False)
+    first = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, threads=1, progress=False)
+    again = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, threads=1, progress=False)
     assert again.attrs == {"computed": 0, "resumed": 2}
     written = out.read_text()
     out.write_text(written.replace("dataset-2", "edited", 1))
     with pytest.warns(UserWarning, match="was changed since it was written"):
-        redone = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, workers=1, progress=False)
+        redone = stylewarp.align_corpus(REFERENCE, TAKES[:2], out=out, threads=1, progress=False)
     assert redone.attrs == {"computed": 2, "resumed": 0}  # an edited table is not trusted: recomputed
     assert out.read_text() == written
     pd.testing.assert_frame_equal(redone, first)

@@ -38,7 +38,7 @@ def _single(take: Path, method: object = "velocity") -> stylewarp.MotionAlignmen
 @pytest.fixture(scope="module")
 def local_table(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
     out = tmp_path_factory.mktemp("local") / "table.parquet"
-    table = stylewarp.align_corpus(REFERENCE, DATA, out=out, workers=2, chunk_size=3, progress=False)
+    table = stylewarp.align_corpus(REFERENCE, DATA, out=out, threads=2, chunk_size=3, progress=False)
     return table, out
 
 
@@ -72,7 +72,7 @@ def test_rows_equal_align_per_take(local_table: tuple[object, Path]) -> None:
 
 def test_rust_method_in_batches_equals_align() -> None:
     takes = TAKES[:4]
-    table = stylewarp.align_corpus(REFERENCE, takes, method=stylewarp.Adaptive(), workers=1, progress=False)
+    table = stylewarp.align_corpus(REFERENCE, takes, method=stylewarp.Adaptive(), threads=1, progress=False)
     for k, take in enumerate(takes):
         single = _single(take, stylewarp.Adaptive())
         assert table["cost"][k] == single.cost
@@ -83,7 +83,7 @@ def test_corrupt_and_missing_takes_are_error_rows(tmp_path: Path) -> None:
     corrupt = tmp_path / "dataset-2_wave-both-hands_broken_001.bvh"
     corrupt.write_text(TAKES[0].read_text()[:3000])  # cut inside the hierarchy
     takes = [TAKES[0], corrupt, tmp_path / "missing.bvh", TAKES[1]]
-    table = stylewarp.align_corpus(REFERENCE, takes, workers=1, progress=False)
+    table = stylewarp.align_corpus(REFERENCE, takes, threads=1, progress=False)
     assert len(table) == 4
     assert table["error"][1].startswith("MalformedFileError") and table["style"][1] == "broken"
     assert table["error"][2].startswith("FileNotFoundError") and pd.isna(table["cost"][2])
@@ -112,7 +112,7 @@ def slow(context, chunk):
     time.sleep(0.4)
     return run_chunk(context, chunk)
 corpus._run_chunk = slow
-corpus.align_corpus(sys.argv[1], sys.argv[2], out=sys.argv[3], workers=1, chunk_size=1, progress=False)
+corpus.align_corpus(sys.argv[1], sys.argv[2], out=sys.argv[3], threads=1, chunk_size=1, progress=False)
 """
 
 
@@ -130,7 +130,7 @@ def test_killed_run_resumes_without_redoing_finished_takes(tmp_path: Path, local
         process.wait()
     finished = len(list(partial.glob("part-*.npz")))
     assert 3 <= finished < len(TAKES) + 1 and not out.exists()
-    table = stylewarp.align_corpus(REFERENCE, DATA, out=out, workers=1, progress=False)
+    table = stylewarp.align_corpus(REFERENCE, DATA, out=out, threads=1, progress=False)
     assert table.attrs == {"computed": len(table) - finished, "resumed": finished}
     pd.testing.assert_frame_equal(table, local_table[0])
     for k in (0, len(table) - 1):
@@ -145,7 +145,7 @@ def test_cli_corpus_summary_and_exit_status(tmp_path: Path) -> None:
     takes = [str(p) for p in TAKES[:3]]
     run = subprocess.run(
         [sys.executable, "-m", "stylewarp.cli", "corpus", str(REFERENCE), *takes, str(corrupt), "--out", str(out),
-         "--csv", "--workers", "1"],
+         "--csv", "--threads", "1"],
         capture_output=True, text=True,
     )
     assert run.returncode == 0, run.stderr
@@ -158,13 +158,13 @@ def test_cli_corpus_summary_and_exit_status(tmp_path: Path) -> None:
     assert len(csv) == 4 and csv["cost"][0] == pytest.approx(_single(TAKES[0]).cost, rel=1e-15)
     usage = subprocess.run(
         [sys.executable, "-m", "stylewarp.cli", "corpus", str(REFERENCE), takes[0], "--out", str(out),
-         "--workers", "0"],
+         "--threads", "0"],
         capture_output=True, text=True,
     )
     assert usage.returncode == 2 and usage.stderr.startswith("stylewarp: error:")
     failed = subprocess.run(
         [sys.executable, "-m", "stylewarp.cli", "corpus", str(REFERENCE), str(corrupt), "--out",
-         str(tmp_path / "bad.parquet"), "--workers", "1"],
+         str(tmp_path / "bad.parquet"), "--threads", "1"],
         capture_output=True, text=True,
     )
     assert failed.returncode == 1

@@ -48,7 +48,7 @@ def _align(takes: list[Path], out: Path, kill_after: int | None = None) -> Any:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return stylewarp.align_corpus(
-                REFERENCE, takes, method="fastdtw", out=out, workers=1, chunk_size=1, progress=False
+                REFERENCE, takes, method="fastdtw", out=out, threads=1, chunk_size=1, progress=False
             )
     finally:
         corpus._Store.save_chunk = original  # type: ignore[method-assign]

@@ -3,9 +3,9 @@
 Each block is a whole program. It runs in a fresh folder laid out like the repository's root (``python/``,
 ``tests/`` and the other top-level entries linked in, ``../shared`` beside it when the repository has one), so
 the relative paths the documentation uses resolve while whatever a block writes lands in the temporary folder.
-Blocks that start worker processes (``align_corpus``, or any block with an ``if __name__ == "__main__":``
-guard) run as a saved script in a subprocess, as a user would run them (marked ``slow``, as the other tests
-that start subprocesses); the others are executed in this process, with ``__name__ == "__main__"``. A block
+Blocks that call ``align_corpus`` or have an ``if __name__ == "__main__":`` guard run as a saved script in a
+subprocess, twice in a row, as a user would run them (marked ``slow``, as the other tests that start
+subprocesses); the others are executed in this process, with ``__name__ == "__main__"``. A block
 that reads ``../shared/mocap`` skips, saying so, where that folder is absent. The markdown of the README is
 also held to its own rules: lines of at most 130 characters outside the tables that the benchmark scripts
 write, every block those scripts own present once, and links to files that exist.
@@ -87,10 +87,12 @@ def test_python_block_runs_as_written(block: Block, root_like: Path, monkeypatch
         script = root_like / "example.py"
         script.write_text(block.code, encoding="utf-8")
         env = {**os.environ, "MPLBACKEND": "Agg"}
-        run = subprocess.run(
-            [sys.executable, script.name], cwd=root_like, env=env, capture_output=True, text=True, timeout=300
-        )
-        assert run.returncode == 0, f"{block.id} failed as a script:\n{run.stdout}\n{run.stderr}"
+        for attempt in ("first", "second"):  # twice in a row: a second run finds the first one's output
+            run = subprocess.run(
+                [sys.executable, script.name], cwd=root_like, env=env, capture_output=True, text=True, timeout=300
+            )
+            assert run.returncode == 0, f"{block.id} failed as a script ({attempt} run):\n{run.stdout}\n{run.stderr}"
+            assert "Traceback" not in run.stderr, f"{block.id} ({attempt} run):\n{run.stderr}"
         return
     monkeypatch.chdir(root_like)
     pytest.importorskip("matplotlib").use("Agg")

@@ -5,6 +5,7 @@ Each test here failed on the code before the fix it covers (the issue's item in 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import stat
@@ -39,7 +40,7 @@ def _copy_corpus(folder: Path) -> tuple[Path, list[Path]]:
 
 
 def _run(reference: object, takes: object, out: Path, **kwargs: object) -> object:
-    kwargs = {"method": METHOD, "workers": 1, "progress": False, **kwargs}
+    kwargs = {"method": METHOD, "threads": 1, "progress": False, **kwargs}
     return stylewarp.align_corpus(reference, takes, out=out, **kwargs)
 
 
@@ -251,7 +252,7 @@ def test_a_second_run_on_the_same_out_is_refused(tmp_path: Path) -> None:
             "import sys, stylewarp\n"
             "try:\n"
             f"    stylewarp.align_corpus({str(REFERENCE)!r}, [{str(TAKES[0])!r}], method='fastdtw', out=sys.argv[1],"
-            " workers=1, progress=False)\n"
+            " threads=1, progress=False)\n"
             "except stylewarp.StylewarpError as e:\n"
             "    print('refused:', e)\n"
         )
@@ -263,12 +264,21 @@ def test_a_second_run_on_the_same_out_is_refused(tmp_path: Path) -> None:
     assert not out.with_name(out.name + ".lock").exists()
 
 
-@pytest.mark.parametrize(("option", "value"), [("workers", 2**40), ("chunk_size", 2.5), ("workers", 0),
+@pytest.mark.parametrize(("option", "value"), [("threads", 2**40), ("chunk_size", 2.5), ("threads", 0),
                                                ("chunk_size", True)])
 def test_corpus_counts_are_checked(tmp_path: Path, option: str, value: object) -> None:
     _corpus()
     with pytest.raises(stylewarp.StylewarpError, match=option):
         stylewarp.align_corpus(REFERENCE, TAKES[:1], method=METHOD, progress=False, **{option: value})
+
+
+def test_the_former_workers_keyword_warns_and_still_counts(tmp_path: Path) -> None:
+    _corpus()
+    with pytest.warns(DeprecationWarning, match="threads"):
+        table = stylewarp.align_corpus(REFERENCE, TAKES[:2], method=METHOD, workers=2, progress=False)
+    assert len(table) == 2 and table["error"].isna().all()
+    with pytest.raises(stylewarp.InvalidInputError, match="threads"):
+        stylewarp.align_corpus(REFERENCE, TAKES[:1], method=METHOD, workers=1, threads=1, progress=False)
 
 
 def test_corpus_with_a_file_name_that_is_not_utf8(tmp_path: Path) -> None:
@@ -410,7 +420,7 @@ def test_method_from_dict_refuses_a_non_dict() -> None:
             stylewarp._core.method_from_dict(bad)
 
 
-# ------------------------------------------------------------------------------- [6] orphaned workers
+# ------------------------------------------------------------------------------- [6] one process
 def _descendants(pid: int) -> set[int]:
     children: dict[int, list[int]] = {}
     for entry in os.listdir("/proc"):
@@ -431,41 +441,61 @@ def _descendants(pid: int) -> set[int]:
     return found
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as handle:
-            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
-def test_workers_exit_when_the_run_is_killed(tmp_path: Path) -> None:
-    import signal
+def test_a_corpus_run_on_two_threads_starts_no_process() -> None:
+    """The local engine is threads of the calling process: while a 2-thread run works, the script has no
+    child process, and its own thread count rises."""
     import time
 
     _corpus()
     script = (
-        "import sys, stylewarp\n"
-        f"stylewarp.align_corpus({str(REFERENCE)!r}, {str(DATA)!r}, method='velocity', workers=2, chunk_size=1,"
+        "import stylewarp\n"
+        f"stylewarp.align_corpus({str(REFERENCE)!r}, {str(DATA)!r}, method='velocity', threads=2, chunk_size=1,"
         " progress=False)\n"
+        "print('done')\n"
     )
-    process = subprocess.Popen([sys.executable, "-c", script])
+    process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
-        workers: set[int] = set()
-        while time.monotonic() < deadline and len(workers) < 2:  # the fork server and a worker
-            time.sleep(0.2)
-            workers = _descendants(process.pid)
-        assert len(workers) >= 2, "no worker started"
-        time.sleep(0.5)
-        workers = _descendants(process.pid)
-        process.send_signal(signal.SIGKILL)
-        process.wait()
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and any(_alive(p) for p in workers):
-            time.sleep(0.2)
-        assert not [p for p in workers if _alive(p)]
+        threads_seen, children = 0, set()
+        while process.poll() is None:
+            children |= _descendants(process.pid)
+            with contextlib.suppress(OSError):
+                threads_seen = max(threads_seen, len(os.listdir(f"/proc/{process.pid}/task")))
+            time.sleep(0.05)
+        assert process.returncode == 0 and process.stdout is not None and "done" in process.stdout.read()
+        assert children == set()
+        assert threads_seen >= 3  # the main thread and two corpus threads (and Rust's pool)
     finally:
         if process.poll() is None:
             process.kill()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("after", [0.0, 0.3, 1.0])
+def test_ctrl_c_during_a_corpus_run_prints_one_line(tmp_path: Path, after: float) -> None:
+    """SIGINT while `stylewarp corpus` runs (``after`` seconds after it took ``<out>.lock``, i.e. while it reads
+    the takes, starts its threads and aligns) ends it with status 130 and one line on stderr, and leaves no
+    table; the next run finishes it. (A SIGINT while Python itself still imports numpy and scipy gives Python's
+    own traceback.)"""
+    import signal
+    import time
+
+    _corpus()
+    out = tmp_path / "t.parquet"
+    lock = out.with_name(out.name + ".lock")
+    command = [sys.executable, "-m", "stylewarp.cli", "corpus", str(REFERENCE), *[str(DATA)] * 8, "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not lock.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(after)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    if process.returncode == 0:
+        pytest.skip(f"the run finished within {after} s of starting, before the interrupt")
+    assert process.returncode == 130, stderr
+    assert stderr.strip().splitlines() == ["stylewarp: interrupted"], stderr
+    assert not out.exists()
+    again = subprocess.run([*command, "--quiet"], capture_output=True, text=True, timeout=300)  # resumes
+    assert again.returncode == 0 and "Traceback" not in again.stderr, again.stderr
+    assert out.exists()

@@ -184,7 +184,13 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_method_options(corpus)
     engine = corpus.add_mutually_exclusive_group()
     engine.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://host:port)")
-    engine.add_argument("--workers", type=_positive_int, help="local worker processes (default: all cores)")
+    engine.add_argument(
+        "--threads",
+        "--workers",  # the former name
+        dest="threads",
+        type=_positive_int,
+        help="local threads (default: one per core)",
+    )
     corpus.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
     average = commands.add_parser(
@@ -620,7 +626,7 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
             client=client,
             n_components=args.components,
             whiten=args.whiten,
-            workers=args.workers,
+            threads=args.threads,
             progress=False if args.quiet else None,
         )
     finally:

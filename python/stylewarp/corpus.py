@@ -1,7 +1,7 @@
 """Corpus scale: align every take of a corpus to one reference, locally or on a Dask cluster, into a table.
 
 :func:`align_corpus` reads the reference once, fits the eigenposture basis on it once, and aligns every take
-to it in chunks: on the local cores (a process pool; each worker reads its own takes) or, given a
+to it in chunks: on the local cores (threads of this process; each reads its own takes) or, given a
 ``dask.distributed.Client``, on the cluster's workers (``client.map`` over the same chunks, the reference and
 the basis scattered once). Both engines run the same chunk function (:func:`_run_chunk`) on the same chunks,
 so the table is bit-identical whichever engine computed it, row order included.
@@ -17,6 +17,7 @@ Nothing but the rows is held in memory: motions and arrays stream through the ch
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import glob
 import hashlib
@@ -26,8 +27,10 @@ import os
 import re
 import shutil
 import sys
+import warnings
 import zipfile
 from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Any, cast
 
@@ -344,76 +347,29 @@ def _chunks(items: list[tuple[int, Any]], size: int) -> list[list[tuple[int, Any
     return [items[k : k + size] for k in range(0, len(items), size)]
 
 
-def _watch_parent(parent: int, interval: float = 0.5) -> None:
-    """Worker initializer: a daemon thread that ends this worker as soon as the process that started the
-    run (``parent``) is gone (killed, crashed), so that no worker outlives it. Its actual parent is the fork
-    server, which exits on its own when the run's process dies."""
-    import threading
-    import time
-
-    def watch() -> None:
-        while True:
-            time.sleep(interval)
-            try:
-                os.kill(parent, 0)
-            except ProcessLookupError:
-                os._exit(1)
-            except OSError:  # pragma: no cover - e.g. EPERM: the pid exists
-                pass
-
-    threading.Thread(target=watch, name="stylewarp-parent-watch", daemon=True).start()
-
-
-def _local_engine(context: _Context, chunks: list[Any], workers: int) -> Iterator[list[Any]]:
-    """Chunk results as they finish, on ``workers`` local cores: this process and ``workers - 1`` worker
-    processes. This process aligns chunks itself while the workers start and between their results, so a
-    run is never slower than one core for the cost of starting processes."""
-    if workers <= 1 or len(chunks) <= 1:
+def _local_engine(context: _Context, chunks: list[Any], threads: int) -> Iterator[list[Any]]:
+    """Chunk results as they finish, on ``threads`` threads of this process (at most two chunks per thread in
+    flight, so the corpus is never all in memory). The alignments' heavy steps run in Rust with the GIL
+    released, so the threads share the cores without worker processes: nothing to start, no ``__main__``
+    guard, and an interrupt stops the run after the chunks in flight."""
+    if threads <= 1 or len(chunks) <= 1:
         for chunk in chunks:
             yield _run_chunk(context, chunk)
         return
-    import collections
-    import multiprocessing
-    import threading
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    # Not "fork": a fork of a process whose Rust thread pool has started would wait forever for its threads.
-    # The fork server imports stylewarp once, and every worker is forked from it ready to run.
-    context_mp: Any
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        context_mp = multiprocessing.get_context("forkserver")
-        context_mp.set_forkserver_preload(["stylewarp.corpus"])
-    else:
-        context_mp = multiprocessing.get_context("spawn")
     queue = collections.deque(chunks)
-    helpers = workers - 1
-    with ProcessPoolExecutor(
-        max_workers=helpers, mp_context=context_mp, initializer=_watch_parent, initargs=(os.getpid(),)
-    ) as pool:
-        pending: set[Any] = set()
-
-        def top_up() -> None:  # at most two chunks per worker in flight: the corpus is never all in memory
-            while queue and len(pending) < 2 * helpers:
-                pending.add(pool.submit(_run_chunk, context, queue.popleft()))
-
-        # starting the workers blocks until the fork server has imported stylewarp: do it on a thread while
-        # this process aligns the first chunks
-        starter = threading.Thread(target=lambda: pool.submit(int).result(), daemon=True)
-        starter.start()
-        while queue and starter.is_alive():
-            yield _run_chunk(context, queue.popleft())
-        starter.join()
-        top_up()
-        while queue or pending:
-            finished = {future for future in pending if future.done()}
-            if not queue and not finished:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                pending.discard(future)
-                yield future.result()
-            top_up()
-            if queue:
-                yield _run_chunk(context, queue.popleft())
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="stylewarp-corpus") as pool:
+        pending: set[Future[list[Any]]] = set()
+        try:
+            while queue or pending:
+                while queue and len(pending) < 2 * threads:
+                    pending.add(pool.submit(_run_chunk, context, queue.popleft()))
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield future.result()
+        finally:  # an interrupt or an error: the chunks not started are dropped, the running ones finish
+            queue.clear()
+            for future in pending:
+                future.cancel()
 
 
 def _dask_engine(context: _Context, chunks: list[Any], client: Any) -> Iterator[list[Any]]:
@@ -790,7 +746,7 @@ def _require_table_packages() -> None:
 
 
 def _count_option(value: Any, name: str) -> int | None:
-    """``None`` or a positive int (``workers``, ``chunk_size``); anything else is an InvalidInputError."""
+    """``None`` or a positive int (``threads``, ``chunk_size``); anything else is an InvalidInputError."""
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= int(value) <= 1 << 20:
@@ -849,15 +805,16 @@ def align_corpus(
     out: str | os.PathLike[str] | None = None,
     n_components: int = 4,
     whiten: bool = False,
-    workers: int | None = None,
+    threads: int | None = None,
     chunk_size: int | None = None,
     progress: bool | None = None,
+    workers: int | None = None,
 ) -> Any:
     """Aligns every take of a corpus to one reference and returns a table with one row per take.
 
     The reference is read once and the basis fitted on it once; the takes are aligned in chunks, on all local
-    cores (each worker process reads its own takes) or, with ``client``, on a Dask cluster. A take that cannot
-    be read or aligned is a row with its ``error``, never the end of the run.
+    cores (threads of this process, each reading its own takes) or, with ``client``, on a Dask cluster. A take
+    that cannot be read or aligned is a row with its ``error``, never the end of the run.
 
     Args:
         reference: the reference :class:`stylewarp.Motion` or the path of a BVH file.
@@ -877,12 +834,13 @@ def align_corpus(
             is aligned again; a damaged part file or table is recomputed with one warning; ``<out>.lock``
             keeps a second run off the same ``out``. ``out`` must be a regular file path that is not one of
             the inputs; an existing non-empty file there must be a table align_corpus wrote.
-        workers: local cores to use (default: all): this process and ``workers - 1`` worker processes
-            (started from a fork server, so a script that calls this needs the usual
-            ``if __name__ == "__main__":`` guard on platforms without ``fork``); ignored with ``client``.
+        threads: threads of this process that align chunks (default: one per core); the alignments release
+            the GIL in Rust, so no worker processes are started and a script needs no ``__main__`` guard. Ignored with
+            ``client``.
         chunk_size: takes per task (default: about four tasks per worker, at most 16 takes each).
         progress: a tqdm progress bar on stderr: ``None`` (default) when stderr is a terminal, ``True``, or
             ``False``.
+        workers: the former name of ``threads`` (a DeprecationWarning; giving both is an error).
 
     Returns:
         a pandas DataFrame with the columns of :data:`COLUMNS` (nullable ``Int64`` and ``string`` dtypes):
@@ -894,7 +852,7 @@ def align_corpus(
         ``computed`` and ``resumed``: how many takes this call aligned and how many it took from ``out``.
 
     Raises:
-        InvalidInputError: a bad reference, method or basis, no takes, ``workers`` or ``chunk_size`` not a
+        InvalidInputError: a bad reference, method or basis, no takes, ``threads`` or ``chunk_size`` not a
             positive whole number, or an ``out`` whose extension is neither ``.parquet`` nor ``.csv``, that
             holds another run, is an input file (also one reached through a folder), exists and is not a table
             written by align_corpus, is not a regular file, or is being written by another run
@@ -908,7 +866,12 @@ def align_corpus(
     from stylewarp.basis import EigenpostureBasis
     from stylewarp.pipeline import _check_basis, load_motion
 
-    n_workers_given = _count_option(workers, "workers")
+    if workers is not None:
+        if threads is not None:
+            raise InvalidInputError("give threads= only (workers= is its former name)")
+        warnings.warn("align_corpus(workers=) is now threads=", DeprecationWarning, stacklevel=2)
+        threads = workers
+    n_threads_given = _count_option(threads, "threads")
     size_given = _count_option(chunk_size, "chunk_size")
     method = _core.as_method(method)
     reference_key = os.path.abspath(reference) if isinstance(reference, (str, os.PathLike)) else "motion"
@@ -941,7 +904,7 @@ def align_corpus(
         resumed = len(items) - len(todo)
 
         if client is None:
-            n_workers = max(1, min(n_workers_given or os.cpu_count() or 1, 1024, max(1, len(todo))))
+            n_workers = max(1, min(n_threads_given or os.cpu_count() or 1, 1024, max(1, len(todo))))
         else:
             import distributed  # noqa: F401  (the optional extra: a clear ImportError if it is missing)
 
