@@ -111,6 +111,16 @@ def test_a_50_50_blend_puts_every_phase_event_between_the_takes(halves):
     assert len(mixed) == int(np.floor(0.5 * (len(a) - 1) + 0.5 * (len(b) - 1))) + 1
 
 
+def test_a_blend_of_three_takes_keeps_its_events_within_theirs():
+    takes = [stylewarp.read_bvh(DATA / "bandai" / f"dataset-2_raise-up-left-hand_normal_00{i}.bvh") for i in (1, 2, 3)]
+    weights = np.array([0.2, 0.3, 0.5])
+    mixed = stylewarp.blend(takes, weights)
+    assert len(mixed) == int(np.floor(weights @ [len(t) - 1 for t in takes])) + 1
+    kind = pe.scalar_kind(takes[0], "raise-up-left-hand")
+    events = np.array([pe.phase_events(pe.gesture_scalar(m, kind)) * m.frame_time for m in (*takes, mixed)])
+    assert np.all((events[3] >= events[:3].min(axis=0)) & (events[3] <= events[:3].max(axis=0)))
+
+
 @pytest.mark.parametrize("pair", ["wave", "walk"])
 def test_blended_rotations_are_unit_and_move_no_faster_than_the_inputs(halves, pair):
     (a, b), mixed, _ = halves[pair]
