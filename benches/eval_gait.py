@@ -234,8 +234,8 @@ def waves(data: str, markdown: bool) -> str:
     for pattern in ("dataset-1_bye_*.bvh", "dataset-1_byebye_*.bvh", "dataset-2_wave-right-hand_*.bvh"):
         paths = sorted(glob.glob(os.path.join(data, pattern)))
         found = [stylewarp.cycles(stylewarp.read_bvh(p)) for p in paths]
-        counts = [len(c) for c in found if c is not None]
-        periods = [c.period_seconds for c in found if c is not None]
+        counts = [len(c) for c in found if c.found]
+        periods = [c.period_seconds for c in found if c.found]
         rows.append([
             pattern.split("_")[1], str(len(paths)), f"{len(counts)}/{len(paths)}",
             f"{np.median(counts):.0f}" if counts else "—",

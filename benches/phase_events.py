@@ -12,8 +12,9 @@ crosses 20, 50 and 80 % of its range:
 each interpolated linearly between the two frames that bracket the level. The six events are returned in time
 order: up 20, up 50, up 80, down 80, down 50, down 20.
 
-**Waves** (the ``bye`` and ``byebye`` gestures of dataset 1, :func:`wave_events`) hold the hand up and wave it
-several times, and which wave reaches the highest point changes from style to style. Their events are only the
+**Waves** (the ``bye`` and ``byebye`` gestures of dataset 1 and the corpus's ``wave-both-hands``,
+:func:`wave_events`) hold the hand up and wave it several times, and which wave reaches the highest point changes
+from style to style. Their events are only the
 20 and 50 % crossings of the raise at the start and of the lowering at the end (up 20, up 50, down 50, down 20):
 those lie on the steep raise and lowering, so they barely move when another wave's peak sets the range.
 :func:`peak_choice_shift` measures how far they move when the plateau's median sets it instead; a wave take
@@ -59,9 +60,9 @@ EVENT_LEVELS: tuple[float, ...] = (0.2, 0.5, 0.8)
 #: The events in time order.
 EVENT_NAMES: tuple[str, ...] = ("up20", "up50", "up80", "down80", "down50", "down20")
 
-#: The gestures whose events are :func:`wave_events` (dataset 1's waves; dataset 2's wave-right-hand keeps the
-#: six events of :func:`phase_events`, as it was first evaluated).
-WAVE_GESTURES: tuple[str, ...] = ("bye", "byebye")
+#: The gestures whose events are :func:`wave_events` (dataset 1's waves, and dataset 2's wave-both-hands of the
+#: corpus; dataset 2's wave-right-hand keeps the six events of :func:`phase_events`, as it was first evaluated).
+WAVE_GESTURES: tuple[str, ...] = ("bye", "byebye", "wave-both-hands")
 
 #: Fractions of the range at which a wave's events are taken.
 WAVE_LEVELS: tuple[float, ...] = (0.2, 0.5)

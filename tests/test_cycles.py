@@ -3,6 +3,7 @@ wave cycles of real takes against the period of the waving hand's own rotation (
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
 import numpy as np
@@ -49,21 +50,26 @@ def test_a_periodic_stretch_inside_rest_is_found_where_it_is():
     wave = periodic_series(period, 5 * period)
     x = np.concatenate((np.repeat(wave[:1], rest, axis=0), wave, np.repeat(wave[-1:], rest, axis=0)))
     found = cycles_of_series(x, 5, 60)
-    assert found is not None and abs(found.period - period) <= 1
+    assert found.found and abs(found.period - period) <= 1
     assert found.boundaries[0] >= rest - period // 2 and found.boundaries[-1] <= rest + 5 * period + period // 2
     assert len(found) >= 4
 
 
 def test_noise_and_a_random_walk_are_not_rhythmic():
     rng = np.random.default_rng(3)
-    assert cycles_of_series(rng.standard_normal((300, 4)), 5, 60) is None
-    assert cycles_of_series(np.cumsum(rng.standard_normal((300, 4)), axis=0), 5, 60) is None
+    for series in (rng.standard_normal((300, 4)), np.cumsum(rng.standard_normal((300, 4)), axis=0)):
+        found = cycles_of_series(series, 5, 60)
+        assert isinstance(found, Cycles) and not found.found and not found
+        assert len(found) == 0 and found.boundaries.size == 0 and found.starts.size == 0
+        assert np.all(found.cycle_of(np.arange(300)) == -1)
+        assert found.reason and "found=False" in repr(found)
 
 
 @pytest.mark.parametrize("k", [1, 2, 3])
 def test_a_one_shot_gesture_has_no_cycles(k):
     take = stylewarp.read_bvh(DATA / "bandai" / f"dataset-2_raise-up-left-hand_normal_00{k}.bvh")
-    assert stylewarp.cycles(take) is None
+    found = stylewarp.cycles(take)
+    assert not found.found and len(found) == 0 and found.reason
 
 
 def hand_period(take, joint: str) -> tuple[float, np.ndarray]:
@@ -88,7 +94,7 @@ def hand_period(take, joint: str) -> tuple[float, np.ndarray]:
 def test_finds_the_wave_cycles_of_real_takes(path, joint):
     take = stylewarp.read_bvh(path)
     found = stylewarp.cycles(take)
-    assert found is not None, "no cycles found in a wave"
+    assert found.found, f"no cycles found in a wave: {found.reason}"
     period, peaks = hand_period(take, joint)
     assert abs(found.period - period) <= 0.15 * period, (found.period, period)
     assert len(found) >= 4
@@ -100,7 +106,7 @@ def test_finds_the_wave_cycles_of_real_takes(path, joint):
 def test_walk_cycles_are_strides():
     take = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
     found = stylewarp.cycles(take)
-    assert found is not None and len(found) >= 5
+    assert found.found and found.reason == "" and len(found) >= 5
     # a stride (two steps) lasts about a second; the cycle map covers every frame inside the cycles once
     assert 0.8 < found.period_seconds < 1.4
     inside = found.cycle_of(np.arange(len(take)))
@@ -113,7 +119,7 @@ def test_bad_parameters_are_named():
     for kwargs, word in [
         ({"min_period": 1}, "min_period"),
         ({"max_period": 4}, "max_period"),
-        ({"threshold": 1.5}, "threshold"),
+        ({"cycle_threshold": 1.5}, "cycle_threshold"),
         ({"min_cycles": 1}, "min_cycles"),
     ]:
         args = {"min_period": 5, "max_period": 40, **kwargs}
@@ -123,3 +129,50 @@ def test_bad_parameters_are_named():
         cycles_of_series(np.full((50, 2), np.nan), 5, 20)
     with pytest.raises(stylewarp.InvalidInputError):
         stylewarp.cycles(42)
+
+
+def test_a_weak_rhythm_is_refused_below_cycle_threshold_with_the_reason():
+    # a known period under strong noise: the autocorrelation at the period drops well below a clean series' 1;
+    # a threshold above it refuses the take and says why, one below it finds the period
+    x = periodic_series(20, 200, noise=0.5)
+    weak = cycles_of_series(x, 5, 60, cycle_threshold=0.1)
+    assert weak.found and abs(weak.period - 20) <= 1 and weak.strength < 0.8
+    refused = cycles_of_series(x, 5, 60, cycle_threshold=min(0.99, weak.strength + 0.05))
+    assert not refused.found and "cycle_threshold" in refused.reason
+    assert refused.period == weak.period and refused.strength == pytest.approx(weak.strength)
+
+
+def test_the_defaults_are_those_of_repetitions():
+    defaults = stylewarp.Repetitions()
+    signature = inspect.signature(stylewarp.cycles)
+    for name in ("min_period", "max_period", "cycle_threshold"):
+        assert signature.parameters[name].default is None  # no second copy of the Rust default
+    take = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
+    implicit = stylewarp.cycles(take)
+    explicit = stylewarp.cycles(
+        take, min_period=defaults.min_period, max_period=defaults.max_period, cycle_threshold=defaults.cycle_threshold
+    )
+    assert np.array_equal(implicit.boundaries, explicit.boundaries) and implicit.period == explicit.period
+    # a period range that excludes the stride (about 33 frames at 30 fps) finds no stride
+    short = stylewarp.cycles(take, max_period=0.5)
+    assert not short.found or short.period < 0.5 / take.frame_time + 1
+
+
+def test_threshold_is_the_deprecated_name_of_cycle_threshold():
+    x = periodic_series(20, 200, noise=0.5)
+    with pytest.warns(DeprecationWarning, match="cycle_threshold"):
+        old = cycles_of_series(x, 5, 60, threshold=0.1)
+    assert np.array_equal(old.boundaries, cycles_of_series(x, 5, 60, cycle_threshold=0.1).boundaries)
+    take = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
+    with pytest.warns(DeprecationWarning):
+        assert stylewarp.cycles(take, threshold=0.3).found
+    with pytest.raises(stylewarp.InvalidInputError, match="cycle_threshold only"):
+        stylewarp.cycles(take, cycle_threshold=0.3, threshold=0.3)
+
+
+def test_bad_boundaries_are_refused():
+    for bounds, word in ([[5], "at least two"], [[5, 5, 9], "increasing"]):
+        with pytest.raises(stylewarp.InvalidInputError, match=word):
+            Cycles(np.array(bounds), 4.0, 0.9)
+    with pytest.raises(stylewarp.InvalidInputError, match="reason"):
+        Cycles(np.zeros(0, dtype=np.int64), 4.0, 0.9)

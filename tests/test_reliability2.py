@@ -343,7 +343,8 @@ def test_repetitions_and_cycles_on_a_held_pose() -> None:
         walk.joint_names, walk.parents, walk.offsets, np.repeat(walk.quaternions[:1], 100, axis=0),
         np.repeat(walk.positions[:1], 100, axis=0), walk.channels, walk.end_sites, walk.frame_time,
     )
-    assert stylewarp.cycles(held) is None
+    still = stylewarp.cycles(held)
+    assert not still.found and still.reason == "the take does not move"
     two = stylewarp.Motion(
         walk.joint_names, walk.parents, walk.offsets, np.repeat(walk.quaternions[:60:30], 50, axis=0),
         np.repeat(walk.positions[:60:30], 50, axis=0), walk.channels, walk.end_sites, walk.frame_time,

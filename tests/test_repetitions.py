@@ -3,6 +3,7 @@ series built from one cycle, the method object, and a real walk pair (no visible
 
 from __future__ import annotations
 
+import json
 import warnings
 from pathlib import Path
 
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 
 import stylewarp
+from stylewarp._repetitions import repetition_alignment, repetition_inputs
+from stylewarp.cli import main
 from stylewarp.features import hip_relative_positions
 
 DATA = Path(__file__).parent / "data"
@@ -37,7 +40,7 @@ def test_three_cycles_against_five_skip_two_whole_cycles():
     x, y = cycle_take(3, 0), cycle_take(5, 1)
     a = stylewarp.Repetitions().align(x, y)
     assert isinstance(a, stylewarp.RepetitionAlignment)
-    assert a.cycles is not None and abs(a.cycles.period - PERIOD) <= 1
+    assert a.cycles.found and abs(a.cycles.period - PERIOD) <= 1
     # one forward jump over exactly two whole cycles, at a cycle boundary of y
     assert len(a.jumps) == 1
     row, frm, to = a.jumps[0]
@@ -81,7 +84,8 @@ def test_a_series_without_cycles_is_aligned_without_jumps():
     rng = np.random.default_rng(0)
     x, y = np.cumsum(rng.standard_normal((80, 2)), axis=0), np.cumsum(rng.standard_normal((90, 2)), axis=0)
     a = stylewarp.Repetitions(rest_share=0).align(x, y)
-    assert a.cycles is None and len(a.jumps) == 0 and a.cycle_report() == []
+    assert not a.cycles.found and len(a.jumps) == 0 and a.cycle_report() == []
+    assert len(a.cycle_visits()) == 0 and "cycle_threshold" in a.cycles.reason
     plain = stylewarp.dtw(stylewarp.features.gaussian_velocity(x), stylewarp.features.gaussian_velocity(y))
     assert np.array_equal(a.path, plain.path)
 
@@ -123,7 +127,7 @@ def test_real_walks_with_different_stride_counts_splice_invisibly():
         warnings.simplefilter("ignore", stylewarp.AlignmentWarning)
         result = stylewarp.align(reference, other, method="repetitions")
     a = result.alignment
-    assert isinstance(a, stylewarp.RepetitionAlignment) and a.cycles is not None
+    assert isinstance(a, stylewarp.RepetitionAlignment) and a.cycles.found
     # the reference has more strides than the other take: some cycle is repeated, none skipped
     assert len(a.jumps) >= 1
     assert any(c["status"] == "repeated" for c in a.cycle_report())
@@ -158,10 +162,6 @@ def test_real_walks_with_different_stride_counts_splice_invisibly():
 
 
 def test_cli_align_reports_the_cycles(tmp_path):
-    import json
-
-    from stylewarp.cli import main
-
     out = tmp_path / "r.json"
     code = main([
         "align", str(DATA / "dataset-1_walk_normal_001.bvh"), str(DATA / "dataset-1_walk_happy_002.bvh"),
@@ -172,6 +172,8 @@ def test_cli_align_reports_the_cycles(tmp_path):
     assert data["method"]["method"] == "repetitions"
     statuses = [c["status"] for c in data["cycles"]]
     assert "repeated" in statuses and len(data["jumps"]) >= 1
+    detection = data["cycle_detection"]
+    assert detection["found"] is True and detection["reason"] == "" and 0.8 < detection["period_seconds"] < 1.4
     # the tempo statistics leave out the splices: no negative tempo at a backward jump
     assert data["tempo"]["min"] > 0
 
@@ -187,6 +189,36 @@ def test_a_min_period_under_two_frames_is_clamped_not_refused():
 
 def test_cycles_refuses_arguments_that_are_not_numbers():
     walk = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
-    for bad in ({"min_period": "a"}, {"threshold": None}, {"min_cycles": "2"}):
+    for bad in ({"min_period": "a"}, {"cycle_threshold": "0.3"}, {"min_cycles": "2"}):
         with pytest.raises(stylewarp.InvalidInputError):
             stylewarp.cycles(walk, **bad)
+
+
+def test_cli_align_says_why_a_one_shot_gesture_has_no_cycles(tmp_path):
+    raise_hand = DATA / "bandai" / "dataset-2_raise-up-left-hand_normal_00{}.bvh"
+    out = tmp_path / "r.json"
+    code = main([
+        "align", str(raise_hand).format(1), str(raise_hand).format(2), "--method", "repetitions", "--json", str(out),
+    ])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["cycle_detection"]["found"] is False and data["cycle_detection"]["reason"]
+    assert data["cycles"] == [] and data["jumps"] == []
+
+
+def test_precomputed_inputs_must_match_the_method():
+    walk = stylewarp.read_bvh(DATA / "dataset-1_walk_normal_001.bvh")
+    happy = stylewarp.read_bvh(DATA / "dataset-1_walk_happy_002.bvh")
+    basis = stylewarp.EigenpostureBasis.fit(walk, whiten=False)
+    x, y = basis.transform(walk), basis.transform(happy)
+    inputs = repetition_inputs(stylewarp.Repetitions(), walk, happy)
+    # the inputs serve every jump penalty (the study of benches/eval_repetitions_out_of_sample.py relies on it)
+    for penalty in (4.0, 16.0):
+        method = stylewarp.Repetitions(jump_penalty=penalty)
+        reused = repetition_alignment(method, walk, happy, basis, x, y, inputs=inputs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", stylewarp.AlignmentWarning)
+            direct = stylewarp.align(walk, happy, method=method, basis=basis)
+        assert np.array_equal(reused.time_map(), direct.time_map)
+    with pytest.raises(stylewarp.InvalidInputError, match="cycle_threshold"):
+        repetition_alignment(stylewarp.Repetitions(cycle_threshold=0.5), walk, happy, basis, x, y, inputs=inputs)

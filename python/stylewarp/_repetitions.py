@@ -30,6 +30,7 @@ path cannot absorb them at all. Here:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,7 +39,7 @@ from stylewarp import _core
 from stylewarp._alignment import Alignment
 from stylewarp.cycles import Cycles, cycles, cycles_of_series
 
-__all__ = ["RepetitionAlignment", "align_series", "repetition_alignment"]
+__all__ = ["RepetitionAlignment", "RepetitionInputs", "align_series", "repetition_alignment", "repetition_inputs"]
 
 
 class RepetitionAlignment(Alignment):
@@ -46,7 +47,7 @@ class RepetitionAlignment(Alignment):
     (column 0) and may jump in the other take (column 1) between its cycles.
 
     Attributes (besides :class:`stylewarp.Alignment`'s):
-        cycles: the other take's :class:`stylewarp.Cycles` (``None`` when it has none: then no jumps).
+        cycles: the other take's :class:`stylewarp.Cycles` (``found`` False when it has none: then no jumps).
         jumps: ``(J, 3)`` int64 ``(reference frame, from frame, to frame)``: the reference frame the jump
             enters, the other take's frame before it (the end of a cycle) and after it (the start of one).
     """
@@ -59,7 +60,7 @@ class RepetitionAlignment(Alignment):
         cost: float,
         distance: float,
         time_map: np.ndarray,
-        found: Cycles | None,
+        found: Cycles,
         splice_blend: float = 0.0,
     ) -> None:
         super().__init__(path, cost, distance, time_map=time_map)
@@ -68,8 +69,8 @@ class RepetitionAlignment(Alignment):
         self._blend = float(splice_blend)
 
     @property
-    def cycles(self) -> Cycles | None:
-        """The other take's cycles, or ``None``."""
+    def cycles(self) -> Cycles:
+        """The other take's cycles (``found`` False when it has none)."""
         return self._cycles
 
     @property
@@ -84,14 +85,13 @@ class RepetitionAlignment(Alignment):
     def cycle_visits(self) -> np.ndarray:
         """``(K,)`` how many times the path traverses each cycle of the other take (0: skipped, 1: matched, 2+:
         repeated); empty without cycles."""
-        if self._cycles is None:
+        if not self._cycles.found:
             return np.zeros(0, dtype=np.int64)
         return np.array([len(v) for v in self._visits()], dtype=np.int64)
 
     def _visits(self) -> list[list[tuple[int, int]]]:
         """Per cycle, the reference frames ``(first, last)`` of each traversal (the cells of one monotone piece
         whose column lies in the cycle, when the piece covers the whole cycle)."""
-        assert self._cycles is not None
         b = self._cycles.boundaries
         out: list[list[tuple[int, int]]] = [[] for _ in range(len(b) - 1)]
         for seg in self.segments():
@@ -106,7 +106,7 @@ class RepetitionAlignment(Alignment):
         """One dict per cycle of the other take: ``cycle`` (index), ``frames`` (first, last frame of the other
         take), ``status`` (``"matched"``, ``"skipped"`` or ``"repeated"``), ``visits`` and
         ``reference_frames`` (the reference frames ``(first, last)`` of each traversal)."""
-        if self._cycles is None:
+        if not self._cycles.found:
             return []
         b = self._cycles.boundaries
         report = []
@@ -249,10 +249,10 @@ def segment_time_map(path: np.ndarray, n: int, m: int, sigma: float) -> np.ndarr
     return np.clip(tau, 0.0, m - 1.0)
 
 
-def _jump_path(method: Any, fx: np.ndarray, fy: np.ndarray, found: Cycles | None, memory_limit: Any) -> Any:
+def _jump_path(method: Any, fx: np.ndarray, fy: np.ndarray, found: Cycles, memory_limit: Any) -> Any:
     """The engine's alignment of the features: the jump programme over ``found``'s boundaries, or the same
     rule without jumps when there are fewer than two cycles (one cycle's only jump would repeat it whole)."""
-    if found is None or len(found) < 2:
+    if len(found) < 2:
         return _plain(method, fx, fy, memory_limit)
     return _core.jump_dtw(
         np.ascontiguousarray(fx),
@@ -274,15 +274,18 @@ def _plain(method: Any, fx: np.ndarray, fy: np.ndarray, memory_limit: Any) -> An
     return stylewarp.dtw(fx, fy, slope_weight=k, memory_limit=memory_limit)
 
 
-def _in_span(found: Cycles | None, span: tuple[int, int]) -> Cycles | None:
-    """``found``'s boundaries that lie in the other take's aligned span ``(first, last)``, shifted to it; ``None``
-    when fewer than two whole cycles remain."""
-    if found is None:
-        return None
+def _in_span(found: Cycles, span: tuple[int, int]) -> Cycles:
+    """``found``'s boundaries that lie in the other take's aligned span ``(first, last)``, shifted to it
+    (``found`` False when fewer than two whole cycles remain)."""
+    if not found.found:
+        return found
     b = found.boundaries
     keep = b[(b >= span[0]) & (b <= span[1] + 1)] - span[0]
     if len(keep) < 3:
-        return None
+        return Cycles.not_found(
+            f"fewer than two of the take's {len(found)} cycles lie in its aligned span", found.frame_time,
+            found.period, found.strength,
+        )
     return Cycles(keep.astype(np.int64), found.period, found.strength, found.frame_time)
 
 
@@ -292,7 +295,7 @@ def _result(
     fy: np.ndarray,
     x: np.ndarray,
     y: np.ndarray,
-    found: Cycles | None,
+    found: Cycles,
     memory_limit: Any = None,
     spans: tuple[tuple[int, int], tuple[int, int]] | None = None,
 ) -> RepetitionAlignment:
@@ -326,18 +329,40 @@ def _spans(method: Any, speed_x: np.ndarray, speed_y: np.ndarray) -> tuple[tuple
     return active_span(speed_x, share), active_span(speed_y, share)
 
 
-def _cycle_keywords(method: Any) -> dict[str, float]:
-    return {
-        "min_period": float(method.min_period),
-        "max_period": float(method.max_period),
-        "threshold": float(method.cycle_threshold),
-    }
+@dataclass(frozen=True)
+class RepetitionInputs:
+    """What the jump programme of one pair needs besides its own parameters (``jump_penalty``,
+    ``slope_weight``, ``map_sigma``): computed once by :func:`repetition_inputs`, reusable for every choice of
+    those (a parameter study aligns each pair many times).
+
+    Attributes:
+        reference_features: ``(n, d)`` velocity features of the reference.
+        other_features: ``(m, d)`` velocity features of the other take.
+        spans: the active spans ``((first, last) of the reference, (first, last) of the other)``, ``None`` for
+            whole takes (``rest_share`` 0).
+        cycles: the other take's :class:`stylewarp.Cycles` (``found`` False when it has none).
+        key: the parameters the inputs depend on (``velocity_sigma``, ``rest_share``, ``min_period``,
+            ``max_period``, ``cycle_threshold``).
+    """
+
+    reference_features: np.ndarray
+    other_features: np.ndarray
+    spans: tuple[tuple[int, int], tuple[int, int]] | None
+    cycles: Cycles
+    key: tuple[float, ...]
 
 
-def repetition_alignment(method: Any, reference: Any, other: Any, basis: Any, x: np.ndarray, y: np.ndarray) -> Any:
-    """``method`` (a ``stylewarp.Repetitions``) on two takes whose eigenposture coordinates in ``basis`` are
-    ``x`` and ``y``: a :class:`RepetitionAlignment` (its ``distance`` is the plain distance of ``x`` and
-    ``y`` along the path)."""
+def input_key(method: Any) -> tuple[float, ...]:
+    """The parameters of ``method`` (a ``stylewarp.Repetitions``) that :class:`RepetitionInputs` depend on."""
+    return tuple(float(getattr(method, name)) for name in _INPUT_PARAMETERS)
+
+
+_INPUT_PARAMETERS = ("velocity_sigma", "rest_share", "min_period", "max_period", "cycle_threshold")
+
+
+def repetition_inputs(method: Any, reference: Any, other: Any) -> RepetitionInputs:
+    """The velocity features, active spans and the other take's cycles for ``method`` (a
+    ``stylewarp.Repetitions``) on two takes (steps 0 to 2 of the module docs)."""
     from stylewarp.features import joint_speed, motion_kinematics, position_velocity_features
 
     sigma = float(method.velocity_sigma)
@@ -345,11 +370,38 @@ def repetition_alignment(method: Any, reference: Any, other: Any, basis: Any, x:
     fx = position_velocity_features(reference, sigma, kinematics=kx)
     fy = position_velocity_features(other, sigma, kinematics=ky)
     spans = _spans(method, joint_speed(reference, sigma, kinematics=kx), joint_speed(other, sigma, kinematics=ky))
-    kw = _cycle_keywords(method)
     # A cycle has at least 2 frames whatever the method's min_period (as for plain series below).
-    lo, hi = max(kw["min_period"], 2.0 * float(other.frame_time)), kw["max_period"]
-    found = cycles(other, min_period=lo, max_period=hi, threshold=kw["threshold"]) if hi > lo else None
-    return _result(method, fx, fy, x, y, found, spans=spans)
+    lo, hi = max(float(method.min_period), 2.0 * float(other.frame_time)), float(method.max_period)
+    if hi > lo:
+        found = cycles(other, min_period=lo, max_period=hi, cycle_threshold=float(method.cycle_threshold))
+    else:
+        found = Cycles.not_found(f"max_period ({hi:g} s) is not above two frames", float(other.frame_time))
+    return RepetitionInputs(fx, fy, spans, found, input_key(method))
+
+
+def repetition_alignment(
+    method: Any,
+    reference: Any,
+    other: Any,
+    basis: Any,
+    x: np.ndarray,
+    y: np.ndarray,
+    inputs: RepetitionInputs | None = None,
+) -> Any:
+    """``method`` (a ``stylewarp.Repetitions``) on two takes whose eigenposture coordinates in ``basis`` are
+    ``x`` and ``y``: a :class:`RepetitionAlignment` (its ``distance`` is the plain distance of ``x`` and
+    ``y`` along the path). ``inputs``: the pair's :func:`repetition_inputs` for the same ``velocity_sigma``,
+    ``rest_share`` and cycle parameters (computed here when ``None``)."""
+    if inputs is None:
+        inputs = repetition_inputs(method, reference, other)
+    elif inputs.key != input_key(method):
+        raise _core.InvalidInputError(
+            f"the inputs were computed for {dict(zip(_INPUT_PARAMETERS, inputs.key))}, not for the method's "
+            f"{dict(zip(_INPUT_PARAMETERS, input_key(method)))}"
+        )
+    return _result(
+        method, inputs.reference_features, inputs.other_features, x, y, inputs.cycles, spans=inputs.spans
+    )
 
 
 #: Frames per second a plain series is taken at by :func:`align_series` (the method's periods are seconds):
@@ -367,8 +419,10 @@ def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -
     xs, ys = as_series_pair(x, y, "repetitions")
     sigma = float(method.velocity_sigma)
     fx, fy = gaussian_velocity(xs, sigma), gaussian_velocity(ys, sigma)
-    kw = _cycle_keywords(method)
-    lo, hi = max(2.0, kw["min_period"] * SERIES_FPS), kw["max_period"] * SERIES_FPS
-    found = cycles_of_series(ys, lo, hi, threshold=kw["threshold"]) if hi > lo else None
+    lo, hi = max(2.0, float(method.min_period) * SERIES_FPS), float(method.max_period) * SERIES_FPS
+    if hi > lo:
+        found = cycles_of_series(ys, lo, hi, cycle_threshold=float(method.cycle_threshold))
+    else:
+        found = Cycles.not_found(f"max_period ({hi:g} frames at {SERIES_FPS:g} fps) is not above two frames")
     speed = [np.linalg.norm(gaussian_velocity(s, sigma, normalize=False), axis=1) for s in (xs, ys)]
     return _result(method, fx, fy, xs, ys, found, memory_limit, _spans(method, speed[0], speed[1]))

@@ -11,7 +11,7 @@ the rhythmic stretch into cycles whose boundaries are similar poses:
    slow drifts — raising the arm before a wave, a turn — but keeps a period of ``L``), and their normalised
    autocorrelation ``ρ(L) = Σ_t h_t·h_{t+L} / sqrt(Σ_t |h_t|² Σ_t |h_{t+L}|²)``. The period is the smallest
    lag at a local maximum of ``ρ`` within 10 % of the highest one (so that a multiple of the period is not
-   taken for it). Below ``threshold`` the take is not rhythmic.
+   taken for it). Below ``cycle_threshold`` the take is not rhythmic.
 3. **Rhythmic stretch.** Frames ``t`` whose pose recurs one period later (over a period around ``t``,
    ``|h_t − h_{t+P}|²`` below 0.7 of ``|h_t|² + |h_{t+P}|²``) and that are not idle: the longest such run,
    grown by the period it compares with.
@@ -23,43 +23,79 @@ the rhythmic stretch into cycles whose boundaries are similar poses:
    pose, and a first or last boundary clearly unlike the others (three times their median distance) is
    dropped.
 
-At least ``min_cycles`` (default 2) cycles are needed; otherwise the take is not rhythmic and the result is
-``None``.
+At least ``min_cycles`` (default 2) cycles are needed; otherwise the take is not rhythmic: the result is then a
+:class:`Cycles` whose ``found`` is False, with no boundaries and a ``reason`` that says which step failed.
+
+The period range and the threshold default to those of ``stylewarp.Repetitions()`` (the Rust
+``RepetitionParams``), so that :func:`cycles` finds what the repetition-aware method uses.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
-from stylewarp._core import InvalidInputError
+from stylewarp._core import InvalidInputError, Repetitions
 
 __all__ = ["Cycles", "cycles", "cycles_of_series"]
 
 
 @dataclass(frozen=True)
 class Cycles:
-    """The cycles of a rhythmic take (see :func:`cycles`).
+    """The cycles of a take (see :func:`cycles`), or the finding that it has none (``found`` False).
 
     Attributes:
         boundaries: ``(K + 1,)`` int64 frames, strictly increasing: cycle ``k`` is the frames
-            ``boundaries[k] .. boundaries[k + 1] - 1``.
-        period: the period in frames from the autocorrelation.
-        strength: the autocorrelation at the period, in ``(0, 1]`` (1: a perfectly periodic stretch).
+            ``boundaries[k] .. boundaries[k + 1] - 1``; empty when no cycle was found.
+        period: the period in frames from the autocorrelation (when no cycle was found: the best candidate
+            period, or NaN when the autocorrelation had no peak in the period range).
+        strength: the autocorrelation at the period, in ``(0, 1]`` (1: a perfectly periodic stretch; NaN
+            without a candidate period).
         frame_time: seconds per frame of the take (1.0 for a plain series).
+        reason: why no cycle was found (empty when ``found``).
+
+    ``len(cycles)`` is the number of cycles ``K`` (0 when none was found), so a :class:`Cycles` is truthy exactly
+    when ``found``.
     """
 
     boundaries: np.ndarray
     period: float
     strength: float
     frame_time: float = 1.0
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        b = np.asarray(self.boundaries, dtype=np.int64).reshape(-1)
+        if b.size == 1:
+            raise InvalidInputError("boundaries must hold at least two frames (one cycle), or none")
+        if b.size and np.any(np.diff(b) <= 0):
+            raise InvalidInputError("boundaries must be strictly increasing")
+        if b.size and self.reason:
+            raise InvalidInputError("cycles that were found have no reason (reason is for no cycles found)")
+        if not b.size and not self.reason:
+            raise InvalidInputError("no cycles found needs a reason")
+        b.setflags(write=False)
+        object.__setattr__(self, "boundaries", b)
+
+    @classmethod
+    def not_found(
+        cls, reason: str, frame_time: float = 1.0, period: float = float("nan"), strength: float = float("nan")
+    ) -> Cycles:
+        """The finding that a take has no cycles, and why (``found`` False)."""
+        return cls(np.zeros(0, dtype=np.int64), float(period), float(strength), float(frame_time), reason)
+
+    @property
+    def found(self) -> bool:
+        """Whether the take has cycles (at least ``min_cycles`` of them)."""
+        return self.boundaries.size > 0
 
     def __len__(self) -> int:
-        """The number of cycles ``K``."""
-        return len(self.boundaries) - 1
+        """The number of cycles ``K`` (0 when none was found)."""
+        return max(0, len(self.boundaries) - 1)
 
     @property
     def starts(self) -> np.ndarray:
@@ -77,41 +113,72 @@ class Cycles:
         return self.period * self.frame_time
 
     def cycle_of(self, frame: Any) -> np.ndarray:
-        """The cycle index of each frame (``-1`` outside the cycles), same shape as ``frame``."""
+        """The cycle index of each frame (``-1`` outside the cycles, everywhere when none was found), same
+        shape as ``frame``."""
         f = np.asarray(frame)
+        if not self.found:
+            return np.full(f.shape, -1, dtype=np.int64)
         k = np.searchsorted(self.boundaries, f, side="right") - 1
         return np.where((f >= self.boundaries[0]) & (f < self.boundaries[-1]), k, -1)
 
     def __repr__(self) -> str:
+        if not self.found:
+            return f"Cycles(found=False, reason={self.reason!r})"
         return (
             f"Cycles({len(self)} cycles of about {self.period:.1f} frames, frames {int(self.boundaries[0])}.."
             f"{int(self.boundaries[-1]) - 1}, strength={self.strength:.2f})"
         )
 
 
+def _defaults() -> Repetitions:
+    """The repetition-aware method's defaults (the Rust ``RepetitionParams``): the period range and threshold."""
+    return Repetitions()
+
+
+def _threshold(cycle_threshold: float | None, threshold: float | None, default: float) -> float:
+    """``cycle_threshold``, or the deprecated ``threshold`` keyword (with a DeprecationWarning), or ``default``."""
+    if threshold is not None:
+        if cycle_threshold is not None:
+            raise InvalidInputError("give cycle_threshold only (threshold is its deprecated name)")
+        warnings.warn(
+            "the threshold keyword of cycles is now cycle_threshold (as on stylewarp.Repetitions); threshold "
+            "goes in the next release",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        return threshold
+    return default if cycle_threshold is None else cycle_threshold
+
+
 def cycles(
     motion: Any,
     n_components: int = 8,
-    min_period: float = 0.2,
-    max_period: float = 2.5,
-    threshold: float = 0.3,
+    min_period: float | None = None,
+    max_period: float | None = None,
+    cycle_threshold: float | None = None,
     min_cycles: int = 2,
     basis: Any = None,
-) -> Cycles | None:
-    """The cycles of a rhythmic take, or ``None`` when it is not rhythmic (module docs).
+    *,
+    threshold: float | None = None,
+) -> Cycles:
+    """The cycles of a rhythmic take (module docs); ``found`` is False when it is not rhythmic.
 
     Args:
         motion: a :class:`stylewarp.Motion` (or the path of a BVH file).
         n_components: eigenpostures of the basis fitted on the take.
-        min_period: the shortest period searched, in seconds.
-        max_period: the longest period searched, in seconds.
-        threshold: the smallest autocorrelation at the period that counts as rhythmic, in ``(0, 1)``.
+        min_period: the shortest period searched, in seconds (``None``: ``Repetitions().min_period``).
+        max_period: the longest period searched, in seconds (``None``: ``Repetitions().max_period``).
+        cycle_threshold: the smallest autocorrelation at the period that counts as rhythmic, in ``(0, 1)``
+            (``None``: ``Repetitions().cycle_threshold``).
         min_cycles: the fewest cycles that count as rhythmic (≥ 2).
         basis: an :class:`stylewarp.EigenpostureBasis` to project with instead of one fitted on the take.
+        threshold: the deprecated name of ``cycle_threshold`` (a DeprecationWarning; removed in the next
+            release).
 
     Returns:
-        :class:`Cycles` (``boundaries``, ``period``, ``strength``), or ``None`` (also for a take that does
-        not move; a take with fewer independent postures than ``n_components`` uses the ones it has).
+        :class:`Cycles` (``boundaries``, ``period``, ``strength``); when the take is not rhythmic (also when it
+        does not move or has no more frames than ``n_components``) one whose ``found`` is False, with the
+        ``reason``. A take with fewer independent postures than ``n_components`` uses the ones it has.
 
     Raises:
         InvalidInputError: bad parameters or input.
@@ -119,17 +186,22 @@ def cycles(
     Example:
         >>> import stylewarp
         >>> c = stylewarp.cycles("tests/data/bandai/dataset-2_wave-right-hand_normal_001.bvh")
-        >>> len(c) >= 2
-        True
+        >>> c.found, len(c) >= 2
+        (True, True)
     """
     from stylewarp.basis import EigenpostureBasis
     from stylewarp.pipeline import load_motion
 
-    _numbers(min_period=min_period, max_period=max_period, threshold=threshold, min_cycles=min_cycles)
+    defaults = _defaults()
+    cycle_threshold = _threshold(cycle_threshold, threshold, defaults.cycle_threshold)
+    min_period = defaults.min_period if min_period is None else min_period
+    max_period = defaults.max_period if max_period is None else max_period
+    _numbers(min_period=min_period, max_period=max_period, cycle_threshold=cycle_threshold, min_cycles=min_cycles)
     motion = load_motion(motion, "motion")
+    dt = float(motion.frame_time)
     if basis is None:
         if len(motion) <= n_components:
-            return None
+            return Cycles.not_found(f"{len(motion)} frames, not more than n_components ({n_components})", dt)
         try:
             basis = EigenpostureBasis.fit(motion, n_components=n_components, weights="uniform", whiten=False)
         except InvalidInputError:
@@ -138,11 +210,11 @@ def cycles(
             try:
                 basis = EigenpostureBasis.fit(motion, variance=1.0, weights="uniform", whiten=False)
             except InvalidInputError:
-                return None
+                return Cycles.not_found("the take does not move", dt)
     coords = basis.transform(motion)
-    dt = float(motion.frame_time)
     return cycles_of_series(
-        coords, min_period / dt, max_period / dt, threshold=threshold, min_cycles=min_cycles, frame_time=dt
+        coords, min_period / dt, max_period / dt, cycle_threshold=cycle_threshold, min_cycles=min_cycles,
+        frame_time=dt,
     )
 
 
@@ -153,14 +225,14 @@ def _numbers(**given: Any) -> None:
             raise InvalidInputError(f"{name} must be a number, got {value!r}")
 
 
-def _check(min_period: float, max_period: float, threshold: float, min_cycles: int) -> None:
-    _numbers(min_period=min_period, max_period=max_period, threshold=threshold, min_cycles=min_cycles)
+def _check(min_period: float, max_period: float, cycle_threshold: float, min_cycles: int) -> None:
+    _numbers(min_period=min_period, max_period=max_period, cycle_threshold=cycle_threshold, min_cycles=min_cycles)
     if not (np.isfinite(min_period) and min_period >= 2):
         raise InvalidInputError(f"min_period must be at least 2 frames, got {min_period}")
     if not (np.isfinite(max_period) and max_period > min_period):
         raise InvalidInputError(f"max_period ({max_period} frames) must be above min_period ({min_period})")
-    if not 0 < threshold < 1:
-        raise InvalidInputError(f"threshold must be in (0, 1), got {threshold}")
+    if not 0 < cycle_threshold < 1:
+        raise InvalidInputError(f"cycle_threshold must be in (0, 1), got {cycle_threshold}")
     if int(min_cycles) != min_cycles or min_cycles < 2:
         raise InvalidInputError(f"min_cycles must be an integer ≥ 2, got {min_cycles}")
 
@@ -273,12 +345,16 @@ def cycles_of_series(
     coords: Any,
     min_period: float,
     max_period: float,
-    threshold: float = 0.3,
+    cycle_threshold: float | None = None,
     min_cycles: int = 2,
     frame_time: float = 1.0,
-) -> Cycles | None:
-    """:func:`cycles` on a plain series ``(n, d)`` (e.g. eigenposture coordinates), periods in frames."""
-    _check(min_period, max_period, threshold, min_cycles)
+    *,
+    threshold: float | None = None,
+) -> Cycles:
+    """:func:`cycles` on a plain series ``(n, d)`` (e.g. eigenposture coordinates), periods in frames
+    (``cycle_threshold`` ``None``: ``Repetitions().cycle_threshold``; ``threshold`` its deprecated name)."""
+    cycle_threshold = _threshold(cycle_threshold, threshold, _defaults().cycle_threshold)
+    _check(min_period, max_period, cycle_threshold, min_cycles)
     c = np.asarray(coords, dtype=np.float64)
     if c.ndim == 1:
         c = c[:, None]
@@ -286,21 +362,28 @@ def cycles_of_series(
         raise InvalidInputError(f"coords must be a non-empty (n, d) series, got shape {np.shape(coords)}")
     if not np.all(np.isfinite(c)):
         raise InvalidInputError("coords contain a non-finite value (NaN or inf)")
-    n = len(c)
+    n, dt = len(c), float(frame_time)
     lo, hi = int(np.ceil(min_period)), int(min(np.floor(max_period), n // min_cycles))
     if hi - lo < 2:
-        return None
+        return Cycles.not_found(
+            f"{n} frames are too few for {min_cycles} cycles of at least {min_period:g} frames", dt
+        )
     lags = np.arange(lo - 1, hi + 2)
     lags = lags[(lags >= 1) & (lags < n)]
     rho = _autocorrelation(c, lags)
     k = _period(rho, lags)
-    if k is None or rho[k] < threshold or not lo <= lags[k] <= hi:
-        return None
+    if k is None or not lo <= lags[k] <= hi:
+        return Cycles.not_found(f"the autocorrelation has no peak between {lo} and {hi} frames", dt)
     period, strength = int(lags[k]), float(rho[k])
+    if strength < cycle_threshold:
+        return Cycles.not_found(
+            f"the autocorrelation at the period ({strength:.2f}) is below cycle_threshold ({cycle_threshold:g})",
+            dt, period, strength,
+        )
     h = _high_pass(c, period)
     stretch = _stretch(h, period)
     if stretch is None:
-        return None
+        return Cycles.not_found("no stretch of the take recurs one period later", dt, period, strength)
     first, last = stretch
     best: tuple[float, list[int]] = (np.inf, [])
     for anchor in range(first, min(first + period, last + 1)):
@@ -309,5 +392,8 @@ def cycles_of_series(
             best = (score, bounds)
     bounds = _settle(h, best[1], period)
     if len(bounds) - 1 < min_cycles:
-        return None
-    return Cycles(np.asarray(bounds, dtype=np.int64), float(period), strength, float(frame_time))
+        return Cycles.not_found(
+            f"{len(bounds) - 1} cycle(s) of {period} frames, fewer than min_cycles ({min_cycles})",
+            dt, period, strength,
+        )
+    return Cycles(np.asarray(bounds, dtype=np.int64), float(period), strength, dt)

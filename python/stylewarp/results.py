@@ -335,6 +335,13 @@ class MotionAlignment:
             "warnings": list(self.warnings),
         }
         if hasattr(self.alignment, "cycle_report"):  # stylewarp.Repetitions: which cycles were matched
+            found = self.alignment.cycles
+            out["cycle_detection"] = {
+                "found": found.found,
+                "period_seconds": found.period_seconds,
+                "strength": found.strength,
+                "reason": found.reason,
+            }
             out["cycles"] = jsonable(self.alignment.cycle_report())
             out["jumps"] = self.alignment.jumps.tolist()
         if arrays:
