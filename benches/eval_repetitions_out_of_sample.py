@@ -231,7 +231,10 @@ def table(by_group, errors, chosen: dict[int, Any]) -> tuple[list[str], list[lis
     rows = []
     for g, cases in by_group.items():
         own = GROUPS[g][0]
-        subsets: list[tuple[str, Any]] = [(LABELS[g], None)]
+        text = LABELS[g]
+        if g == "waves":  # the gestures whose reference qualifies (byebye's normal_001 has unstable events)
+            text = text.replace("bye, byebye", ", ".join(sorted({c.name.split()[0] for c in cases})))
+        subsets: list[tuple[str, Any]] = [(text, None)]
         if g == "walks":
             subsets += [("— step counts differ", True), ("— step counts equal", False)]
         for text, keep in subsets:
@@ -270,9 +273,9 @@ def verdict(by_group, errors, chosen: dict[int, Any]) -> list[str]:
     if "wave-right" in by_group:
         for d in (1, 2):
             r = ratios({"wave-right": by_group["wave-right"]}, errors, label(chosen[d]))["wave-right"]
-            where = "out of sample" if d == 1 else "in dataset 2, not chosen on"
+            where = "out of sample" if d == 1 else "same dataset"
             lines.append(
-                f"wave-right ({where}, chosen on dataset {d}): {r:.2f}× the default's event error — target ≤ 1: "
+                f"wave-right, {where} (chosen on dataset {d}): {r:.2f}× the default's event error — target ≤ 1: "
                 f"{'met' if r <= 1 else 'missed'}"
             )
     return lines

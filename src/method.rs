@@ -378,7 +378,9 @@ impl VelocityParams {
 /// of the two takes (as [`VelocityParams`]' first step), letting the path skip whole cycles of the other
 /// take or repeat them at cycle boundaries, where the poses match. The time map is smoothed between the
 /// jumps. The pipeline runs in the Python package (cycle detection and forward kinematics); its parameters
-/// and defaults live here. The defaults were chosen on the gait benchmark (`benches/eval_gait.py`).
+/// and defaults live here (`stylewarp.cycles` takes its period range and threshold from them too). The
+/// defaults were chosen on the gait benchmark (`benches/eval_gait.py`); the leave-one-dataset-out study
+/// (`benches/eval_repetitions_out_of_sample.py`) found no grid point that meets its targets out of sample.
 ///
 /// ```
 /// use stylewarp::method::RepetitionParams;
