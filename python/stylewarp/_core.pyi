@@ -187,11 +187,12 @@ def delinearize(features: ArrayLike, means: ArrayLike) -> NDArray[np.float64]:
     """
 
 def grouped_means(
-    q: ArrayLike, matches: NDArray[np.int64], n_groups: int
+    q: ArrayLike, matches: NDArray[np.int64], n_groups: int, weights: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Karcher means ``(n_groups, n_joints, 4)`` of each joint over the rows ``q[row]`` matched to each group
-    (``matches``: ``(n_matches, 2)`` int64 pairs ``(group, row)``) and the spreads ``(n_groups, n_joints)``, the
-    mean geodesic distance (rad) of those rotations to their mean. Used by ``stylewarp.average_motion``."""
+    (``matches``: ``(n_matches, 2)`` int64 pairs ``(group, row)``; ``weights``: one per match, or equal) and
+    the spreads ``(n_groups, n_joints)``, the (weighted) mean geodesic distance (rad) of those rotations to
+    their mean. Used by ``stylewarp.average_motion`` and ``stylewarp.blend``."""
 
 def parse_number_table(text: str, first_line: int, n_rows: int, n_cols: int) -> NDArray[np.float64]:
     """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts."""

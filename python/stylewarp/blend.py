@@ -16,8 +16,8 @@
    first joint with two or more children, the hips), the shift that of the joints' mean position. The root
    joint's rotation and translation carry that rigid turn, so the whole body turns with it.
 4. **Poses.** Per blend frame and joint, the weighted Karcher mean of the takes' rotations (the rotation
-   minimising ``Σₖ wₖ d(q, qₖ)²``, ``d`` the geodesic angle; iterated in the log map from the heaviest take's
-   rotation until a step is below 1e-12 rad); translation channels (the root's, and any other joint's) are the
+   minimising ``Σₖ wₖ d(q, qₖ)²``, ``d`` the geodesic angle; the Rust Karcher mean of
+   :func:`stylewarp.average_motion`, with weights); translation channels (the root's, and any other joint's) are the
    weighted mean of the takes'.
 
 Weights ``(1, 0)`` give the first take back on its own timeline (a take of weight 0 changes nothing); the
@@ -32,50 +32,39 @@ from typing import Any
 import numpy as np
 
 from stylewarp import _core
-from stylewarp._core import InvalidInputError, NotConvergedError
+from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import multiply, normalize, rotate
 from stylewarp.warp import inverse_time_map, warp_motion
 
-__all__ = ["KARCHER_MAX_ITERATIONS", "KARCHER_TOLERANCE", "blend", "blend_with_frames", "weighted_karcher_mean"]
+__all__ = ["blend", "blend_with_frames", "weighted_karcher_mean"]
 
-#: A weighted Karcher mean stops once its step is below this angle (radians).
-KARCHER_TOLERANCE = 1e-12
-#: ... or fails (NotConvergedError) after this many steps.
-KARCHER_MAX_ITERATIONS = 100
-
-
-def weighted_karcher_mean(quaternions: Any, weights: Any, start: int = 0) -> np.ndarray:
+def weighted_karcher_mean(quaternions: Any, weights: Any) -> np.ndarray:
     """The weighted Karcher mean of ``K`` rotation tracks: ``quaternions`` ``(K, n, J, 4)`` (scalar last, signs
     do not matter) and ``weights`` ``(K,)`` (non-negative, normalised here); returns ``(n, J, 4)`` unit
-    quaternions, each the rotation minimising the weighted sum of squared geodesic angles to the ``K``
-    rotations of its frame and joint.
+    quaternions (``w >= 0``), each the rotation minimising the weighted sum of squared geodesic angles to the
+    ``K`` rotations of its frame and joint.
 
-    Fixed-point iteration in the log map (the rotation vectors of ``μ⁻¹·qₖ`` and ``μ·exp(Σ wₖ logₖ)`` by the
-    Rust core's :func:`stylewarp.linearize` and :func:`stylewarp.delinearize`), from the rotations of track
-    ``start``; a track of weight 0 contributes nothing, so weights ``(1, 0, ...)`` return track 0 as given.
+    The Rust core's Karcher mean (:func:`stylewarp._core.grouped_means`, the one :func:`stylewarp.average_motion`
+    uses, with one weight per rotation): Newton steps in the log map from Markley's weighted mean, until a step
+    is below 1e-12 rad. A track of weight 0 contributes nothing, so weights ``(1, 0, ...)`` return track 0 (up
+    to the sign of each quaternion).
 
     Raises:
         InvalidInputError: shapes or weights that do not fit.
-        NotConvergedError: no convergence in :data:`KARCHER_MAX_ITERATIONS` steps (rotations spread over more
-            than a half turn).
+        NotConvergedError: no convergence (rotations spread over more than a half turn).
     """
     q = np.asarray(quaternions, dtype=np.float64)
     w = _normalised_weights(weights, q.shape[0] if q.ndim == 4 else -1)
     if q.ndim != 4 or q.shape[-1] != 4:
         raise InvalidInputError(f"quaternions must have shape (K, n, J, 4); got {q.shape}")
     k, n, j, _ = q.shape
-    flat = np.ascontiguousarray(q.reshape(k, 1, n * j, 4))
-    mean = normalize(flat[start, 0])
-    step = np.inf
-    for _ in range(KARCHER_MAX_ITERATIONS):
-        direction = np.sum([w[i] * _core.linearize(flat[i], mean)[0] for i in range(k) if w[i] > 0], axis=0)
-        step = float(np.max(np.linalg.norm(direction.reshape(-1, 3), axis=1))) if n * j else 0.0
-        if step < KARCHER_TOLERANCE:
-            return mean.reshape(n, j, 4)
-        mean = _core.delinearize(direction, mean)[0]
-    raise NotConvergedError(
-        f"the weighted mean rotation did not converge in {KARCHER_MAX_ITERATIONS} steps (last step {step:.3g} rad)"
-    )
+    used = np.flatnonzero(w > 0)
+    # rows: the frames of the tracks of positive weight, stacked; group f holds frame f of every such track
+    stacked = np.ascontiguousarray(q[used].reshape(len(used) * n, j, 4))
+    groups = np.tile(np.arange(n, dtype=np.int64), len(used))
+    matches = np.ascontiguousarray(np.column_stack([groups, np.arange(len(used) * n, dtype=np.int64)]))
+    means, _ = _core.grouped_means(stacked, matches, n, np.repeat(w[used], n))
+    return means
 
 
 def _normalised_weights(weights: Any, count: int) -> np.ndarray:
@@ -220,7 +209,7 @@ def blend_with_frames(
         q, pos = _turned(sampled, _heading_turn(anchor_rotation, rotation), centre, anchor_centre)
         tracks_q.append(q)
         tracks_pos.append(pos)
-    quaternions = weighted_karcher_mean(np.stack(tracks_q), w, start=anchor)
+    quaternions = weighted_karcher_mean(np.stack(tracks_q), w)
     positions = np.tensordot(w, np.stack(tracks_pos), axes=1)
     motion = others[anchor].with_quaternions(quaternions, positions=positions, frame_time=frame_time)
     return motion, sampled_at

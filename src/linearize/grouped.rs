@@ -9,7 +9,7 @@
 //! Groups run in parallel (rayon).
 
 use glam::DQuat;
-use ndarray::{Array2, Array3, ArrayView2, ArrayView3, Axis};
+use ndarray::{Array2, Array3, ArrayView1, ArrayView2, ArrayView3, Axis};
 use rayon::prelude::*;
 
 use super::{mean, validate_quaternions};
@@ -23,8 +23,10 @@ pub type GroupedMeans = (Array3<f64>, Array2<f64>);
 ///
 /// `q`: `(n_rows, n_joints, 4)` unit quaternions, scalar last (signs do not matter; near-unit ones are
 /// normalised). `matches`: `(n_matches, 2)` pairs `(group, row)`, `group < n_groups`, `row < n_rows`; every
-/// group needs at least one match. A group's rows are averaged with equal weights, a row matched twice to one
-/// group counting twice.
+/// group needs at least one match. `weights`: one finite weight `≥ 0` per match (a group's weights must not
+/// all be 0), or `None` for equal weights; a group's mean is then the weighted Karcher mean (the rotation
+/// minimising `Σ wₖ θ²`) and its spread the weighted mean distance. A row matched twice to one group counts
+/// twice.
 ///
 /// # Errors
 /// Wrong shapes, empty input, bad quaternions ([`StylewarpError::InvalidQuaternion`]), a match out of range or
@@ -43,14 +45,19 @@ pub type GroupedMeans = (Array3<f64>, Array2<f64>);
 /// }
 /// // Group 0 = rows 0 and 1, group 1 = row 2.
 /// let matches = array![[0i64, 0], [0, 1], [1, 2]];
-/// let (means, spread) = grouped_means(q.view(), matches.view(), 2).unwrap();
+/// let (means, spread) = grouped_means(q.view(), matches.view(), 2, None).unwrap();
 /// assert!((means[[0, 0, 2]] - 0.1f64.sin()).abs() < 1e-12); // 0.2 rad about z
 /// assert!((spread[[0, 0]] - 0.2).abs() < 1e-12 && spread[[1, 0]].abs() < 1e-12);
+/// // Weights 3 : 1 on rows 0 and 1: 0.1 rad about z.
+/// let weights = array![3.0, 1.0, 1.0];
+/// let (means, _) = grouped_means(q.view(), matches.view(), 2, Some(weights.view())).unwrap();
+/// assert!((means[[0, 0, 2]] - 0.05f64.sin()).abs() < 1e-12);
 /// ```
 pub fn grouped_means(
     q: ArrayView3<f64>,
     matches: ArrayView2<i64>,
     n_groups: usize,
+    weights: Option<ArrayView1<f64>>,
 ) -> Result<GroupedMeans> {
     let (n_rows, n_joints, width) = q.dim();
     if width != 4 {
@@ -89,6 +96,10 @@ pub fn grouped_means(
     let flat = q.as_slice().expect("a standard-layout array is contiguous");
     validate_quaternions(flat, n_joints)?;
     let members = group_rows(matches, n_groups, n_rows)?;
+    let member_weights = match weights {
+        Some(w) => Some(group_weights(matches, w, n_groups)?),
+        None => None,
+    };
 
     let mut means = Array3::<f64>::zeros((n_groups, n_joints, 4));
     let mut spread = Array2::<f64>::zeros((n_groups, n_joints));
@@ -99,6 +110,7 @@ pub fn grouped_means(
         .zip(members.par_iter())
         .enumerate()
         .map(|(group, ((mut mean_rows, mut spread_row), rows))| {
+            let weights = member_weights.as_ref().map(|w| w[group].as_slice());
             let mut quats = Vec::with_capacity(rows.len());
             for joint in 0..n_joints {
                 quats.clear();
@@ -107,23 +119,29 @@ pub fn grouped_means(
                     let q = DQuat::from_xyzw(c[0], c[1], c[2], c[3]);
                     q * (1.0 / q.length())
                 }));
-                let (mu, logs) = mean::karcher_mean(&quats, joint).map_err(|err| match err {
-                    StylewarpError::NotConverged {
-                        what,
-                        iterations,
-                        last_step,
-                    } => StylewarpError::NotConverged {
-                        what: format!("{what} in group {group}"),
-                        iterations,
-                        last_step,
-                    },
-                    other => other,
-                })?;
+                let (mu, logs) =
+                    mean::karcher_mean(&quats, weights, joint).map_err(|err| match err {
+                        StylewarpError::NotConverged {
+                            what,
+                            iterations,
+                            last_step,
+                        } => StylewarpError::NotConverged {
+                            what: format!("{what} in group {group}"),
+                            iterations,
+                            last_step,
+                        },
+                        other => other,
+                    })?;
                 mean_rows
                     .row_mut(joint)
                     .assign(&ndarray::aview1(&mu.to_array()));
-                spread_row[joint] =
-                    logs.iter().map(|r| r.length()).sum::<f64>() / logs.len() as f64;
+                spread_row[joint] = match weights {
+                    Some(w) => {
+                        logs.iter().zip(w).map(|(r, w)| w * r.length()).sum::<f64>()
+                            / w.iter().sum::<f64>()
+                    }
+                    None => logs.iter().map(|r| r.length()).sum::<f64>() / logs.len() as f64,
+                };
             }
             Ok(())
         })
@@ -154,6 +172,41 @@ fn group_rows(matches: ArrayView2<i64>, n_groups: usize, n_rows: usize) -> Resul
         return Err(StylewarpError::InvalidParameter {
             name: "matches",
             reason: format!("group {empty} has no matched row; every group needs at least one"),
+        });
+    }
+    Ok(members)
+}
+
+/// The weights of each group's matches, in the order of [`group_rows`]' rows, checking that there is one
+/// finite weight `≥ 0` per match and that no group's weights are all 0.
+fn group_weights(
+    matches: ArrayView2<i64>,
+    weights: ArrayView1<f64>,
+    n_groups: usize,
+) -> Result<Vec<Vec<f64>>> {
+    if weights.len() != matches.nrows() {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "weights must have one entry per match: {} matches, {} weights",
+            matches.nrows(),
+            weights.len()
+        )));
+    }
+    let mut members = vec![Vec::new(); n_groups];
+    for (k, (pair, &w)) in matches.rows().into_iter().zip(weights.iter()).enumerate() {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(StylewarpError::InvalidParameter {
+                name: "weights",
+                reason: format!("weight {k} is {w}; weights must be finite and >= 0"),
+            });
+        }
+        members[pair[0] as usize].push(w); // in range: group_rows checked every match
+    }
+    if let Some(zero) = members.iter().position(|w| w.iter().sum::<f64>() <= 0.0) {
+        return Err(StylewarpError::InvalidParameter {
+            name: "weights",
+            reason: format!(
+                "the weights of group {zero} are all 0; every group needs a positive weight"
+            ),
         });
     }
     Ok(members)
@@ -192,7 +245,7 @@ mod tests {
         matches.extend([[2, 7], [3, 7], [3, 7], [3, 2]]);
         let flat: Vec<i64> = matches.iter().flatten().copied().collect();
         let matches = Array2::from_shape_vec((flat.len() / 2, 2), flat).unwrap();
-        let (means, spread) = grouped_means(q.view(), matches.view(), 4).unwrap();
+        let (means, spread) = grouped_means(q.view(), matches.view(), 4, None).unwrap();
         let groups: [Vec<usize>; 4] = [(0..5).collect(), (4..12).collect(), vec![7], vec![7, 7, 2]];
         for (g, rows) in groups.iter().enumerate() {
             let sub = q.select(Axis(0), rows);
@@ -223,7 +276,7 @@ mod tests {
             (array![[0i64, 0], [0, 1]], "group 1 has no matched row"),
         ];
         for (matches, needle) in cases {
-            let err = grouped_means(q.view(), matches.view(), 2).unwrap_err();
+            let err = grouped_means(q.view(), matches.view(), 2, None).unwrap_err();
             assert!(
                 matches!(
                     err,
@@ -235,13 +288,24 @@ mod tests {
                 "{err}"
             );
         }
+        let weighted = array![[0i64, 0], [1, 1], [1, 2]];
+        for (weights, needle) in [
+            (array![1.0, 1.0], "one entry per match"),
+            (array![1.0, -0.5, 1.0], "weight 1 is -0.5"),
+            (array![1.0, f64::NAN, 1.0], "weight 1 is NaN"),
+            (array![1.0, 0.0, 0.0], "the weights of group 1 are all 0"),
+        ] {
+            let err =
+                grouped_means(q.view(), weighted.view(), 2, Some(weights.view())).unwrap_err();
+            assert!(err.to_string().contains(needle), "{err}");
+        }
         let three = Array2::<i64>::zeros((2, 3));
-        assert!(grouped_means(q.view(), three.view(), 1).is_err());
-        assert!(grouped_means(q.view(), array![[0i64, 0]].view(), 0).is_err());
+        assert!(grouped_means(q.view(), three.view(), 1, None).is_err());
+        assert!(grouped_means(q.view(), array![[0i64, 0]].view(), 0, None).is_err());
         let mut bad = q.clone();
         bad[[2, 1, 0]] = f64::NAN;
         assert!(matches!(
-            grouped_means(bad.view(), array![[0i64, 2]].view(), 1),
+            grouped_means(bad.view(), array![[0i64, 2]].view(), 1, None),
             Err(StylewarpError::InvalidQuaternion {
                 frame: 2,
                 joint: 1,

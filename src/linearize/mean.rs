@@ -22,14 +22,21 @@ const NEWTON_MAX_STEP: f64 = 0.5;
 /// Below this `|v|` the Hessian weight `(1 − c)/s²` uses its series `1/3 + 2s²/15`.
 const HESSIAN_SERIES_BELOW: f64 = 1e-3;
 
-/// Markley's mean: the unit eigenvector of `Σ q qᵀ` with the largest eigenvalue, canonicalised to `w ≥ 0`.
-pub(crate) fn markley_mean(quats: &[DQuat]) -> DQuat {
+/// The weight of rotation `k`: `weights[k]`, or 1 without weights.
+fn weight_of(weights: Option<&[f64]>, k: usize) -> f64 {
+    weights.map_or(1.0, |w| w[k])
+}
+
+/// Markley's mean: the unit eigenvector of `Σ wₖ qₖ qₖᵀ` (`wₖ = 1` without weights) with the largest
+/// eigenvalue, canonicalised to `w ≥ 0`.
+pub(crate) fn markley_mean(quats: &[DQuat], weights: Option<&[f64]>) -> DQuat {
     let mut m: Mat4 = [[0.0; 4]; 4];
-    for q in quats {
+    for (k, q) in quats.iter().enumerate() {
         let c = q.to_array();
+        let weight = weight_of(weights, k);
         for (row, &cr) in m.iter_mut().zip(&c) {
             for (cell, &ck) in row.iter_mut().zip(&c) {
-                *cell += cr * ck;
+                *cell += weight * cr * ck;
             }
         }
     }
@@ -46,24 +53,26 @@ pub(crate) fn canonical(q: DQuat) -> DQuat {
 }
 
 /// Rotation vectors of `mean⁻¹·q` (each flipped to the hemisphere of `mean`) written into `out`; returns
-/// their sum and the Riemannian Hessian `Σ [û ûᵀ + c (I − û ûᵀ)]`, `c = (θ/2)·cot(θ/2)`, as 6 upper entries
-/// (xx, xy, xz, yy, yz, zz).
+/// their weighted sum and the weighted Riemannian Hessian `Σ wₖ [û ûᵀ + c (I − û ûᵀ)]`,
+/// `c = (θ/2)·cot(θ/2)`, as 6 upper entries (xx, xy, xz, yy, yz, zz); `wₖ = 1` without weights.
 fn logs_about(
     mean: DQuat,
     quats: &[DQuat],
+    weights: Option<&[f64]>,
     out: &mut [DVec3],
     with_hessian: bool,
 ) -> (DVec3, [f64; 6]) {
     let inv = mean.conjugate();
     let mut sum = DVec3::ZERO;
     let mut h = [0.0; 6];
-    for (q, r) in quats.iter().zip(out.iter_mut()) {
+    for (k, (q, r)) in quats.iter().zip(out.iter_mut()).enumerate() {
         let p = canonical(inv * *q);
         let v = DVec3::new(p.x, p.y, p.z);
         let s = v.length();
         let scale = log_scale(s, p.w);
         *r = v * scale;
-        sum += *r;
+        let weight = weight_of(weights, k);
+        sum += *r * weight;
         if with_hessian {
             // c = h·cot(h) with h = θ/2 = scale·s/2 and cot(h) = w/s.
             let c = 0.5 * scale * p.w;
@@ -72,12 +81,12 @@ fn logs_about(
             } else {
                 (1.0 - c) / (s * s)
             };
-            h[0] += c + radial * v.x * v.x;
-            h[1] += radial * v.x * v.y;
-            h[2] += radial * v.x * v.z;
-            h[3] += c + radial * v.y * v.y;
-            h[4] += radial * v.y * v.z;
-            h[5] += c + radial * v.z * v.z;
+            h[0] += weight * (c + radial * v.x * v.x);
+            h[1] += weight * radial * v.x * v.y;
+            h[2] += weight * radial * v.x * v.z;
+            h[3] += weight * (c + radial * v.y * v.y);
+            h[4] += weight * radial * v.y * v.z;
+            h[5] += weight * (c + radial * v.z * v.z);
         }
     }
     (sum, h)
@@ -86,7 +95,7 @@ fn logs_about(
 /// Rotation vectors of `mean⁻¹·q` for every `q` (hemisphere-flipped), the features about a fixed mean.
 pub(crate) fn features_about(mean: DQuat, quats: &[DQuat]) -> Vec<DVec3> {
     let mut out = vec![DVec3::ZERO; quats.len()];
-    logs_about(mean, quats, &mut out, false);
+    logs_about(mean, quats, None, &mut out, false);
     out
 }
 
@@ -121,17 +130,22 @@ fn cholesky_solve(h: [f64; 6], b: DVec3, min_pivot: f64) -> Option<DVec3> {
     Some(DVec3::new(x0, x1, x2))
 }
 
-/// Karcher mean of `quats` (sign-blind, canonicalised to `w ≥ 0`) and the features about it.
+/// Karcher mean of `quats` (sign-blind, canonicalised to `w ≥ 0`) and the features about it: the rotation
+/// minimising `Σ wₖ θ(μ, qₖ)²`, with `weights` `wₖ ≥ 0` (one per rotation, positive sum) or equal weights.
 ///
-/// The features are those of the final pass, computed at the returned mean, so their mean is the last
-/// (sub-tolerance) Karcher step: below 1e-12 rad. `joint` only names the joint in the error.
-pub(crate) fn karcher_mean(quats: &[DQuat], joint: usize) -> Result<(DQuat, Vec<DVec3>)> {
-    let n = quats.len() as f64;
-    let mut mean = markley_mean(quats);
+/// The features are those of the final pass, computed at the returned mean, so their weighted mean is the
+/// last (sub-tolerance) Karcher step: below 1e-12 rad. `joint` only names the joint in the error.
+pub(crate) fn karcher_mean(
+    quats: &[DQuat],
+    weights: Option<&[f64]>,
+    joint: usize,
+) -> Result<(DQuat, Vec<DVec3>)> {
+    let n = weights.map_or(quats.len() as f64, |w| w.iter().sum());
+    let mut mean = markley_mean(quats, weights);
     let mut logs = vec![DVec3::ZERO; quats.len()];
     let mut last_step = f64::INFINITY;
     for _ in 0..KARCHER_MAX_ITERATIONS {
-        let (sum, h) = logs_about(mean, quats, &mut logs, true);
+        let (sum, h) = logs_about(mean, quats, weights, &mut logs, true);
         let gradient_step = sum / n;
         let h_mean = h.map(|x| x / n);
         let step = match cholesky_solve(h_mean, gradient_step, NEWTON_MIN_PIVOT) {
@@ -178,7 +192,7 @@ mod tests {
                 spread,
                 301,
             );
-            let (mean, logs) = karcher_mean(&quats, 0).unwrap();
+            let (mean, logs) = karcher_mean(&quats, None, 0).unwrap();
             let avg = logs.iter().copied().sum::<DVec3>() / logs.len() as f64;
             assert!(avg.length() < 1e-12, "spread {spread}: {avg}");
             // Gradient check made independently of the stored logs.
@@ -197,8 +211,8 @@ mod tests {
             .enumerate()
             .map(|(i, q)| if i % 3 == 0 { -*q } else { *q })
             .collect();
-        let (a, fa) = karcher_mean(&quats, 0).unwrap();
-        let (b, fb) = karcher_mean(&flipped, 0).unwrap();
+        let (a, fa) = karcher_mean(&quats, None, 0).unwrap();
+        let (b, fb) = karcher_mean(&flipped, None, 0).unwrap();
         assert!((a - b).length() < 1e-14);
         for (x, y) in fa.iter().zip(&fb) {
             assert!((*x - *y).length() < 1e-13);
@@ -206,9 +220,31 @@ mod tests {
     }
 
     #[test]
+    fn weighted_mean_about_one_axis_is_the_weighted_mean_angle() {
+        // Rotations about one axis: the weighted Karcher mean is the weighted mean angle (no wrap below π).
+        let angles = [0.1, 0.9, -0.4, 1.3];
+        let weights = [0.1, 0.4, 0.2, 0.3];
+        let axis = DVec3::new(1.0, 2.0, -0.5).normalize();
+        let quats: Vec<DQuat> = angles
+            .iter()
+            .map(|&a| DQuat::from_axis_angle(axis, a))
+            .collect();
+        let (mean, _) = karcher_mean(&quats, Some(&weights), 0).unwrap();
+        let expected: f64 = angles.iter().zip(&weights).map(|(a, w)| a * w).sum();
+        assert!((mean - DQuat::from_axis_angle(axis, expected)).length() < 1e-12);
+        // A rotation of weight 0 changes nothing; weights need not sum to 1.
+        let (alone, _) = karcher_mean(&quats[..2], Some(&[0.0, 2.0]), 0).unwrap();
+        assert!((alone - canonical(quats[1])).length() < 1e-14);
+        // Equal weights are the unweighted mean.
+        let (equal, _) = karcher_mean(&quats, Some(&[0.5; 4]), 0).unwrap();
+        let (plain, _) = karcher_mean(&quats, None, 0).unwrap();
+        assert!((equal - plain).length() < 1e-14);
+    }
+
+    #[test]
     fn markley_mean_of_one_rotation_is_itself() {
         let q = DQuat::from_rotation_x(0.9);
-        let m = markley_mean(&[q, -q]);
+        let m = markley_mean(&[q, -q], None);
         assert!((m - q).length() < 1e-14);
     }
 

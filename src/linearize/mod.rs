@@ -102,7 +102,7 @@ pub fn linearize(
         let quats = joint_quaternions(flat, n_joints, joint);
         let (mean, logs) = match &fixed_means {
             Some(given) => (given[joint], mean::features_about(given[joint], &quats)),
-            None => mean::karcher_mean(&quats, joint)?,
+            None => mean::karcher_mean(&quats, None, joint)?,
         };
         for (mut row, r) in columns.rows_mut().into_iter().zip(&logs) {
             row[0] = r.x;

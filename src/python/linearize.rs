@@ -1,9 +1,9 @@
 //! Bindings of [`crate::linearize`]: `linearize(q, means=None)`, `delinearize(features, means)` and
-//! `grouped_means(q, matches, n_groups)`.
+//! `grouped_means(q, matches, n_groups, weights=None)`.
 
 use ndarray::{ArrayViewD, Dimension, Ix2, Ix3};
-use numpy::PyReadonlyArray2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArray3, PyArrayLikeDyn};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use super::errors::to_py;
@@ -72,25 +72,31 @@ fn delinearize<'py>(
     Ok(q.into_pyarray(py))
 }
 
-/// Karcher means of groups of joint rotations (the averaging step of `stylewarp.average_motion`).
+/// Karcher means of groups of joint rotations (the averaging step of `stylewarp.average_motion`, the pose
+/// blend of `stylewarp.blend`).
 ///
 /// q: (n_rows, n_joints, 4) unit quaternions, scalar last (signs do not matter). matches: (n_matches, 2)
-/// int64 pairs (group, row), group < n_groups, row < n_rows; every group needs at least one row. Returns
-/// (means, spread): means (n_groups, n_joints, 4), the sign-blind Karcher mean of each joint over the group's
-/// rows (w >= 0); spread (n_groups, n_joints), the mean geodesic distance (radians) of those rotations to it.
-/// Groups run in parallel with the GIL released. Raises InvalidInputError on bad shapes, quaternions or
-/// matches (naming the match or the empty group); NotConvergedError if a mean does not converge.
+/// int64 pairs (group, row), group < n_groups, row < n_rows; every group needs at least one row. weights:
+/// None (equal weights) or (n_matches,) finite weights >= 0, one per match, not all 0 in a group: the
+/// weighted Karcher mean. Returns (means, spread): means (n_groups, n_joints, 4), the sign-blind Karcher mean
+/// of each joint over the group's rows (w >= 0); spread (n_groups, n_joints), the (weighted) mean geodesic
+/// distance (radians) of those rotations to it. Groups run in parallel with the GIL released. Raises
+/// InvalidInputError on bad shapes, quaternions, matches or weights (naming the match, the weight or the
+/// group); NotConvergedError if a mean does not converge.
 #[pyfunction]
+#[pyo3(signature = (q, matches, n_groups, weights=None))]
 fn grouped_means<'py>(
     py: Python<'py>,
     q: FloatArray<'py>,
     matches: PyReadonlyArray2<'py, i64>,
     n_groups: usize,
+    weights: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<MeansAndSpread<'py>> {
     let q = with_ndim::<Ix3>(q.as_array(), "q", "(n_rows, n_joints, 4)")?;
     let matches = matches.as_array();
+    let weights = weights.as_ref().map(|w| w.as_array());
     let (means, spread) = py
-        .detach(|| core::grouped_means(q, matches, n_groups))
+        .detach(|| core::grouped_means(q, matches, n_groups, weights))
         .map_err(to_py)?;
     Ok((means.into_pyarray(py), spread.into_pyarray(py)))
 }
