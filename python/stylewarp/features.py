@@ -199,7 +199,7 @@ def position_velocity_features(
 
 
 def activity_weighted(
-    reference: Any, other: Any, power: float, group: int = 3
+    reference: Any, other: Any, power: float, group: int = 3, common_scale: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """Two takes' velocity features ``(n, d)`` and ``(m, d)`` with every group of ``group`` columns (a joint's
     x, y, z for :func:`position_velocity_features`; 1 for coordinates) weighted by the *reference's*
@@ -210,12 +210,16 @@ def activity_weighted(
     come from the reference alone, so every take aligned to it is compared in the same space. ``power=0``
     returns the features unchanged (all joints count alike); the default method uses 0.5 (the square root:
     a joint that the reference moves four times as much counts twice as much).
+
+    ``common_scale``: both takes are divided by the *reference's* spread after weighting (one factor, so that a
+    stretch of ``other`` equal to the reference stays equal to it; :func:`stylewarp.find` searches a long take
+    that way, whose own spread depends on what else it holds), instead of each by its own.
     """
     x = np.asarray(reference, dtype=np.float64)
     y = np.asarray(other, dtype=np.float64)
     if not power >= 0:
         raise InvalidInputError(f"the joint weight power must be >= 0; got {power}")
-    if power == 0:
+    if power == 0 and not common_scale:
         return x, y
     d = x.shape[1]
     if group < 1 or d % group or y.shape[1] != d:
@@ -226,11 +230,15 @@ def activity_weighted(
         return x, y
     weights /= np.sqrt(np.mean(weights**2))
 
-    def unit_spread(v: np.ndarray) -> np.ndarray:
-        spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
-        return v / spread if spread > 0 else v
+    def spread(v: np.ndarray) -> float:
+        value = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
+        return value if value > 0 else 1.0
 
-    return unit_spread(x * weights), unit_spread(y * weights)
+    x, y = x * weights, y * weights
+    if common_scale:
+        scale = spread(x)
+        return x / scale, y / scale
+    return x / spread(x), y / spread(y)
 
 
 #: Below this :func:`activity_similarity` two takes are unlikely to show the same gesture: on the public takes

@@ -1,7 +1,7 @@
 //! Bindings of the subsequence search ([`crate::search::find`]): `_core.find_subsequence`, used by
 //! `stylewarp.find`.
 
-use numpy::{IntoPyArray, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -9,15 +9,16 @@ use super::args::{opt_count, opt_flag, path_array};
 use super::interrupt::interruptible;
 use super::methods::{memory_budget, PyDtw};
 use crate::control::RunControl;
-use crate::search::{find, SearchParams};
+use crate::search::{find, find_moving, SearchParams};
 use crate::StylewarpError;
 
 /// The `k` best non-overlapping matches of `query` (n × d) inside `long` (m × d) under `method`'s step
 /// rule (its band and open ends must be unset: the search sets both); a dict with `matches` (a list of
-/// `(start, end, cost, path)`), the candidate and pruning counts, `band` and `exclusion`. The GIL is
-/// released while it runs and Ctrl-C stops it.
+/// `(start, end, cost, path)`), the candidate and pruning counts, `band` and `exclusion`. With `moving`
+/// (one bool per frame of `long`) only the candidates that start and can end on a moving frame are
+/// searched ([`find_moving`]). The GIL is released while it runs and Ctrl-C stops it.
 #[pyfunction]
-#[pyo3(signature = (query, long, k, band=None, exclusion=None, method=None, prune=None, memory_limit=None))]
+#[pyo3(signature = (query, long, k, band=None, exclusion=None, method=None, prune=None, memory_limit=None, moving=None))]
 #[allow(clippy::too_many_arguments)]
 fn find_subsequence<'py>(
     py: Python<'py>,
@@ -29,6 +30,7 @@ fn find_subsequence<'py>(
     method: Option<&Bound<'py, PyDtw>>,
     prune: Option<&Bound<'py, PyAny>>,
     memory_limit: Option<&Bound<'py, PyAny>>,
+    moving: Option<PyReadonlyArray1<'py, bool>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let limit = memory_budget(memory_limit)?;
     let k = opt_count(Some(k), "k")?.unwrap_or(0);
@@ -54,10 +56,14 @@ fn find_subsequence<'py>(
         }
     }
     let (q, l) = (query.as_array(), long.as_array());
+    let moving: Option<Vec<bool>> = moving.map(|v| v.as_array().to_vec());
     let cells = l.nrows().saturating_mul(q.nrows());
     let result = interruptible(py, cells, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
-        find(q, l, &params, &control)
+        match &moving {
+            Some(mask) => find_moving(q, l, mask, &params, &control),
+            None => find(q, l, &params, &control),
+        }
     })??;
     let out = PyDict::new(py);
     let mut matches = Vec::with_capacity(result.matches.len());
@@ -66,6 +72,7 @@ fn find_subsequence<'py>(
     }
     out.set_item("matches", matches)?;
     out.set_item("candidates", result.candidates)?;
+    out.set_item("skipped_rest", result.skipped_rest)?;
     out.set_item("pruned_kim", result.pruned_kim)?;
     out.set_item("pruned_keogh", result.pruned_keogh)?;
     out.set_item("pruned_keogh_reverse", result.pruned_keogh_reverse)?;

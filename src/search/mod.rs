@@ -7,6 +7,14 @@
 //! ([`crate::Ends`]) — so a match spans `n − r ..= n + r` frames (the query's length ± the band). Starts
 //! run over `0 ..= m − n + r`; near the end a candidate's columns are clipped to the series.
 //!
+//! # Rest
+//! [`find_moving`] takes which frames of the long series move (a mask, for takes: the joints' speed above a
+//! rest threshold) and admits only the candidates that start on a moving frame and can end on one (a moving
+//! frame among the possible last columns `s + n − 1 − r ..= s + n − 1 + r`); the others are skipped
+//! ([`SearchResult::skipped_rest`]) and the result is that of an exhaustive search over the admitted ones.
+//! A query trimmed to its active span starts and ends moving, so a match of it does too; without the rule
+//! the idle stretches of a long take, which match each other at almost no cost, hold most candidates.
+//!
 //! # Pruning (as the UCR suite)
 //! The threshold `T` is the cost of the `k`-th pick of the greedy non-overlapping selection among the
 //! candidates verified so far; it starts as that of `k` seeds (the best mutually non-overlapping starts by
@@ -98,6 +106,9 @@ pub struct SearchResult {
     pub matches: Vec<Match>,
     /// Candidate starts considered (`m − n + r + 1`).
     pub candidates: usize,
+    /// Candidates skipped because they start at rest or cannot end on a moving frame ([`find_moving`]; 0
+    /// for [`find`]).
+    pub skipped_rest: usize,
     /// Candidates dropped by LB_Kim, by LB_Keogh and by the reverse LB_Keogh.
     pub pruned_kim: usize,
     /// See [`SearchResult::pruned_kim`].
@@ -118,13 +129,14 @@ pub struct SearchResult {
 }
 
 impl SearchResult {
-    /// Share of the candidates that the lower bounds pruned before any DTW (LB_Kim, LB_Keogh and the
-    /// reverse LB_Keogh together); the abandoned ones are counted apart ([`SearchResult::abandoned`]).
+    /// Share of the candidates dropped before any DTW: skipped at rest ([`SearchResult::skipped_rest`])
+    /// or pruned by a lower bound (LB_Kim, LB_Keogh and the reverse LB_Keogh together); the abandoned ones
+    /// are counted apart ([`SearchResult::abandoned`]).
     pub fn pruned_share(&self) -> f64 {
         if self.candidates == 0 {
             return 0.0;
         }
-        (self.pruned_kim + self.pruned_keogh + self.pruned_keogh_reverse) as f64
+        (self.skipped_rest + self.pruned_kim + self.pruned_keogh + self.pruned_keogh_reverse) as f64
             / self.candidates as f64
     }
 }
@@ -165,6 +177,72 @@ pub fn find(
     query: ArrayView2<f64>,
     long: ArrayView2<f64>,
     params: &SearchParams,
+    control: &RunControl,
+) -> Result<SearchResult> {
+    search(query, long, params, None, control)
+}
+
+/// [`find`] among the candidates that start on a moving frame of the long series and can end on one
+/// (`moving[j]`: frame `j` moves; see the [module docs](self#rest)); the result is that of an exhaustive
+/// search over those candidates. Errors as [`find`], and a mask whose length is not the long series'.
+///
+/// ```
+/// use ndarray::Array2;
+/// use stylewarp::search::{find_moving, SearchParams};
+/// // Rest (zeros) for 200 frames, then a moving stretch.
+/// let long = Array2::from_shape_fn((400, 1), |(i, _)| if i < 200 { 0.0 } else { ((i as f64) * 0.1).sin() });
+/// let moving: Vec<bool> = (0..400).map(|i| i >= 200).collect();
+/// let query = long.slice(ndarray::s![250..290, ..]).to_owned();
+/// let params = SearchParams { k: 1, ..Default::default() };
+/// let found = find_moving(query.view(), long.view(), &moving, &params, &Default::default()).unwrap();
+/// assert_eq!(found.matches[0].start, 250);
+/// assert!(found.skipped_rest >= 200 - 4); // the starts at rest (band 4: some can end moving)
+/// ```
+pub fn find_moving(
+    query: ArrayView2<f64>,
+    long: ArrayView2<f64>,
+    moving: &[bool],
+    params: &SearchParams,
+    control: &RunControl,
+) -> Result<SearchResult> {
+    if moving.len() != long.nrows() {
+        return Err(StylewarpError::ShapeMismatch(format!(
+            "the moving-frame mask has {} entries but the long series has {} frames; give one per frame",
+            moving.len(),
+            long.nrows()
+        )));
+    }
+    search(query, long, params, Some(moving), control)
+}
+
+/// Which starts are admitted: the start frame moves and a possible last column (`s + n − 1 − r ..= s + n −
+/// 1 + r`, clipped to the series) moves; every start without a mask.
+fn admitted_starts(moving: Option<&[bool]>, candidates: usize, n: usize, r: usize) -> Vec<bool> {
+    let Some(moving) = moving else {
+        return vec![true; candidates];
+    };
+    let m = moving.len();
+    // prefix[j]: moving frames before j.
+    let mut prefix = Vec::with_capacity(m + 1);
+    prefix.push(0usize);
+    for &v in moving {
+        prefix.push(prefix.last().copied().unwrap_or(0) + usize::from(v));
+    }
+    (0..candidates)
+        .map(|s| {
+            let lo = (s + n - 1).saturating_sub(r).max(s).min(m - 1);
+            let hi = (s + n - 1 + r).min(m - 1);
+            moving[s] && prefix[hi + 1] > prefix[lo]
+        })
+        .collect()
+}
+
+/// The search of [`find`] and [`find_moving`].
+fn search(
+    query: ArrayView2<f64>,
+    long: ArrayView2<f64>,
+    params: &SearchParams,
+    moving: Option<&[bool]>,
     control: &RunControl,
 ) -> Result<SearchResult> {
     let (n, d) = query.dim();
@@ -252,15 +330,17 @@ pub fn find(
     let mut dropped = vec![f64::INFINITY; candidates];
     let mut strict = vec![false; candidates];
     let mut counts = [0usize; 4]; // LB_Kim, LB_Keogh, reverse LB_Keogh, abandoned DTW
+    let admitted = admitted_starts(moving, candidates, n, r);
+    let skipped_rest = admitted.iter().filter(|&&a| !a).count();
     let kim: Vec<f64> = (0..candidates)
         .into_par_iter()
-        .map(|s| bounds.kim(s))
+        .map(|s| if admitted[s] { bounds.kim(s) } else { f64::INFINITY })
         .collect();
     // Seeds: the k best starts by LB_Kim that are mutually non-overlapping, verified; the k-th pick's cost
     // is the first threshold.
     let mut threshold = f64::INFINITY;
     if params.prune {
-        let mut by_kim: Vec<usize> = (0..candidates).collect();
+        let mut by_kim: Vec<usize> = (0..candidates).filter(|&s| admitted[s]).collect();
         by_kim.par_sort_unstable_by(|&a, &b| kim[a].total_cmp(&kim[b]).then(a.cmp(&b)));
         let mut seeds: Vec<usize> = Vec::with_capacity(params.k.min(candidates));
         for &s in &by_kim {
@@ -293,7 +373,7 @@ pub fn find(
     };
     let first: Vec<(usize, usize, f64)> = (0..candidates)
         .into_par_iter()
-        .filter(|&s| !seeded[s])
+        .filter(|&s| admitted[s] && !seeded[s])
         .map(|s| {
             if !params.prune {
                 return (s, 9, 0.0);
@@ -432,6 +512,7 @@ pub fn find(
     Ok(SearchResult {
         matches,
         candidates,
+        skipped_rest,
         pruned_kim,
         pruned_keogh,
         pruned_keogh_reverse: pruned_reverse,

@@ -59,8 +59,21 @@ fn exhaustive(
     r: usize,
     excl: usize,
 ) -> Vec<(usize, f64)> {
+    exhaustive_among(q, y, k, r, excl, &|_| true)
+}
+
+/// [`exhaustive`] over the starts that `admit` accepts.
+fn exhaustive_among(
+    q: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    k: usize,
+    r: usize,
+    excl: usize,
+    admit: &dyn Fn(usize) -> bool,
+) -> Vec<(usize, f64)> {
     let (n, m) = (q.nrows(), y.nrows());
     let mut all: Vec<(usize, f64)> = (0..=m - n + r)
+        .filter(|&s| admit(s))
         .map(|s| (s, brute_cost(q, y, s, r)))
         .collect();
     all.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
@@ -153,6 +166,61 @@ fn find_equals_an_exhaustive_search_with_and_without_pruning() {
         }
     }
     assert!(pruned_any, "the bounds never pruned anything");
+}
+
+#[test]
+fn find_moving_equals_an_exhaustive_search_over_the_starts_that_start_and_can_end_moving() {
+    let mut rng = Rng(0x0dd_ba11);
+    let mut skipped_any = false;
+    for case in 0..60 {
+        let (n, d) = (2 + rng.below(14), 1 + rng.below(3));
+        let m = n + 1 + rng.below(80);
+        let (q, long) = planted(&mut rng, n, m, d);
+        // Rest in runs: each run of 1–12 frames moving or not.
+        let mut moving = Vec::with_capacity(m);
+        while moving.len() < m {
+            let (run, state) = (1 + rng.below(12), rng.next() < 0.5);
+            moving.extend(std::iter::repeat_n(state, run.min(m - moving.len())));
+        }
+        let (k, r, excl) = (1 + rng.below(4), rng.below(n), 1 + rng.below(n));
+        // A start is admitted when it moves and one of its possible last columns (its path ends at a column
+        // of s + n − 1 − r ..= s + n − 1 + r inside the series) moves.
+        let admit = |s: usize| {
+            moving[s] && (s..m).any(|e| e + r + 1 >= s + n && e <= s + n - 1 + r && moving[e])
+        };
+        let want = exhaustive_among(q.view(), long.view(), k, r, excl, &admit);
+        let skipped = (0..=m - n + r).filter(|&s| !admit(s)).count();
+        skipped_any |= skipped > 0;
+        for prune in [true, false] {
+            let params = SearchParams {
+                k,
+                band: Some(r),
+                exclusion: Some(excl),
+                prune,
+                ..Default::default()
+            };
+            let got = find_moving(q.view(), long.view(), &moving, &params, &RunControl::default())
+                .unwrap();
+            assert_eq!(got.skipped_rest, skipped, "case {case}");
+            let got: Vec<(usize, f64)> = got.matches.iter().map(|g| (g.start, g.cost)).collect();
+            assert_eq!(got.len(), want.len(), "case {case}");
+            for (g, w) in got.iter().zip(&want) {
+                assert_eq!(g.0, w.0, "case {case} prune={prune}");
+                assert!((g.1 - w.1).abs() <= 1e-9 * (1.0 + w.1), "case {case}");
+            }
+        }
+    }
+    assert!(skipped_any);
+    let (q, long) = planted(&mut Rng(5), 4, 30, 1);
+    let err = find_moving(
+        q.view(),
+        long.view(),
+        &[true; 29],
+        &SearchParams::default(),
+        &RunControl::default(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("29 entries"), "{err}");
 }
 
 #[test]
