@@ -22,6 +22,7 @@ BLOCKS: dict[str, Path] = {
     "eval_out_of_sample": README,
     "eval_out_of_sample_details": EVALUATION,
     "eval_same_gesture": EVALUATION,
+    "eval_find_takes": EVALUATION,
     "bench_align": PERFORMANCE,
     "bench_io": PERFORMANCE,
     "bench_memory": PERFORMANCE,

@@ -14,7 +14,8 @@ queries, pruned share and time, in and out of sample.
    (``byebye``, ``walk``, ``raise-up-right-hand``, ``wave-right-hand``); both are printed.
 2. **Speed** (``--speed``). A ``--long``-frame (100 000) long take: every take of ``../shared/mocap/bandai``
    (149 takes, 22 651 frames, sorted by name) over and over, as recorded, cut at ``--long`` frames. Queries:
-   the first 200 frames of the active span of every held-out other-style take that moves that long. Each
+   the first 200 frames of the active span of the first other-style take (by name) of each held-out gesture
+   that moves that long. Each
    query is searched with the defaults of ``stylewarp.find`` (velocities, rest 0.1, 10 % band, k = 5) and with
    the old search (eigenposture scores, no rest rule) in the same run; printed: the search time (best of 3,
    the features computed before), the pruned share (skipped at rest + pruned by the bounds) and the counts.
@@ -152,7 +153,7 @@ def speed(total: int) -> dict[str, Any]:
                 continue
             take = load(name)
             first, last = _series_pair(take, take, "velocity", 0.1, 4, None)[3]
-            if last - first + 1 >= 200:
+            if last - first + 1 >= 200 and gesture(name) not in {gesture(n) for n, _ in queries}:
                 queries.append((name, take[first : first + 200]))
     rows = []
     for name, query in queries:
@@ -179,7 +180,8 @@ def speed(total: int) -> dict[str, Any]:
         rows.append(row)
         print(
             f"  {name}: new {row['new_s']:.3f} s, pruned {100 * row['new_pruned']:.2f} % {row['new_counts']}; "
-            f"old {row['old_s']:.3f} s, pruned {100 * row['old_pruned']:.2f} %; old/new {row['old_s'] / row['new_s']:.1f}×"
+            f"old {row['old_s']:.3f} s, pruned {100 * row['old_pruned']:.2f} %; "
+            f"old/new {row['old_s'] / row['new_s']:.1f}×"
         )
     return {"frames": len(long), "rows": rows}
 

@@ -198,7 +198,9 @@ def test_a_cut_and_time_warped_segment_of_a_real_take_is_found_back():
     u = np.linspace(0.0, 1.0, int(length * 1.08))
     times = (length - 1) * (u + 0.04 * np.sin(np.pi * u))
     warped = warp_motion(segment, np.clip(times, 0, length - 1))
-    result = stylewarp.find(warped, take, k=3)
+    # rest=None: the segment is cut mid-gesture, so the whole of it is searched (the rule would trim its slow
+    # first frames and the match would start with them later).
+    result = stylewarp.find(warped, take, k=3, rest=None)
     assert abs(result[0].start - start) <= 2
     assert abs(result[0].end - (start + length - 1)) <= 3
     assert result[0].start_time == pytest.approx(result[0].start * take.frame_time)
@@ -229,9 +231,13 @@ def test_cli_find_prints_the_matches_and_writes_json(tmp_path, capsys):
     out = tmp_path / "matches.json"
     assert main(["find", str(query), str(WAVE), "--k", "2", "--json", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "1. frames 50-129" in printed and "pruned" in printed
+    assert "1. frames 5" in printed and "pruned" in printed and "(its frames 0-79)" in printed
     data = json.loads(out.read_text())
-    assert data["matches"][0]["start"] == 50 and len(data["matches"]) == 2
+    # The cut's velocities differ from the take's within the Gaussian derivative's reach of its ends.
+    assert abs(data["matches"][0]["start"] - 50) <= 2 and len(data["matches"]) == 2
+    assert data["query_span"] == [0, 79]
+    assert main(["find", str(query), str(WAVE), "--k", "1", "--features", "eigenpostures", "--no-rest"]) == 0
+    assert "1. frames 50-129" in capsys.readouterr().out
     assert data["method"]["method"] == "dtw"
     # Outputs are checked before any work: an input as output, a missing folder.
     assert main(["find", str(query), str(WAVE), "--json", str(query)]) == 2
@@ -274,3 +280,110 @@ def test_candidates_without_a_path_are_left_out_with_and_without_pruning():
     exhaustive = stylewarp.find(series, series, prune=False, **kwargs)
     assert [(m.start, m.end, m.cost) for m in pruned] == [(m.start, m.end, m.cost) for m in exhaustive]
     assert all(np.isfinite(m.cost) for m in pruned) and len(pruned) >= 1
+
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "mocap" / "bandai"
+if not SHARED.exists():
+    SHARED = Path("/work/shared/mocap/bandai")
+DANCE = SHARED / "dataset-1_dance-short_normal_001.bvh"
+
+
+def _concatenated(*paths: Path) -> stylewarp.Motion:
+    """Real takes one after the other, each as recorded (idle parts kept)."""
+    takes = [stylewarp.read_bvh(p) for p in paths]
+    first = takes[0]
+    return stylewarp.Motion(
+        first.joint_names,
+        first.parents,
+        first.offsets,
+        np.concatenate([t.quaternions for t in takes]),
+        np.concatenate([t.positions for t in takes]),
+        first.channels,
+        first.end_sites,
+        first.frame_time,
+    )
+
+
+def _banded_costs(q: np.ndarray, y: np.ndarray, r: int) -> np.ndarray:
+    """Every start's candidate cost (classic DTW from (0, s), |j - s - i| <= r, best last-row cell), one
+    start at a time over the band's 2r + 1 diagonals (vectorized over nothing but the distances)."""
+    n, m = len(q), len(y)
+    costs = np.full(m - n + r + 1, np.inf)
+    for s in range(m - n + r + 1):
+        width = min(n + r, m - s)
+        d = np.sqrt(((q[:, None, :] - y[None, s : s + width, :]) ** 2).sum(-1))
+        g = np.full((n, width), np.inf)
+        for i in range(n):
+            for j in range(max(0, i - r), min(width, i + r + 1)):
+                if i == 0 and j == 0:
+                    g[0, 0] = d[0, 0]
+                    continue
+                best = min(
+                    g[i - 1, j - 1] if i and j else np.inf,
+                    g[i - 1, j] if i else np.inf,
+                    g[i, j - 1] if j else np.inf,
+                )
+                g[i, j] = d[i, j] + best
+        costs[s] = g[n - 1].min()
+    return costs
+
+
+def test_find_on_real_takes_equals_a_brute_force_sliding_dtw_over_the_admitted_starts():
+    from stylewarp.search import REST_SHARE, _series_pair
+
+    # A real gesture (another style) searched in two real takes with their idle lead-ins: the search's own
+    # series, scored at every start by a plain recursion; the starts at rest are left out by the rule.
+    query = stylewarp.read_bvh(DATA / "dataset-1_bye_tired_001.bvh")[40:70]
+    long = _concatenated(BYE, DATA / "dataset-1_byebye_normal_001.bvh")
+    x, y, _, span, moving = _series_pair(query, long, None, REST_SHARE, 4, None)
+    r, n = 3, len(x)
+    costs = _banded_costs(x, y, r)
+    starts = np.arange(len(costs))
+    last = np.minimum(starts + n - 1 + r, len(y) - 1)
+    first = np.maximum(starts + n - 1 - r, starts)
+    can_end = np.array([moving[a : b + 1].any() for a, b in zip(first, last)])
+    admitted = moving[starts] & can_end
+    assert 0 < admitted.sum() < len(costs)  # the rule leaves out some starts, not all
+    want = int(starts[admitted][np.argmin(costs[admitted])])
+    for prune in (True, False):
+        result = stylewarp.find(query, long, k=1, band=r, prune=prune)
+        assert result.skipped_rest == int((~admitted).sum())
+        assert result[0].start == want
+        assert result[0].cost == pytest.approx(costs[want], rel=1e-9)
+        assert result.query_span == span and result[0].path[0].tolist() == [span[0], want]
+
+
+def test_a_query_cut_from_a_long_real_take_finds_its_own_position():
+    long = _concatenated(BYE, DATA / "dataset-1_walk_normal_001.bvh", DATA / "dataset-1_byebye_normal_001.bvh")
+    for start, length in ((20, 60), (150, 120), (len(long) - 100, 80)):
+        result = stylewarp.find(long[start : start + length], long, k=1)
+        first, last = result.query_span
+        # The query's first searched frame is at start + first in the long take (the velocities at the cut
+        # differ from the long take's within the Gaussian derivative's reach: allow 2 frames, 0.07 s).
+        assert abs(result[0].start - (start + first)) <= 2, (start, result[0], result.query_span)
+        assert abs(result[0].end - (start + last)) <= 4  # the open end: 0.13 s
+
+
+@pytest.mark.skipif(not DANCE.exists(), reason="the shared mocap takes are not on this machine")
+def test_the_idle_lead_in_of_dance_short_no_longer_wins():
+    # Issue 27: another style of a gesture searched in dance-short landed in its idle lead-in (frames 0-174)
+    # on eigenposture scores without a rest rule; the default search starts no match there.
+    dance = stylewarp.read_bvh(DANCE)
+    query = DATA / "dataset-1_walk_normal_001.bvh"
+    old = stylewarp.find(query, dance, k=1, features="eigenpostures", rest=None)[0]
+    assert old.start <= 174  # the failure the issue reports
+    for path in (query, DATA / "dataset-1_bye_tired_001.bvh", BYE):
+        result = stylewarp.find(path, dance, k=3)
+        assert all(m.start > 174 for m in result), (path, result)
+        assert result.skipped_rest >= 150
+
+
+def test_find_refuses_features_and_rest_it_cannot_use():
+    with pytest.raises(InvalidInputError, match="features must be one of"):
+        stylewarp.find(BYE, BYE, features="poses")
+    with pytest.raises(InvalidInputError, match="rest must be"):
+        stylewarp.find(BYE, BYE, rest=1.5)
+    with pytest.raises(InvalidInputError, match="features applies to takes"):
+        stylewarp.find(np.zeros((5, 2)), np.zeros((40, 2)), features="velocity")
+    with pytest.raises(InvalidInputError, match="basis applies to"):
+        stylewarp.find(BYE, BYE, basis=stylewarp.EigenpostureBasis.fit(stylewarp.read_bvh(BYE)))

@@ -398,5 +398,7 @@ def find_subsequence(
     method: Dtw | None = None,
     prune: bool | None = None,
     memory_limit: int | None = None,
+    moving: NDArray[np.bool_] | None = None,
 ) -> dict[str, Any]:
-    """The k best non-overlapping banded open-end DTW matches of query inside long, and pruning counts."""
+    """The k best non-overlapping banded open-end DTW matches of query inside long, and pruning counts; with
+    ``moving`` (one bool per frame of long) only the starts that start and can end on a moving frame."""

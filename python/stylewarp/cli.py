@@ -216,8 +216,9 @@ def _build_parser() -> argparse.ArgumentParser:
     find = commands.add_parser(
         "find",
         help="find where a gesture occurs inside a long take",
-        description="Search LONG for the K best non-overlapping matches of QUERY (both projected on QUERY's "
-        "eigenposture basis; banded DTW with lower-bound pruning) and print each match's frames, time and cost.",
+        description="Search LONG for the K best non-overlapping matches of QUERY (their joint velocities weighted by "
+        "QUERY's activity, QUERY trimmed to its active span, the starts at rest skipped; banded DTW with "
+        "lower-bound pruning) and print each match's frames, time and cost.",
     )
     find.add_argument("query", metavar="QUERY", help="the gesture to look for (BVH or AMASS .npz)")
     find.add_argument(
@@ -229,7 +230,17 @@ def _build_parser() -> argparse.ArgumentParser:
         "--exclusion", type=_positive_int, help="minimum frames between match starts (default: half QUERY)"
     )
     find.add_argument("--max-run", type=_positive_int, dest="max_run", help="at most this many holds or skips in a row")
-    find.add_argument("--components", type=_positive_int, default=4, help="eigenpostures of QUERY's basis (default 4)")
+    find.add_argument(
+        "--features", choices=("velocity", "eigenpostures"), default="velocity",
+        help="what is compared: joint velocities (default) or eigenposture scores on QUERY's basis",
+    )
+    find.add_argument(
+        "--no-rest", action="store_true", dest="no_rest",
+        help="search the whole QUERY at every start (no rest rule: idle stretches then match each other)",
+    )
+    find.add_argument(
+        "--components", type=_positive_int, default=4, help="eigenpostures of QUERY's basis (--features eigenpostures)"
+    )
     find.add_argument("--json", metavar="MATCHES.json", help="write the matches (with paths) and the pruning counts")
 
     demo = commands.add_parser(
@@ -698,18 +709,20 @@ def _cmd_average(args: argparse.Namespace) -> int:
 
 def _cmd_find(args: argparse.Namespace) -> int:
     from stylewarp import Dtw
-    from stylewarp.search import find
+    from stylewarp.search import REST_SHARE, find
 
     requested = [("--json", Path(args.json), "json")] if args.json else []
     existed = _check_outputs(requested, [args.query, args.long])
     method = Dtw(max_run=args.max_run)
     result = find(
         args.query, args.long, k=args.k, method=method, band=args.band, exclusion=args.exclusion,
-        n_components=args.components,
+        n_components=args.components, features=args.features, rest=None if args.no_rest else REST_SHARE,
     )
+    first, last = result.query_span
     print(
-        f"searched {args.long} for {args.query}: {_plural(len(result), 'match')}, "
-        f"{_plural(result.candidates, 'candidate')}, {result.pruned_share:.1%} pruned by the lower bounds, "
+        f"searched {args.long} for {args.query} (its frames {first}-{last}): {_plural(len(result), 'match')}, "
+        f"{_plural(result.candidates, 'candidate')}, {result.pruned_share:.1%} skipped at rest or pruned by the "
+        "lower bounds, "
         f"{result.abandoned} abandoned (band {result.band}, exclusion {_plural(result.exclusion, 'frame')})"
     )
     for rank, match in enumerate(result, start=1):

@@ -37,8 +37,9 @@ FEATURES = ("velocity", "eigenpostures")
 
 #: :func:`find`'s default rest share: a frame rests when its speed (the norm of its activity-weighted velocity
 #: features) is below this share of the query's 95th-percentile speed (the rule of
-#: :func:`stylewarp.features.active_span`).
-REST_SHARE: float = 0.1
+#: :func:`stylewarp.features.active_span`). Chosen among 0.05, 0.1 and 0.2 on the tuning gestures of
+#: ``benches/eval_find_takes.py`` (bye, guide, raise-up-left-hand) and scored on the others there.
+REST_SHARE: float = 0.2
 
 #: The joint weight power of the velocity features (the default aligner's).
 JOINT_WEIGHT_POWER: float = 0.5
@@ -279,9 +280,10 @@ def find(
         features: for takes, ``"velocity"`` (default: the hip-relative joint position velocities, each joint
             weighted by the query's activity) or ``"eigenpostures"`` (PCA scores on the query's basis).
         rest: for takes, a frame rests when its speed (the norm of its velocity features, the joints weighted
-            by the query's activity) is below this share of the query's 95th-percentile speed (default 0.1); the query is trimmed to its active span and only the
-            candidates that start and can end on a moving frame of ``long`` are searched. ``None`` searches
-            the whole query at every start.        exclusion: two matches start at least this many frames apart (default: half the query's length).
+            by the query's activity) is below this share of the query's 95th-percentile speed (default 0.2);
+            the query is trimmed to its active span and only the candidates that start and can end on a moving
+            frame of ``long`` are searched. ``None`` searches the whole query at every start.
+        exclusion: two matches start at least this many frames apart (default: half the query's length).
         band: half-width ``r`` of the band in frames, less than the query's length (default: 10 % of it,
             rounded up); a match spans ``n - r`` to ``n + r`` frames of the long take.
         n_components: eigenpostures of the basis fitted on the query (``features="eigenpostures"``).

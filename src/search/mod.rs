@@ -334,7 +334,13 @@ fn search(
     let skipped_rest = admitted.iter().filter(|&&a| !a).count();
     let kim: Vec<f64> = (0..candidates)
         .into_par_iter()
-        .map(|s| if admitted[s] { bounds.kim(s) } else { f64::INFINITY })
+        .map(|s| {
+            if admitted[s] {
+                bounds.kim(s)
+            } else {
+                f64::INFINITY
+            }
+        })
         .collect();
     // Seeds: the k best starts by LB_Kim that are mutually non-overlapping, verified; the k-th pick's cost
     // is the first threshold.

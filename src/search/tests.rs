@@ -199,8 +199,14 @@ fn find_moving_equals_an_exhaustive_search_over_the_starts_that_start_and_can_en
                 prune,
                 ..Default::default()
             };
-            let got = find_moving(q.view(), long.view(), &moving, &params, &RunControl::default())
-                .unwrap();
+            let got = find_moving(
+                q.view(),
+                long.view(),
+                &moving,
+                &params,
+                &RunControl::default(),
+            )
+            .unwrap();
             assert_eq!(got.skipped_rest, skipped, "case {case}");
             let got: Vec<(usize, f64)> = got.matches.iter().map(|g| (g.start, g.cost)).collect();
             assert_eq!(got.len(), want.len(), "case {case}");
