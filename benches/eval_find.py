@@ -24,6 +24,9 @@
    ``dtw_subsequence_path``: time and whether their best match starts within 0.2 s of ours (their costs are
    sums of squared distances, so only locations are compared).
 
+Parts 1 and 2 search eigenposture scores without a rest rule (``features="eigenpostures", rest=None``, ``find``'s
+default before issue 27); ``benches/eval_find_takes.py`` evaluates the velocity default on long real takes.
+
 Run: ``python benches/eval_find.py [--trials 40] [--long 100000] [--markdown]``; set ``RAYON_NUM_THREADS=2`` for
 the 2-core target. Benchmarks are noisy under load: the ``uptime`` load is printed with the numbers.
 """
@@ -47,6 +50,9 @@ from eval_known_warps import slerp_resample, smooth_noise, style_change  # noqa:
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "mocap", "bandai")
 DANCE = "dataset-1_dance-short_normal_001.bvh"
 GESTURES = ("bye", "byebye", "walk")
+#: The search these tables measure: eigenposture scores of the query's basis, every start a candidate (``find``'s
+#: default before issue 27; the velocity default is evaluated by ``benches/eval_find_takes.py``).
+EIGENPOSTURES: dict[str, Any] = {"features": "eigenpostures", "rest": None}
 
 
 def load(name: str) -> Motion:
@@ -105,7 +111,7 @@ def cut_segments(trials: int, seed: int) -> dict:
         start = int(rng.integers(first, last - length))
         query = warped_and_styled(rng, take[start : start + length], means)
         t0 = time.perf_counter()
-        result = stylewarp.find(query, take, k=1)
+        result = stylewarp.find(query, take, k=1, **EIGENPOSTURES)
         times.append(time.perf_counter() - t0)
         error = abs(result[0].start - start)
         errors.append(error / fps)
@@ -142,7 +148,7 @@ def concatenated_takes(seed: int) -> dict:
     for index, take in enumerate(takes):
         means = stylewarp.EigenpostureBasis.fit(take, whiten=False).means_
         query = warped_and_styled(rng, take, means)
-        best = stylewarp.find(query, long, k=1, band=int(np.ceil(0.15 * len(query))))[0]
+        best = stylewarp.find(query, long, k=1, band=int(np.ceil(0.15 * len(query))), **EIGENPOSTURES)[0]
         own += in_take(best, index)
         start_errors.append(abs(best.start - bounds[index]) / fps)
     rows = []
@@ -152,7 +158,7 @@ def concatenated_takes(seed: int) -> dict:
         hits, pruned, landed = 0, [], {}
         for f in styles:
             query = load(f)
-            result = stylewarp.find(query, long, k=1, band=len(query) // 2)
+            result = stylewarp.find(query, long, k=1, band=len(query) // 2, **EIGENPOSTURES)
             hits += in_take(result[0], index)
             pruned.append(result.pruned_share + result.abandoned / result.candidates)
             where = names[int(np.searchsorted(bounds, (result[0].start + result[0].end) // 2, side="right") - 1)]
