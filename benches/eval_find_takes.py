@@ -3,8 +3,8 @@ queries, pruned share and time, in and out of sample.
 
 1. **Recall** (``--recall``). Two long takes, real takes concatenated as recorded (idle lead-ins and lead-outs
    kept, a fixed order): dataset 1 (the normal takes of ``bye``, ``byebye``, ``guide``, ``walk``, then
-   ``dance-short``, 4 615 frames) and dataset 2 (the normal takes of ``raise-up-left-hand``,
-   ``raise-up-right-hand``, ``wave-right-hand``). Every *other-style* take of each gesture (tired, proud,
+   ``dance-short``, 2 414 frames) and dataset 2 (the normal takes of ``raise-up-left-hand``,
+   ``raise-up-right-hand``, ``wave-right-hand``, 301 frames). Every *other-style* take of each gesture (tired, proud,
    childish, ...) is searched for in its dataset's long take with ``k = 1`` and its best match must lie in its
    gesture's normal take (at least half of the match). The datasets are not mixed: dataset 1's ``bye`` and
    dataset 2's ``wave-right-hand`` are the same gesture (waving the right hand), so a match of one in the other
@@ -41,6 +41,7 @@ from stylewarp.search import _series_pair
 
 sys.path.insert(0, os.path.dirname(__file__))
 from _readme import load_average, publish  # noqa: E402
+from eval_find import concatenate  # noqa: E402
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "mocap", "bandai")
 LONG_TAKES = {
@@ -68,16 +69,6 @@ def gesture(name: str) -> str:
 
 def load(name: str) -> Motion:
     return stylewarp.read_bvh(os.path.join(DATA, name))
-
-
-def concatenate(takes: list[Motion]) -> Motion:
-    """The takes one after the other (same skeleton), each as recorded."""
-    first = takes[0]
-    q = np.concatenate([t.quaternions for t in takes])
-    p = np.concatenate([t.positions for t in takes])
-    return Motion(
-        first.joint_names, first.parents, first.offsets, q, p, first.channels, first.end_sites, first.frame_time
-    )
 
 
 def long_take(dataset: str) -> tuple[Motion, list[str], np.ndarray]:
