@@ -153,7 +153,7 @@ def map_methods() -> dict[str, Callable]:
             ref, other, reference_coords=x, other_coords=y
         ).time_map,
         "velocity only (pos-vel, map σ 6)": lambda ref, other, x, y: velocity_time_map(
-            ref, other, refine_passes=0, map_sigma=6.0
+            ref, other, stylewarp.Velocity(refine_passes=0, map_sigma=6.0)
         ).time_map,
     }
 

@@ -44,7 +44,6 @@ from typing import Any
 import numpy as np
 
 import stylewarp
-from stylewarp._velocity import _keywords
 from stylewarp.features import gaussian_velocity, hip_relative_positions
 from stylewarp.warp import time_map_from_path
 
@@ -134,10 +133,7 @@ def peers() -> dict[str, Callable[[epe.Pair], np.ndarray]]:
 # ---------------------------------------------------------------------------------------------- candidates
 def velocity_method(params: dict[str, Any]) -> Callable[[epe.Pair], np.ndarray]:
     """``stylewarp.Velocity(**params)``'s time map on a pair (its velocity features cached on the takes)."""
-    keywords = _keywords(stylewarp.Velocity(**params))  # the library's own mapping of the method's parameters
-    if keywords["max_run"] is None:  # velocity_time_map reads None as "the default" and False as "no limit"
-        keywords["max_run"] = False
-    return epe._velocity(**keywords)
+    return epe._velocity(**params)
 
 
 def label(params: dict[str, Any]) -> str:

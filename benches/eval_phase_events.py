@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 import stylewarp
-from stylewarp._velocity import velocity_features, velocity_time_map
+from stylewarp._velocity import PreparedTake, prepare_take, velocity_time_map
 from stylewarp.kinematics import joint_positions
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -79,11 +79,13 @@ class Pair:
             take.cache["coords"] = self.basis.transform(take.motion)
         return take.cache["coords"]
 
-    def features(self, take: Take, kind: str, sigma: float) -> np.ndarray:
-        """Velocity features of a take, cached per (kind, sigma)."""
-        key = (kind, sigma)
+    def prepared(self, take: Take, method: Any) -> PreparedTake:
+        """A take's velocity features and active span under a ``stylewarp.Velocity``, cached per (features,
+        velocity_sigma, rest_share)."""
+        key = (method.features, method.velocity_sigma, method.rest_share)
         if key not in take.cache:
-            take.cache[key] = velocity_features(take.motion, kind, sigma, self.basis)
+            coords = self.coords(take) if method.features == "eigenpostures" else None
+            take.cache[key] = prepare_take(method, take.motion, coords)
         return take.cache[key]
 
 
@@ -149,19 +151,20 @@ def _linear(pair: Pair) -> np.ndarray:
     return np.linspace(0.0, m - 1.0, n)
 
 
-def _velocity(features: str = "positions", velocity_sigma: float = 2.0, **params: Any) -> Method:
+def _velocity(rest_tempo: float | None = 1.0, ends: str = "rest", **params: Any) -> Method:
+    """``stylewarp.Velocity(**params)`` on a pair (``ends="fixed"``: whole takes), its takes prepared once."""
+    method = stylewarp.Velocity(**params, **({"rest_share": False} if ends == "fixed" else {}))
+
     def run(pair: Pair) -> np.ndarray:
         return velocity_time_map(
             pair.reference.motion,
             pair.other.motion,
-            features=features,
-            velocity_sigma=velocity_sigma,
-            basis=pair.basis,
-            reference_features=pair.features(pair.reference, features, velocity_sigma),
-            other_features=pair.features(pair.other, features, velocity_sigma),
+            method,
+            rest_tempo=rest_tempo,
             reference_coords=pair.coords(pair.reference),
             other_coords=pair.coords(pair.other),
-            **params,
+            reference_prepared=pair.prepared(pair.reference, method),
+            other_prepared=pair.prepared(pair.other, method),
         ).time_map
 
     return run

@@ -68,6 +68,17 @@ pub enum StylewarpError {
         /// What is wrong there.
         problem: String,
     },
+    /// A BVH header (HIERARCHY section or MOTION header) that the reader does not accept.
+    #[error("the BVH header {0}")]
+    MalformedHeader(String),
+    /// A file that cannot be read or written.
+    #[error("{path}: {problem}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the system reported.
+        problem: String,
+    },
     /// A value that a file's layout cannot hold, e.g. a rotation about an axis a BVH joint has no rotation
     /// channel for, beyond the writer's tolerance.
     #[error("joint '{joint}', frame {frame}: {problem}")]

@@ -22,11 +22,13 @@ mod euler_frames;
 pub mod kinematics;
 pub mod linearize;
 pub mod method;
+pub mod motion;
 pub mod multilevel;
 pub mod path;
 pub mod search;
 pub mod table;
 pub mod velocity;
+pub mod velocity_align;
 pub mod warp;
 pub mod window;
 
@@ -41,6 +43,8 @@ pub use method::{DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, Ve
 pub use multilevel::{
     adaptive_dtw, adaptive_dtw_with, fastdtw, fastdtw_with, AdaptiveParams, Schedule,
 };
+pub use motion::{Motion, Skeleton};
+pub use velocity_align::{velocity_align, VelocityMap};
 pub use window::{Ends, Window};
 
 #[cfg(feature = "python")]

@@ -156,6 +156,10 @@ pub enum Method {
     FastDtw(FastDtwParams),
     /// [`crate::adaptive_dtw`].
     Adaptive(AdaptiveParams),
+    /// The velocity method ([`crate::velocity_align`]). On two takes run it with
+    /// [`crate::velocity_align::velocity_align`]; [`Method::align`] runs it on two series
+    /// ([`crate::velocity_align::series_alignment`]).
+    Velocity(VelocityParams),
 }
 
 impl Default for Method {
@@ -166,12 +170,13 @@ impl Default for Method {
 }
 
 impl Method {
-    /// The method's name: `"dtw"`, `"fastdtw"` or `"adaptive"`.
+    /// The method's name: `"dtw"`, `"fastdtw"`, `"adaptive"` or `"velocity"`.
     pub fn name(&self) -> &'static str {
         match self {
             Method::Dtw(_) => "dtw",
             Method::FastDtw(_) => "fastdtw",
             Method::Adaptive(_) => "adaptive",
+            Method::Velocity(_) => "velocity",
         }
     }
 
@@ -181,9 +186,12 @@ impl Method {
             "dtw" => Ok(Method::Dtw(DtwParams::default())),
             "fastdtw" => Ok(Method::FastDtw(FastDtwParams::default())),
             "adaptive" => Ok(Method::Adaptive(AdaptiveParams::default())),
+            "velocity" => Ok(Method::Velocity(VelocityParams::default())),
             other => Err(StylewarpError::InvalidParameter {
                 name: "method",
-                reason: format!("must be \"adaptive\", \"fastdtw\" or \"dtw\", got {other:?}"),
+                reason: format!(
+                    "must be \"adaptive\", \"fastdtw\", \"dtw\" or \"velocity\", got {other:?}"
+                ),
             }),
         }
     }
@@ -194,6 +202,7 @@ impl Method {
             Method::Dtw(params) => params.validate(),
             Method::FastDtw(_) => Ok(()),
             Method::Adaptive(params) => params.validate(),
+            Method::Velocity(params) => params.validate(),
         }
     }
 
@@ -225,6 +234,9 @@ impl Method {
             }
             Method::FastDtw(params) => fastdtw_with(x, y, params.radius, control),
             Method::Adaptive(params) => adaptive_dtw_with(x, y, params, control),
+            Method::Velocity(params) => {
+                crate::velocity_align::series_alignment(params, x, y, control)
+            }
         }
     }
 }
@@ -251,8 +263,7 @@ pub const MAX_SIGMA_FRAMES: f64 = 1e4;
 /// Euclidean cost on Gaussian-derivative velocities of the takes (joint positions by default, each joint
 /// weighted by how much the reference moves it), restricted to the spans where both takes move (idle lead-in
 /// and lead-out play in real time), with the resulting time map smoothed. Style-compensated run-limited
-/// refinements near that path are available and off by default. The pipeline runs in the Python package (it
-/// needs forward kinematics); its parameters and defaults live here. The defaults were chosen out of sample
+/// refinements near that path are available and off by default. The pipeline is [`crate::velocity_align`] ([`Method::Velocity`]). The defaults were chosen out of sample
 /// (each gesture, and each dataset, left out of the choice) on the phase-event evaluation of real style pairs
 /// (`benches/eval_out_of_sample.py`; the numbers in the README, the ablation on the documentation's evaluation
 /// page).

@@ -114,6 +114,8 @@ EXPECTED_CLASSES = {
     "InvalidQuaternion": stylewarp.InvalidInputError,
     "NotConverged": stylewarp.NotConvergedError,
     "MalformedFile": stylewarp.MalformedFileError,
+    "MalformedHeader": stylewarp.MalformedFileError,
+    "Io": OSError,  # a file the Rust reader or writer cannot open: what Python's open() raises
     "Infeasible": stylewarp.InfeasibleAlignmentError,
     "MemoryLimit": stylewarp.InvalidInputError,
     "OutOfMemory": stylewarp.InvalidInputError,
@@ -128,7 +130,7 @@ def test_every_core_error_maps_to_its_python_class():
     assert set(EXPECTED_CLASSES) == set(samples)
     for variant, error in samples.items():
         assert type(error) is EXPECTED_CLASSES[variant], variant
-        if variant != "Interrupted":
+        if variant not in ("Interrupted", "Io"):
             assert isinstance(error, stylewarp.StylewarpError) and isinstance(error, ValueError)
             assert type(error).__module__ == "stylewarp"
 

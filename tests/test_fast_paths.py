@@ -1,8 +1,8 @@
-"""The shortcuts of ``stylewarp.align``'s hot path give the bits of the computations they replace (issue 15).
+"""The Rust stages of ``stylewarp.align``'s hot path against independent references (issues 15 and 26).
 
 Independent references: scipy's ``gaussian_filter1d``, the generic (checking) ``forward_kinematics``, the
-velocity formulas written out with numpy as they were before the shortcuts, ``analyse_skeleton`` +
-``joint_weights`` called directly, and a ``Motion`` built by its checking constructor.
+velocity formulas written out with numpy and scipy, ``analyse_skeleton`` + ``joint_weights`` called directly,
+and a ``Motion`` built by its checking constructor.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from scipy.spatial.transform import Rotation
 
 import stylewarp
 from stylewarp._quaternion import rotate
-from stylewarp.features import _gaussian, joint_speed, position_velocity_features, take_velocity
+from stylewarp import _core
+from stylewarp.features import joint_speed, position_velocity_features, take_velocity
 from stylewarp.kinematics import forward_kinematics, motion_forward_kinematics
 from stylewarp.motion import Motion
 from stylewarp.skeleton import analyse_skeleton, joint_weights, skeleton_weights
@@ -33,12 +34,11 @@ def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 
 @pytest.mark.parametrize("sigma", [0.5, 1.0, 2.0, 3.0, 2.7, 8.0])
 @pytest.mark.parametrize("order", [0, 1])
-@pytest.mark.parametrize("shape", [(1,), (5,), (40,), (207, 66), (33, 7, 3)])
-def test_cached_gaussian_is_scipys_filter_bit_for_bit(sigma, order, shape):
+@pytest.mark.parametrize("shape", [(1, 1), (5, 1), (40, 1), (207, 66), (33, 21)])
+def test_rust_gaussian_is_scipys_filter(sigma, order, shape):
     x = np.random.default_rng(len(shape) * 10 + order).standard_normal(shape)
     expected = gaussian_filter1d(x, sigma, axis=0, order=order, mode="nearest")
-    assert same_bits(_gaussian(x, sigma, order), expected)
-    assert same_bits(_gaussian(x, sigma, order), expected)  # the remembered weights are unchanged
+    np.testing.assert_allclose(_core.gaussian_filter(x, sigma, order), expected, rtol=1e-13, atol=1e-15)
 
 
 @pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
@@ -67,13 +67,14 @@ def _old_velocity(motion, sigma):
 
 @pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
 @pytest.mark.parametrize("sigma", [2.0, 3.5])
-def test_take_velocity_is_the_previous_computation(path, sigma):
+def test_take_velocity_is_scipys_filter_of_the_forward_kinematics(path, sigma):
     motion = stylewarp.read_bvh(path)
     features, speed = take_velocity(motion, sigma)
     old_features, old_speed = _old_velocity(motion, sigma)
-    assert same_bits(features, old_features) and same_bits(speed, old_speed)
-    assert same_bits(position_velocity_features(motion, sigma), old_features)
-    assert same_bits(joint_speed(motion, sigma), old_speed)
+    np.testing.assert_allclose(features, old_features, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(speed, old_speed, rtol=1e-12, atol=1e-13)
+    assert same_bits(position_velocity_features(motion, sigma), features)
+    assert same_bits(joint_speed(motion, sigma), speed)
 
 
 def test_take_velocity_of_a_turned_take_is_the_take_facing_forward():
@@ -208,10 +209,10 @@ def test_rust_warp_and_velocity_refuse_bad_input_with_stylewarp_errors():
     dots = _core.bracket_dots(q, np.array([0.5]))
     with pytest.raises(stylewarp.InvalidInputError, match="do not fit"):
         _core.warp_frames(q, np.zeros((len(q), 2, 3)), np.array([0.5]), dots, dots)
-    with pytest.raises(stylewarp.InvalidInputError, match="empty"):
-        _core.take_velocity(np.zeros((0, 2, 3)), None, np.array([-0.5, 0.0, 0.5]))
-    with pytest.raises(stylewarp.InvalidInputError, match="empty"):
-        _core.take_velocity(np.zeros((4, 2, 3)), None, np.zeros(0))
+    with pytest.raises(stylewarp.InvalidInputError, match="2 frames"):
+        _core.derivative(np.zeros((1, 2)), 2.0)
+    with pytest.raises(stylewarp.InvalidInputError, match="sigma"):
+        _core.gaussian_filter(np.zeros((4, 2)), 0.0, 1)
     motion = stylewarp.read_bvh(TAKES[0])
     with pytest.raises(stylewarp.InvalidInputError, match="hips"):
         _core.hip_frame(list(motion.parents), list(range(motion.n_joints)), motion.quaternions,
@@ -220,19 +221,17 @@ def test_rust_warp_and_velocity_refuse_bad_input_with_stylewarp_errors():
         _core.hip_frame([-1, 0], [1, 0], motion.quaternions[:, :2], motion.positions[:, :2], 0)
     with pytest.raises(stylewarp.InvalidInputError, match=r"\(n, J, 4\)"):
         _core.hip_frame([-1, 0], [0, 1], motion.quaternions[:, :2, :3], motion.positions[:, :2], 0)
-    with pytest.raises(stylewarp.InvalidInputError, match=r"\(n, J, 3\)"):
-        _core.take_velocity(np.zeros((4, 2, 2)), None, np.array([-0.5, 0.0, 0.5]))
     with pytest.raises(stylewarp.InvalidInputError, match="fit"):
         _core.warp_frames(q[:, :, :3], np.zeros((len(q), q.shape[1], 3)), np.array([0.5]), dots, dots)
 
 
-def test_take_velocity_of_short_or_unfiltered_takes_keeps_the_numpy_path():
+def test_take_velocity_of_short_or_unfiltered_takes():
     motion = stylewarp.read_bvh(TAKES[0])
-    with pytest.raises(stylewarp.InvalidInputError, match="n >= 2"):
+    with pytest.raises(stylewarp.InvalidInputError, match="2 frames"):
         take_velocity(motion[:1], 2.0)
     features, speed = take_velocity(motion, 0.0)  # sigma 0: central differences
     rel = stylewarp.features.hip_relative_positions(motion, heading=False)
-    np.testing.assert_array_equal(speed, np.linalg.norm(np.gradient(rel, axis=0), axis=2).mean(axis=1))
+    np.testing.assert_allclose(speed, np.linalg.norm(np.gradient(rel, axis=0), axis=2).mean(axis=1), rtol=1e-12)
     assert features.shape == (len(motion), 3 * motion.n_joints)
 
 
@@ -304,29 +303,43 @@ def test_the_rust_reader_reads_real_takes_as_the_python_parser_does(path):
     assert _outcome(_parse_bvh_bytes, latin) == _outcome(_parse_head, latin)
 
 
-def _old_refine(x, y, path, radius, max_run, sigma):
-    """A refinement through the public functions, as it was computed before the direct Rust calls."""
-    from stylewarp._velocity import compensate_style, path_window
+def _window(path, n, m, radius):
+    """The columns a path visits per row grown by ``radius``, clipped (numpy, for the reference below)."""
+    lo, hi = np.full(n, m), np.full(n, -1)
+    np.minimum.at(lo, path[:, 0], path[:, 1])
+    np.maximum.at(hi, path[:, 0], path[:, 1])
+    return np.maximum(lo - radius, 0), np.minimum(hi + radius, m - 1)
 
-    yc = compensate_style(x, y, path, sigma)
-    window = path_window(path, len(x), len(y), radius)
-    if max_run:
+
+def _refined_map(reference, other, x, y, passes, radius, max_run):
+    """The velocity method without rests and smoothing, composed from the public functions: weighted
+    velocity features, classic DTW with the squared cost, then ``passes`` compensated run-limited DTWs
+    inside the path grown by ``radius`` (the limit dropped where it admits no path)."""
+    from stylewarp._velocity import compensate_style
+    from stylewarp.features import activity_weighted
+    from stylewarp.warp import time_map_from_path
+
+    fx, fy = activity_weighted(take_velocity(reference)[0], take_velocity(other)[0], 0.5, group=3)
+    path = stylewarp.dtw(fx, fy, metric="sqeuclidean").path
+    for _ in range(passes):
+        yc = compensate_style(x, y, path, 8.0)
+        window = _window(path, len(x), len(y), radius)
         try:
-            return stylewarp.dtw(x, yc, window=window, max_run=max_run).path
+            path = stylewarp.dtw(x, yc, window=window, max_run=max_run).path
         except stylewarp.InfeasibleAlignmentError:
-            pass
-    return stylewarp.dtw(x, yc, window=window).path
+            path = stylewarp.dtw(x, yc, window=window).path
+    return time_map_from_path(path, len(x), len(y))
 
 
-@pytest.mark.parametrize("max_run", [None, 1, 3])
+@pytest.mark.parametrize("max_run", [1, 3])
 def test_refinements_are_the_public_compensation_and_dtw(max_run):
-    from stylewarp._velocity import _refine
+    from stylewarp._velocity import velocity_time_map
 
     reference, other = stylewarp.read_bvh(TAKES[0]), stylewarp.read_bvh(TAKES[-1])
     basis = stylewarp.EigenpostureBasis.fit(reference, n_components=4, whiten=False)
     x, y = basis.transform(reference), basis.transform(other)
-    path = stylewarp.dtw(x, y).path
     for radius in (1, 20):  # radius 1 with max_run 1 leaves no run-limited path: the limit is dropped
-        new, old = _refine(x, y, path, radius, max_run, 8.0), _old_refine(x, y, path, radius, max_run, 8.0)
-        assert same_bits(new, old)
-        path = new
+        method = stylewarp.Velocity(refine_passes=2, refine_radius=radius, max_run=max_run, rest_share=False,
+                                    map_sigma=0.0)
+        got = velocity_time_map(reference, other, method, reference_coords=x, other_coords=y).time_map
+        np.testing.assert_array_equal(got, _refined_map(reference, other, x, y, 2, radius, max_run))

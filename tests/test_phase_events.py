@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation, Slerp
 
 import stylewarp
 from stylewarp._smoothing import smooth_time_map, span_time_map
-from stylewarp._velocity import compensate_style, path_window, velocity_time_map
+from stylewarp._velocity import compensate_style, velocity_time_map
 from stylewarp.features import active_span, gaussian_velocity, hip_relative_positions, position_velocity_features
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
@@ -205,12 +206,6 @@ def test_compensate_style_removes_a_known_gain_and_offset():
     np.testing.assert_allclose(compensate_style(x, y, diagonal, sigma=8.0), x, atol=0.35)
 
 
-def test_path_window_grows_the_path():
-    path = np.array([[0, 0], [1, 1], [1, 2], [2, 3], [3, 3]])
-    lo, hi = path_window(path, 4, 6, 1)
-    assert lo.tolist() == [0, 0, 2, 2] and hi.tolist() == [1, 3, 4, 4]
-
-
 def test_idle_lead_in_and_lead_out_are_free(wave_pair):
     # the warped copy with 25 held frames before it and 12 after it: the events still map within a frame.
     take, copy = wave_pair
@@ -224,3 +219,22 @@ def test_idle_lead_in_and_lead_out_are_free(wave_pair):
     mapped = np.interp(ref_events, np.arange(len(take)), result.time_map)
     assert np.max(np.abs(mapped - padded_events)) < 1.0
     assert result.other_span[0] >= 20  # the held lead-in is recognised as rest
+
+
+def test_smooth_time_map_is_scipys_filter_of_the_point_reflected_map():
+    # independent reference: numpy's odd reflection and scipy's Gaussian, then the running maximum and the clip
+    tau = np.cumsum(np.random.default_rng(5).uniform(0.0, 2.0, 70))
+    for sigma, values in ((6.5, tau), (3.0, tau[:9]), (2.0, tau[:2])):
+        pad = int(np.ceil(4.0 * sigma)) + 1
+        ext = np.pad(values, pad, mode="reflect", reflect_type="odd")
+        expected = gaussian_filter1d(ext, sigma, mode="nearest")[pad : pad + values.size]
+        expected = np.clip(np.maximum.accumulate(expected), 0.0, 100.0)
+        np.testing.assert_allclose(smooth_time_map(values, sigma, m=101), expected, rtol=1e-13, atol=1e-12)
+
+
+def test_active_span_is_the_threshold_on_numpys_percentile():
+    rng = np.random.default_rng(9)
+    for share in (0.05, 0.1, 0.3):
+        speed = np.abs(rng.standard_normal(157)) * np.r_[np.full(20, 0.01), np.ones(117), np.full(20, 0.01)]
+        above = np.flatnonzero(speed >= share * np.percentile(speed, 95))
+        assert active_span(speed, share) == (above[0], above[-1])

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from stylewarp import _core
 from stylewarp._core import InvalidInputError, Velocity
-from stylewarp.features import _gaussian
 
 __all__ = ["DEFAULT_MAP_SIGMA", "smooth_time_map", "span_time_map"]
 
@@ -27,27 +27,24 @@ __all__ = ["DEFAULT_MAP_SIGMA", "smooth_time_map", "span_time_map"]
 DEFAULT_MAP_SIGMA: float = Velocity().map_sigma
 
 
+def _map(values: Any, name: str) -> np.ndarray:
+    """A time map as a contiguous 1-D float64 array."""
+    tau = np.ascontiguousarray(values, dtype=np.float64)
+    if tau.ndim != 1:
+        raise InvalidInputError(f"{name} must be a 1-D array of fractional frames; got shape {tau.shape}")
+    return tau
+
+
 def smooth_time_map(time_map: Any, sigma: float = DEFAULT_MAP_SIGMA, m: int | None = None) -> np.ndarray:
     """A time map smoothed by a Gaussian of ``sigma`` reference frames, made monotone (running maximum) and
-    clipped to ``[0, m - 1]`` (``m`` defaults to no upper clip).
+    clipped to ``[0, m - 1]`` (``m`` defaults to no upper clip): ``stylewarp::velocity_align::smooth_time_map``.
 
     The map is extended past each end by point reflection (``τ(-k) = 2τ(0) - τ(k)``) before filtering, so
     the end values are kept and a straight map (constant tempo) is returned unchanged; a reflection about the
     end value alone (``mode="nearest"``) would pull both ends inwards. ``sigma=0`` returns the map unchanged
     apart from the monotone pass and the clip.
     """
-    tau = np.asarray(time_map, dtype=np.float64)
-    if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)):
-        raise InvalidInputError("time_map must be a non-empty 1-D array of finite fractional frames")
-    if not sigma >= 0:
-        raise InvalidInputError(f"sigma must be >= 0 frames; got {sigma}")
-    out = tau.copy()
-    if sigma > 0 and tau.size > 1:
-        pad = int(np.ceil(4.0 * sigma)) + 1
-        ext = np.pad(tau, pad, mode="reflect", reflect_type="odd")
-        out = _gaussian(ext, sigma, 0)[pad : pad + tau.size]  # gaussian_filter1d(mode="nearest", truncate=4)
-    out = np.maximum.accumulate(out)
-    return np.clip(out, 0.0, np.inf if m is None else m - 1.0)
+    return _core.smooth_time_map(_map(time_map, "time_map"), float(sigma), m)
 
 
 def span_time_map(
@@ -58,7 +55,8 @@ def span_time_map(
     sigma: float = DEFAULT_MAP_SIGMA,
     rest_tempo: float | None = 1.0,
 ) -> np.ndarray:
-    """The full ``(n,)`` time map from the time map of the active spans.
+    """The full ``(n,)`` time map from the time map of the active spans
+    (``stylewarp::velocity_align::span_time_map``).
 
     Args:
         active_map: ``(b - a + 1,)`` fractional frames *of the whole other take* for reference frames
@@ -76,18 +74,6 @@ def span_time_map(
     and keeps its end values (:func:`smooth_time_map` reflects the map about them), so the rest joins it
     without a jump.
     """
-    a, b = int(reference_span[0]), int(reference_span[1])
-    core = smooth_time_map(active_map, sigma, m)
-    if core.size != b - a + 1:
-        raise InvalidInputError(f"active_map has {core.size} frames; the reference span {a}..{b} has {b - a + 1}")
-    if rest_tempo is not None and not rest_tempo >= 0:
-        raise InvalidInputError(f"rest_tempo must be >= 0 or None; got {rest_tempo}")
-    tau = np.empty(n)
-    tau[a : b + 1] = core
-    if rest_tempo is None:
-        tau[: a + 1] = np.linspace(0.0, core[0], a + 1)
-        tau[b:] = np.linspace(core[-1], m - 1.0, n - b)
-    else:
-        tau[:a] = core[0] - rest_tempo * np.arange(a, 0, -1)
-        tau[b + 1 :] = core[-1] + rest_tempo * np.arange(1, n - b)
-    return np.clip(np.maximum.accumulate(tau), 0.0, m - 1.0)
+    span = (int(reference_span[0]), int(reference_span[1]))
+    tempo = None if rest_tempo is None else float(rest_tempo)
+    return _core.span_time_map(_map(active_map, "active_map"), span, int(n), int(m), float(sigma), tempo)

@@ -20,19 +20,12 @@ match each other at almost no cost whatever their lengths.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import correlate1d, gaussian_filter1d
 
-try:  # the kernel of gaussian_filter1d, to compute its weights once per sigma
-    from scipy.ndimage._filters import _gaussian_kernel1d
-except ImportError:  # pragma: no cover - a scipy without the private helper: gaussian_filter1d every time
-    _gaussian_kernel1d = None
-
-from stylewarp._core import InvalidInputError, Velocity, hip_frame
-from stylewarp._core import take_velocity as take_velocity_core
+from stylewarp import _core
+from stylewarp._core import InvalidInputError, Velocity
 
 __all__ = [
     "DEFAULT_VELOCITY_SIGMA",
@@ -75,26 +68,11 @@ def motion_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
     return forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
 
 
-def _gaussian(values: np.ndarray, sigma: float, order: int) -> np.ndarray:
-    """``scipy.ndimage.gaussian_filter1d(values, sigma, axis=0, order=order, mode="nearest")`` (the same
-    correlation with the same weights, so the same bits), the weights of each ``(sigma, order)`` computed
-    once."""
-    weights = _gaussian_weights(float(sigma), order)
-    if weights is None:  # pragma: no cover - see the import of _gaussian_kernel1d
-        return gaussian_filter1d(values, sigma, axis=0, order=order, mode="nearest")
-    return correlate1d(values, weights, axis=0, mode="nearest")
-
-
-@lru_cache(maxsize=64)
-def _gaussian_weights(sigma: float, order: int) -> np.ndarray | None:
-    """The correlation weights of ``gaussian_filter1d(sigma, order=order)`` (truncate 4): its reversed
-    Gaussian (derivative) kernel, read-only (``None`` when scipy's kernel helper is not available)."""
-    if _gaussian_kernel1d is None:  # pragma: no cover
-        return None
-    radius = int(4.0 * sigma + 0.5)
-    weights = np.ascontiguousarray(_gaussian_kernel1d(sigma, order, radius)[::-1])
-    weights.setflags(write=False)
-    return weights
+def _derivative(values: np.ndarray, sigma: float) -> np.ndarray:
+    """The per-frame velocity of an array of any shape along its first axis (:func:`gaussian_velocity`
+    without the scaling)."""
+    v = np.ascontiguousarray(values, dtype=np.float64)
+    return _core.derivative(v.reshape(len(v), -1), float(sigma)).reshape(v.shape)
 
 
 def _hip_relative(motion: Any, kinematics: Any) -> tuple[np.ndarray, np.ndarray, int]:
@@ -131,27 +109,14 @@ def _facing_forward(rel: np.ndarray, rot: np.ndarray, h: int) -> np.ndarray:
 
 
 def take_velocity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> tuple[np.ndarray, np.ndarray]:
-    """``(position_velocity_features(motion, sigma), joint_speed(motion, sigma))`` — the same bits — from one
-    forward kinematics and one hip-relative position array. For a :class:`stylewarp.Motion` and ``sigma > 0``
-    two Rust calls do it (``_core.hip_frame``, ``_core.take_velocity``: the numpy and scipy steps term by
-    term), with numpy's trigonometry for the turn in between."""
-    from stylewarp.kinematics import parents_first
-    from stylewarp.motion import Motion
-
-    weights = _gaussian_weights(float(sigma), 1) if sigma > 0 else None
-    if isinstance(motion, Motion) and weights is not None and len(motion) >= 2:
-        parents = tuple(motion.parents.tolist())
-        h = _hips_index(motion.joint_names)
-        rel, forward = hip_frame(list(parents), parents_first(parents), motion.quaternions, motion.positions, h)
-        return take_velocity_core(rel, _turn(forward), weights)
-    rel, rot, h = _hip_relative(motion, None)
-    features = gaussian_velocity(_facing_forward(rel, rot, h).reshape(len(rel), -1), sigma)
-    return features, _speed(rel, sigma)
+    """``(position_velocity_features(motion, sigma), joint_speed(motion, sigma))`` from one forward kinematics
+    (``stylewarp::velocity_align::motion_velocity``; ``sigma=0``: central differences)."""
+    return _core.motion_velocity(motion, float(sigma))
 
 
 def _speed(rel: np.ndarray, sigma: float) -> np.ndarray:
     """The mean joint speed per frame of hip-relative positions ``(n, J, 3)`` (:func:`joint_speed`)."""
-    v = _gaussian(rel, sigma, 1) if sigma > 0 else np.gradient(rel, axis=0)
+    v = _derivative(rel, sigma)
     return np.linalg.norm(v, axis=2).mean(axis=1)
 
 
@@ -180,13 +145,8 @@ def gaussian_velocity(series: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, normal
         x = x[:, None]
     if x.ndim != 2 or x.shape[0] < 2:
         raise InvalidInputError(f"series must be (n >= 2, d); got shape {np.shape(series)}")
-    if not sigma >= 0:
-        raise InvalidInputError(f"sigma must be >= 0 frames; got {sigma}")
-    v = _gaussian(x, sigma, 1) if sigma > 0 else np.gradient(x, axis=0)
-    if normalize:
-        spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
-        v = v / spread if spread > 0 else np.zeros_like(v)
-    return v
+    x = np.ascontiguousarray(x)
+    return _core.series_velocity(x, float(sigma)) if normalize else _core.derivative(x, float(sigma))
 
 
 def position_velocity_features(
@@ -194,6 +154,8 @@ def position_velocity_features(
 ) -> np.ndarray:
     """``(n, 3J)`` velocity features of a take: :func:`gaussian_velocity` of its hip-relative joint positions
     (:func:`hip_relative_positions`; ``kinematics`` as there), unit mean spread."""
+    if heading and kinematics is None:
+        return take_velocity(motion, sigma)[0]
     rel = hip_relative_positions(motion, heading=heading, kinematics=kinematics)
     return gaussian_velocity(rel.reshape(len(rel), -1), sigma)
 
@@ -211,26 +173,11 @@ def activity_weighted(
     returns the features unchanged (all joints count alike); the default method uses 0.5 (the square root:
     a joint that the reference moves four times as much counts twice as much).
     """
-    x = np.asarray(reference, dtype=np.float64)
-    y = np.asarray(other, dtype=np.float64)
-    if not power >= 0:
-        raise InvalidInputError(f"the joint weight power must be >= 0; got {power}")
-    if power == 0:
+    x = np.ascontiguousarray(reference, dtype=np.float64)
+    y = np.ascontiguousarray(other, dtype=np.float64)
+    if power == 0:  # unchanged (the core checks the other arguments)
         return x, y
-    d = x.shape[1]
-    if group < 1 or d % group or y.shape[1] != d:
-        raise InvalidInputError(f"features of {d} and {y.shape[1]} columns cannot be grouped by {group}")
-    speed = np.sqrt(np.mean(np.sum(x.reshape(len(x), d // group, group) ** 2, axis=2), axis=0))
-    weights = np.repeat(speed**power, group)
-    if not np.any(weights > 0):
-        return x, y
-    weights /= np.sqrt(np.mean(weights**2))
-
-    def unit_spread(v: np.ndarray) -> np.ndarray:
-        spread = float(np.sqrt(np.mean(np.sum(v * v, axis=1))))
-        return v / spread if spread > 0 else v
-
-    return unit_spread(x * weights), unit_spread(y * weights)
+    return _core.activity_weighted(x, y, float(power), int(group))
 
 
 #: Below this :func:`activity_similarity` two takes are unlikely to show the same gesture: on the public takes
@@ -248,7 +195,7 @@ def joint_activity(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA) -> np.nda
 def _rms_joint_speed(rel: np.ndarray, sigma: float) -> np.ndarray:
     """``(J,)`` root-mean-square speed per joint of positions ``(n, J, 3)`` (a turn about the vertical does not
     change it)."""
-    v = _gaussian(rel, sigma, 1) if sigma > 0 else np.gradient(rel, axis=0)
+    v = _derivative(rel, sigma)
     return np.sqrt(np.mean(np.sum(v * v, axis=2), axis=0))
 
 
@@ -304,17 +251,16 @@ def joint_speed(motion: Any, sigma: float = DEFAULT_VELOCITY_SIGMA, kinematics: 
     """Mean speed of the joints relative to the hips per frame, ``(n,)``, in the skeleton's length units per
     frame (norm of the Gaussian-derivative velocity of each joint, averaged over joints; ``kinematics`` as in
     :func:`hip_relative_positions`)."""
+    if kinematics is None:
+        return take_velocity(motion, sigma)[1]
     return _speed(hip_relative_positions(motion, heading=False, kinematics=kinematics), sigma)
 
 
-def active_span(speed: Any, share: float = 0.1, percentile: float = 95.0) -> tuple[int, int]:
-    """``(first, last)`` frame where a take moves: the first and last frame whose speed reaches ``share`` of its
-    ``percentile``-th percentile. Frames before ``first`` and after ``last`` are the idle lead-in and lead-out.
-    A take that never reaches the threshold is active throughout."""
-    s = np.asarray(speed, dtype=np.float64)
+def active_span(speed: Any, share: float | None = None) -> tuple[int, int]:
+    """``(first, last)`` frame where a take moves: the first and last frame whose speed reaches ``share``
+    (default ``Velocity().rest_share``) of its 95th percentile. Frames before ``first`` and after ``last`` are
+    the idle lead-in and lead-out. A take that never reaches the threshold is active throughout."""
+    s = np.ascontiguousarray(speed, dtype=np.float64)
     if s.ndim != 1 or s.size == 0:
         raise InvalidInputError("speed must be a non-empty 1-D array")
-    above = np.flatnonzero(s >= share * np.percentile(s, percentile))
-    if above.size == 0:
-        return 0, s.size - 1
-    return int(above[0]), int(above[-1])
+    return _core.active_span(s, Velocity().rest_share if share is None else float(share))

@@ -94,19 +94,12 @@ def path_of_time_map(time_map: Any, m: int) -> np.ndarray:
     and from ``(0, 0)`` and to ``(n − 1, m − 1)`` by horizontal steps. The path of a smoothed map (the velocity
     method's) has the holds and skips the warped take shows, not those of the path it was smoothed from.
     """
-    tau = np.asarray(time_map, dtype=np.float64)
-    if tau.ndim != 1 or tau.size == 0 or not np.all(np.isfinite(tau)) or np.any(np.diff(tau) < 0):
+    tau = np.ascontiguousarray(time_map, dtype=np.float64)
+    if tau.ndim != 1:
         raise InvalidInputError("time_map must be a non-empty, non-decreasing 1-D array of finite frames")
-    if not isinstance(m, (int, np.integer)) or m < 1 or tau[0] < 0 or tau[-1] > m - 1 + 1e-9:
+    if not isinstance(m, (int, np.integer)) or m < 1:
         raise InvalidInputError(f"the time map must lie in [0, m - 1] for m = {m} frames of the other take")
-    cols = np.maximum.accumulate(np.minimum(np.rint(tau).astype(np.int64), m - 1))
-    cols[0] = 0
-    # row i spans the columns cols[i] .. max(cols[i], cols[i+1] - 1), the last row cols[-1] .. m - 1
-    stop = np.maximum(cols, np.append(cols[1:] - 1, m - 1))
-    counts = stop - cols + 1
-    rows = np.repeat(np.arange(tau.size, dtype=np.int64), counts)
-    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    return np.stack((rows, np.repeat(cols, counts) + offsets), axis=1)
+    return _core.path_of_time_map(tau, int(m))
 
 
 def tempo_curve(

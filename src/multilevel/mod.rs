@@ -26,8 +26,7 @@ pub use adaptive::{
     adaptive_dtw, adaptive_dtw_with, AdaptiveParams, Schedule, MAX_COMPENSATION_PASSES,
     MAX_COMPENSATION_SIGMA,
 };
-/// Style compensation along a path, shared by Adaptive DTW and (through the bindings) the velocity method.
-#[cfg(feature = "python")]
+/// Style compensation along a path, shared by Adaptive DTW and the velocity method's refinements.
 pub(crate) use compensation::compensate;
 pub use fastdtw::{fastdtw, fastdtw_with};
 // The building blocks, for the crate's own tests (the recursions use them through their modules).

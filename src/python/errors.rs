@@ -2,7 +2,7 @@
 //! `stylewarp.StylewarpError` (itself a `ValueError`), through `impl From<StylewarpError> for PyErr`.
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
@@ -56,7 +56,10 @@ impl From<CoreError> for PyErr {
             | CoreError::Unrepresentable { .. } => InvalidInputError::new_err(message),
             CoreError::Interrupted => PyKeyboardInterrupt::new_err(message),
             CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
-            CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
+            CoreError::MalformedFile { .. } | CoreError::MalformedHeader(_) => {
+                MalformedFileError::new_err(message)
+            }
+            CoreError::Io { .. } => PyOSError::new_err(message),
             // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is
             // complete, so a new variant does not compile until it is mapped here.
         }
@@ -112,6 +115,17 @@ fn _sample_errors(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
             "MalformedFile",
             CoreError::MalformedFile {
                 line: 1,
+                problem: "sample".into(),
+            },
+        ),
+        (
+            "MalformedHeader",
+            CoreError::MalformedHeader("sample".into()),
+        ),
+        (
+            "Io",
+            CoreError::Io {
+                path: "sample".into(),
                 problem: "sample".into(),
             },
         ),

@@ -117,6 +117,9 @@ pub(crate) fn estimated_cells(method: &Method, n: usize, m: usize) -> usize {
         },
         Method::FastDtw(p) => multilevel(p.radius, 1),
         Method::Adaptive(p) => multilevel(p.radius, 1 + p.compensation_passes),
+        Method::Velocity(p) => n
+            .saturating_mul(m)
+            .saturating_add(multilevel(p.refine_radius, p.refine_passes)),
     }
 }
 
@@ -1297,6 +1300,7 @@ pub(crate) fn method_object<'py>(py: Python<'py>, method: Method) -> PyResult<Bo
         Method::Dtw(p) => Bound::new(py, PyDtw(p))?.into_any(),
         Method::FastDtw(p) => Bound::new(py, PyFastDtw(p))?.into_any(),
         Method::Adaptive(p) => Bound::new(py, PyAdaptive(p))?.into_any(),
+        Method::Velocity(p) => Bound::new(py, PyVelocity(p))?.into_any(),
     })
 }
 
