@@ -18,7 +18,8 @@ fn main() -> stylewarp::Result<()> {
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bandai");
     let (reference_path, other_path, out_path) = match args.as_slice() {
         [] => {
-            let dir = std::env::temp_dir().join(format!("stylewarp-align-bvh-{}", std::process::id()));
+            let dir =
+                std::env::temp_dir().join(format!("stylewarp-align-bvh-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|e| stylewarp::StylewarpError::Io {
                 path: dir.display().to_string(),
                 problem: e.to_string(),

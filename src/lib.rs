@@ -40,10 +40,10 @@ pub use dtw::{
 };
 pub use error::{Result, StylewarpError};
 pub use method::{DtwParams, DtwRule, FastDtwParams, Method, RepetitionParams, VelocityParams};
+pub use motion::{Motion, Skeleton};
 pub use multilevel::{
     adaptive_dtw, adaptive_dtw_with, fastdtw, fastdtw_with, AdaptiveParams, Schedule,
 };
-pub use motion::{Motion, Skeleton};
 pub use velocity_align::{velocity_align, VelocityMap};
 pub use window::{Ends, Window};
 

@@ -76,7 +76,9 @@ impl Skeleton {
             if parent >= n {
                 return Err(StylewarpError::InvalidParameter {
                     name: "end_sites",
-                    reason: format!("End Site {k} hangs from joint {parent}, beyond the {n} joints"),
+                    reason: format!(
+                        "End Site {k} hangs from joint {parent}, beyond the {n} joints"
+                    ),
                 });
             }
         }
@@ -104,7 +106,9 @@ impl Skeleton {
                 _ => {
                     return Err(StylewarpError::InvalidParameter {
                         name: "parents",
-                        reason: format!("joint {j} has parent {p}, which is not another of the {n} joints"),
+                        reason: format!(
+                            "joint {j} has parent {p}, which is not another of the {n} joints"
+                        ),
                     })
                 }
             }
@@ -199,8 +203,7 @@ impl Motion {
                 });
             }
         }
-        if let Some(((frame, joint, _), _)) =
-            positions.indexed_iter().find(|(_, v)| !v.is_finite())
+        if let Some(((frame, joint, _), _)) = positions.indexed_iter().find(|(_, v)| !v.is_finite())
         {
             return Err(StylewarpError::NonFinite {
                 what: "positions",
@@ -467,10 +470,7 @@ fn hierarchy(skeleton: &Skeleton) -> Result<(String, Vec<usize>)> {
     let mut lines = vec!["HIERARCHY".to_string()];
     let mut order = Vec::with_capacity(n);
     let offset_line = |lines: &mut Vec<String>, pad: &str, offset: [f64; 3]| {
-        lines.push(format!(
-            "{pad}OFFSET {}",
-            offset.map(number).join(" ")
-        ));
+        lines.push(format!("{pad}OFFSET {}", offset.map(number).join(" ")));
     };
     let site = |lines: &mut Vec<String>, emitted: &mut Vec<bool>, k: usize, pad: &str| {
         emitted[k] = true;
@@ -603,8 +603,6 @@ mod tests {
             .unwrap();
         let root = |m: &Motion, f: usize| m.positions[[f, 0, 1]];
         assert!((root(&half, 0) - (root(&motion, 0) + root(&motion, 1)) / 2.0).abs() < 1e-12);
-        assert!(motion
-            .warped(ndarray::array![-1.0].view(), 0.1)
-            .is_err());
+        assert!(motion.warped(ndarray::array![-1.0].view(), 0.1).is_err());
     }
 }

@@ -138,7 +138,11 @@ pub fn derivative(series: ArrayView2<f64>, sigma: f64) -> Result<Array2<f64>> {
 /// `values` divided by `sqrt(mean_t ‖v_t‖²)` (its mean spread); zeros when that is 0 and `zero_still`,
 /// else unchanged.
 fn unit_spread(mut values: Array2<f64>, zero_still: bool) -> Array2<f64> {
-    let energy: Vec<f64> = values.rows().into_iter().map(|r| row_energy(r.as_slice(), &r)).collect();
+    let energy: Vec<f64> = values
+        .rows()
+        .into_iter()
+        .map(|r| row_energy(r.as_slice(), &r))
+        .collect();
     let spread = (pairwise_sum(&energy) / values.nrows().max(1) as f64).sqrt();
     if spread > 0.0 {
         values.mapv_inplace(|v| v / spread);
@@ -319,14 +323,14 @@ pub fn activity_weighted(
     power: f64,
     group: usize,
 ) -> Result<(Array2<f64>, Array2<f64>)> {
-    if !(power >= 0.0) {
+    if power.is_nan() || power < 0.0 {
         return Err(StylewarpError::InvalidParameter {
             name: "joint_weight_power",
             reason: format!("must be ≥ 0, got {power}"),
         });
     }
     let d = reference.ncols();
-    if group == 0 || d % group != 0 || other.ncols() != d {
+    if group == 0 || !d.is_multiple_of(group) || other.ncols() != d {
         return Err(StylewarpError::ShapeMismatch(format!(
             "features of {d} and {} columns cannot be grouped by {group}",
             other.ncols()
@@ -439,7 +443,7 @@ pub fn smooth_time_map(time_map: &[f64], sigma: f64, m: Option<usize>) -> Result
             col: 0,
         });
     }
-    if !(sigma >= 0.0 && sigma <= crate::method::MAX_SIGMA_FRAMES) {
+    if !(0.0..=crate::method::MAX_SIGMA_FRAMES).contains(&sigma) {
         return Err(StylewarpError::InvalidParameter {
             name: "map_sigma",
             reason: format!(
@@ -494,10 +498,12 @@ pub fn span_time_map(
         )));
     }
     if let Some(tempo) = rest_tempo {
-        if !(tempo >= 0.0) {
+        if tempo.is_nan() || tempo < 0.0 {
             return Err(StylewarpError::InvalidParameter {
                 name: "rest_tempo",
-                reason: format!("must be ≥ 0 other frames per reference frame, or None; got {tempo}"),
+                reason: format!(
+                    "must be ≥ 0 other frames per reference frame, or None; got {tempo}"
+                ),
             });
         }
     }
@@ -687,9 +693,7 @@ pub fn prepare(
         }
     };
     let span = match (params.rest_share, speed) {
-        (Some(share), Some(speed)) => {
-            active_span(speed.as_slice().expect("contiguous"), share)?
-        }
+        (Some(share), Some(speed)) => active_span(speed.as_slice().expect("contiguous"), share)?,
         _ => (0, features.nrows() - 1),
     };
     Ok(PreparedTake {
@@ -771,7 +775,14 @@ fn refine(
     let window = path_window(path, n, m, params.refine_radius)?;
     if let Some(limit) = params.max_run {
         let rule = DtwRule::MaxRun(limit).for_size(n, m);
-        match dtw_with_metric(x, compensated.view(), &window, &rule, Metric::Euclidean, control) {
+        match dtw_with_metric(
+            x,
+            compensated.view(),
+            &window,
+            &rule,
+            Metric::Euclidean,
+            control,
+        ) {
             Ok(alignment) => return Ok(alignment.path),
             Err(StylewarpError::Infeasible(_)) => {}
             Err(other) => return Err(other),
@@ -808,7 +819,8 @@ pub fn align_prepared(
     let (n, m) = (reference.features.nrows(), other.features.nrows());
     if reference.group != other.group {
         return Err(StylewarpError::ShapeMismatch(
-            "the two takes' features are of different kinds (joint positions and coordinates)".into(),
+            "the two takes' features are of different kinds (joint positions and coordinates)"
+                .into(),
         ));
     }
     let (ra, oa) = (reference.span, other.span);
@@ -823,15 +835,17 @@ pub fn align_prepared(
         params.joint_weight_power,
         reference.group,
     )?;
-    let (xs, ys) = (
-        fx.slice(s![ra.0..=ra.1, ..]),
-        fy.slice(s![oa.0..=oa.1, ..]),
-    );
+    let (xs, ys) = (fx.slice(s![ra.0..=ra.1, ..]), fy.slice(s![oa.0..=oa.1, ..]));
     let (na, ma) = (xs.nrows(), ys.nrows());
     let window = Window::full_with(na, ma, control)?;
-    let Alignment {
-        mut path, cost, ..
-    } = dtw_with_metric(xs, ys, &window, &StepRule::Symmetric, params.metric, control)?;
+    let Alignment { mut path, cost, .. } = dtw_with_metric(
+        xs,
+        ys,
+        &window,
+        &StepRule::Symmetric,
+        params.metric,
+        control,
+    )?;
     if params.refine_passes > 0 {
         let (x, y) = coords.ok_or_else(|| StylewarpError::InvalidParameter {
             name: "refine_passes",
@@ -860,7 +874,10 @@ pub fn align_prepared(
     Ok(VelocityMap {
         time_map,
         raw_time_map,
-        path: path.into_iter().map(|(i, j)| (i + ra.0, j + oa.0)).collect(),
+        path: path
+            .into_iter()
+            .map(|(i, j)| (i + ra.0, j + oa.0))
+            .collect(),
         reference_span: ra,
         other_span: oa,
         cost,
@@ -1000,11 +1017,15 @@ mod tests {
 
     #[test]
     fn the_filters_match_a_brute_force_gaussian() {
-        let values: Vec<f64> = (0..40).map(|i| ((i as f64) * 0.37).sin() * 3.0 + i as f64 * 0.1).collect();
+        let values: Vec<f64> = (0..40)
+            .map(|i| ((i as f64) * 0.37).sin() * 3.0 + i as f64 * 0.1)
+            .collect();
         let column = Array2::from_shape_vec((40, 1), values.clone()).unwrap();
         for sigma in [0.7, 2.0, 6.5] {
             for order in [0u8, 1] {
-                let out = correlate_nearest(column.view(), &gaussian_weights(sigma, order).unwrap()).unwrap();
+                let out =
+                    correlate_nearest(column.view(), &gaussian_weights(sigma, order).unwrap())
+                        .unwrap();
                 for (a, b) in out.iter().zip(brute_filter(&values, sigma, order)) {
                     assert!((a - b).abs() < 1e-12, "σ {sigma} order {order}: {a} {b}");
                 }
@@ -1016,14 +1037,25 @@ mod tests {
     #[test]
     fn central_differences_at_sigma_zero() {
         let x = ndarray::array![[0.0], [1.0], [4.0], [9.0]];
-        assert_eq!(derivative(x.view(), 0.0).unwrap().column(0).to_vec(), vec![1.0, 2.0, 4.0, 5.0]);
+        assert_eq!(
+            derivative(x.view(), 0.0).unwrap().column(0).to_vec(),
+            vec![1.0, 2.0, 4.0, 5.0]
+        );
         assert!(derivative(ndarray::array![[1.0]].view(), 1.0).is_err());
     }
 
     #[test]
     fn the_span_is_where_the_speed_reaches_its_share_of_the_percentile() {
         // brute force: the percentile by its definition on sorted values
-        let speed: Vec<f64> = (0..60).map(|i| if (12..=41).contains(&i) { 1.0 + (i % 5) as f64 } else { 0.01 }).collect();
+        let speed: Vec<f64> = (0..60)
+            .map(|i| {
+                if (12..=41).contains(&i) {
+                    1.0 + (i % 5) as f64
+                } else {
+                    0.01
+                }
+            })
+            .collect();
         assert_eq!(active_span(&speed, 0.1).unwrap(), (12, 41));
         assert_eq!(active_span(&[0.0; 5], 0.1).unwrap(), (0, 4));
         let sorted = [1.0, 2.0, 3.0, 4.0, 10.0];
@@ -1033,7 +1065,10 @@ mod tests {
 
     #[test]
     fn odd_reflection_extends_a_line_and_repeats_on_short_maps() {
-        assert_eq!(pad_odd_reflect(&[1.0, 2.0, 4.0], 2), vec![-2.0, 0.0, 1.0, 2.0, 4.0, 6.0, 7.0]);
+        assert_eq!(
+            pad_odd_reflect(&[1.0, 2.0, 4.0], 2),
+            vec![-2.0, 0.0, 1.0, 2.0, 4.0, 6.0, 7.0]
+        );
         // longer than the map: numpy reflects the reflection again, a line stays a line
         let out = pad_odd_reflect(&[0.0, 1.0], 5);
         assert_eq!(out, (-5..=6).map(f64::from).collect::<Vec<_>>());
@@ -1057,24 +1092,39 @@ mod tests {
         assert_eq!(tau[10], 15.0);
         assert_eq!(tau[39], 44.0);
         let stretched = span_time_map(&core, (10, 29), 40, 60, 0.0, None).unwrap();
-        assert_eq!((stretched[0], stretched[5], stretched[39]), (0.0, 7.5, 59.0));
+        assert_eq!(
+            (stretched[0], stretched[5], stretched[39]),
+            (0.0, 7.5, 59.0)
+        );
         assert!(span_time_map(&core, (10, 28), 40, 60, 0.0, None).is_err());
     }
 
     #[test]
     fn the_path_of_a_map_holds_and_skips_as_the_map_does() {
         let path = path_of_time_map(&[0.0, 0.2, 0.4, 3.0, 3.0], 5).unwrap();
-        assert_eq!(path, vec![(0, 0), (1, 0), (2, 0), (2, 1), (2, 2), (3, 3), (4, 3), (4, 4)]);
+        assert_eq!(
+            path,
+            vec![
+                (0, 0),
+                (1, 0),
+                (2, 0),
+                (2, 1),
+                (2, 2),
+                (3, 3),
+                (4, 3),
+                (4, 4)
+            ]
+        );
         assert!(path_of_time_map(&[1.0, 0.0], 3).is_err());
         assert!(path_of_time_map(&[0.0, 5.0], 3).is_err());
     }
 
     #[test]
     fn the_window_grows_the_path_by_the_radius() {
-        let path = [(0, 0), (1, 1), (1, 2), (2, 3), (3, 3)];
+        let path = [(0, 0), (1, 1), (1, 2), (2, 3), (3, 4), (3, 5)];
         let window = path_window(&path, 4, 6, 1).unwrap();
-        assert_eq!(window.lo(), &[0, 0, 2, 2]);
-        assert_eq!(window.hi(), &[1, 3, 4, 4]);
+        assert_eq!(window.lo(), &[0, 0, 2, 3]);
+        assert_eq!(window.hi(), &[1, 3, 4, 5]);
         assert!(path_window(&[(0, 0), (2, 1)], 3, 2, 1).is_err()); // row 1 missed
     }
 
@@ -1104,7 +1154,8 @@ mod tests {
         };
         let again = align_series(&refined, x.view(), y.view(), &RunControl::default()).unwrap();
         assert_eq!(again.time_map.len(), 120);
-        let alignment = series_alignment(&params, x.view(), y.view(), &RunControl::default()).unwrap();
+        let alignment =
+            series_alignment(&params, x.view(), y.view(), &RunControl::default()).unwrap();
         assert_eq!(alignment.path.last(), Some(&(119, 178)));
     }
 
@@ -1126,6 +1177,10 @@ mod tests {
         assert!(err.to_string().contains("refine_passes"), "{err}");
         // a take against itself: the identity
         let map = velocity_align(&VelocityParams::default(), &take, &take, None).unwrap();
-        assert!(map.time_map.iter().enumerate().all(|(i, t)| (t - i as f64).abs() < 1e-9));
+        assert!(map
+            .time_map
+            .iter()
+            .enumerate()
+            .all(|(i, t)| (t - i as f64).abs() < 1e-9));
     }
 }

@@ -16,8 +16,8 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 import stylewarp
-from stylewarp._quaternion import rotate
 from stylewarp import _core
+from stylewarp._quaternion import rotate
 from stylewarp.features import joint_speed, position_velocity_features, take_velocity
 from stylewarp.kinematics import forward_kinematics, motion_forward_kinematics
 from stylewarp.motion import Motion

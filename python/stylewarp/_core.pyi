@@ -244,12 +244,62 @@ def hip_frame(
     """Hip-relative world positions (n, J, 3) of a take (local rotations normalised, forward kinematics in
     ``order``, minus joint ``hips``) and the mean over frames of the hips' world rotation applied to +Z."""
 
-def take_velocity(
-    rel: NDArray[np.float64], turn: tuple[float, float] | None, weights: NDArray[np.float64]
+_Prepared = tuple[NDArray[np.float64], tuple[int, int], int]
+
+def velocity_prepare(method: Velocity, take: Any, coords: NDArray[np.float64] | None = None) -> _Prepared:
+    """A Motion's velocity features (n, d), active span and columns per joint under ``method``."""
+
+def velocity_map(
+    method: Velocity,
+    reference: _Prepared,
+    other: _Prepared,
+    x: NDArray[np.float64] | None = None,
+    y: NDArray[np.float64] | None = None,
+    rest_tempo: float | None = 1.0,
+    memory_limit: int | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float]:
+    """Smoothed time map, raw time map, velocity DTW path (whole takes) and its cost of two prepared takes."""
+
+def velocity_series(
+    method: Velocity, x: NDArray[np.float64], y: NDArray[np.float64], memory_limit: int | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.int64], float, float]:
+    """The velocity method on two series: time map, the path it follows, cost, distance."""
+
+def motion_velocity(take: Any, sigma: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A Motion's velocity features (n, 3J) and mean joint speed (n,)."""
+
+def gaussian_filter(values: NDArray[np.float64], sigma: float, order: int) -> NDArray[np.float64]:
+    """``gaussian_filter1d(values, sigma, axis=0, order=order, mode="nearest")`` of an (n, d) array."""
+
+def series_velocity(series: NDArray[np.float64], sigma: float) -> NDArray[np.float64]:
+    """The velocity of an (n, d) series scaled to unit mean spread."""
+
+def derivative(series: NDArray[np.float64], sigma: float) -> NDArray[np.float64]:
+    """The velocity of an (n, d) series (Gaussian derivative; central differences for sigma 0)."""
+
+def active_span(speed: NDArray[np.float64], share: float) -> tuple[int, int]:
+    """First and last frame whose speed reaches ``share`` of its 95th percentile."""
+
+def activity_weighted(
+    reference: NDArray[np.float64], other: NDArray[np.float64], power: float, group: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Velocity features (n, 3J) (the correlation ``weights`` along frames, mode "nearest", of ``rel``
-    (n, J, 3) turned by ``turn`` = (cos, sin) about the vertical, unit mean spread) and the mean joint speed
-    (n,) of ``rel`` unturned: scipy's and numpy's bits."""
+    """Both takes' features weighted by the reference's RMS speed per group of columns to ``power``."""
+
+def smooth_time_map(time_map: NDArray[np.float64], sigma: float, m: int | None = None) -> NDArray[np.float64]:
+    """The map smoothed (point reflection at the ends), monotone, clipped to [0, m - 1]."""
+
+def span_time_map(
+    active_map: NDArray[np.float64],
+    span: tuple[int, int],
+    n: int,
+    m: int,
+    sigma: float,
+    rest_tempo: float | None,
+) -> NDArray[np.float64]:
+    """The full time map from the active spans' map."""
+
+def path_of_time_map(time_map: NDArray[np.float64], m: int) -> NDArray[np.int64]:
+    """The warping path (K, 2) a monotone time map follows."""
 
 def bracket_dots(quaternions: NDArray[np.float64], times: NDArray[np.float64]) -> NDArray[np.float64]:
     """Dot products (n, J) of the rotations (m, J, 4) bracketing each fractional frame of ``times`` (n,)."""

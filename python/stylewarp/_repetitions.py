@@ -286,6 +286,25 @@ def _in_span(found: Cycles | None, span: tuple[int, int]) -> Cycles | None:
     return Cycles(keep.astype(np.int64), found.period, found.strength, found.frame_time)
 
 
+def _corner_path(start: tuple[int, int], stop: tuple[int, int]) -> np.ndarray:
+    """The cells of a monotone path from ``start`` to ``stop`` (both included) as close to the straight line
+    as the steps allow."""
+    (i0, j0), (i1, j1) = start, stop
+    di, dj = i1 - i0, j1 - j0
+    steps = max(di, dj)
+    if steps == 0:
+        return np.array([start], dtype=np.int64)
+    t = np.arange(steps + 1) / steps
+    return np.stack((i0 + np.round(t * di), j0 + np.round(t * dj)), axis=1).astype(np.int64)
+
+
+def _full_path(core: np.ndarray, n: int, m: int) -> np.ndarray:
+    """``core`` (a path between two inner cells) extended by straight rests to ``(0, 0)`` and ``(n-1, m-1)``."""
+    head = _corner_path((0, 0), (int(core[0, 0]), int(core[0, 1])))
+    tail = _corner_path((int(core[-1, 0]), int(core[-1, 1])), (n - 1, m - 1))
+    return np.concatenate((head[:-1], core, tail[1:]))
+
+
 def _result(
     method: Any,
     fx: np.ndarray,
@@ -298,8 +317,6 @@ def _result(
 ) -> RepetitionAlignment:
     """The alignment of the features of the spans ``(reference span, other span)`` (default: the whole takes),
     the rests outside them at tempo 1 (skipped or held where they differ in length), as the default's."""
-    from stylewarp._velocity import _full_path
-
     n, m = len(fx), len(fy)
     (r0, r1), (o0, o1) = spans if spans is not None else ((0, n - 1), (0, m - 1))
     inner = _in_span(found, (o0, o1))

@@ -174,7 +174,8 @@ def velocity_time_map(
     a = prepare_take(method, reference, xs) if reference_prepared is None else reference_prepared
     b = prepare_take(method, other, ys) if other_prepared is None else other_prepared
     time_map, raw, path, cost = _core.velocity_map(method, a, b, xs, ys, rest_tempo, memory_limit)
-    return VelocityMap(time_map, path, raw, tuple(a[1]), tuple(b[1]), cost)
+    (a0, a1), (b0, b1) = a[1], b[1]
+    return VelocityMap(time_map, path, raw, (int(a0), int(a1)), (int(b0), int(b1)), cost)
 
 
 def _alignment(time_map: np.ndarray, cost: float, x: np.ndarray, y: np.ndarray) -> Alignment:

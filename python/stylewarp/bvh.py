@@ -86,17 +86,34 @@ def read_bvh(path: str | os.PathLike) -> Motion:
 #: write(m) byte for byte. The entry (and the bytes) go with the Motion's arrays.
 _SOURCES: dict[int, tuple[Any, Any, Any, Any, bytes, int, int]] = {}
 
-#: The MOTION line, then the ``Frames:``/``Frame Time:`` lines (either order) and blank lines before the data.
-_MOTION_LINE = re.compile(rb"(?m)^[ \t]*MOTION[ \t]*\r?$")
+#: What may stand around ``MOTION`` on its line: spaces and tabs before it, spaces, tabs and a ``\r`` after it.
+_MOTION_SUFFIX = re.compile(rb"[ \t]*\r?")
+
+
+def _motion_lines(raw: bytes) -> list[int]:
+    """The end (the position of its ``\n``, or the end of the data) of every line of `raw` that holds only the
+    word ``MOTION`` (the lines ``(?m)^[ \t]*MOTION[ \t]*\r?$`` matches), found by searching for the word
+    rather than by trying the pattern at every line."""
+    ends = []
+    at = raw.find(b"MOTION")
+    while at >= 0:
+        start = raw.rfind(b"\n", 0, at) + 1
+        end = raw.find(b"\n", at)
+        end = len(raw) if end < 0 else end
+        if not raw[start:at].strip(b" \t") and _MOTION_SUFFIX.fullmatch(raw, at + 6, end):
+            ends.append(end)
+        at = raw.find(b"MOTION", at + 1)
+    return ends
+
 
 
 def _data_start(raw: bytes) -> tuple[int, int] | None:
     """Byte offset and 1-based line number of the first MOTION data line of a file that was read, or
     ``None`` when it cannot be told for sure."""
-    found = list(_MOTION_LINE.finditer(raw))
+    found = _motion_lines(raw)
     if len(found) != 1:
         return None
-    position = raw.find(b"\n", found[0].end())
+    position = raw.find(b"\n", found[0])
     if position < 0:
         return None
     position += 1

@@ -263,4 +263,5 @@ def active_span(speed: Any, share: float | None = None) -> tuple[int, int]:
     s = np.ascontiguousarray(speed, dtype=np.float64)
     if s.ndim != 1 or s.size == 0:
         raise InvalidInputError("speed must be a non-empty 1-D array")
-    return _core.active_span(s, Velocity().rest_share if share is None else float(share))
+    default = Velocity().rest_share or 0.0  # 0: every frame reaches the threshold
+    return _core.active_span(s, default if share is None else float(share))

@@ -169,6 +169,9 @@ fn velocity_series<'py>(
     ))
 }
 
+/// Velocity features (n, 3J) and mean joint speed (n,), as returned to Python.
+type FeaturesAndSpeed<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// `motion_velocity(take, sigma)`: a `stylewarp.Motion`'s velocity features (n, 3J) (hip-relative joint
 /// positions in its mean heading, Gaussian derivative of `sigma` frames, unit mean spread) and mean joint
 /// speed (n,).
@@ -177,7 +180,7 @@ fn motion_velocity<'py>(
     py: Python<'py>,
     take: &Bound<'py, PyAny>,
     sigma: f64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<FeaturesAndSpeed<'py>> {
     let motion = motion_of(take)?;
     let v = py
         .detach(|| va::motion_velocity(&motion, sigma))
@@ -210,9 +213,7 @@ fn series_velocity<'py>(
     sigma: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let s = series.as_array();
-    let out = py
-        .detach(|| va::series_velocity(s, sigma))
-        .map_err(to_py)?;
+    let out = py.detach(|| va::series_velocity(s, sigma)).map_err(to_py)?;
     Ok(out.into_pyarray(py))
 }
 
