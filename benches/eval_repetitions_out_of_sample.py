@@ -118,7 +118,7 @@ class Case:
             self.inputs[key] = repetition_inputs(method, self.reference, self.other)
         x, y = self.coords
         a = repetition_alignment(method, self.reference, self.other, self.basis, x, y, inputs=self.inputs[key])
-        return np.asarray(a.time_map())
+        return np.asarray(a.time_map)
 
 
 def walk_cases(data: str) -> list[Case]:

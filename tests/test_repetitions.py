@@ -219,6 +219,6 @@ def test_precomputed_inputs_must_match_the_method():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", stylewarp.AlignmentWarning)
             direct = stylewarp.align(walk, happy, method=method, basis=basis)
-        assert np.array_equal(reused.time_map(), direct.time_map)
+        assert np.array_equal(reused.time_map, direct.time_map)
     with pytest.raises(stylewarp.InvalidInputError, match="cycle_threshold"):
         repetition_alignment(stylewarp.Repetitions(cycle_threshold=0.5), walk, happy, basis, x, y, inputs=inputs)
