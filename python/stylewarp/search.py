@@ -55,7 +55,7 @@ class Match:
         cost: the banded DTW cost of the match (the DP objective; lower is better).
         path: ``(K, 2)`` int64 warping path ``(query frame, long-take frame)``, from ``(first, start)`` to
             ``(last, end)`` where ``(first, last)`` is the searched part of the query
-            (:attr:`SearchResult.query_span`).
+            (``SearchResult.query_span``).
         frame_time: seconds per frame of the long take (``None`` for plain arrays).
     """
 
