@@ -156,7 +156,7 @@ pub enum Method {
     FastDtw(FastDtwParams),
     /// [`crate::adaptive_dtw`].
     Adaptive(AdaptiveParams),
-    /// The velocity method ([`crate::velocity_align`]). On two takes run it with
+    /// The velocity method ([`mod@crate::velocity_align`]). On two takes run it with
     /// [`crate::velocity_align::velocity_align`]; [`Method::align`] runs it on two series
     /// ([`crate::velocity_align::series_alignment`]).
     Velocity(VelocityParams),
@@ -263,7 +263,7 @@ pub const MAX_SIGMA_FRAMES: f64 = 1e4;
 /// Euclidean cost on Gaussian-derivative velocities of the takes (joint positions by default, each joint
 /// weighted by how much the reference moves it), restricted to the spans where both takes move (idle lead-in
 /// and lead-out play in real time), with the resulting time map smoothed. Style-compensated run-limited
-/// refinements near that path are available and off by default. The pipeline is [`crate::velocity_align`] ([`Method::Velocity`]). The defaults were chosen out of sample
+/// refinements near that path are available and off by default. The pipeline is [`mod@crate::velocity_align`] ([`Method::Velocity`]). The defaults were chosen out of sample
 /// (each gesture, and each dataset, left out of the choice) on the phase-event evaluation of real style pairs
 /// (`benches/eval_out_of_sample.py`; the numbers in the README, the ablation on the documentation's evaluation
 /// page).

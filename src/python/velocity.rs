@@ -1,4 +1,4 @@
-//! Bindings of the velocity method ([`crate::velocity_align`]): the per-take preparation, the alignment of
+//! Bindings of the velocity method ([`mod@crate::velocity_align`]): the per-take preparation, the alignment of
 //! two prepared takes, the series variant, and its stages that stay public in Python (the Gaussian filter,
 //! active spans, joint weights, time-map smoothing, the path of a time map). Each is one call into the
 //! crate with the GIL released; the Python package only forwards arguments and wraps the results.
