@@ -19,9 +19,8 @@ import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 import stylewarp
-from stylewarp.blend import blend_with_frames, weighted_karcher_mean
+from stylewarp.blend import blend_html, blend_with_frames, weighted_karcher_mean
 from stylewarp.kinematics import joint_positions
-from stylewarp.viewer import blend_html
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
 import phase_events as pe  # noqa: E402

@@ -35,6 +35,7 @@ from stylewarp import _core
 from stylewarp._alignment import Alignment
 from stylewarp._arguments import as_series_pair
 from stylewarp._core import InvalidInputError, Velocity
+from stylewarp.basis import EigenpostureBasis  # basis imports this module's callers
 from stylewarp.results import AlignmentWarning
 
 __all__ = [
@@ -162,8 +163,6 @@ def velocity_time_map(
     x, y = reference_coords, other_coords
     if needs_coords and (x is None or y is None):
         if basis is None:
-            from stylewarp.basis import EigenpostureBasis  # basis imports this module's callers
-
             basis = EigenpostureBasis.fit(reference, n_components=4, whiten=False)
         x = basis.transform(reference) if x is None else x
         y = basis.transform(other) if y is None else y

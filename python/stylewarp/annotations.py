@@ -25,6 +25,7 @@ import csv
 import io
 import math
 import os
+import xml.etree.ElementTree as etree
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Union
@@ -285,7 +286,6 @@ def write_eaf(path: _PathLike, tiers: Mapping[str, Iterable[Any]], media: _PathL
             target.as_uri(), relpath=Path(relative).as_posix(), mimetype=_MIME_TYPES.get(target.suffix.lower(),
                                                                                          _UNKNOWN_MIME)
         )
-    import xml.etree.ElementTree as etree
 
     buffer = io.BytesIO()
     etree.ElementTree(elan.to_adocument(eaf, True)).write(buffer, xml_declaration=True, encoding="UTF-8")

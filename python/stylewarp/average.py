@@ -43,8 +43,13 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
+from stylewarp._multilevel import align_batch
+from stylewarp._quaternion import slerp
+from stylewarp._velocity import reference_precomputation
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS
+from stylewarp.pipeline import _align_pair, _name_takes, _on_reference_rate, check_same_skeleton, load_motion
+from stylewarp.plots import _figure, _finish
 from stylewarp.results import MotionAlignment, describe_method, jsonable
 
 __all__ = ["DEFAULT_ITERATIONS", "DEFAULT_TOL", "AverageMotion", "average_motion", "squared_path_cost"]
@@ -173,8 +178,6 @@ class AverageMotion:
         """A figure of the spread per frame (degrees, mean over joints, with the range over joints shaded) and
         of the cost per iteration; written to ``path`` when given (format from the extension). Returns the
         matplotlib Figure."""
-        from stylewarp.plots import _figure, _finish
-
         fig = _figure(9.0, 3.6)
         left, right = fig.subplots(1, 2, width_ratios=(3, 1))
         seconds = np.arange(len(self.motion)) * self.motion.frame_time
@@ -204,13 +207,8 @@ class AverageMotion:
 # ---------------------------------------------------------------------------------------------- the steps
 def _aligner(method: Any, basis: EigenpostureBasis, threads: int | None) -> Any:
     """``align(average, x, ys, takes) -> [Alignment]``: every take aligned to the average with the method."""
-    from stylewarp._multilevel import align_batch
-    from stylewarp.pipeline import _align_pair
-
     def align(average: Any, x: np.ndarray, ys: list[np.ndarray], takes: list[Any]) -> list[Any]:
         if method.name == "velocity":
-            from stylewarp._velocity import reference_precomputation
-
             precomputed = reference_precomputation(method, average, basis)
             return [_align_pair(method, average, take, basis, x, y, **precomputed) for take, y in zip(takes, ys)]
         return align_batch([x] * len(ys), ys, method=method, threads=threads)
@@ -242,8 +240,6 @@ def _update(average: Any, takes: list[Any], paths: list[np.ndarray]) -> tuple[An
 def _towards(average: Any, target: Any, step: float) -> Any:
     """The motion a share ``step`` of the way from ``average`` to ``target`` (same frames): every joint
     rotation by slerp along the shorter arc, every translation by linear interpolation."""
-    from stylewarp._quaternion import slerp
-
     u = np.full(average.quaternions.shape[:2], step)
     q = slerp(average.quaternions, target.quaternions, u)
     positions = (1.0 - step) * average.positions + step * target.positions
@@ -251,8 +247,6 @@ def _towards(average: Any, target: Any, step: float) -> Any:
 
 
 def _named_takes(takes: Any) -> list[tuple[str, Any]]:
-    from stylewarp.pipeline import _name_takes
-
     if isinstance(takes, (Mapping, Sequence)) and not isinstance(takes, (str, bytes)) and len(takes) < 2:
         raise InvalidInputError(
             f"average_motion needs at least 2 takes to average; got {len(takes)}"
@@ -306,8 +300,6 @@ def average_motion(
         >>> result.iterations >= 1 and result.costs[-1] < result.costs[0]
         True
     """
-    from stylewarp.pipeline import _on_reference_rate, check_same_skeleton, load_motion
-
     method = _core.as_method(method)
     if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
         raise InvalidInputError(f"iterations={iterations!r} must be a whole number >= 0")

@@ -36,7 +36,9 @@ from typing import Any
 import numpy as np
 
 from stylewarp import _core
+from stylewarp._atomic import write_atomically
 from stylewarp._core import InvalidInputError, MalformedFileError
+from stylewarp._files import check_input_file
 from stylewarp.skeleton import SUBSTRUCTURES, check_joint_names, skeleton_weights
 
 __all__ = ["EigenpostureBasis"]
@@ -404,7 +406,6 @@ class EigenpostureBasis:
             "n_components": np.array(self.n_components_, dtype=np.int64),
             "whiten": np.array(self.whiten),
         }
-        from stylewarp._atomic import write_atomically
 
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
@@ -413,8 +414,6 @@ class EigenpostureBasis:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> EigenpostureBasis:
         """Reads a basis written by :meth:`save` (``allow_pickle=False``)."""
-        from stylewarp._files import check_input_file
-
         check_input_file(path, "saved basis")
         try:
             archive = np.load(path, allow_pickle=False)

@@ -26,7 +26,7 @@ skeleton (offsets, channels) is that of the heaviest take.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -34,9 +34,14 @@ import numpy as np
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import multiply, normalize, rotate
+from stylewarp.average import average_motion
+from stylewarp.kinematics import motion_forward_kinematics
+from stylewarp.pipeline import _name_takes, align, check_same_skeleton, compare_styles, load_motion
+from stylewarp.results import StyleComparison
+from stylewarp.viewer import comparison_html
 from stylewarp.warp import inverse_time_map, warp_motion
 
-__all__ = ["blend", "blend_with_frames", "weighted_karcher_mean"]
+__all__ = ["blend", "blend_html", "blend_with_frames", "weighted_karcher_mean"]
 
 def weighted_karcher_mean(quaternions: Any, weights: Any) -> np.ndarray:
     """The weighted Karcher mean of ``K`` rotation tracks: ``quaternions`` ``(K, n, J, 4)`` (scalar last, signs
@@ -85,8 +90,6 @@ def _body_joint(parents: Sequence[int]) -> int:
 
 def _placement(motion: Any) -> tuple[np.ndarray, np.ndarray]:
     """The world rotation of the body joint and the joints' mean horizontal position at frame 0."""
-    from stylewarp.kinematics import motion_forward_kinematics
-
     positions, rotations = motion_forward_kinematics(motion[:1])
     centre = positions[0].mean(axis=0)
     centre[1] = 0.0
@@ -175,9 +178,6 @@ def blend_with_frames(
     """:func:`blend`, and for each take the fractional frame of it that each blend frame was sampled at
     (``(n_blend,)`` arrays, frames of the take at the timeline's frame rate): which of its frames every blend
     frame shows."""
-    from stylewarp.average import average_motion
-    from stylewarp.pipeline import _name_takes, align, check_same_skeleton, load_motion
-
     named = _name_takes(takes)
     if len(named) < 2:
         raise InvalidInputError(f"blend needs at least 2 takes; got {len(named)}")
@@ -213,3 +213,19 @@ def blend_with_frames(
     positions = np.tensordot(w, np.stack(tracks_pos), axes=1)
     motion = others[anchor].with_quaternions(quaternions, positions=positions, frame_time=frame_time)
     return motion, sampled_at
+
+
+def blend_html(blend: Any, takes: Mapping[str, Any], title: str | None = None) -> str:
+    """The viewer page of a blend (:func:`stylewarp.blend`) beside its inputs: the blend is the page's
+    reference, and each input has a row with the input in its own timing and the input warped onto the
+    blend's timing (each aligned to the blend by :func:`stylewarp.compare_styles`, default method), all in
+    sync.
+
+    Args:
+        blend: the blended :class:`stylewarp.Motion`.
+        takes: ``{name: Motion or path}``, the inputs.
+        title: the page's title (default: "stylewarp: blend of <names>").
+    """
+    aligned = compare_styles(blend, dict(takes), progress=False)
+    comparison = StyleComparison(blend, "blend", aligned.basis, aligned.alignments, aligned.method)
+    return comparison_html(comparison, title or f"stylewarp: blend of {', '.join(takes)}")

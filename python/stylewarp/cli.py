@@ -18,11 +18,40 @@ import json
 import os
 import re
 import sys
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+import numpy as np
+
+from stylewarp import (
+    Adaptive,
+    Dtw,
+    FastDtw,
+    Repetitions,
+    StylewarpError,
+    Velocity,
+    __version__,
+    align,
+    average_motion,
+    blend,
+    compare_styles,
+    method_from_dict,
+    retime,
+    write_bvh,
+)
+from stylewarp._atomic import write_atomically
 from stylewarp._files import file_label, readable_text
+from stylewarp._progress import ProgressBar
+from stylewarp.annotations import check_eaf_times, read_annotations, write_annotations
+from stylewarp.blend import blend_html
+from stylewarp.corpus import align_corpus, maps_path, style_summary, table_format
+from stylewarp.pipeline import load_motion
+from stylewarp.plots import figure_format, pose_problem
+from stylewarp.results import AlignmentWarning, describe_method
+from stylewarp.search import REST_SHARE, find
+from stylewarp.viewer import write_html
 
 __all__ = ["DEMO_REFERENCE", "DEMO_TAKES", "main"]
 
@@ -103,8 +132,6 @@ def _add_method_options(parser: argparse.ArgumentParser) -> None:
 
 def _method(args: argparse.Namespace) -> Any:
     """The method object the options describe; an option the method does not take is a usage error."""
-    from stylewarp import Adaptive, Dtw, FastDtw, Repetitions, StylewarpError, Velocity, method_from_dict
-
     classes: dict[str, Any] = {"velocity": Velocity, "adaptive": Adaptive, "fastdtw": FastDtw, "dtw": Dtw}
     classes["repetitions"] = Repetitions
     parameters = classes[args.method].parameters
@@ -124,7 +151,6 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Time-align motion-capture takes of one gesture performed in different styles.",
         epilog="Run 'stylewarp COMMAND --help' for the options of a command.",
     )
-    from stylewarp import __version__
 
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -339,8 +365,6 @@ def _summary_line(result: Any) -> str:
 
 
 def _write_text(path: Path, text: str) -> None:
-    from stylewarp._atomic import write_atomically
-
     write_atomically(path, [text.encode("utf-8")])
 
 
@@ -359,8 +383,6 @@ def _check_outputs(outputs: Sequence[tuple[str, Path, str]], inputs: Sequence[An
     """Checks every output before any work is done: ``(option, path, kind)`` with kind ``"figure"``,
     ``"bvh"`` or ``"json"``. Refuses a directory, a missing folder, an input file, two outputs on one path
     and a figure format matplotlib cannot write. Returns ``{path: whether it exists already}``."""
-    from stylewarp.plots import figure_format
-
     input_paths = [Path(os.fspath(p)) for p in inputs if isinstance(p, (str, os.PathLike))]
     seen: dict[Path, str] = {}
     exists: dict[Path, bool] = {}
@@ -391,9 +413,6 @@ def _wrote(path: Path, what: str, existed: bool) -> str:
 
 
 def _cmd_align(args: argparse.Namespace) -> int:
-    from stylewarp import align, write_bvh
-    from stylewarp.results import describe_method
-
     method = _method(args)
     requested = [
         ("--out", args.out, "bvh"),
@@ -431,8 +450,6 @@ def _cmd_align(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from stylewarp import align
-
     method = _method(args)
     out = Path(args.out)
     existed = _check_outputs([("--out", out, "html")], [args.reference, args.other])
@@ -509,10 +526,6 @@ def _safe_names(names: Sequence[str]) -> list[str]:
 def _run_compare(args: argparse.Namespace, reference: Any, takes: Any) -> list[str]:
     """Aligns, then writes the report, figures and warped takes into ``args.out_dir``; returns one line per
     file written."""
-    from stylewarp import compare_styles, write_bvh
-    from stylewarp._progress import ProgressBar
-    from stylewarp.plots import pose_problem
-
     method = _method(args)
     out_dir = Path(args.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -654,8 +667,6 @@ def _summary_table(summary: Any) -> list[str]:
 
 
 def _cmd_corpus(args: argparse.Namespace) -> int:
-    from stylewarp.corpus import align_corpus, maps_path, style_summary, table_format
-
     method = _method(args)
     out = Path(args.out)
     try:
@@ -718,10 +729,6 @@ def _cmd_corpus(args: argparse.Namespace) -> int:
 
 
 def _cmd_average(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from stylewarp import average_motion, write_bvh
-    from stylewarp.results import describe_method
 
     if len(args.takes) < 2:
         raise UsageError(f"average needs at least 2 takes; got {len(args.takes)}")
@@ -762,9 +769,6 @@ def _cmd_average(args: argparse.Namespace) -> int:
 
 
 def _cmd_find(args: argparse.Namespace) -> int:
-    from stylewarp import Dtw
-    from stylewarp.search import REST_SHARE, find
-
     requested = [("--json", Path(args.json), "json")] if args.json else []
     existed = _check_outputs(requested, [args.query, args.long])
     method = Dtw(max_run=args.max_run)
@@ -791,9 +795,6 @@ def _cmd_find(args: argparse.Namespace) -> int:
 
 
 def _cmd_annotate(args: argparse.Namespace) -> int:
-    from stylewarp import compare_styles
-    from stylewarp.annotations import check_eaf_times, read_annotations, write_annotations
-
     suffix = Path(args.annotations).suffix.lower()
     if suffix not in (".eaf", ".csv"):
         raise UsageError(f"ANNOTATIONS must be an ELAN .eaf or a .csv file, got {args.annotations}")
@@ -842,9 +843,6 @@ def _cmd_annotate(args: argparse.Namespace) -> int:
 
 
 def _cmd_retime(args: argparse.Namespace) -> int:
-    from stylewarp import align, retime, write_bvh
-    from stylewarp.pipeline import load_motion
-
     if args.tempo is not None and not (args.tempo > 0 and args.tempo != float("inf")):
         raise UsageError(f"--tempo must be a finite number > 0; got {args.tempo}")
     method = _method(args)
@@ -867,9 +865,6 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
 
 def _cmd_blend(args: argparse.Namespace) -> int:
-    from stylewarp import blend, write_bvh
-    from stylewarp.pipeline import load_motion
-
     if len(args.takes) < 2:
         raise UsageError(f"blend needs at least 2 takes; got {len(args.takes)}")
     if len(args.weights) != len(args.takes):
@@ -886,8 +881,6 @@ def _cmd_blend(args: argparse.Namespace) -> int:
     write_bvh(result, out)
     written = [_wrote(out, f"blend, {_plural(len(result), 'frame')}", existed[out])]
     if args.html:
-        from stylewarp.viewer import blend_html, write_html
-
         names = _safe_names([file_label(t) for t in args.takes])
         write_html(args.html, blend_html(result, dict(zip(names, takes))))
         written.append(_wrote(Path(args.html), "viewer", existed[Path(args.html)]))
@@ -916,14 +909,11 @@ _COMMANDS = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status (0 success, 1 bad data, 2 usage)."""
-    import warnings
-
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
         with warnings.catch_warnings():
             # the commands print the alignments' warnings themselves, one line each
-            from stylewarp.results import AlignmentWarning
 
             warnings.simplefilter("ignore", AlignmentWarning)
             return _COMMANDS[args.command](args)

@@ -37,9 +37,15 @@ from typing import Any, cast
 import numpy as np
 
 from stylewarp import _core
+from stylewarp._atomic import check_output_path, is_in_place, write_atomically
 from stylewarp._core import InvalidInputError
 from stylewarp._files import file_label, readable_text
-from stylewarp._multilevel import BatchMethod, MethodLike
+from stylewarp._multilevel import BatchMethod, MethodLike, align_batch
+from stylewarp._velocity import reference_precomputation
+from stylewarp.basis import EigenpostureBasis
+from stylewarp.motion import Motion
+from stylewarp.pipeline import _align_pair, _check_basis, _on_reference_rate, check_same_skeleton, load_motion
+from stylewarp.results import MotionAlignment
 from stylewarp.skeleton import SUBSTRUCTURES
 
 __all__ = [
@@ -152,8 +158,6 @@ def _resolve_takes(takes: Any) -> list[Any]:
     """A list of Motions and path strings from paths, a directory (every BVH and AMASS ``.npz`` file below it,
     recursively, sorted by path), a glob pattern (sorted matches; ``**`` matches any depth of folders) or Motion
     objects."""
-    from stylewarp.motion import Motion
-
     if isinstance(takes, (str, os.PathLike)) or isinstance(takes, Motion):
         takes = [takes]
     if not isinstance(takes, Iterable):
@@ -255,8 +259,6 @@ class _Context:
         self.x = basis._project(self.reference_features)
         self.precomputed: dict[str, Any] = {}
         if method.name == "velocity":
-            from stylewarp._velocity import reference_precomputation
-
             self.precomputed = reference_precomputation(method, reference, basis)
 
 
@@ -268,9 +270,6 @@ def _run_chunk(context: _Context, chunk: Sequence[tuple[int, Any]]) -> list[tupl
     """Reads, aligns and summarises the takes ``[(index, path or Motion)]`` of one chunk; returns
     ``[(index, row, (time_map, path) or None)]`` in the chunk's order. Runs on a worker (a local process or a
     Dask worker): the same code on the same chunk gives the same bits everywhere."""
-    from stylewarp._multilevel import align_batch
-    from stylewarp.pipeline import _align_pair, _on_reference_rate, check_same_skeleton, load_motion
-
     method = _core.method_from_dict(context.method_dict)
     reference, basis, x = context.reference, context.basis, context.x
     rows: list[dict[str, Any]] = []
@@ -298,7 +297,6 @@ def _run_chunk(context: _Context, chunk: Sequence[tuple[int, Any]]) -> list[tupl
         except Exception:
             pass  # one pair failed: align them one by one below, so that only that take is an error row
     out: list[tuple[int, dict[str, Any], Any]] = []
-    from stylewarp.results import MotionAlignment
 
     for k, (row, item) in enumerate(zip(rows, prepared)):
         arrays = None
@@ -416,8 +414,6 @@ _PART = re.compile(r"^part-[0-9a-f]{16}-(?P<sha>[0-9a-f]{64})\.npz$")
 
 
 def _damaged(what: str) -> None:
-    import warnings
-
     warnings.warn(f"align_corpus: {what}", UserWarning, stacklevel=4)
 
 
@@ -506,8 +502,6 @@ class _Store:
             raise
 
     def _open(self) -> None:
-        from stylewarp._atomic import write_atomically
-
         state = self.folder / _STATE
         if self.out.exists():
             self._load_finished()
@@ -604,8 +598,6 @@ class _Store:
 
     def save_chunk(self, results: list[tuple[str, dict[str, Any], Any]]) -> None:
         """Writes one finished chunk ``[(key, row, (time_map, path) or None)]`` to its part file."""
-        from stylewarp._atomic import write_atomically
-
         arrays: dict[str, np.ndarray] = {}
         for n, (_, _, pair) in enumerate(results):
             if pair is not None:
@@ -622,8 +614,6 @@ class _Store:
         run record), then the table as Parquet or CSV (its presence marks a complete run; a Parquet table's
         metadata holds the maps file's SHA-256), then removes the partial folder."""
         import pyarrow.parquet as pq
-
-        from stylewarp._atomic import write_atomically
 
         csv_text = _to_pandas(_arrow_table(rows)).to_csv(index=False).encode() if self.format == "csv" else b""
         rows_of: dict[str, list[int]] = {}
@@ -765,8 +755,6 @@ def _check_out(out: Path, inputs: Sequence[Any]) -> None:
     """Refuses an ``out`` that would destroy something: an input file (the reference, a take, also one
     reached through a folder or a pattern) as the table or its maps file, an existing file that is not a
     table of ours (:func:`_is_ours`), or a path that is not a regular file (a device, a FIFO, ``-``)."""
-    from stylewarp._atomic import check_output_path, is_in_place
-
     if os.fspath(out) == "-" or is_in_place(out):
         raise InvalidInputError(
             f"out={os.fspath(out)!r} is not a regular file; give the path of a .parquet or .csv file"
@@ -863,8 +851,6 @@ def align_corpus(
     _require_table_packages()
     if out is not None:
         table_format(out)  # a table format it cannot write is refused before any work
-    from stylewarp.basis import EigenpostureBasis
-    from stylewarp.pipeline import _check_basis, load_motion
 
     if workers is not None:
         if threads is not None:

@@ -26,6 +26,9 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError, Velocity
+from stylewarp._quaternion import rotate
+from stylewarp.kinematics import forward_kinematics, motion_forward_kinematics
+from stylewarp.motion import Motion
 
 __all__ = [
     "DEFAULT_VELOCITY_SIGMA",
@@ -60,9 +63,6 @@ def _hips_index(names: list[str]) -> int:
 def motion_kinematics(motion: Any) -> tuple[np.ndarray, np.ndarray]:
     """``(positions, rotations)``: the world positions ``(n, J, 3)`` and rotations ``(n, J, 4)`` of a take's
     joints (forward kinematics), to compute once and pass as ``kinematics=`` to the functions below."""
-    from stylewarp.kinematics import forward_kinematics, motion_forward_kinematics
-    from stylewarp.motion import Motion
-
     if isinstance(motion, Motion):  # a valid skeleton and finite translations: no checks again
         return motion_forward_kinematics(motion)
     return forward_kinematics(motion.parents, motion.offsets, motion.quaternions, motion.positions)
@@ -96,8 +96,6 @@ def _turn(forward: Any) -> tuple[float, float] | None:
 def _facing_forward(rel: np.ndarray, rot: np.ndarray, h: int) -> np.ndarray:
     """``rel`` rotated about the vertical so that the take's mean facing direction points along +Z (a new
     array; see :func:`hip_relative_positions`)."""
-    from stylewarp._quaternion import rotate
-
     rel = rel.copy()
     turn = _turn(rotate(rot[:, h], np.broadcast_to([0.0, 0.0, 1.0], (len(rot), 3))).mean(axis=0))
     if turn is not None:

@@ -24,12 +24,20 @@ from typing import Any, Callable, cast
 import numpy as np
 
 from stylewarp import _core
+from stylewarp._alignment import Alignment
 from stylewarp._core import InvalidInputError
 from stylewarp._files import file_label
-from stylewarp._multilevel import BatchMethod, MethodLike
+from stylewarp._multilevel import BatchMethod, MethodLike, align_batch
+from stylewarp._progress import ProgressBar
+from stylewarp._repetitions import repetition_alignment
+from stylewarp._velocity import reference_precomputation, velocity_alignment
+from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
+from stylewarp.bvh import read_bvh
+from stylewarp.motion import Motion
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
 from stylewarp.skeleton import check_joint_names
+from stylewarp.warp import warp_motion
 
 __all__ = ["align", "compare_styles", "load_motion"]
 
@@ -47,10 +55,6 @@ def load_motion(value: Any, what: str) -> Any:
         InvalidInputError: a directory, or anything else than a Motion or a path.
         MalformedFileError: a malformed file (from the reader).
     """
-    from stylewarp import read_bvh
-    from stylewarp.amass import read_amass
-    from stylewarp.motion import Motion
-
     if _is_pathlike(value):
         return read_amass(value) if Path(value).suffix.lower() == ".npz" else read_bvh(value)
     if isinstance(value, Motion):
@@ -92,7 +96,6 @@ def _on_reference_rate(reference: Any, other: Any) -> tuple[Any, str | None]:
     ref_dt, other_dt = float(reference.frame_time), float(other.frame_time)
     if abs(ref_dt - other_dt) <= 1e-9 * ref_dt:
         return other, None
-    from stylewarp.warp import warp_motion
 
     duration = (len(other) - 1) * other_dt
     frames = np.floor(duration / ref_dt + 1e-9) + 1
@@ -121,12 +124,8 @@ def _align_pair(
     themselves (forward kinematics), every other method on the coordinates. ``precomputed``: the velocity
     method's :func:`stylewarp._velocity.reference_precomputation`, for many pairs with one reference."""
     if method.name == "velocity":
-        from stylewarp._velocity import velocity_alignment
-
         return velocity_alignment(method, reference, other, basis, x, y, **precomputed)
     if method.name == "repetitions":
-        from stylewarp._repetitions import repetition_alignment
-
         return repetition_alignment(method, reference, other, basis, x, y)
     return method.align(x, y)
 
@@ -161,8 +160,6 @@ def _cropped_to_match(
 ) -> tuple[Any, np.ndarray, Any, tuple[int, int] | None]:
     """With open ends the path covers frames ``j0..j1`` of the other take only: that span of the take and of
     its coordinates, the path shifted to start at ``(0, 0)``, and ``(j0, j1)`` (``None`` for the whole take)."""
-    from stylewarp._alignment import Alignment
-
     j0, j1 = alignment.span
     if (j0, j1) == (0, len(y) - 1):
         return other, y, alignment, None
@@ -303,9 +300,6 @@ def compare_styles(
         InvalidInputError: a take with another skeleton (naming the take and the joints), duplicate names, a
             bad method. FileNotFoundError: a path that does not exist.
     """
-    from stylewarp._multilevel import align_batch
-    from stylewarp._progress import ProgressBar
-
     method = _core.as_method(method)
     reference_path = os.fspath(reference) if _is_pathlike(reference) else None
     if _is_pathlike(reference):
@@ -326,7 +320,6 @@ def compare_styles(
 
     precomputed: dict[str, Any] = {}
     if method.name == "velocity":  # the reference's features and active span, once for all takes
-        from stylewarp._velocity import reference_precomputation
 
         precomputed = reference_precomputation(method, reference, basis)
     total = len(named)

@@ -16,13 +16,16 @@ from __future__ import annotations
 import io
 import os
 import re
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from stylewarp._atomic import write_atomically
 from stylewarp._core import InvalidInputError
 from stylewarp.kinematics import joint_positions, parents_first
+from stylewarp.skeleton import analyse_skeleton
 
 __all__ = [
     "body_roots",
@@ -63,8 +66,6 @@ def figure_format(path: str | os.PathLike[str]) -> str:
 def _finish(fig: Any, path: str | os.PathLike[str] | None) -> Any:
     if path is not None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-        from stylewarp._atomic import write_atomically
 
         image_format = figure_format(path)
         FigureCanvasAgg(fig)
@@ -208,9 +209,6 @@ def skeleton_bones(parents: Sequence[int]) -> list[tuple[int, int]]:
 def _sided_joints(joint_names: Sequence[str], parents: Sequence[int]) -> dict[str, tuple[list[int], list[int]]]:
     """``{"hips": (left, right), "shoulders": (left, right)}``: the joints of each side at the hips (thigh
     joints) and at the shoulders (clavicle and upper-arm joints), from their names."""
-    import warnings
-
-    from stylewarp.skeleton import analyse_skeleton
 
     with warnings.catch_warnings():  # a joint whose name says nothing is reported by the basis, not here
         warnings.simplefilter("ignore")

@@ -14,15 +14,20 @@ substructure's share of it (the shares sum to 1; all zero when the warped take e
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from functools import cached_property
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 
 from stylewarp import _core
+from stylewarp._table import ROW_COLUMNS, format_cell, markdown_text
+from stylewarp.annotations import transfer_intervals
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.features import (
     MID_GESTURE_OFFSET,
@@ -31,8 +36,10 @@ from stylewarp.features import (
     end_pose_offsets,
     joint_activity,
 )
+from stylewarp.plots import plot_alignment, plot_poses, plot_tempo
 from stylewarp.skeleton import SUBSTRUCTURES
-from stylewarp.warp import tempo_curve, warp_motion
+from stylewarp.viewer import alignment_html, comparison_html, write_html
+from stylewarp.warp import inverse_time_map, retime, tempo_curve, warp_motion
 
 __all__ = ["TEMPO_SIGMA", "AlignmentWarning", "MotionAlignment", "StyleComparison", "jsonable", "markdown_text"]
 
@@ -259,8 +266,6 @@ class MotionAlignment:
         Raises:
             InvalidInputError: a repetition-aware map that jumps back between cycles (no inverse).
         """
-        from stylewarp.warp import inverse_time_map, retime
-
         frames = np.arange(len(self.other), dtype=np.float64)
         return retime(self.reference, inverse_time_map(np.asarray(self.time_map), frames),
                       frame_time=float(self.other.frame_time))
@@ -289,8 +294,6 @@ class MotionAlignment:
             ...  stylewarp.align(take, take).transfer([(0.5, 1.25, "stroke")])]
             [(0.5, 1.25, 'stroke')]
         """
-        from stylewarp.annotations import transfer_intervals
-
         offset = 0 if self.other_span is None else self.other_span[0]
         return transfer_intervals(
             intervals,
@@ -406,16 +409,12 @@ class MotionAlignment:
     def plot(self, path: str | os.PathLike[str] | None = None, component: int = 0) -> Any:
         """The paper's Fig. 3 for this pair (:func:`stylewarp.plots.plot_alignment`), saved if ``path`` is
         given."""
-        from stylewarp.plots import plot_alignment
-
         return plot_alignment(self, path=path, component=component)
 
     def to_html(self, path: str | os.PathLike[str] | None = None, names: tuple[str, str] | None = None) -> str:
         """A self-contained HTML page that animates the reference, the other take and the warped take in
         sync, with the tempo curve and the path (:func:`stylewarp.viewer.alignment_html`); written
         atomically to ``path`` if given. ``names``: the two takes' names on the page. Returns the page."""
-        from stylewarp.viewer import alignment_html, write_html
-
         page = alignment_html(self, names=names)
         if path is not None:
             write_html(path, page)
@@ -424,8 +423,6 @@ class MotionAlignment:
     def plot_poses(self, path: str | os.PathLike[str] | None = None, n_poses: int = 6) -> Any:
         """The paper's Fig. 4 for this pair (:func:`stylewarp.plots.plot_poses`), saved if ``path`` is
         given."""
-        from stylewarp.plots import plot_poses
-
         return plot_poses(self, path=path, n_poses=n_poses)
 
     def __repr__(self) -> str:
@@ -436,51 +433,10 @@ class MotionAlignment:
         )
 
 
-_ROW_COLUMNS = (
-    ("take", "take"),
-    ("frames", "frames"),
-    ("duration ratio", "duration_ratio"),
-    ("cost", "cost"),
-    ("distance", "distance"),
-    ("longest run", "longest_run"),
-    ("non-diagonal", "non_diagonal_share"),
-    ("tempo mean", "tempo_mean"),
-    ("tempo min", "tempo_min"),
-    ("tempo max", "tempo_max"),
-    ("tempo std", "tempo_std"),
-)
-
-
-#: The characters :func:`markdown_text` escapes: Markdown's inline punctuation, the table's ``|``, and ``&``
-#: (an entity) and ``$`` (maths in many renderers).
-_MARKDOWN_SPECIAL = frozenset("\\`*_{}[]<>()#+!|~&$")
-
-
-def markdown_text(text: object) -> str:
-    """``text`` as literal Markdown text, safe in a table cell, a heading or an image's alt text: every
-    character Markdown could read as markup (:data:`_MARKDOWN_SPECIAL`, CommonMark's backslash escapes) is
-    escaped with a backslash, and line breaks become spaces (a take called ``a_*b*|c`` stays one cell that
-    reads ``a_*b*|c``)."""
-    flat = " ".join(str(text).splitlines())
-    return "".join("\\" + c if c in _MARKDOWN_SPECIAL else c for c in flat)
-
-
 def _markdown_link(target: str | os.PathLike[str]) -> str:
     """A relative link target for Markdown: ``/`` separators, anything but unreserved characters
     percent-encoded (spaces and parentheses included)."""
-    from urllib.parse import quote
-
     return quote(os.fspath(target).replace(os.sep, "/"), safe="/-_.~")
-
-
-def _format_cell(key: str, value: Any) -> str:
-    if key == "take":
-        return markdown_text(value)
-    if key == "non_diagonal_share":
-        return f"{value:.1%}"
-    if isinstance(value, int):
-        return str(value)
-    return f"{value:.3g}" if key in ("cost", "distance") else f"{value:.2f}"
 
 
 class StyleComparison:
@@ -547,8 +503,6 @@ class StyleComparison:
         (``method.to_dict()``, read back by :func:`stylewarp.method_from_dict`), basis summary, one row per
         take (with its input path), and per take the tempo curve and the time map (``tempo_curves[name]``,
         ``time_maps[name]``, on the reference timeline)."""
-        from stylewarp import _core
-
         return jsonable(
             {
                 "stylewarp_version": _core.__version__,
@@ -571,9 +525,6 @@ class StyleComparison:
     def to_csv(self) -> str:
         """The per-take rows (:meth:`rows`) as CSV text: the residual shares as ``share_<body part>``
         columns, the warnings joined by `` | ``."""
-        import csv
-        import io
-
         buffer = io.StringIO()
         writer = None
         for row in self.rows():
@@ -599,7 +550,7 @@ class StyleComparison:
         take_figures: Mapping[str, Sequence[tuple[str, str | os.PathLike[str]]]] | None = None,
     ) -> str:
         """A Markdown report: a timing table (one row per take) and a table of residual-energy shares; take
-        names are escaped (:func:`markdown_text`), so that any name keeps the tables whole.
+        names are escaped (:func:`stylewarp._table.markdown_text`), so that any name keeps the tables whole.
 
         Args:
             tempo_figure: the tempo curves' image (:meth:`plot`), relative to the report's folder: embedded
@@ -625,11 +576,11 @@ class StyleComparison:
             "alignment (smoothed); > 1 where the take is slower. Longest run = most consecutive holds or "
             "skips.",
             "",
-            "| " + " | ".join(title for title, _ in _ROW_COLUMNS) + " |",
-            "|" + "|".join("---" if key == "take" else "---:" for _, key in _ROW_COLUMNS) + "|",
+            "| " + " | ".join(title for title, _ in ROW_COLUMNS) + " |",
+            "|" + "|".join("---" if key == "take" else "---:" for _, key in ROW_COLUMNS) + "|",
         ]
         for row in rows:
-            lines.append("| " + " | ".join(_format_cell(key, row[key]) for _, key in _ROW_COLUMNS) + " |")
+            lines.append("| " + " | ".join(format_cell(key, row[key]) for _, key in ROW_COLUMNS) + " |")
         if tempo_figure is not None:
             lines += ["", f"![Tempo curves of every take]({_markdown_link(tempo_figure)})"]
         lines += [
@@ -663,8 +614,6 @@ class StyleComparison:
         """A self-contained HTML page with one animated row per take (reference, take, take warped, tempo and
         path) and the timing table beside them (:func:`stylewarp.viewer.comparison_html`); written atomically
         to ``path`` if given. Returns the page."""
-        from stylewarp.viewer import comparison_html, write_html
-
         page = comparison_html(self)
         if path is not None:
             write_html(path, page)
@@ -672,8 +621,6 @@ class StyleComparison:
 
     def plot(self, path: str | os.PathLike[str] | None = None) -> Any:
         """Tempo curves of every take on the reference timeline (:func:`stylewarp.plots.plot_tempo`)."""
-        from stylewarp.plots import plot_tempo
-
         return plot_tempo(self, path=path)
 
     def __repr__(self) -> str:

@@ -25,12 +25,15 @@ import numpy as np
 from stylewarp import _core
 from stylewarp._arguments import as_series
 from stylewarp._core import Dtw, InvalidInputError
+from stylewarp.basis import EigenpostureBasis
 from stylewarp.features import (
     activity_weighted,
     gaussian_velocity,
     hip_relative_positions,
     motion_kinematics,
 )
+from stylewarp.motion import Motion
+from stylewarp.pipeline import _check_basis, _is_pathlike, check_same_skeleton, load_motion
 
 #: The feature spaces :func:`find` searches takes in.
 FEATURES = ("velocity", "eigenpostures")
@@ -185,10 +188,6 @@ def _series_pair(
     """The two series searched, the query's searched span and the long take's moving frames: for takes the
     features (velocities or eigenpostures), the query trimmed to its active span and the rest mask when
     ``rest`` is set; the arrays themselves otherwise."""
-    from stylewarp.basis import EigenpostureBasis
-    from stylewarp.motion import Motion
-    from stylewarp.pipeline import _check_basis, _is_pathlike, check_same_skeleton, load_motion
-
     take_like = [isinstance(v, Motion) or _is_pathlike(v) for v in (query, long)]
     if take_like[0] != take_like[1]:
         raise InvalidInputError(

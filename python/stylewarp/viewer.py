@@ -3,8 +3,8 @@ warping path over the distance matrix.
 
 :func:`alignment_html` (``MotionAlignment.to_html``, ``stylewarp view``) shows one pair, :func:`comparison_html`
 (``StyleComparison.to_html``, ``report.html`` of ``stylewarp compare`` and ``demo``) one row per take with the
-report's table beside them, :func:`blend_html` (``stylewarp blend --html``) a blend beside its inputs. The page
-needs no network: its script, style and data are inline.
+report's table beside them; :func:`stylewarp.blend.blend_html` (``stylewarp blend --html``) uses the latter to
+show a blend beside its inputs. The page needs no network: its script, style and data are inline.
 
 What the page gets from Python: the world positions of every joint (forward kinematics,
 :func:`stylewarp.kinematics.joint_positions`) of the reference, the other take and the warped take, as integers
@@ -37,9 +37,12 @@ from typing import Any
 
 import numpy as np
 
+from stylewarp._atomic import write_atomically
+from stylewarp._table import ROW_COLUMNS, format_cell
 from stylewarp.kinematics import joint_positions
+from stylewarp.plots import _lateral_axis
 
-__all__ = ["COLORS", "alignment_html", "blend_html", "comparison_html", "facing_axis", "quantum", "write_html"]
+__all__ = ["COLORS", "alignment_html", "comparison_html", "facing_axis", "quantum", "write_html"]
 
 #: Colours of the three skeletons (Okabe-Ito, readable with the common colour-vision deficiencies).
 COLORS = {"reference": "#000000", "other": "#0072B2", "warped": "#D55E00"}
@@ -139,8 +142,6 @@ def facing_axis(motion: Any, groups: Any) -> np.ndarray:
     ``groups`` naming the substructure of every joint: ``"left_hand"``, ``"right_hand"``, ...). Shoulders move
     little with the gesture, so the axis follows the body, not the waving arm. Without both arms, or when they
     coincide, the axis along which the take is widest (:func:`stylewarp.plots._lateral_axis`)."""
-    from stylewarp.plots import _lateral_axis
-
     parents = np.asarray(motion.parents)
     groups = np.asarray(groups)
     positions = joint_positions(motion)
@@ -211,15 +212,14 @@ def alignment_html(result: Any, title: str | None = None, names: tuple[str, str]
 def comparison_html(comparison: Any, title: str | None = None) -> str:
     """The viewer page of a :class:`stylewarp.StyleComparison`: one row per take (the reference, the take and
     the take warped, tempo and path), all in sync, with the report's timing table beside them."""
-    from stylewarp.results import _ROW_COLUMNS, _format_cell
 
     rows = comparison.rows()
     head = '<th scope="col">take</th>' + "".join(f'<th scope="col">{html.escape(str(r["take"]))}</th>' for r in rows)
     body = "".join(
         f'<tr><th scope="row">{html.escape(title)}</th>'
-        + "".join(f"<td>{html.escape(_format_cell(key, row[key]))}</td>" for row in rows)
+        + "".join(f"<td>{html.escape(format_cell(key, row[key]))}</td>" for row in rows)
         + "</tr>"
-        for title, key in _ROW_COLUMNS
+        for title, key in ROW_COLUMNS
         if key != "take"
     )
     table = (
@@ -231,29 +231,8 @@ def comparison_html(comparison: Any, title: str | None = None) -> str:
     return _page(title, data, table)
 
 
-def blend_html(blend: Any, takes: Mapping[str, Any], title: str | None = None) -> str:
-    """The viewer page of a blend (:func:`stylewarp.blend`) beside its inputs: the blend is the page's
-    reference, and each input has a row with the input in its own timing and the input warped onto the
-    blend's timing (each aligned to the blend by :func:`stylewarp.compare_styles`, default method), all in
-    sync.
-
-    Args:
-        blend: the blended :class:`stylewarp.Motion`.
-        takes: ``{name: Motion or path}``, the inputs.
-        title: the page's title (default: "stylewarp: blend of <names>").
-    """
-    from stylewarp.pipeline import compare_styles
-    from stylewarp.results import StyleComparison
-
-    aligned = compare_styles(blend, dict(takes), progress=False)
-    comparison = StyleComparison(blend, "blend", aligned.basis, aligned.alignments, aligned.method)
-    return comparison_html(comparison, title or f"stylewarp: blend of {', '.join(takes)}")
-
-
 def write_html(path: str | os.PathLike[str], page: str) -> None:
     """Writes a page atomically (UTF-8)."""
-    from stylewarp._atomic import write_atomically
-
     write_atomically(path, [page.encode("utf-8")])
 
 
