@@ -21,6 +21,7 @@ BLOCKS: dict[str, Path] = {
     "bench_dtw": README,
     "eval_out_of_sample": README,
     "eval_out_of_sample_details": EVALUATION,
+    "eval_default_ideas": EVALUATION,
     "eval_same_gesture": EVALUATION,
     "eval_repetitions_out_of_sample": EVALUATION,
     "eval_find_takes": EVALUATION,

@@ -21,7 +21,9 @@ For every real take of ../shared/mocap/bandai (or --data DIR) and every (family,
 
 Reported per method: mean error (ms) and its ratio to classic DTW's, the error per family, the longest hold/skip
 run (p50/p90 over pairs), the distance excess over exact DTW (plain sum of Euclidean pose distances along the
-path), and the mean time per pair. Run: ``python benches/eval_known_warps.py [--seeds 3] [--markdown]``.
+path), and the mean time per pair. Run: ``python benches/eval_known_warps.py [--seeds 3] [--markdown]``;
+``--candidate velocity_sigma=1 ...`` adds ``stylewarp.Velocity`` with those parameters, ``--every 3`` every third
+take.
 """
 
 from __future__ import annotations
@@ -142,11 +144,18 @@ def map_error_ms(time_map: np.ndarray, tau: np.ndarray, fps: float) -> float:
     return float(np.mean(np.abs(inverse - tau)) * 1000.0 / fps)
 
 
-def map_methods() -> dict[str, Callable]:
-    """Methods scored on a time map, each as ``(reference Motion, other Motion, x, y) -> τ̂ (n,)``."""
+def map_methods(candidate: dict | None = None) -> dict[str, Callable]:
+    """Methods scored on a time map, each as ``(reference Motion, other Motion, x, y) -> τ̂ (n,)``;
+    ``candidate``: also ``stylewarp.Velocity(**candidate)`` (``--candidate``)."""
     from stylewarp._velocity import velocity_time_map
     from stylewarp.warp import time_map_from_path
 
+    extra = {}
+    if candidate:
+        method = stylewarp.Velocity(**candidate)
+        extra[f"velocity, {candidate_label(candidate)}"] = lambda ref, other, x, y: velocity_time_map(
+            ref, other, method, reference_coords=x, other_coords=y
+        ).time_map
     return {
         "dtw, map": lambda ref, other, x, y: time_map_from_path(stylewarp.dtw(x, y).path, len(x), len(y)),
         "velocity (the default)": lambda ref, other, x, y: velocity_time_map(
@@ -155,7 +164,27 @@ def map_methods() -> dict[str, Callable]:
         "velocity only (pos-vel, map σ 6)": lambda ref, other, x, y: velocity_time_map(
             ref, other, stylewarp.Velocity(refine_passes=0, map_sigma=6.0)
         ).time_map,
+        **extra,
     }
+
+
+def candidate_label(candidate: dict) -> str:
+    """``key=value, ...`` of a candidate's parameters."""
+    return ", ".join(f"{k}={v}" for k, v in candidate.items())
+
+
+def parse_candidate(items: list[str]) -> dict:
+    """``["velocity_sigma=1", ...]`` as ``stylewarp.Velocity`` keyword arguments (numbers where they parse)."""
+    out: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--candidate takes KEY=VALUE items; got {item!r}")
+        try:
+            out[key] = int(value) if value.lstrip("-").isdigit() else float(value)
+        except ValueError:
+            out[key] = value
+    return out
 
 
 def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
@@ -172,10 +201,12 @@ def methods() -> dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]:
     return {**ours, **peer_methods()}
 
 
-def evaluate(files, seeds, ratios, gain, noise, noise_frames, only=None, n_components=4, whiten=False):
+def evaluate(files, seeds, ratios, gain, noise, noise_frames, only=None, n_components=4, whiten=False,
+             candidate=None):
     """Runs every method on every known-warp pair; returns {method: list of per-pair records}."""
     table = {name: fn for name, fn in methods().items() if only is None or name in only or name == "dtw (classic)"}
-    by_map = {name: fn for name, fn in map_methods().items() if only is None or name in only}
+    by_map = {name: fn for name, fn in map_methods(candidate).items()
+              if only is None or name in only or (candidate and name == f"velocity, {candidate_label(candidate)}")}
     records: dict[str, list[dict]] = {name: [] for name in [*table, *by_map]}
     for file_index, path in enumerate(files):
         take = stylewarp.read_bvh(path)
@@ -273,10 +304,13 @@ def main() -> None:
     parser.add_argument("--components", type=int, default=4, help="eigenpostures of the basis (r)")
     parser.add_argument("--whiten", action="store_true", help="whitened coordinates instead of plain PCA scores")
     parser.add_argument("--only", nargs="*", help="run only these methods (classic DTW always runs)")
+    parser.add_argument("--candidate", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="also score stylewarp.Velocity(KEY=VALUE, ...), e.g. velocity_sigma=1")
+    parser.add_argument("--every", type=int, default=1, metavar="K", help="only every K-th take (a quicker run)")
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")
     args = parser.parse_args()
     files = sorted(glob.glob(os.path.join(args.data, "*.bvh")))
-    files = [f for f in files if len(stylewarp.read_bvh(f)) <= args.max_frames]
+    files = [f for f in files if len(stylewarp.read_bvh(f)) <= args.max_frames][:: args.every]
     if not files:
         raise SystemExit(f"no BVH takes of at most {args.max_frames} frames in {args.data}")
     records = evaluate(
@@ -289,6 +323,7 @@ def main() -> None:
         only=args.only,
         n_components=args.components,
         whiten=args.whiten,
+        candidate=parse_candidate(args.candidate),
     )
     n_pairs = len(records["dtw (classic)"])
     print(

@@ -12,8 +12,8 @@ are stable (:func:`phase_events.wave_stability`).
   Gaussian derivative σ = 2 frames, one common scale), soft-DTW's expected alignment (γ = 1, on the
   coordinates), CTW (tslearn, on the coordinates), the linear stretch, and the round-2 default (four
   compensated refinements, Euclidean cost, map σ 3, equal joints).
-* **Candidates**: a grid over the velocity pipeline's stages (:data:`GRID`: the local cost, the joint weighting,
-  the refinement passes, the map smoothing, the free rests).
+* **Candidates**: a grid over the velocity pipeline's stages (:data:`GRID`: the velocity's Gaussian-derivative
+  width, the local cost, the joint weighting, the refinement passes, the map smoothing, the free rests).
 * **The selection rule** (:func:`choose`): among the candidates whose pooled smoothness meets the targets (p90 of
   the per-pair largest tempo while moving ≤ 4, frozen share ≤ 2 %), the one with the lowest mean over pairs of
   (the pair's error / classic DTW's mean error on its gesture).
@@ -63,6 +63,7 @@ DDTW = "DDTW (tslearn)"
 
 #: The candidates' grid: every combination of these values of ``stylewarp.Velocity``'s parameters.
 GRID: dict[str, tuple[Any, ...]] = {
+    "velocity_sigma": (2.0, 1.0),  # 1: benches/eval_default_ideas.py (issue 25 §2)
     "metric": ("sqeuclidean", "euclidean"),
     "joint_weight_power": (0.5, 0.0, 1.0),
     "refine_passes": (0, 1, 2),
@@ -78,6 +79,7 @@ ABLATIONS: dict[str, dict[str, tuple[Any, ...]]] = {
     "with compensated refinement (1-2 passes)": {"refine_passes": (1, 2)},
     "no smoothing of the map": {"map_sigma": (0.0,)},
     "whole takes (no free rests)": {"rest_share": (False,)},
+    "velocity σ 2 frames only (no σ 1)": {"velocity_sigma": (2.0,)},
 }
 
 
@@ -140,8 +142,8 @@ def label(params: dict[str, Any]) -> str:
     """A candidate's short name."""
     rests = "rests" if params["rest_share"] is not False else "whole takes"
     cost = "sq" if params["metric"] == "sqeuclidean" else "euc"
-    return (f"{cost}, joints^{params['joint_weight_power']:g}, {params['refine_passes']} refinements, "
-            f"map σ {params['map_sigma']:g}, {rests}")
+    return (f"vel σ {params['velocity_sigma']:g}, {cost}, joints^{params['joint_weight_power']:g}, "
+            f"{params['refine_passes']} refinements, map σ {params['map_sigma']:g}, {rests}")
 
 
 def default_params() -> dict[str, Any]:
