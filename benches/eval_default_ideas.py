@@ -16,6 +16,8 @@ Every idea is a family of candidates built from the library's own blocks (``take
   compressed to ``v·(‖v‖)^(q−1)`` in both takes (*compress q*).
 * **velocity σ**: the Gaussian derivative's width, measured before only in sample on dataset 2 (round 2). The
   base grid now holds 2 and 1 frames (this study's finding); the family adds 0.5, 1.5 and 3.
+* **map σ scaled by the duration ratio**: the smoothing ``map_sigma · (n/m)^β`` (``n``, ``m`` the aligned spans'
+  lengths, β from :data:`RATIO_POWERS`), so that a slower other take is smoothed less in reference frames.
 * **refinement kept near the velocity path**: the compensated refinement's raw map where it stays within
   ``D`` frames of the velocity path's raw map, the velocity path's elsewhere (*select*), or the refined map
   clipped to ``velocity ± D`` (*clip*); then the same smoothing.
@@ -58,6 +60,7 @@ GAIN_CLIP = (0.5, 2.0)
 COMPRESSIONS = (0.5, 0.75)
 KEEP_FRAMES = (1.0, 2.0, 4.0)
 VELOCITY_SIGMAS = (0.5, 1.5, 3.0)
+RATIO_POWERS = (0.5, 1.0)
 
 
 # ---------------------------------------------------------------------------------------------- blocks
@@ -158,7 +161,8 @@ def features_method(p: dict[str, Any]) -> Callable[[epe.Pair], np.ndarray]:
         core = path - [i0, j0]
         active = time_map_from_path(core, i1 - i0 + 1, j1 - j0 + 1) + oa[0] + j0
         span = (ra[0] + i0, ra[0] + i1)
-        return span_time_map(active, span, n, m, p["map_sigma"])
+        sigma = p["map_sigma"] * (len(active) / (j1 - j0 + 1)) ** p.get("map_sigma_ratio_power", 0.0)
+        return span_time_map(active, span, n, m, sigma)
 
     return run
 
@@ -234,6 +238,10 @@ def families() -> dict[str, dict[str, Callable[[epe.Pair], np.ndarray]]]:
                  "map_sigma": q["map_sigma"], "metric": "sqeuclidean", "refine_passes": 0, "rest_share": REST_SHARE})
             for q in _product(power=POWERS, map_sigma=MAP_SIGMAS, velocity_sigma=VELOCITY_SIGMAS)
         },
+        "map σ scaled by the spans' duration ratio": feat(
+            "ratio-scaled map σ", _product(power=POWERS, map_sigma=MAP_SIGMAS, rests=("threshold",),
+                                           velocity_sigma=(2.0, 1.0), map_sigma_ratio_power=RATIO_POWERS),
+            lambda q: f"(n/m)^{q['map_sigma_ratio_power']:g}, velocity σ {q['velocity_sigma']:g}, {common(q)}"),
         "velocity σ 1 with the joint gain": feat(
             "σ 1 + gain", _product(power=POWERS, map_sigma=MAP_SIGMAS, rests=("threshold",), amplitude=("gain",),
                                    velocity_sigma=(1.0,)), common),
