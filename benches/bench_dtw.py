@@ -16,6 +16,12 @@ replaces the README's speed table between the ``<!-- bench_dtw:begin -->`` and `
 (``_readme.replace_block``). On a
 busy machine the two wavefront workers are rarely scheduled at once; ``chrt -f 10 python benches/bench_dtw.py``
 (real-time priority, root) stands in for an idle machine, and the table's header then says so.
+
+``python benches/bench_dtw.py --under-load [--n 7000] [--rounds 5]`` times instead the parallel DP on a shared
+machine (issue 27 §2): ``stylewarp.dtw`` on n × n frames on all cores against one core (``RAYON_NUM_THREADS=1``, a
+child process), on the machine as it is and with one busy-loop process pinned to the last CPU (``taskset -c <last>
+sh -c 'while :; do :; done'``, started and stopped around each loaded measurement), in interleaved rounds, and
+prints the ratios with their spread over the rounds (targets: ≤ 0.55× quiet, ≤ 1.1× under the busy loop).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import re
 import resource
 import subprocess
 import sys
+import time
 import tracemalloc
 from pathlib import Path
 
@@ -81,15 +88,54 @@ def time_in_child(args: argparse.Namespace, env: dict[str, str], metric: str = "
     return float(json.loads(out.stdout.strip().splitlines()[-1])["time"])
 
 
+def under_load(args: argparse.Namespace) -> None:
+    """Prints all cores against one core, quiet and beside a pinned busy loop, as ratios (``--under-load``)."""
+    n = args.n
+    x, y = series(n, 1), series(n, 2)
+    child = argparse.Namespace(n=n, m=n, repeat=1)
+    last_cpu = (os.cpu_count() or 1) - 1
+    all_cores = lambda: stylewarp.dtw(x, y)  # noqa: E731
+    all_cores()
+    times: dict[str, list[float]] = {"quiet one": [], "quiet all": [], "busy one": [], "busy all": []}
+    print(f"under load: {n}x{n}x4, {os.cpu_count()} cpus, {args.rounds} interleaved rounds, "
+          f"load average before {load_average():.2f}", flush=True)
+    for _ in range(args.rounds):
+        times["quiet one"].append(time_in_child(child, {"RAYON_NUM_THREADS": "1"}))
+        times["quiet all"].append(best_time(all_cores, repeats=1))
+        busy = subprocess.Popen(["taskset", "-c", str(last_cpu), "sh", "-c", "while :; do :; done"])
+        try:
+            time.sleep(0.05)
+            times["busy one"].append(time_in_child(child, {"RAYON_NUM_THREADS": "1"}))
+            times["busy all"].append(best_time(all_cores, repeats=1))
+        finally:
+            busy.kill()
+            busy.wait()
+    for name, ts in times.items():
+        print(f"  {name:<10} best {min(ts) * 1e3:7.1f} ms (spread {min(ts) * 1e3:.1f}-{max(ts) * 1e3:.1f} ms)")
+    for load, target in (("quiet", 0.55), ("busy", 1.1)):
+        one, every = times[f"{load} one"], times[f"{load} all"]
+        rounds = [a / b for a, b in zip(every, one)]
+        ratio = min(every) / min(one)
+        print(f"  {load}: all cores / one core = {ratio:.2f}x (best over best; per round {min(rounds):.2f}-"
+              f"{max(rounds):.2f}x); target <= {target}x{'' if ratio <= target else ' (missed)'}")
+    print(f"  load average after {load_average():.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=7000)
     parser.add_argument("--m", type=int, default=5950)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--write-readme", action="store_true", help="regenerate the README's DTW engine table")
+    parser.add_argument("--under-load", action="store_true",
+                        help="all cores against one core on n x n frames, quiet and beside a pinned busy loop")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds of --under-load")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--metric", default="euclidean", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.under_load:
+        under_load(args)
+        return
     x, y = series(args.n, 1), series(args.m, 2)
     cells = args.n * args.m
     if args.child:

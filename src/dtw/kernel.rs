@@ -13,13 +13,21 @@
 //! strip, and strip `s + 1` follows strip `s` a block of columns behind, reading the row above from a small
 //! ring of rows ([`Link`]) as strip `s` publishes it (an atomic progress counter per ring row). Every cell is
 //! computed by the same arithmetic from the same neighbours as in the serial loop, so costs, codes and paths
-//! are bit-identical to it. A call made on a rayon worker thread (e.g. one pair of `align_batch`, which is
+//! are bit-identical to it.
+//!
+//! On a shared machine a worker may be descheduled for a whole time slice, and the strips below it cannot
+//! pass it. A worker that waits longer than [`Workers::late`] for the strip above marks that strip late; its
+//! worker, once it has finished it, retires from the pass (unless it is the last one), so the others go on
+//! without waiting for it again: a loaded core costs one late strip, not a stall every time slice. Which
+//! worker computes which strip never changes the arithmetic, so retirements change no bit of the result.
+//! A call made on a rayon worker thread (e.g. one pair of `align_batch`, which is
 //! already parallel across pairs) or inside [`serially`] stays serial.
 
 use std::cell::Cell;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
 use ndarray::ArrayView2;
 
@@ -367,6 +375,11 @@ pub(crate) const PARALLEL_CELLS: usize = 1 << 18;
 /// small enough for the next strip to start early, large enough that the atomic handshakes cost nothing.
 const WAVEFRONT_BLOCK: usize = 256;
 
+/// How long a worker waits for the strip above before it marks that strip late ([`Workers::late`]): a normal
+/// wait lasts about one block of the strip above (microseconds), a descheduled worker is away for a scheduler
+/// time slice (milliseconds).
+const LATE_WAIT: Duration = Duration::from_micros(200);
+
 thread_local! {
     /// Set inside [`serially`].
     static SERIAL: Cell<bool> = const { Cell::new(false) };
@@ -406,14 +419,17 @@ pub(crate) fn wavefront_workers<R: Recurrence>(
     (worth && possible && !nested).then_some(Workers {
         count: threads,
         block: WAVEFRONT_BLOCK,
+        late: LATE_WAIT,
     })
 }
 
-/// How many workers a wavefront has, and how many columns a strip computes between synchronisations.
+/// How many workers a wavefront has, how many columns a strip computes between synchronisations, and how
+/// long a wait for the strip above may last before that strip's worker is asked to retire.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Workers {
     pub count: usize,
     pub block: usize,
+    pub late: Duration,
 }
 
 #[cfg(test)]
@@ -443,8 +459,11 @@ pub(crate) enum Schedule {
     /// Strip after strip on the calling thread ([`serially`]).
     Serial,
     /// A wavefront of `workers` workers whatever the size (the rule must have a wavefront form), strips
-    /// synchronising every `block` columns ([`with_wavefront`]).
+    /// synchronising every `block` columns ([`with_wavefront`]), the default patience ([`LATE_WAIT`]).
     Wavefront { workers: usize, block: usize },
+    /// The same with no patience at all: a wait longer than the spin rounds marks the strip above late, so
+    /// workers retire early and often (the retirement path of the scheduling).
+    Impatient { workers: usize, block: usize },
 }
 
 /// [`run_below`] under a given [`Schedule`].
@@ -467,6 +486,15 @@ pub(crate) fn run_scheduled<R: Recurrence>(
             Workers {
                 count: workers,
                 block,
+                late: LATE_WAIT,
+            },
+            run,
+        ),
+        Schedule::Impatient { workers, block } => with_wavefront(
+            Workers {
+                count: workers,
+                block,
+                late: Duration::ZERO,
             },
             run,
         ),
@@ -478,9 +506,15 @@ pub(crate) fn run_scheduled<R: Recurrence>(
 /// scheduler time slice (milliseconds).
 const SPINS: u32 = 1 << 6;
 
-/// An atomic progress counter alone on its cache line.
+/// An atomic progress counter alone on its cache line, with the mark of a waiter that found the strip late.
 #[repr(align(128))]
-struct Progress(AtomicU64);
+struct Progress {
+    /// `(s + 1) << 32 | done`, see [`Ring::progress`].
+    done: AtomicU64,
+    /// `s + 1` once a worker waited longer than [`Workers::late`] for strip `s` (0: never); a stale mark of an
+    /// older strip of the same ring row is told apart by its number.
+    late: AtomicU64,
+}
 
 /// The rows a wavefront's strips hand on: row `s % K` holds strip `s`'s last row (bit patterns of f64).
 ///
@@ -495,11 +529,15 @@ struct Ring {
     stop: AtomicBool,
     /// Columns between synchronisations.
     block: usize,
+    /// The longest wait for the strip above before it is marked late.
+    late: Duration,
+    /// Workers still taking strips (a late worker retires only while another one is left).
+    active: AtomicUsize,
 }
 
 impl Ring {
-    /// `k` rows of `width` values, allocated fallibly.
-    fn new(k: usize, width: usize, block: usize) -> Result<Ring> {
+    /// `k` rows of `width` values for `workers`, allocated fallibly.
+    fn new(k: usize, width: usize, workers: Workers) -> Result<Ring> {
         let mut rows = try_with_capacity(k, "the wavefront's ring of rows")?;
         for _ in 0..k {
             let mut row = try_with_capacity(width, "a row of the wavefront's ring")?;
@@ -508,10 +546,31 @@ impl Ring {
         }
         Ok(Ring {
             rows,
-            progress: (0..k).map(|_| Progress(AtomicU64::new(0))).collect(),
+            progress: (0..k)
+                .map(|_| Progress {
+                    done: AtomicU64::new(0),
+                    late: AtomicU64::new(0),
+                })
+                .collect(),
             stop: AtomicBool::new(false),
-            block: block.max(1),
+            block: workers.block.max(1),
+            late: workers.late,
+            active: AtomicUsize::new(workers.count),
         })
+    }
+
+    /// Whether the worker that has just finished strip `s` (ring numbering) should retire: a waiter marked
+    /// the strip late and another worker is still taking strips (then this one is no longer counted).
+    fn retire_after(&self, s: usize) -> bool {
+        let k = self.rows.len();
+        if self.progress[s % k].late.load(Ordering::Relaxed) != s as u64 + 1 {
+            return false;
+        }
+        self.active
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |a| {
+                (a > 1).then(|| a - 1)
+            })
+            .is_ok()
     }
 }
 
@@ -532,9 +591,9 @@ impl Link<'_> {
         ((strip as u64 + 1) << 32) | done
     }
 
-    fn slot(&self, strip: usize) -> (&[AtomicU64], &AtomicU64) {
+    fn slot(&self, strip: usize) -> (&[AtomicU64], &Progress) {
         let k = self.ring.rows.len();
-        (&self.ring.rows[strip % k], &self.ring.progress[strip % k].0)
+        (&self.ring.rows[strip % k], &self.ring.progress[strip % k])
     }
 
     /// Steps (columns) a strip computes between two calls of [`Link::fetch`] and [`Link::publish`].
@@ -543,12 +602,14 @@ impl Link<'_> {
     }
 
     /// Waits until the previous strip has published its positions `< done`; `Err(Interrupted)` if the
-    /// wavefront stops or the cancel flag is set meanwhile. Spins ([`SPINS`] rounds), then yields the core.
+    /// wavefront stops or the cancel flag is set meanwhile. Spins ([`SPINS`] rounds), then yields the core;
+    /// once the wait has lasted [`Workers::late`] it marks the previous strip late (see [`Ring::retire_after`]).
     fn wait(&self, done: u64) -> Result<()> {
         let (_, progress) = self.slot(self.strip - 1);
         let target = Self::stamp(self.strip - 1, done);
         let mut spins = 0u32;
-        while progress.load(Ordering::Acquire) < target {
+        let (mut clock, mut marked): (Option<Instant>, bool) = (None, false);
+        while progress.done.load(Ordering::Acquire) < target {
             if self.ring.stop.load(Ordering::Relaxed) || self.control.cancelled() {
                 self.ring.stop.store(true, Ordering::Relaxed);
                 return Err(StylewarpError::Interrupted);
@@ -556,9 +617,19 @@ impl Link<'_> {
             if spins < SPINS {
                 spins += 1;
                 std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
+                continue;
             }
+            // The clock starts when the spinning ends (a wait that short is the normal hand-over).
+            match clock {
+                None => clock = Some(Instant::now()),
+                Some(start) if !marked && start.elapsed() >= self.ring.late => {
+                    // Strip `self.strip − 1` is late: the mark is its number plus one.
+                    progress.late.store(self.strip as u64, Ordering::Relaxed);
+                    marked = true;
+                }
+                Some(_) => {}
+            }
+            std::thread::yield_now();
         }
         Ok(())
     }
@@ -581,7 +652,9 @@ impl Link<'_> {
         for (s, v) in slot[from..to].iter().zip(&row[from..to]) {
             s.store(v.to_bits(), Ordering::Relaxed);
         }
-        progress.store(Self::stamp(self.strip, to as u64), Ordering::Release);
+        progress
+            .done
+            .store(Self::stamp(self.strip, to as u64), Ordering::Release);
     }
 
     /// Declares the strip finished, after the previous one (strips finish in order, see [`Ring`]).
@@ -590,7 +663,9 @@ impl Link<'_> {
             self.wait(Self::COMPLETE)?;
         }
         let (_, progress) = self.slot(self.strip);
-        progress.store(Self::stamp(self.strip, Self::COMPLETE), Ordering::Release);
+        progress
+            .done
+            .store(Self::stamp(self.strip, Self::COMPLETE), Ordering::Release);
         Ok(())
     }
 
@@ -628,7 +703,8 @@ pub(crate) enum CodeSink<'c, C> {
 /// its last row to the first strip ([`Recurrence::seed_link`]). After each strip, `after(worker, last, (lo,
 /// hi))` runs on the worker that computed it, with the strip's last row and that row's columns; at the end
 /// `rec` holds the state after the pass's last row, as after a serial run. The cancel flag is read before
-/// every strip and while a worker waits for the strip above.
+/// every strip and while a worker waits for the strip above. A worker whose strip was late retires after it
+/// (see the module's notes).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn wavefront<R: Recurrence>(
     pair: &SeriesPair,
@@ -646,7 +722,7 @@ pub(crate) fn wavefront<R: Recurrence>(
         first..(first + R::STRIP).min(rows.end)
     };
     // Strip s of the pass is the ring's strip s + 1; strip 0 is the rows before the pass.
-    let ring = Ring::new(workers.count + 1, rec.link_width(), workers.block)?;
+    let ring = Ring::new(workers.count + 1, rec.link_width(), workers)?;
     let seed = Link {
         ring: &ring,
         strip: 0,
@@ -724,6 +800,9 @@ pub(crate) fn wavefront<R: Recurrence>(
                 let last = spans[spans.len() - 1];
                 done.map(|()| after(rec, last.i, (last.lo, last.hi)))
             };
+            if outcome.is_ok() && ring.retire_after(s + 1) {
+                return;
+            }
         }
         if let Err(error) = outcome {
             // Recorded before the others are stopped, so that their `Interrupted` cannot take its place (an

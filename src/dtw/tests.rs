@@ -1,7 +1,13 @@
 //! Kernel tests against independent naive references (full-matrix DP, path enumeration).
 
+use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
 use ndarray::Array2;
 
+use super::distance::SeriesPair;
 use super::*;
 
 /// Deterministic xorshift generator (no test dependency needed; the jump rule's tests use it too).
@@ -962,6 +968,10 @@ fn every_backend_and_schedule_gives_the_same_bits() {
                         workers: 2,
                         block: 256,
                     },
+                    Schedule::Impatient {
+                        workers: 3,
+                        block: 1 + rng.below(8),
+                    },
                 ] {
                     let got = one_state(
                         &x,
@@ -1028,6 +1038,168 @@ fn a_large_programme_runs_as_a_wavefront_with_the_serial_result() {
             .install(|| dtw_with(x.view(), y.view(), &window, &StepRule::Symmetric, &control))
             .unwrap();
         assert_eq!(nested, auto);
+    }
+}
+
+/// A one-state recurrence that logs which worker computed each strip (by its first row) and holds the strip
+/// starting at row `hold.0` back for `hold.1` before computing it (a descheduled worker, made on purpose).
+struct Observed<W: slope::Weighting> {
+    inner: SlopeRows<W>,
+    worker: usize,
+    workers: Arc<AtomicUsize>,
+    log: Arc<Mutex<Vec<(usize, usize)>>>,
+    hold: (usize, Duration),
+}
+
+impl<W: slope::Weighting> kernel::Recurrence for Observed<W> {
+    type Code = u8;
+    type Selector = ();
+    const STRIP: usize = <SlopeRows<W> as kernel::Recurrence>::STRIP;
+    fn row(&mut self, span: kernel::RowSpan, delta: &[f64], codes: &mut [u8]) {
+        self.inner.row(span, delta, codes)
+    }
+    fn strip(
+        &mut self,
+        spans: &[kernel::RowSpan],
+        pair: &SeriesPair,
+        delta: &mut [f64],
+        codes: &mut [u8],
+    ) {
+        self.inner.strip(spans, pair, delta, codes)
+    }
+    fn link_width(&self) -> usize {
+        self.inner.link_width()
+    }
+    fn fork(&self) -> Result<Self> {
+        Ok(Observed {
+            inner: self.inner.fork()?,
+            worker: self.workers.fetch_add(1, Ordering::Relaxed),
+            workers: self.workers.clone(),
+            log: self.log.clone(),
+            hold: self.hold,
+        })
+    }
+    fn strip_linked(
+        &mut self,
+        spans: &[kernel::RowSpan],
+        pair: &SeriesPair,
+        codes: &mut [u8],
+        link: &kernel::Link,
+    ) -> Result<()> {
+        if spans[0].i == self.hold.0 {
+            std::thread::sleep(self.hold.1);
+        }
+        self.log.lock().unwrap().push((spans[0].i, self.worker));
+        self.inner.strip_linked(spans, pair, codes, link)
+    }
+    fn adopt_last_row(&mut self, link: &kernel::Link) {
+        self.inner.adopt_last_row(link)
+    }
+    fn seed_link(&self, link: &kernel::Link) -> Result<()> {
+        self.inner.seed_link(link)
+    }
+    fn set_open_begin(&mut self, open: bool) {
+        self.inner.set_open_begin(open)
+    }
+    fn final_cost(&self, j: usize) -> f64 {
+        self.inner.final_cost(j)
+    }
+    fn row_min(&self, span: kernel::RowSpan) -> f64 {
+        self.inner.row_min(span)
+    }
+    fn end_selector(&self) {}
+    fn back(&self, selector: (), code: u8) -> (kernel::Step, ()) {
+        self.inner.back(selector, code)
+    }
+    fn state_len(&self, w: usize) -> usize {
+        self.inner.state_len(w)
+    }
+    fn save_state(&self, lo: usize, hi: usize, out: &mut [f64]) {
+        self.inner.save_state(lo, hi, out)
+    }
+    fn restore_state(&mut self, saved: Option<(usize, usize, &[f64])>) {
+        self.inner.restore_state(saved)
+    }
+}
+
+/// A worker held back on one strip (far longer than the patience) is found late by the worker waiting for
+/// it, retires after that strip, and the other worker computes every later strip alone; the result keeps
+/// the serial run's bits. Also with three workers (one retires, two go on) and on a banded window.
+#[test]
+fn a_late_worker_retires_and_the_others_finish_with_the_serial_result() {
+    let mut rng = Rng(0x1a7e);
+    let (n, m) = (203, 157);
+    let (x, y) = (rng.series(n, 4), rng.series(m, 4));
+    let cost = LocalCost {
+        metric: Metric::Euclidean,
+        scale: 1.0,
+    };
+    let control = RunControl::default();
+    let held_row = 8 * 9;
+    for (count, window) in [
+        (2, Window::full(n, m).unwrap()),
+        (3, Window::full(n, m).unwrap()),
+        (2, Window::band(n, m, 30).unwrap()),
+    ] {
+        let mut plain = SlopeRows::on_backend(Symmetric, m, lanes::Backend::selected()).unwrap();
+        let serial = kernel::run_scheduled(
+            x.view(),
+            y.view(),
+            cost,
+            &window,
+            &mut plain,
+            &control,
+            kernel::Schedule::Serial,
+            f64::INFINITY,
+        )
+        .unwrap()
+        .unwrap();
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let mut rec = Observed {
+            inner: SlopeRows::on_backend(Symmetric, m, lanes::Backend::selected()).unwrap(),
+            worker: 0,
+            workers: Arc::new(AtomicUsize::new(1)),
+            log: log.clone(),
+            hold: (held_row, Duration::from_millis(300)),
+        };
+        let workers = kernel::Workers {
+            count,
+            block: 16,
+            late: Duration::from_millis(20),
+        };
+        let got = kernel::with_wavefront(workers, || {
+            kernel::run_below(
+                x.view(),
+                y.view(),
+                cost,
+                &window,
+                &mut rec,
+                &control,
+                f64::INFINITY,
+            )
+        })
+        .unwrap()
+        .unwrap();
+        assert_eq!(got.path, serial.path);
+        assert_eq!(got.cost.to_bits(), serial.cost.to_bits());
+        assert_eq!(got.distance.to_bits(), serial.distance.to_bits());
+        let log = log.lock().unwrap();
+        let mut strips: Vec<usize> = log.iter().map(|&(row, _)| row).collect();
+        strips.sort_unstable();
+        assert_eq!(
+            strips,
+            (0..n).step_by(8).collect::<Vec<_>>(),
+            "{count} workers"
+        );
+        let holder = log.iter().find(|&&(row, _)| row == held_row).unwrap().1;
+        let after: Vec<usize> = log
+            .iter()
+            .filter(|&&(row, _)| row > held_row)
+            .map(|&(_, w)| w)
+            .collect();
+        assert!(!after.contains(&holder), "{count} workers: {log:?}");
+        let others: BTreeSet<usize> = after.into_iter().collect();
+        assert_eq!(others.len(), count - 1, "{count} workers: {log:?}");
     }
 }
 

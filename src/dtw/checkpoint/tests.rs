@@ -2,6 +2,7 @@
 //! bits, for every rule, window and plan depth; and the planner's choices.
 
 use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 
 use ndarray::Array2;
 
@@ -213,12 +214,28 @@ fn parallel_passes_give_the_serial_solution() {
     // only above `PARALLEL_CELLS`): restored checkpoints seed the first strip, the checkpoints are saved by
     // whichever worker ends a strip, and the traceback's segments are written by several workers.
     let mut rng = Rng(0x5eed_1234);
+    let patient = Duration::from_micros(200);
     let pools = [
-        Workers { count: 2, block: 1 },
-        Workers { count: 2, block: 7 },
+        Workers {
+            count: 2,
+            block: 1,
+            late: patient,
+        },
+        Workers {
+            count: 2,
+            block: 7,
+            late: patient,
+        },
         Workers {
             count: 3,
             block: 40,
+            late: patient,
+        },
+        // No patience: workers retire whenever a hand-over takes longer than the spin rounds.
+        Workers {
+            count: 3,
+            block: 3,
+            late: Duration::ZERO,
         },
     ];
     for &(n, m) in &[(37, 53), (64, 64), (101, 77), (120, 9), (9, 120)] {
