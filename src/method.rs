@@ -160,6 +160,10 @@ pub enum Method {
     /// [`crate::velocity_align::velocity_align`]; [`Method::align`] runs it on two series
     /// ([`crate::velocity_align::series_alignment`]).
     Velocity(VelocityParams),
+    /// The repetition-aware method ([`mod@crate::repetitions`]). On two takes run it with
+    /// [`crate::repetitions::repetitions_align`]; [`Method::align`] runs it on two series
+    /// ([`crate::repetitions::series_alignment`]: the cycles of the second series itself).
+    Repetitions(RepetitionParams),
 }
 
 impl Default for Method {
@@ -170,13 +174,14 @@ impl Default for Method {
 }
 
 impl Method {
-    /// The method's name: `"dtw"`, `"fastdtw"`, `"adaptive"` or `"velocity"`.
+    /// The method's name: `"dtw"`, `"fastdtw"`, `"adaptive"`, `"velocity"` or `"repetitions"`.
     pub fn name(&self) -> &'static str {
         match self {
             Method::Dtw(_) => "dtw",
             Method::FastDtw(_) => "fastdtw",
             Method::Adaptive(_) => "adaptive",
             Method::Velocity(_) => "velocity",
+            Method::Repetitions(_) => "repetitions",
         }
     }
 
@@ -187,10 +192,12 @@ impl Method {
             "fastdtw" => Ok(Method::FastDtw(FastDtwParams::default())),
             "adaptive" => Ok(Method::Adaptive(AdaptiveParams::default())),
             "velocity" => Ok(Method::Velocity(VelocityParams::default())),
+            "repetitions" => Ok(Method::Repetitions(RepetitionParams::default())),
             other => Err(StylewarpError::InvalidParameter {
                 name: "method",
                 reason: format!(
-                    "must be \"adaptive\", \"fastdtw\", \"dtw\" or \"velocity\", got {other:?}"
+                    "must be \"adaptive\", \"fastdtw\", \"dtw\", \"velocity\" or \"repetitions\", got \
+                     {other:?}"
                 ),
             }),
         }
@@ -203,6 +210,7 @@ impl Method {
             Method::FastDtw(_) => Ok(()),
             Method::Adaptive(params) => params.validate(),
             Method::Velocity(params) => params.validate(),
+            Method::Repetitions(params) => params.validate(),
         }
     }
 
@@ -236,6 +244,9 @@ impl Method {
             Method::Adaptive(params) => adaptive_dtw_with(x, y, params, control),
             Method::Velocity(params) => {
                 crate::velocity_align::series_alignment(params, x, y, control)
+            }
+            Method::Repetitions(params) => {
+                crate::repetitions::series_alignment(params, x, y, control)
             }
         }
     }
@@ -388,8 +399,8 @@ impl VelocityParams {
 /// detected (`stylewarp.cycles`), and one exact programme ([`StepRule::Jump`]) aligns the velocity features
 /// of the two takes (as [`VelocityParams`]' first step), letting the path skip whole cycles of the other
 /// take or repeat them at cycle boundaries, where the poses match. The time map is smoothed between the
-/// jumps. The pipeline runs in the Python package (cycle detection and forward kinematics); its parameters
-/// and defaults live here (`stylewarp.cycles` takes its period range and threshold from them too). The
+/// jumps. The pipeline is [`mod@crate::repetitions`] ([`Method::Repetitions`]); `stylewarp.cycles` takes its
+/// period range and threshold from these defaults too. The
 /// defaults were chosen on the gait benchmark (`benches/eval_gait.py`); the leave-one-dataset-out study
 /// (`benches/eval_repetitions_out_of_sample.py`) found no grid point that meets its targets out of sample.
 ///

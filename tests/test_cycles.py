@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 from scipy.signal import find_peaks
 from scipy.spatial.transform import Rotation
 
@@ -176,3 +176,43 @@ def test_bad_boundaries_are_refused():
             Cycles(np.array(bounds), 4.0, 0.9)
     with pytest.raises(stylewarp.InvalidInputError, match="reason"):
         Cycles(np.zeros(0, dtype=np.int64), 4.0, 0.9)
+
+
+def _reflected_high_pass(c: np.ndarray, lag: int) -> np.ndarray:
+    """The cycle finder's high-pass written with scipy: the series point-reflected about its end values over
+    ``1.5 · lag`` frames, minus its ``gaussian_filter1d`` of ``lag / 2`` frames (mode "nearest")."""
+    n = len(c)
+    pad = min(n - 1, int(1.5 * lag) + 1)
+    head = np.array([2 * c[0] - c[k] for k in range(pad, 0, -1)])
+    tail = np.array([2 * c[-1] - c[n - 2 - k] for k in range(pad)])
+    padded = np.concatenate((head, c, tail))
+    return c - gaussian_filter1d(padded, lag / 2, axis=0, mode="nearest")[pad : pad + n]
+
+
+@pytest.mark.parametrize("lag", [3, 8, 21])
+def test_the_high_pass_is_scipys_gaussian_of_the_reflected_series(lag):
+    x = periodic_series(17, 150)
+    assert np.allclose(stylewarp._core.cycle_high_pass(x, lag), _reflected_high_pass(x, lag), rtol=0, atol=1e-12)
+    # a linear drift is removed up to the ends
+    ramp = np.linspace(0.0, 5.0, 90)[:, None]
+    assert np.max(np.abs(stylewarp._core.cycle_high_pass(ramp, lag))) < 1e-9
+
+
+@pytest.mark.parametrize("size", [1, 2, 5, 16, 40])
+def test_the_moving_average_is_scipys_uniform_filter(size):
+    v = np.random.default_rng(size).standard_normal(64)
+    assert np.allclose(stylewarp._core.uniform_filter(v, size), uniform_filter1d(v, size, mode="nearest"), atol=1e-12)
+
+
+def test_the_autocorrelation_is_the_brute_force_sum_over_frame_pairs():
+    x = periodic_series(13, 120, noise=0.1)
+    lags = [4, 9, 13, 26, 40]
+    rho = stylewarp._core.cycle_autocorrelation(x, lags)
+    for lag, value in zip(lags, rho):
+        h = _reflected_high_pass(x, lag)
+        num = sum(float(h[t] @ h[t + lag]) for t in range(len(h) - lag))
+        a = sum(float(h[t] @ h[t]) for t in range(len(h) - lag))
+        b = sum(float(h[t + lag] @ h[t + lag]) for t in range(len(h) - lag))
+        assert value == pytest.approx(num / np.sqrt(a * b), abs=1e-12)
+    # the period of the series is where the autocorrelation peaks
+    assert lags[int(np.argmax(rho))] == 13

@@ -372,6 +372,52 @@ def jump_dtw(
 ) -> Alignment:
     """Repetition-aware DTW (JumpDTW) over ``y``'s cycle boundaries; use ``stylewarp.Repetitions``."""
 
+_CycleTuple = tuple[NDArray[np.int64], float, float, str]
+_MapTuple = tuple[NDArray[np.int64], float, float, NDArray[np.float64]]
+_Spans = tuple[tuple[int, int], tuple[int, int]] | None
+
+def find_cycles(
+    coords: NDArray[np.float64], min_period: float, max_period: float, cycle_threshold: float, min_cycles: int
+) -> _CycleTuple:
+    """The cycles of an (n, d) series, periods in frames: (boundaries, period, strength, reason)."""
+
+def repetition_cycles(method: Repetitions, coords: NDArray[np.float64], frame_time: float) -> _CycleTuple:
+    """The cycles ``method`` uses for a take whose pose series is ``coords``."""
+
+def repetition_features(
+    method: Repetitions, reference: Any, other: Any
+) -> tuple[NDArray[np.float64], NDArray[np.float64], _Spans]:
+    """The velocity features of two Motions and their active spans (None: whole takes)."""
+
+def repetition_map(
+    method: Repetitions,
+    fx: NDArray[np.float64],
+    fy: NDArray[np.float64],
+    spans: _Spans,
+    boundaries: NDArray[np.int64],
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    memory_limit: int | None = None,
+) -> _MapTuple:
+    """The jump programme on prepared features: path, cost, distance of x and y along it, time map."""
+
+def repetition_series(
+    method: Repetitions, x: NDArray[np.float64], y: NDArray[np.float64], memory_limit: int | None = None
+) -> tuple[_MapTuple, _CycleTuple]:
+    """The repetition-aware method on two series: (path, cost, distance, time map) and y's cycles."""
+
+def cycle_high_pass(c: NDArray[np.float64], lag: int) -> NDArray[np.float64]:
+    """The cycle finder's high-pass of an (n, d) series at the scale of ``lag`` frames."""
+
+def cycle_autocorrelation(c: NDArray[np.float64], lags: list[int]) -> NDArray[np.float64]:
+    """The cycle finder's normalised autocorrelation at every lag."""
+
+def uniform_filter(values: NDArray[np.float64], size: int) -> NDArray[np.float64]:
+    """``uniform_filter1d(values, size, mode="nearest")`` of a 1-D array."""
+
+def path_jumps(path: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The cut indices (cells after every jump) and the (J, 3) jumps of a path."""
+
 def align_batch(
     xs: list[NDArray[np.float64]],
     ys: list[NDArray[np.float64]],

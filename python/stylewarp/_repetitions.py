@@ -9,8 +9,8 @@ path cannot absorb them at all. Here:
    tempo 1 (``rest_share=0``: whole takes).
 1. **Cycles** of the other take: :func:`stylewarp.cycles` (boundaries at similar poses; those inside its
    aligned span).
-2. **Features**: the velocity features of both takes (:func:`stylewarp._velocity.velocity_features`,
-   joint positions relative to the hips, ``velocity_sigma`` frames), as the default method's first step.
+2. **Features**: the velocity features of both takes (joint positions relative to the hips,
+   ``velocity_sigma`` frames), as the default method's first step.
 3. **One exact programme** (the Rust ``StepRule::Jump``): the reference's frames advance monotonically;
    inside a cycle of the other take the usual steps apply (non-diagonal ones weighted by ``slope_weight``),
    and from the end of any cycle the path may jump to the start of any cycle, at the cost
@@ -19,6 +19,11 @@ path cannot absorb them at all. Here:
 4. **Time map**: the path cut at its jumps into monotone pieces; each piece's map
    (:func:`stylewarp.warp.time_map_from_path`) smoothed by ``map_sigma`` reference frames on its own
    (:func:`stylewarp._smoothing.smooth_time_map`), so the map jumps exactly where the path does.
+
+Steps 0 and 2 to 4 run in the Rust crate (``stylewarp::repetitions``: ``_core.repetition_features``,
+``_core.repetition_map``, ``_core.repetition_series``), and so does the cycle finder of step 1
+(:func:`stylewarp.cycles.method_cycles` fits the take's basis and calls it); this module holds the result
+object, its reports and the splice of the warped take (step 5).
 5. **Warped take** (:meth:`RepetitionAlignment.warp_motion`): the other take sampled at the map; after each
    jump the root's horizontal trajectory is shifted so that it continues where it was (a repeated stride
    walks on instead of stepping back), and the two sides are cross-faded over ``splice_blend`` frames
@@ -37,7 +42,9 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._alignment import Alignment
-from stylewarp.cycles import Cycles, cycles, cycles_of_series
+from stylewarp._arguments import as_series_pair
+from stylewarp._quaternion import lerp_at, slerp, slerp_at
+from stylewarp.cycles import Cycles, _from_core, method_cycles
 
 __all__ = ["RepetitionAlignment", "RepetitionInputs", "align_series", "repetition_alignment", "repetition_inputs"]
 
@@ -158,8 +165,6 @@ class RepetitionAlignment(Alignment):
           ramping from 0 to 1, so the boundary poses' residual difference is spread over ``2 · blend``
           frames instead of showing in one. ``blend=None`` takes the method's ``splice_blend``; 0 cuts.
         """
-        from stylewarp._quaternion import lerp_at, slerp, slerp_at
-
         tau = self.time_map
         q_src = np.asarray(other.quaternions, dtype=np.float64)
         p_src = np.asarray(other.positions, dtype=np.float64)
@@ -219,131 +224,34 @@ def _translated_joints(motion: Any) -> list[int]:
 
 def _jumps(path: np.ndarray) -> np.ndarray:
     """``(J, 3)`` ``(row entered, from column, to column)`` of the steps that are not (1,0), (0,1), (1,1)."""
-    d = np.diff(path, axis=0)
-    ordinary = ((d[:, 0] == 1) & ((d[:, 1] == 0) | (d[:, 1] == 1))) | ((d[:, 0] == 0) & (d[:, 1] == 1))
-    k = np.flatnonzero(~ordinary)
-    return np.stack((path[k + 1, 0], path[k, 1], path[k + 1, 1]), axis=1).astype(np.int64).reshape(-1, 3)
+    return _core.path_jumps(np.ascontiguousarray(path, dtype=np.int64))[1]
 
 
 def _segments(path: np.ndarray) -> list[np.ndarray]:
     """The path cut before every jump."""
-    d = np.diff(path, axis=0)
-    ordinary = ((d[:, 0] == 1) & ((d[:, 1] == 0) | (d[:, 1] == 1))) | ((d[:, 0] == 0) & (d[:, 1] == 1))
-    cuts = np.flatnonzero(~ordinary) + 1
-    return np.split(path, cuts)
-
-
-def segment_time_map(path: np.ndarray, n: int, m: int, sigma: float) -> np.ndarray:
-    """The time map of a path with jumps: each monotone piece's map (rows of the piece → fractional frames
-    of its columns), smoothed by ``sigma`` reference frames on its own; ``(n,)`` in ``[0, m - 1]``."""
-    from stylewarp._smoothing import smooth_time_map
-
-    tau = np.empty(n, dtype=np.float64)
-    for seg in _segments(np.asarray(path, dtype=np.int64)):
-        base = seg[0]
-        local = np.ascontiguousarray(seg - base)
-        ns, ms = int(local[-1, 0]) + 1, int(local[-1, 1]) + 1
-        piece = _core.time_map(local, ns, ms) + float(base[1])
-        lo, hi = float(base[1]), float(seg[-1, 1])
-        tau[base[0] : base[0] + ns] = np.clip(smooth_time_map(piece, sigma), lo, hi)
-    return np.clip(tau, 0.0, m - 1.0)
-
-
-def _jump_path(method: Any, fx: np.ndarray, fy: np.ndarray, found: Cycles, memory_limit: Any) -> Any:
-    """The engine's alignment of the features: the jump programme over ``found``'s boundaries, or the same
-    rule without jumps when there are fewer than two cycles (one cycle's only jump would repeat it whole)."""
-    if len(found) < 2:
-        return _plain(method, fx, fy, memory_limit)
-    return _core.jump_dtw(
-        np.ascontiguousarray(fx),
-        np.ascontiguousarray(fy),
-        np.ascontiguousarray(found.boundaries, dtype=np.int64),
-        float(method.jump_penalty),
-        float(method.slope_weight),
-        memory_limit,
-    )
-
-
-def _plain(method: Any, fx: np.ndarray, fy: np.ndarray, memory_limit: Any) -> Any:
-    """DTW with ``method``'s slope weight and no jumps."""
-    import stylewarp
-
-    k = float(method.slope_weight)
-    if k == 1.0:
-        return stylewarp.dtw(fx, fy, memory_limit=memory_limit)
-    return stylewarp.dtw(fx, fy, slope_weight=k, memory_limit=memory_limit)
-
-
-def _in_span(found: Cycles, span: tuple[int, int]) -> Cycles:
-    """``found``'s boundaries that lie in the other take's aligned span ``(first, last)``, shifted to it
-    (``found`` False when fewer than two whole cycles remain)."""
-    if not found.found:
-        return found
-    b = found.boundaries
-    keep = b[(b >= span[0]) & (b <= span[1] + 1)] - span[0]
-    if len(keep) < 3:
-        return Cycles.not_found(
-            f"fewer than two of the take's {len(found)} cycles lie in its aligned span", found.frame_time,
-            found.period, found.strength,
-        )
-    return Cycles(keep.astype(np.int64), found.period, found.strength, found.frame_time)
-
-
-def _corner_path(start: tuple[int, int], stop: tuple[int, int]) -> np.ndarray:
-    """The cells of a monotone path from ``start`` to ``stop`` (both included) as close to the straight line
-    as the steps allow."""
-    (i0, j0), (i1, j1) = start, stop
-    di, dj = i1 - i0, j1 - j0
-    steps = max(di, dj)
-    if steps == 0:
-        return np.array([start], dtype=np.int64)
-    t = np.arange(steps + 1) / steps
-    return np.stack((i0 + np.round(t * di), j0 + np.round(t * dj)), axis=1).astype(np.int64)
-
-
-def _full_path(core: np.ndarray, n: int, m: int) -> np.ndarray:
-    """``core`` (a path between two inner cells) extended by straight rests to ``(0, 0)`` and ``(n-1, m-1)``."""
-    head = _corner_path((0, 0), (int(core[0, 0]), int(core[0, 1])))
-    tail = _corner_path((int(core[-1, 0]), int(core[-1, 1])), (n - 1, m - 1))
-    return np.concatenate((head[:-1], core, tail[1:]))
+    return np.split(path, _core.path_jumps(np.ascontiguousarray(path, dtype=np.int64))[0])
 
 
 def _result(
     method: Any,
-    fx: np.ndarray,
-    fy: np.ndarray,
+    inputs: RepetitionInputs,
     x: np.ndarray,
     y: np.ndarray,
-    found: Cycles,
     memory_limit: Any = None,
-    spans: tuple[tuple[int, int], tuple[int, int]] | None = None,
 ) -> RepetitionAlignment:
-    """The alignment of the features of the spans ``(reference span, other span)`` (default: the whole takes),
-    the rests outside them at tempo 1 (skipped or held where they differ in length), as the default's."""
-    n, m = len(fx), len(fy)
-    (r0, r1), (o0, o1) = spans if spans is not None else ((0, n - 1), (0, m - 1))
-    inner = _in_span(found, (o0, o1))
-    a = _jump_path(method, fx[r0 : r1 + 1], fy[o0 : o1 + 1], inner, memory_limit)
-    core = np.asarray(a.path, dtype=np.int64)
-    tau = np.empty(n)
-    mid = segment_time_map(core, r1 - r0 + 1, o1 - o0 + 1, float(method.map_sigma)) + o0
-    tau[r0 : r1 + 1] = mid
-    tau[:r0] = mid[0] - np.arange(r0, 0, -1)
-    tau[r1 + 1 :] = mid[-1] + np.arange(1, n - r1)
-    tau = np.clip(tau, 0.0, m - 1.0)
-    path = _full_path(core + np.array([r0, o0]), n, m)
-    distance = float(np.linalg.norm(x[path[:, 0]] - y[path[:, 1]], axis=1).sum())
-    return RepetitionAlignment(path, float(a.cost), distance, tau, found, float(method.splice_blend))
-
-
-def _spans(method: Any, speed_x: np.ndarray, speed_y: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]] | None:
-    """The active spans of the two takes (``None``: whole takes, ``rest_share`` 0)."""
-    from stylewarp.features import active_span
-
-    share = float(method.rest_share)
-    if share == 0:
-        return None
-    return active_span(speed_x, share), active_span(speed_y, share)
+    """The alignment of the inputs' features (the Rust ``stylewarp::repetitions::align_inputs``); its
+    ``distance`` is the plain distance of ``x`` and ``y`` along the path."""
+    path, cost, distance, tau = _core.repetition_map(
+        method,
+        np.ascontiguousarray(inputs.reference_features),
+        np.ascontiguousarray(inputs.other_features),
+        inputs.spans,
+        np.ascontiguousarray(inputs.cycles.boundaries, dtype=np.int64),
+        np.ascontiguousarray(x, dtype=np.float64),
+        np.ascontiguousarray(y, dtype=np.float64),
+        memory_limit,
+    )
+    return RepetitionAlignment(path, cost, distance, tau, inputs.cycles, float(method.splice_blend))
 
 
 @dataclass(frozen=True)
@@ -379,21 +287,10 @@ _INPUT_PARAMETERS = ("velocity_sigma", "rest_share", "min_period", "max_period",
 
 def repetition_inputs(method: Any, reference: Any, other: Any) -> RepetitionInputs:
     """The velocity features, active spans and the other take's cycles for ``method`` (a
-    ``stylewarp.Repetitions``) on two takes (steps 0 to 2 of the module docs)."""
-    from stylewarp.features import joint_speed, motion_kinematics, position_velocity_features
-
-    sigma = float(method.velocity_sigma)
-    kx, ky = motion_kinematics(reference), motion_kinematics(other)
-    fx = position_velocity_features(reference, sigma, kinematics=kx)
-    fy = position_velocity_features(other, sigma, kinematics=ky)
-    spans = _spans(method, joint_speed(reference, sigma, kinematics=kx), joint_speed(other, sigma, kinematics=ky))
-    # A cycle has at least 2 frames whatever the method's min_period (as for plain series below).
-    lo, hi = max(float(method.min_period), 2.0 * float(other.frame_time)), float(method.max_period)
-    if hi > lo:
-        found = cycles(other, min_period=lo, max_period=hi, cycle_threshold=float(method.cycle_threshold))
-    else:
-        found = Cycles.not_found(f"max_period ({hi:g} s) is not above two frames", float(other.frame_time))
-    return RepetitionInputs(fx, fy, spans, found, input_key(method))
+    ``stylewarp.Repetitions``) on two takes (steps 0 to 2 of the module docs; the Rust
+    ``stylewarp::repetitions::motion_inputs``)."""
+    fx, fy, spans = _core.repetition_features(method, reference, other)
+    return RepetitionInputs(fx, fy, spans, method_cycles(method, other), input_key(method))
 
 
 def repetition_alignment(
@@ -416,30 +313,15 @@ def repetition_alignment(
             f"the inputs were computed for {dict(zip(_INPUT_PARAMETERS, inputs.key))}, not for the method's "
             f"{dict(zip(_INPUT_PARAMETERS, input_key(method)))}"
         )
-    return _result(
-        method, inputs.reference_features, inputs.other_features, x, y, inputs.cycles, spans=inputs.spans
-    )
-
-
-#: Frames per second a plain series is taken at by :func:`align_series` (the method's periods are seconds):
-#: the rate of the public motion-capture takes.
-SERIES_FPS = 30.0
+    return _result(method, inputs, x, y)
 
 
 def align_series(method: Any, x: Any, y: Any, memory_limit: int | None = None) -> Any:
     """``method`` (a ``stylewarp.Repetitions``) on two series, one frame per row: the cycles of ``y`` from the
-    series itself (:func:`stylewarp.cycles.cycles_of_series`; the method's periods in seconds at
-    :data:`SERIES_FPS` frames per second), the velocities of the series, the jump programme."""
-    from stylewarp._arguments import as_series_pair
-    from stylewarp.features import gaussian_velocity
-
+    series itself (the method's periods in seconds at 30 frames per second, ``stylewarp::repetitions::
+    SERIES_FPS``), the velocities of the series, the jump programme (``stylewarp::repetitions::align_series``)."""
     xs, ys = as_series_pair(x, y, "repetitions")
-    sigma = float(method.velocity_sigma)
-    fx, fy = gaussian_velocity(xs, sigma), gaussian_velocity(ys, sigma)
-    lo, hi = max(2.0, float(method.min_period) * SERIES_FPS), float(method.max_period) * SERIES_FPS
-    if hi > lo:
-        found = cycles_of_series(ys, lo, hi, cycle_threshold=float(method.cycle_threshold))
-    else:
-        found = Cycles.not_found(f"max_period ({hi:g} frames at {SERIES_FPS:g} fps) is not above two frames")
-    speed = [np.linalg.norm(gaussian_velocity(s, sigma, normalize=False), axis=1) for s in (xs, ys)]
-    return _result(method, fx, fy, xs, ys, found, memory_limit, _spans(method, speed[0], speed[1]))
+    (path, cost, distance, tau), found = _core.repetition_series(
+        method, np.ascontiguousarray(xs), np.ascontiguousarray(ys), memory_limit
+    )
+    return RepetitionAlignment(path, cost, distance, tau, _from_core(found, 1.0), float(method.splice_blend))

@@ -26,8 +26,9 @@ the rhythmic stretch into cycles whose boundaries are similar poses:
 At least ``min_cycles`` (default 2) cycles are needed; otherwise the take is not rhythmic: the result is then a
 :class:`Cycles` whose ``found`` is False, with no boundaries and a ``reason`` that says which step failed.
 
-The period range and the threshold default to those of ``stylewarp.Repetitions()`` (the Rust
-``RepetitionParams``), so that :func:`cycles` finds what the repetition-aware method uses.
+Steps 2 to 4 run in the Rust crate (``stylewarp::cycles::find_cycles``); this module fits the basis of step 1
+and wraps the result. The period range and the threshold default to those of ``stylewarp.Repetitions()`` (the
+Rust ``RepetitionParams``), so that :func:`cycles` finds what the repetition-aware method uses.
 """
 
 from __future__ import annotations
@@ -37,11 +38,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, uniform_filter1d
 
+from stylewarp import _core
 from stylewarp._core import InvalidInputError, Repetitions
+from stylewarp.basis import EigenpostureBasis
+from stylewarp.pipeline import load_motion
 
-__all__ = ["Cycles", "cycles", "cycles_of_series"]
+__all__ = ["Cycles", "cycles", "cycles_of_series", "method_cycles"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +133,10 @@ class Cycles:
         )
 
 
+#: Eigenpostures of the basis fitted on a take to find its cycles in (:func:`cycles`' default).
+_N_COMPONENTS = 8
+
+
 def _defaults() -> Repetitions:
     """The repetition-aware method's defaults (the Rust ``RepetitionParams``): the period range and threshold."""
     return Repetitions()
@@ -152,7 +159,7 @@ def _threshold(cycle_threshold: float | None, threshold: float | None, default: 
 
 def cycles(
     motion: Any,
-    n_components: int = 8,
+    n_components: int = _N_COMPONENTS,
     min_period: float | None = None,
     max_period: float | None = None,
     cycle_threshold: float | None = None,
@@ -189,9 +196,6 @@ def cycles(
         >>> c.found, len(c) >= 2
         (True, True)
     """
-    from stylewarp.basis import EigenpostureBasis
-    from stylewarp.pipeline import load_motion
-
     defaults = _defaults()
     cycle_threshold = _threshold(cycle_threshold, threshold, defaults.cycle_threshold)
     min_period = defaults.min_period if min_period is None else min_period
@@ -199,9 +203,21 @@ def cycles(
     _numbers(min_period=min_period, max_period=max_period, cycle_threshold=cycle_threshold, min_cycles=min_cycles)
     motion = load_motion(motion, "motion")
     dt = float(motion.frame_time)
+    coords = _coordinates(motion, n_components, basis)
+    if isinstance(coords, str):
+        return Cycles.not_found(coords, dt)
+    return cycles_of_series(
+        coords, min_period / dt, max_period / dt, cycle_threshold=cycle_threshold, min_cycles=min_cycles,
+        frame_time=dt,
+    )
+
+
+def _coordinates(motion: Any, n_components: int, basis: Any = None) -> np.ndarray | str:
+    """The coordinates the cycles of ``motion`` are found in (those of ``basis``, or of a plain-PCA basis of
+    ``n_components`` eigenpostures fitted on the take), or why there are none."""
     if basis is None:
         if len(motion) <= n_components:
-            return Cycles.not_found(f"{len(motion)} frames, not more than n_components ({n_components})", dt)
+            return f"{len(motion)} frames, not more than n_components ({n_components})"
         try:
             basis = EigenpostureBasis.fit(motion, n_components=n_components, weights="uniform", whiten=False)
         except InvalidInputError:
@@ -210,12 +226,27 @@ def cycles(
             try:
                 basis = EigenpostureBasis.fit(motion, variance=1.0, weights="uniform", whiten=False)
             except InvalidInputError:
-                return Cycles.not_found("the take does not move", dt)
-    coords = basis.transform(motion)
-    return cycles_of_series(
-        coords, min_period / dt, max_period / dt, cycle_threshold=cycle_threshold, min_cycles=min_cycles,
-        frame_time=dt,
-    )
+                return "the take does not move"
+    return np.ascontiguousarray(basis.transform(motion), dtype=np.float64)
+
+
+def method_cycles(method: Repetitions, motion: Any) -> Cycles:
+    """The cycles ``method`` (a ``stylewarp.Repetitions``) uses for ``motion``: found in the coordinates of a
+    basis fitted on the take (:func:`cycles`' default), the method's period range (at least two frames) and
+    ``cycle_threshold`` (the Rust ``stylewarp::repetitions::take_cycles``)."""
+    dt = float(motion.frame_time)
+    coords = _coordinates(motion, _N_COMPONENTS)
+    if isinstance(coords, str):
+        return Cycles.not_found(coords, dt)
+    return _from_core(_core.repetition_cycles(method, coords, dt), dt)
+
+
+def _from_core(found: tuple[Any, float, float, str], frame_time: float) -> Cycles:
+    """A :class:`Cycles` from the core's ``(boundaries, period, strength, reason)``."""
+    boundaries, period, strength, reason = found
+    if reason:
+        return Cycles.not_found(reason, frame_time, period, strength)
+    return Cycles(np.asarray(boundaries, dtype=np.int64), float(period), float(strength), frame_time)
 
 
 def _numbers(**given: Any) -> None:
@@ -223,122 +254,6 @@ def _numbers(**given: Any) -> None:
     for name, value in given.items():
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
             raise InvalidInputError(f"{name} must be a number, got {value!r}")
-
-
-def _check(min_period: float, max_period: float, cycle_threshold: float, min_cycles: int) -> None:
-    _numbers(min_period=min_period, max_period=max_period, cycle_threshold=cycle_threshold, min_cycles=min_cycles)
-    if not (np.isfinite(min_period) and min_period >= 2):
-        raise InvalidInputError(f"min_period must be at least 2 frames, got {min_period}")
-    if not (np.isfinite(max_period) and max_period > min_period):
-        raise InvalidInputError(f"max_period ({max_period} frames) must be above min_period ({min_period})")
-    if not 0 < cycle_threshold < 1:
-        raise InvalidInputError(f"cycle_threshold must be in (0, 1), got {cycle_threshold}")
-    if int(min_cycles) != min_cycles or min_cycles < 2:
-        raise InvalidInputError(f"min_cycles must be an integer ≥ 2, got {min_cycles}")
-
-
-def _high_pass(c: np.ndarray, lag: int) -> np.ndarray:
-    """``c`` minus its Gaussian smoothing of ``lag / 2`` frames, the series point-reflected at its ends (so a
-    linear drift is removed up to the ends and leaves no edge artefact)."""
-    pad = min(len(c) - 1, int(1.5 * lag) + 1)
-    if pad < 1:
-        return c - c.mean(axis=0)
-    head = 2 * c[0] - c[pad:0:-1]
-    tail = 2 * c[-1] - c[-2 : -pad - 2 : -1]
-    padded = np.concatenate((head, c, tail))
-    return c - gaussian_filter1d(padded, lag / 2, axis=0, mode="nearest")[pad : pad + len(c)]
-
-
-def _autocorrelation(c: np.ndarray, lags: np.ndarray) -> np.ndarray:
-    """The normalised autocorrelation at every lag of ``c`` (n, d) high-passed at that lag's scale."""
-    out = np.empty(len(lags))
-    for k, lag in enumerate(lags):
-        h = _high_pass(c, int(lag))
-        a, b = h[: len(h) - lag], h[lag:]
-        denom = np.sqrt(np.sum(a * a) * np.sum(b * b))
-        out[k] = np.sum(a * b) / denom if denom > 0 else 0.0
-    return out
-
-
-def _period(rho: np.ndarray, lags: np.ndarray) -> int | None:
-    """The index into ``lags`` of the period: the smallest local maximum within 10 % of the highest."""
-    inner = (rho[1:-1] >= rho[:-2]) & (rho[1:-1] >= rho[2:])
-    peaks = np.flatnonzero(inner) + 1
-    if peaks.size == 0:
-        return None
-    best = rho[peaks].max()
-    if best <= 0:
-        return None
-    return int(peaks[np.flatnonzero(rho[peaks] >= 0.9 * best)[0]])
-
-
-def _stretch(h: np.ndarray, period: int) -> tuple[int, int] | None:
-    """The longest run of frames whose high-passed pose recurs one period later, grown by the period.
-
-    Frame ``t`` recurs when, averaged over a period, ``|h_t − h_{t+P}|²`` is below 0.7 of
-    ``|h_t|² + |h_{t+P}|²`` (0 for a periodic stretch, 1 for uncorrelated poses) and the motion there is not idle
-    (``|h|²`` at least a fifth of its mean over the take).
-    """
-    n = len(h)
-    if n <= period:
-        return None
-    energy = np.sum(h * h, axis=1)
-    mean = float(np.mean(energy))
-    if mean == 0:
-        return None
-    num = uniform_filter1d(np.sum((h[period:] - h[:-period]) ** 2, axis=1), period, mode="nearest")
-    den = uniform_filter1d(energy[period:] + energy[:-period], period, mode="nearest")
-    good = (num < 0.7 * den) & (den > 0.4 * mean)
-    good = np.concatenate(([False], good, [False]))
-    edges = np.flatnonzero(np.diff(good.astype(np.int8)))
-    if edges.size == 0:
-        return None
-    runs = edges.reshape(-1, 2)
-    first, stop = runs[np.argmax(runs[:, 1] - runs[:, 0])]
-    return int(first), int(min(stop - 1 + period, n - 1))
-
-
-def _chain(c: np.ndarray, anchor: int, period: int, last: int) -> tuple[list[int], float]:
-    """Boundaries from ``anchor``: each next one the frame within a quarter period of ``previous + period``
-    (which must not lie after ``last + 1``) whose pose is closest to the anchor's; and their mean distance.
-    A last boundary that matches clearly worse than the others (its search window cut by the end of the
-    stretch) is dropped."""
-    reach = max(1, period // 4)
-    end = min(last + 1, len(c) - 1)
-    bounds, dists = [anchor], []
-    while bounds[-1] + period <= end:
-        b = bounds[-1]
-        cand = np.arange(b + period - reach, min(b + period + reach, end) + 1)
-        d = np.linalg.norm(c[cand] - c[anchor], axis=1)
-        k = int(np.argmin(d))
-        bounds.append(int(cand[k]))
-        dists.append(float(d[k]))
-    if len(dists) >= 3 and dists[-1] > 3 * np.median(dists[:-1]) + 1e-9 * np.abs(c).max():
-        bounds.pop()
-        dists.pop()
-    return bounds, (float(np.mean(dists)) if dists else np.inf)
-
-
-def _settle(c: np.ndarray, bounds: list[int], period: int) -> list[int]:
-    """Each boundary moved, within a quarter period, to the frame closest to the boundaries' median pose
-    (twice): an anchor distorted at the take's edge no longer sets the phase of every boundary."""
-    reach = max(1, period // 4)
-    out = list(bounds)
-    for _ in range(2):
-        template = np.median(c[out], axis=0)
-        for k, b in enumerate(out):
-            lo = max(b - reach, out[k - 1] + 1 if k else 0)
-            hi = min(b + reach, (out[k + 1] - 1) if k + 1 < len(out) else len(c) - 1)
-            cand = np.arange(lo, hi + 1)
-            out[k] = int(cand[np.argmin(np.linalg.norm(c[cand] - template, axis=1))])
-    # an end boundary clearly unlike the others (cut by the edge of the take) ends no cycle
-    d = np.linalg.norm(c[out] - np.median(c[out], axis=0), axis=1)
-    tol = 3 * np.median(d) + 0.1 * float(np.sqrt(np.mean(np.sum(c * c, axis=1))))
-    while len(out) > 3 and d[-1] > tol:
-        out, d = out[:-1], d[:-1]
-    while len(out) > 3 and d[0] > tol:
-        out, d = out[1:], d[1:]
-    return out
 
 
 def cycles_of_series(
@@ -354,46 +269,15 @@ def cycles_of_series(
     """:func:`cycles` on a plain series ``(n, d)`` (e.g. eigenposture coordinates), periods in frames
     (``cycle_threshold`` ``None``: ``Repetitions().cycle_threshold``; ``threshold`` its deprecated name)."""
     cycle_threshold = _threshold(cycle_threshold, threshold, _defaults().cycle_threshold)
-    _check(min_period, max_period, cycle_threshold, min_cycles)
+    _numbers(min_period=min_period, max_period=max_period, cycle_threshold=cycle_threshold, min_cycles=min_cycles)
+    if int(min_cycles) != min_cycles or min_cycles < 2:
+        raise InvalidInputError(f"min_cycles must be an integer ≥ 2, got {min_cycles}")
     c = np.asarray(coords, dtype=np.float64)
     if c.ndim == 1:
         c = c[:, None]
     if c.ndim != 2 or c.shape[0] == 0:
         raise InvalidInputError(f"coords must be a non-empty (n, d) series, got shape {np.shape(coords)}")
-    if not np.all(np.isfinite(c)):
-        raise InvalidInputError("coords contain a non-finite value (NaN or inf)")
-    n, dt = len(c), float(frame_time)
-    lo, hi = int(np.ceil(min_period)), int(min(np.floor(max_period), n // min_cycles))
-    if hi - lo < 2:
-        return Cycles.not_found(
-            f"{n} frames are too few for {min_cycles} cycles of at least {min_period:g} frames", dt
-        )
-    lags = np.arange(lo - 1, hi + 2)
-    lags = lags[(lags >= 1) & (lags < n)]
-    rho = _autocorrelation(c, lags)
-    k = _period(rho, lags)
-    if k is None or not lo <= lags[k] <= hi:
-        return Cycles.not_found(f"the autocorrelation has no peak between {lo} and {hi} frames", dt)
-    period, strength = int(lags[k]), float(rho[k])
-    if strength < cycle_threshold:
-        return Cycles.not_found(
-            f"the autocorrelation at the period ({strength:.2f}) is below cycle_threshold ({cycle_threshold:g})",
-            dt, period, strength,
-        )
-    h = _high_pass(c, period)
-    stretch = _stretch(h, period)
-    if stretch is None:
-        return Cycles.not_found("no stretch of the take recurs one period later", dt, period, strength)
-    first, last = stretch
-    best: tuple[float, list[int]] = (np.inf, [])
-    for anchor in range(first, min(first + period, last + 1)):
-        bounds, score = _chain(h, anchor, period, last)
-        if len(bounds) - 1 > len(best[1]) - 1 or (len(bounds) == len(best[1]) and score < best[0]):
-            best = (score, bounds)
-    bounds = _settle(h, best[1], period)
-    if len(bounds) - 1 < min_cycles:
-        return Cycles.not_found(
-            f"{len(bounds) - 1} cycle(s) of {period} frames, fewer than min_cycles ({min_cycles})",
-            dt, period, strength,
-        )
-    return Cycles(np.asarray(bounds, dtype=np.int64), float(period), strength, dt)
+    found = _core.find_cycles(
+        np.ascontiguousarray(c), float(min_period), float(max_period), float(cycle_threshold), int(min_cycles)
+    )
+    return _from_core(found, float(frame_time))

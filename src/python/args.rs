@@ -173,6 +173,21 @@ pub(crate) fn path_array(cells: &[(usize, usize)]) -> Array2<i64> {
     )
 }
 
+/// Cycle boundaries given as int64 frames, refusing a negative one.
+pub(crate) fn boundary_frames(
+    boundaries: ndarray::ArrayView1<'_, i64>,
+) -> Result<Vec<usize>, StylewarpError> {
+    boundaries
+        .iter()
+        .map(|&b| {
+            usize::try_from(b).map_err(|_| StylewarpError::InvalidParameter {
+                name: "boundaries",
+                reason: format!("cycle boundaries are frames ≥ 0, got {b}"),
+            })
+        })
+        .collect()
+}
+
 /// A core alignment as a `stylewarp.Alignment`.
 pub(crate) fn to_alignment(py: Python<'_>, alignment: Alignment) -> PyResult<Bound<'_, PyAny>> {
     let path = path_array(&alignment.path).into_pyarray(py);

@@ -106,16 +106,7 @@ fn jump_dtw<'py>(
     let limit = memory_budget(memory_limit)?;
     let (xv, yv) = (x.as_array(), y.as_array());
     let (n, m) = frames(xv.nrows(), yv.nrows())?;
-    let boundaries = boundaries
-        .as_array()
-        .iter()
-        .map(|&b| {
-            usize::try_from(b).map_err(|_| StylewarpError::InvalidParameter {
-                name: "boundaries",
-                reason: format!("cycle boundaries are frames ≥ 0, got {b}"),
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let boundaries = super::args::boundary_frames(boundaries.as_array())?;
     let rule = StepRule::Jump(JumpRule {
         boundaries,
         penalty,

@@ -120,6 +120,7 @@ pub(crate) fn estimated_cells(method: &Method, n: usize, m: usize) -> usize {
         Method::Velocity(p) => n
             .saturating_mul(m)
             .saturating_add(multilevel(p.refine_radius, p.refine_passes)),
+        Method::Repetitions(_) => n.saturating_mul(m),
     }
 }
 
@@ -1301,6 +1302,7 @@ pub(crate) fn method_object<'py>(py: Python<'py>, method: Method) -> PyResult<Bo
         Method::FastDtw(p) => Bound::new(py, PyFastDtw(p))?.into_any(),
         Method::Adaptive(p) => Bound::new(py, PyAdaptive(p))?.into_any(),
         Method::Velocity(p) => Bound::new(py, PyVelocity(p))?.into_any(),
+        Method::Repetitions(p) => Bound::new(py, PyRepetitions(p))?.into_any(),
     })
 }
 

@@ -13,6 +13,7 @@ mod linearize;
 mod methods;
 mod multilevel;
 mod path;
+mod repetitions;
 mod search;
 mod table;
 mod velocity;
@@ -32,6 +33,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     search::register(m)?;
     kinematics::register(m)?;
     velocity::register(m)?;
+    repetitions::register(m)?;
     warp::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

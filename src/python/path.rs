@@ -8,7 +8,9 @@ use crate::path::{runs, time_map as core_time_map, validate_path, PathStatistics
 use crate::StylewarpError;
 
 /// A `(K, 2)` integer path as cells, refusing other shapes and negative indices.
-fn cells(path: &PyReadonlyArray2<'_, i64>) -> Result<Vec<(usize, usize)>, StylewarpError> {
+pub(crate) fn cells(
+    path: &PyReadonlyArray2<'_, i64>,
+) -> Result<Vec<(usize, usize)>, StylewarpError> {
     let view = path.as_array();
     if view.ncols() != 2 {
         return Err(StylewarpError::InvalidParameter {

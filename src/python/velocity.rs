@@ -22,7 +22,7 @@ use crate::StylewarpError;
 
 /// A `stylewarp.Motion`'s skeleton and arrays as a crate [`Motion`] (the channels and End Sites, which the
 /// alignment does not use, left out).
-fn motion_of(take: &Bound<'_, PyAny>) -> PyResult<Motion> {
+pub(crate) fn motion_of(take: &Bound<'_, PyAny>) -> PyResult<Motion> {
     let parents: Vec<i64> = take.getattr("parents")?.call_method0("tolist")?.extract()?;
     let names: Vec<String> = take.getattr("joint_names")?.extract()?;
     let offsets: PyReadonlyArray2<'_, f64> = take.getattr("offsets")?.extract()?;
