@@ -193,9 +193,10 @@ def _reflected_high_pass(c: np.ndarray, lag: int) -> np.ndarray:
 def test_the_high_pass_is_scipys_gaussian_of_the_reflected_series(lag):
     x = periodic_series(17, 150)
     assert np.allclose(stylewarp._core.cycle_high_pass(x, lag), _reflected_high_pass(x, lag), rtol=0, atol=1e-12)
-    # a linear drift is removed up to the ends
+    # a linear drift is removed up to the ends (but for the Gaussian's tail beyond the 1.5-lag reflection:
+    # at most a few 1e-5 of the drift's range)
     ramp = np.linspace(0.0, 5.0, 90)[:, None]
-    assert np.max(np.abs(stylewarp._core.cycle_high_pass(ramp, lag))) < 1e-9
+    assert np.max(np.abs(stylewarp._core.cycle_high_pass(ramp, lag))) < 1e-4 * 5.0
 
 
 @pytest.mark.parametrize("size", [1, 2, 5, 16, 40])
