@@ -311,6 +311,34 @@ pub fn motion_inputs(
             other.n_frames()
         )));
     }
+    let (reference_features, other_features, spans) = motion_features(params, reference, other)?;
+    let cycles = take_cycles(params, other_coords, other.frame_time)?;
+    Ok(RepetitionInputs {
+        reference_features,
+        other_features,
+        spans,
+        cycles,
+    })
+}
+
+/// The velocity features of two takes and their active spans: [`RepetitionInputs`] but for the cycles.
+type TakeFeatures = (
+    ndarray::Array2<f64>,
+    ndarray::Array2<f64>,
+    Option<((usize, usize), (usize, usize))>,
+);
+
+/// Steps 0 and 2 for two takes: their velocity features ([`motion_velocity`], `velocity_sigma` frames) and,
+/// with `rest_share` above 0, their active spans ([`active_span`] of the mean joint speed).
+///
+/// # Errors
+/// Those of [`RepetitionParams::validate`], [`motion_velocity`] and [`active_span`].
+pub fn motion_features(
+    params: &RepetitionParams,
+    reference: &Motion,
+    other: &Motion,
+) -> Result<TakeFeatures> {
+    params.validate()?;
     let (vx, vy) = (
         motion_velocity(reference, params.velocity_sigma)?,
         motion_velocity(other, params.velocity_sigma)?,
@@ -321,13 +349,7 @@ pub fn motion_inputs(
     } else {
         None
     };
-    let cycles = take_cycles(params, other_coords, other.frame_time)?;
-    Ok(RepetitionInputs {
-        reference_features: vx.features,
-        other_features: vy.features,
-        spans,
-        cycles,
-    })
+    Ok((vx.features, vy.features, spans))
 }
 
 /// Steps 0–2 for two plain series `x` `(n, d)` and `y` `(m, d)`, one frame per row: their own velocities,

@@ -14,7 +14,6 @@ use super::velocity::motion_of;
 use crate::control::RunControl;
 use crate::cycles::{find_cycles as core_find_cycles, CycleParams, Cycles};
 use crate::repetitions::{self as reps, RepetitionInputs};
-use crate::velocity_align::active_span;
 use crate::StylewarpError;
 
 /// Cycles as returned to Python: boundaries `(K + 1,)` (empty when none was found), period, strength,
@@ -90,23 +89,7 @@ fn repetition_features<'py>(
     let params = method.get().0;
     let (a, b) = (motion_of(reference)?, motion_of(other)?);
     let (fx, fy, spans) = py
-        .detach(|| {
-            params.validate()?;
-            let sigma = params.velocity_sigma;
-            let (vx, vy) = (
-                crate::velocity_align::motion_velocity(&a, sigma)?,
-                crate::velocity_align::motion_velocity(&b, sigma)?,
-            );
-            let spans = if params.rest_share > 0.0 {
-                Some((
-                    active_span(&vx.speed.to_vec(), params.rest_share)?,
-                    active_span(&vy.speed.to_vec(), params.rest_share)?,
-                ))
-            } else {
-                None
-            };
-            Ok::<_, StylewarpError>((vx.features, vy.features, spans))
-        })
+        .detach(|| reps::motion_features(&params, &a, &b))
         .map_err(to_py)?;
     Ok((fx.into_pyarray(py), fy.into_pyarray(py), spans))
 }
