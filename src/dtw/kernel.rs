@@ -202,6 +202,24 @@ pub(crate) fn run_below<R: Recurrence>(
     control: &RunControl,
     limit: f64,
 ) -> Result<Option<Solution>> {
+    run_below_rest(x, y, cost, window, rec, control, limit, &[])
+}
+
+/// [`run_below`] with a bound of the rest of the path: `rest[i]` (scaled units, as `limit`) is at most
+/// the cost that any path adds after row `i` (the cumulative lower bound of the UCR suite), so the programme
+/// is abandoned as soon as a strip's last row `i` costs more than `limit − rest[i]` everywhere; an empty
+/// `rest` is a bound of 0.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_below_rest<R: Recurrence>(
+    x: ArrayView2<f64>,
+    y: ArrayView2<f64>,
+    cost: LocalCost,
+    window: &Window,
+    rec: &mut R,
+    control: &RunControl,
+    limit: f64,
+    rest: &[f64],
+) -> Result<Option<Solution>> {
     let pair = SeriesPair::new(x, y, cost)?;
     let n = window.n_rows();
     let mut offsets = try_with_capacity(n + 1, "the traceback's row offsets")?;
@@ -218,7 +236,11 @@ pub(crate) fn run_below<R: Recurrence>(
     } else {
         wavefront_workers(window.n_cells(), window.n_rows(), rec)
     };
-    let steps = Steps { control, limit };
+    let steps = Steps {
+        control,
+        limit,
+        rest,
+    };
     if !fill_rows(
         &pair, window, &offsets, &mut codes, &mut delta, rec, &steps, workers,
     )? {
@@ -294,6 +316,8 @@ unsafe fn fill_rows_avx2<R: Recurrence>(
 struct Steps<'a, 'b> {
     control: &'a RunControl<'b>,
     limit: f64,
+    /// Per row a lower bound of the cost the path adds after it (empty: none); see [`run_below_rest`].
+    rest: &'a [f64],
 }
 
 impl Steps<'_, '_> {
@@ -301,10 +325,12 @@ impl Steps<'_, '_> {
         self.control.cancelled()
     }
 
-    /// Whether the row just computed (range `span`) already costs more than the limit everywhere.
+    /// Whether the row just computed (range `span`) plus the bound of the rest of the path already costs
+    /// more than the limit everywhere.
     #[inline]
     fn abandon<R: Recurrence>(&self, rec: &R, span: RowSpan) -> bool {
-        self.limit < f64::INFINITY && rec.row_min(span) > self.limit
+        self.limit < f64::INFINITY
+            && rec.row_min(span) + self.rest.get(span.i).copied().unwrap_or(0.0) > self.limit
     }
 }
 

@@ -77,7 +77,7 @@ use crate::window::Window;
 use crate::{Result, StylewarpError};
 use jump::JumpRows;
 pub(crate) use kernel::serially;
-use kernel::{run_below, Recurrence, Solution};
+use kernel::{run_below, run_below_rest, Recurrence, Solution};
 use max_run::MaxRunRows;
 use slope::{AccumulatedSlope, LocalSlope, SlopeRows, Symmetric};
 
@@ -190,22 +190,44 @@ pub fn dtw_with_metric(
     metric: Metric,
     control: &RunControl,
 ) -> Result<Alignment> {
-    solve_rule(x, y, window, rule, metric, f64::INFINITY, control, None)?
-        .ok_or_else(|| infeasible(window, rule))
+    solve_rule(
+        x,
+        y,
+        window,
+        rule,
+        metric,
+        (f64::INFINITY, &[]),
+        control,
+        None,
+    )?
+    .ok_or_else(|| infeasible(window, rule))
 }
 
 /// [`dtw_with`] with early abandoning: `Ok(None)` as soon as the cost is certain to exceed `limit` (every
 /// cell of a row costs more; costs never decrease along a path), and when no path fits the window. The
 /// subsequence search's exact check of a candidate.
+///
+/// `rest[i]` (empty: none) is a lower bound of the cost any path adds after row `i` in the inputs' units
+/// (for the search, the suffix sums of the candidate's LB_Keogh terms): the programme is then abandoned as
+/// soon as a row's cheapest cell plus `rest` of that row exceeds `limit`.
 pub(crate) fn dtw_below(
     x: ArrayView2<f64>,
     y: ArrayView2<f64>,
     window: &Window,
     rule: &StepRule,
-    limit: f64,
+    (limit, rest): (f64, &[f64]),
     control: &RunControl,
 ) -> Result<Option<Alignment>> {
-    solve_rule(x, y, window, rule, Metric::Euclidean, limit, control, None)
+    solve_rule(
+        x,
+        y,
+        window,
+        rule,
+        Metric::Euclidean,
+        (limit, rest),
+        control,
+        None,
+    )
 }
 
 /// [`dtw_with_metric`] with the low-memory programme forced to run with the checkpoint `strides` whatever
@@ -219,8 +241,17 @@ fn align(
     control: &RunControl,
     strides: Option<&[usize]>,
 ) -> Result<Alignment> {
-    solve_rule(x, y, window, rule, metric, f64::INFINITY, control, strides)?
-        .ok_or_else(|| infeasible(window, rule))
+    solve_rule(
+        x,
+        y,
+        window,
+        rule,
+        metric,
+        (f64::INFINITY, &[]),
+        control,
+        strides,
+    )?
+    .ok_or_else(|| infeasible(window, rule))
 }
 
 /// [`dtw_below`] under any metric, the low-memory programme's strides optionally forced (see [`align`]).
@@ -231,7 +262,7 @@ fn solve_rule(
     window: &Window,
     rule: &StepRule,
     metric: Metric,
-    limit: f64,
+    (limit, rest): (f64, &[f64]),
     control: &RunControl,
     strides: Option<&[usize]>,
 ) -> Result<Option<Alignment>> {
@@ -286,6 +317,8 @@ fn solve_rule(
         one_set
     };
     let limit = cost.scaled(limit);
+    let rest: Vec<f64> = rest.iter().map(|&b| cost.scaled(b)).collect();
+    let rest = rest.as_slice();
     let slope_plan = || {
         plan(
             1,
@@ -298,7 +331,16 @@ fn solve_rule(
         StepRule::Symmetric => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(Symmetric, m)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)?
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )?
         }
         StepRule::SlopeWeight {
             k,
@@ -306,7 +348,16 @@ fn solve_rule(
         } => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(LocalSlope { k: *k }, m)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)?
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )?
         }
         StepRule::SlopeWeight {
             k,
@@ -314,7 +365,16 @@ fn solve_rule(
         } => {
             let memory = slope_plan()?;
             let mut rows = SlopeRows::new(AccumulatedSlope { k: *k }, m)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)?
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )?
         }
         StepRule::MaxRun(limits) => {
             let plan = |code_bytes, row_bytes, v_max| {
@@ -327,7 +387,7 @@ fn solve_rule(
                     <MaxRunRows<u8> as Recurrence>::STRIP,
                 )
             };
-            run_max_run(x, y, cost, window, limits, control, plan, limit)?
+            run_max_run(x, y, cost, window, limits, control, plan, (limit, rest))?
         }
         StepRule::Jump(jump) => {
             // Jumps reach back across columns, so the checkpointed programme's column cut does not apply.
@@ -511,7 +571,7 @@ fn memory_plan(
 }
 
 /// Runs `rec` as `memory` says: the full-matrix programme or the checkpointed one (the same solution);
-/// `limit` as in [`dtw_below`] (the checkpointed programme does not abandon early, but a cost above the
+/// `limit` and `rest` as in [`dtw_below`] (the checkpointed programme does not abandon early, but a cost above the
 /// limit is `None` all the same).
 #[allow(clippy::too_many_arguments)]
 fn solve<R: Recurrence>(
@@ -522,10 +582,10 @@ fn solve<R: Recurrence>(
     rec: &mut R,
     memory: &Memory,
     control: &RunControl,
-    limit: f64,
+    (limit, rest): (f64, &[f64]),
 ) -> Result<Option<Solution>> {
     match memory {
-        Memory::Full => run_below(x, y, cost, window, rec, control, limit),
+        Memory::Full => run_below_rest(x, y, cost, window, rec, control, limit, rest),
         Memory::Low(plan) => Ok(checkpoint::run(x, y, cost, window, rec, plan, control)?
             .filter(|solution| solution.cost <= limit)),
     }
@@ -629,7 +689,7 @@ fn run_max_run(
     limits: &RunLimits,
     control: &RunControl,
     plan: impl Fn(usize, usize, usize) -> Result<Memory>,
-    limit: f64,
+    (limit, rest): (f64, &[f64]),
 ) -> Result<Option<Solution>> {
     let (horizontal, vertical) = clamp_limits(window, limits);
     let h_max = horizontal.iter().copied().max().unwrap_or(0);
@@ -651,19 +711,55 @@ fn run_max_run(
     match code_bytes {
         1 => {
             let mut rows = MaxRunRows::<u8>::new(h, v, window)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )
         }
         2 => {
             let mut rows = MaxRunRows::<u16>::new(h, v, window)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )
         }
         4 => {
             let mut rows = MaxRunRows::<u32>::new(h, v, window)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )
         }
         _ => {
             let mut rows = MaxRunRows::<u64>::new(h, v, window)?;
-            solve(x, y, cost, window, &mut rows, &memory, control, limit)
+            solve(
+                x,
+                y,
+                cost,
+                window,
+                &mut rows,
+                &memory,
+                control,
+                (limit, rest),
+            )
         }
     }
 }

@@ -281,7 +281,7 @@ fn early_abandoning_only_drops_programmes_that_cost_more_than_the_limit() {
             continue;
         };
         let limit = full.cost * (0.2 + 1.6 * rng.next());
-        match dtw_below(x.view(), y.view(), &window, &rule, limit, &control).unwrap() {
+        match dtw_below(x.view(), y.view(), &window, &rule, (limit, &[]), &control).unwrap() {
             Some(a) => assert_eq!(a, full),
             None => assert!(
                 full.cost > limit,
@@ -290,7 +290,15 @@ fn early_abandoning_only_drops_programmes_that_cost_more_than_the_limit() {
             ),
         }
         // Never abandoned at or above its own cost.
-        let at = dtw_below(x.view(), y.view(), &window, &rule, full.cost, &control).unwrap();
+        let at = dtw_below(
+            x.view(),
+            y.view(),
+            &window,
+            &rule,
+            (full.cost, &[]),
+            &control,
+        )
+        .unwrap();
         assert_eq!(at, Some(full));
     }
 }

@@ -8,7 +8,8 @@
 //! `s + i − r ..= s + i + r` and ends at a column `≥ s + n − 1 − r`, so each bound sums distances over
 //! distinct cells of the path and never exceeds the cost of any path (slope weights ≥ 1 only add).
 
-use ndarray::{Array2, ArrayView2};
+use ndarray::ArrayView2;
+use rayon::prelude::*;
 
 /// The per-feature minimum and maximum of `a` over rows `t − r ..= t + r` (clipped to the series), for
 /// every row `t`: a sliding window of monotone queues, O(rows · d).
@@ -20,42 +21,29 @@ pub(crate) struct Envelope {
 }
 
 impl Envelope {
-    /// The envelope of `a` (rows × d) with radius `r`.
+    /// The envelope of `a` (rows × d) with radius `r`; the features in parallel, each read as a contiguous
+    /// copy of its column (a column of a row-major series is strided).
     pub(crate) fn new(a: ArrayView2<f64>, r: usize) -> Envelope {
         let (rows, d) = a.dim();
-        let mut lower = Array2::zeros((rows, d));
-        let mut upper = Array2::zeros((rows, d));
-        let mut queue = std::collections::VecDeque::with_capacity(2 * r + 2);
-        for k in 0..d {
-            let col = a.column(k);
-            for (out, keep) in [(&mut lower, 0), (&mut upper, 1)] {
-                // keep == 0: a queue of increasing values (minimum at the front); 1: decreasing (maximum).
-                queue.clear();
-                let better = |u: f64, v: f64| if keep == 0 { u <= v } else { u >= v };
-                let mut next = 0;
-                for t in 0..rows {
-                    while next < rows && next <= t + r {
-                        while queue
-                            .back()
-                            .is_some_and(|&b: &usize| better(col[next], col[b]))
-                        {
-                            queue.pop_back();
-                        }
-                        queue.push_back(next);
-                        next += 1;
-                    }
-                    while queue.front().is_some_and(|&f| f + r < t) {
-                        queue.pop_front();
-                    }
-                    out[[t, k]] = col[queue[0]];
-                }
+        let columns: Vec<(Vec<f64>, Vec<f64>)> = (0..d)
+            .into_par_iter()
+            .map(|k| {
+                let column = a.column(k).to_vec();
+                (
+                    sliding_extreme(&column, r, |u, v| u <= v),
+                    sliding_extreme(&column, r, |u, v| u >= v),
+                )
+            })
+            .collect();
+        let mut lower = vec![0.0; rows * d];
+        let mut upper = vec![0.0; rows * d];
+        for (k, (low, high)) in columns.iter().enumerate() {
+            for t in 0..rows {
+                lower[t * d + k] = low[t];
+                upper[t * d + k] = high[t];
             }
         }
-        Envelope {
-            lower: lower.into_raw_vec_and_offset().0,
-            upper: upper.into_raw_vec_and_offset().0,
-            d,
-        }
+        Envelope { lower, upper, d }
     }
 
     /// Euclidean distance from `x` to the envelope's box at row `t`.
@@ -76,6 +64,32 @@ impl Envelope {
         }
         sum.sqrt()
     }
+}
+
+/// The extreme of `column` over every window `t − r ..= t + r` (clipped): a monotone queue, where
+/// `better(u, v)` keeps `u` ahead of `v` (`u <= v`: the minimum; `u >= v`: the maximum).
+fn sliding_extreme(column: &[f64], r: usize, better: impl Fn(f64, f64) -> bool) -> Vec<f64> {
+    let rows = column.len();
+    let mut out = Vec::with_capacity(rows);
+    let mut queue = std::collections::VecDeque::with_capacity(2 * r + 2);
+    let mut next = 0;
+    for t in 0..rows {
+        while next < rows && next <= t + r {
+            while queue
+                .back()
+                .is_some_and(|&b: &usize| better(column[next], column[b]))
+            {
+                queue.pop_back();
+            }
+            queue.push_back(next);
+            next += 1;
+        }
+        while queue.front().is_some_and(|&f| f + r < t) {
+            queue.pop_front();
+        }
+        out.push(column[queue[0]]);
+    }
+    out
 }
 
 /// Euclidean distance of two frames.
@@ -154,6 +168,33 @@ impl<'a> Bounds<'a> {
                 .distance(self.q(i), (s + i).min(self.m - 1));
         }
         sum
+    }
+
+    /// LB_Keogh over a sample of the rows (the first by its forced cell, then every `stride`-th row against
+    /// the long series' envelope): a lower bound too (the terms left out are ≥ 0) at `1 / stride` of the
+    /// work, which orders the candidates for the seeds and drops the clearly worse ones.
+    pub(crate) fn keogh_sampled(&self, s: usize, stride: usize) -> f64 {
+        let mut sum = frame_distance(self.q(0), self.y(s));
+        for i in (stride..self.n).step_by(stride.max(1)) {
+            sum += self
+                .long_envelope
+                .distance(self.q(i), (s + i).min(self.m - 1));
+        }
+        sum
+    }
+
+    /// The cumulative bound of the candidate at `s` (the UCR suite's early abandoning): `rest[i]` is the
+    /// sum of the LB_Keogh terms of rows `i + 1 .. n`, at most what any path adds after it leaves row `i`
+    /// (it visits every later row in the band, each cell at least its box distance); `rest[n − 1] = 0`.
+    pub(crate) fn keogh_rest(&self, s: usize) -> Vec<f64> {
+        let mut rest = vec![0.0; self.n];
+        for i in (0..self.n - 1).rev() {
+            rest[i] = rest[i + 1]
+                + self
+                    .long_envelope
+                    .distance(self.q(i + 1), (s + i + 1).min(self.m - 1));
+        }
+        rest
     }
 
     /// The reverse LB_Keogh of the candidate at `s`: every column `s + t` the path must visit (`t ≤ n − 1 −

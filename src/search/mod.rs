@@ -17,12 +17,15 @@
 //!
 //! # Pruning (as the UCR suite)
 //! The threshold `T` is the cost of the `k`-th pick of the greedy non-overlapping selection among the
-//! candidates verified so far; it starts as that of `k` seeds (the best mutually non-overlapping starts by
-//! LB_Kim, verified). Every candidate then goes through the cheap cascade in parallel (rayon): LB_Kim, then
-//! LB_Keogh (the query against the long series' envelope, abandoning early). The survivors are visited
-//! best-first by LB_Keogh, in parallel batches, against the shrinking `T`: the reverse LB_Keogh (the
-//! candidate against the query's envelope), then the exact banded DTW of the engine (`dtw_below`, an open
-//! end), itself abandoned as soon as a whole row costs more than `T`. A dropped candidate keeps its bound.
+//! candidates verified so far; it starts as that of `4k` seeds (the best mutually non-overlapping starts by
+//! a sampled LB_Keogh — the first row and every 8th row of LB_Keogh, a lower bound at an eighth of the
+//! work — verified). Every candidate then goes through the cheap cascade in parallel (rayon): LB_Kim, the
+//! sampled LB_Keogh, then LB_Keogh (the query against the long series' envelope, abandoning early). The
+//! survivors are visited best-first by LB_Keogh, in parallel batches, against the shrinking `T`: the reverse
+//! LB_Keogh (the candidate against the query's envelope), then the exact banded DTW of the engine
+//! (`dtw_below`, an open end), abandoned with the UCR suite's cumulative bound: as soon as every cell of a
+//! row `i` plus the LB_Keogh terms of the rows after `i` (a lower bound of what the path adds after it)
+//! costs more than `T`. A dropped candidate keeps its bound.
 //! `T` can rise as candidates are added (a cheap newcomer may exclude two earlier picks), so after the scan
 //! every dropped candidate whose bound does not exceed the final `T` is verified, until none is left
 //! ([`SearchResult::rechecked`]). Then every unverified candidate costs more than the `k`-th pick, the
@@ -284,11 +287,12 @@ fn search(
         .rule(params.rule)
         .validate()?;
     control.check()?;
-    // The search's own tables: per candidate its bounds, state and order (about 64 bytes), and the
-    // contiguous copies and envelopes of both series.
+    // The search's own tables: per candidate its bounds, state and order (about 72 bytes), and the
+    // contiguous copies and envelopes of both series (with the envelopes' per-feature columns while they
+    // are built: 8 values per frame and feature).
     let candidates = m - n + r + 1;
-    let table_bytes = crate::control::sat_mul(candidates, 64)
-        .saturating_add(crate::control::sat_mul((n + m).saturating_mul(d), 8 * 6));
+    let table_bytes = crate::control::sat_mul(candidates, 72)
+        .saturating_add(crate::control::sat_mul((n + m).saturating_mul(d), 8 * 8));
     control.reserve(table_bytes, || {
         format!("the subsequence search over {candidates} candidates")
     })?;
@@ -312,14 +316,21 @@ fn search(
         long_c.as_slice().expect("standard layout"),
     );
     let bounds = Bounds::new(qs, ls, d, r, query_c.view(), long_c.view());
+    // A candidate's exact cost, `None` when certainly above `limit`; a finite limit abandons with the
+    // cumulative bound (the row's cheapest cell plus the LB_Keogh terms of the rows after it).
     let verify = |s: usize, limit: f64| -> Result<Option<f64>> {
+        let rest = if limit < f64::INFINITY {
+            bounds.keogh_rest(s)
+        } else {
+            Vec::new()
+        };
         let a = candidate_alignment(
             query_c.view(),
             long_c.view(),
             s,
             r,
             params.rule,
-            limit,
+            (limit, &rest),
             control,
         )?;
         Ok(a.map(|a| a.cost))
@@ -342,15 +353,32 @@ fn search(
             }
         })
         .collect();
-    // Seeds: the k best starts by LB_Kim that are mutually non-overlapping, verified; the k-th pick's cost
-    // is the first threshold.
+    // The sampled LB_Keogh of every admitted candidate (a lower bound at 1 / SAMPLE_STRIDE of LB_Keogh's
+    // work).
+    let sampled: Vec<f64> = if params.prune {
+        (0..candidates)
+            .into_par_iter()
+            .map(|s| {
+                if admitted[s] {
+                    bounds.keogh_sampled(s, SAMPLE_STRIDE)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    // Seeds: the SEEDS_PER_MATCH · k best starts by the sampled LB_Keogh that are mutually non-overlapping,
+    // verified; the k-th pick's cost among them is the first threshold.
     let mut threshold = f64::INFINITY;
     if params.prune {
-        let mut by_kim: Vec<usize> = (0..candidates).filter(|&s| admitted[s]).collect();
-        by_kim.par_sort_unstable_by(|&a, &b| kim[a].total_cmp(&kim[b]).then(a.cmp(&b)));
-        let mut seeds: Vec<usize> = Vec::with_capacity(params.k.min(candidates));
-        for &s in &by_kim {
-            if seeds.len() == params.k {
+        let mut by_bound: Vec<usize> = (0..candidates).filter(|&s| admitted[s]).collect();
+        by_bound.par_sort_unstable_by(|&a, &b| sampled[a].total_cmp(&sampled[b]).then(a.cmp(&b)));
+        let wanted = params.k.saturating_mul(SEEDS_PER_MATCH);
+        let mut seeds: Vec<usize> = Vec::with_capacity(wanted.min(candidates));
+        for &s in &by_bound {
+            if seeds.len() == wanted {
                 break;
             }
             if seeds.iter().all(|p| p.abs_diff(s) >= exclusion) {
@@ -370,8 +398,8 @@ fn search(
         threshold = kth_cost(&mut scored, params.k, exclusion);
     }
     control.check()?;
-    // The cheap cascade for every candidate against the seeds' threshold: LB_Kim, then LB_Keogh (kept as
-    // the visiting order of the survivors).
+    // The cheap cascade for every candidate against the seeds' threshold: LB_Kim, the sampled LB_Keogh,
+    // then LB_Keogh (kept as the visiting order of the survivors).
     let seeded: Vec<bool> = {
         let mut v = vec![false; candidates];
         scored.iter().for_each(|c| v[c.start] = true);
@@ -386,6 +414,9 @@ fn search(
             }
             if exceeds(kim[s], threshold) {
                 return (s, 0, kim[s]);
+            }
+            if exceeds(sampled[s], threshold) {
+                return (s, 1, sampled[s]);
             }
             let keogh = bounds.keogh(s, slack(threshold));
             (s, if exceeds(keogh, threshold) { 1 } else { 9 }, keogh)
@@ -501,7 +532,7 @@ fn search(
             pick.start,
             r,
             params.rule,
-            f64::INFINITY,
+            (f64::INFINITY, &[]),
             control,
         )?
         .ok_or_else(|| {
@@ -529,6 +560,13 @@ fn search(
         exclusion,
     })
 }
+
+/// Rows of the query per term of the sampled LB_Keogh (its first row and every 8th).
+const SAMPLE_STRIDE: usize = 8;
+
+/// Seeds verified per match asked for: more seeds give a threshold nearer the final one before the cascade
+/// (so LB_Keogh abandons early), at a few exact DTWs each.
+const SEEDS_PER_MATCH: usize = 4;
 
 /// The threshold with a relative slack for rounding (a bound equal to a cost in exact arithmetic may come
 /// out a few ulps above it).
@@ -570,14 +608,15 @@ fn select(scored: &mut [Scored], count: usize, exclusion: usize) -> Vec<Scored> 
 }
 
 /// The banded open-end DTW of the query against the long series from `start` on (path in the candidate's
-/// own columns, 0 at `start`); `None` when its cost certainly exceeds `limit` (abandoned) or no path fits.
+/// own columns, 0 at `start`); `None` when its cost certainly exceeds `limit` (abandoned, with the bound of the
+/// rest of the path as [`dtw_below`] takes it) or no path fits.
 fn candidate_alignment(
     query: ArrayView2<f64>,
     long: ArrayView2<f64>,
     start: usize,
     r: usize,
     rule: DtwRule,
-    limit: f64,
+    limit: (f64, &[f64]),
     control: &RunControl,
 ) -> Result<Option<Alignment>> {
     let n = query.nrows();

@@ -25,6 +25,15 @@ fn dist(x: ArrayView2<f64>, y: ArrayView2<f64>, i: usize, j: usize) -> f64 {
 
 /// Cost of the candidate at `start`: symmetric DTW from (0, start), |j − start − i| ≤ r, best last-row cell.
 fn brute_cost(q: ArrayView2<f64>, y: ArrayView2<f64>, start: usize, r: usize) -> f64 {
+    let g = brute_table(q, y, start, r);
+    g.row(q.nrows() - 1)
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The accumulated costs of the candidate at `start` (+inf outside its band).
+fn brute_table(q: ArrayView2<f64>, y: ArrayView2<f64>, start: usize, r: usize) -> Array2<f64> {
     let (n, m) = (q.nrows(), y.nrows());
     let inf = f64::INFINITY;
     let mut g = Array2::from_elem((n, m), inf);
@@ -48,7 +57,7 @@ fn brute_cost(q: ArrayView2<f64>, y: ArrayView2<f64>, start: usize, r: usize) ->
             g[[i, j]] = d + diag.min(up).min(left);
         }
     }
-    g.row(n - 1).iter().copied().fold(inf, f64::min)
+    g
 }
 
 /// Exhaustive search: every start's cost, then greedy selection by cost (ties: earlier start).
@@ -253,6 +262,16 @@ fn the_lower_bounds_never_exceed_the_candidate_cost() {
             assert!(b.kim(s) <= cost + tol);
             assert!(b.keogh(s, f64::INFINITY) <= cost + tol);
             assert!(b.keogh_reverse(s, f64::INFINITY) <= cost + tol);
+            for stride in [1, 3, 8] {
+                assert!(b.keogh_sampled(s, stride) <= cost + tol);
+            }
+            // The cumulative bound: the cheapest accumulated cost of row i plus the bound of the rows after
+            // it never exceeds the candidate's cost (every path leaves row i at some cell of it).
+            let table = brute_table(q.view(), y.view(), s, r);
+            for (i, rest) in b.keogh_rest(s).into_iter().enumerate() {
+                let cheapest = table.row(i).iter().copied().fold(f64::INFINITY, f64::min);
+                assert!(cheapest + rest <= cost + tol, "s={s} i={i}");
+            }
         }
     }
 }
