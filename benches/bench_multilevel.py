@@ -9,7 +9,7 @@ noise.
   (target ≥ 300×; PyPI is run once, it takes seconds);
 * ``adaptive_dtw`` (defaults) vs our ``fastdtw(10)`` (target ≤ 2×), and without its compensation passes;
 * linearity: ``adaptive_dtw`` at 28000 vs 7000 frames (target ≤ 5.5× the time for 4× the frames);
-* ``align_batch`` of 16 pairs (1000 frames), ``threads=None`` vs ``threads=1`` (target ≥ 0.75 × cores);
+* ``align_batch`` (Adaptive) of 16 pairs (1000 frames), ``threads=None`` vs ``threads=1`` (target ≥ 0.75 × cores);
 * peak memory of ``adaptive_dtw`` at 100 000 frames: in a fresh subprocess that has loaded the inputs, the
   peak-RSS counter is reset (``/proc/self/clear_refs``, Linux) and the growth of ``VmHWM`` over ``VmRSS``
   during the call is reported (the path's numpy array included; the interpreter and inputs not).
@@ -129,8 +129,8 @@ def main() -> None:
     # virtual machine a run of slow calls can last a second, and back-to-back blocks of five calls each put
     # the ratio anywhere between 1.15× and 1.95× in three runs.
     batches = {
-        "serial": lambda: stylewarp.align_batch(xs, ys, threads=1),
-        "parallel": lambda: stylewarp.align_batch(xs, ys, threads=None),
+        "serial": lambda: stylewarp.align_batch(xs, ys, "adaptive", threads=1),
+        "parallel": lambda: stylewarp.align_batch(xs, ys, "adaptive", threads=None),
     }
     for fn in batches.values():
         fn()

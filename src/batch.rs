@@ -5,7 +5,8 @@ use rayon::prelude::*;
 
 use crate::control::RunControl;
 use crate::dtw::Alignment;
-use crate::method::Method;
+use crate::method::{Method, VelocityParams};
+use crate::velocity_align::{align_series, series_alignment_of, VelocityMap};
 use crate::{Result, StylewarpError};
 
 /// Aligns every pair `(x, y)` of `pairs` with `method`, in parallel across pairs.
@@ -55,9 +56,61 @@ fn batch_results(
     threads: Option<usize>,
     control: &RunControl,
 ) -> Result<Vec<Result<Alignment>>> {
+    map_pairs(pairs, threads, control, |x, y| {
+        method.align_with(x, y, control)
+    })
+}
+
+/// The velocity method ([`crate::VelocityParams`]) on every pair of series, in parallel across pairs as
+/// [`align_batch_with`]: each pair's [`Alignment`] (as [`Method::Velocity`] gives it) together with its
+/// smoothed [`VelocityMap`], whose `time_map` is the timing the method reports (the alignment's path only
+/// follows it). Each pair is `crate::velocity_align::align_series` of that pair, so the results are those
+/// of one call per pair for any `threads`.
+///
+/// ```
+/// use ndarray::Array2;
+/// use stylewarp::batch::velocity_batch_with;
+/// use stylewarp::control::RunControl;
+/// use stylewarp::VelocityParams;
+/// let a = Array2::from_shape_fn((90, 2), |(i, k)| (i as f64 * 0.1 + k as f64).sin());
+/// let b = Array2::from_shape_fn((70, 2), |(i, k)| (i as f64 * 0.13 + k as f64).sin());
+/// let out = velocity_batch_with(&[(a.view(), b.view())], &VelocityParams::default(), Some(2), &RunControl::default())
+///     .unwrap();
+/// let (alignment, map) = out[0].as_ref().unwrap();
+/// assert_eq!(map.time_map.len(), 90);
+/// assert_eq!(alignment.path.last(), Some(&(89, 69)));
+/// ```
+pub fn velocity_batch_with(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    params: &VelocityParams,
+    threads: Option<usize>,
+    control: &RunControl,
+) -> Result<Vec<Result<(Alignment, VelocityMap)>>> {
+    params.validate()?;
+    let results = map_pairs(pairs, threads, control, |x, y| {
+        let map = align_series(params, x, y, control)?;
+        let alignment = series_alignment_of(&map, x, y)?;
+        Ok((alignment, map))
+    })?;
+    control.check()?;
+    Ok(results)
+}
+
+/// `align(x, y)` of every pair, in order, on `threads` (see [`align_batch`]); a pair not started before
+/// `control`'s cancel flag was set is `Err(Interrupted)`.
+fn map_pairs<T, F>(
+    pairs: &[(ArrayView2<f64>, ArrayView2<f64>)],
+    threads: Option<usize>,
+    control: &RunControl,
+    align: F,
+) -> Result<Vec<Result<T>>>
+where
+    T: Send,
+    F: Fn(ArrayView2<f64>, ArrayView2<f64>) -> Result<T> + Sync,
+{
     let align = |&(x, y): &(ArrayView2<f64>, ArrayView2<f64>)| {
         control.check()?;
-        method.align_with(x, y, control)
+        align(x, y)
     };
     match threads {
         Some(0) => Err(StylewarpError::InvalidParameter {
@@ -104,6 +157,7 @@ mod tests {
             Method::Dtw(DtwParams::default().metric(crate::Metric::SqEuclidean)),
             Method::FastDtw(FastDtwParams { radius: 1 }),
             Method::Adaptive(AdaptiveParams::default().radius(3)),
+            Method::Velocity(crate::VelocityParams::default()),
         ] {
             let single: Vec<_> = pairs.iter().map(|&(x, y)| method.align(x, y)).collect();
             for threads in [None, Some(1), Some(2), Some(3)] {

@@ -60,7 +60,7 @@ pub enum StylewarpError {
         /// Size of the last step.
         last_step: f64,
     },
-    /// A text file (e.g. the MOTION block of a BVH file) does not follow its format.
+    /// A text file (a BVH file's header or MOTION block, ...) does not follow its format.
     #[error("line {line}: {problem}")]
     MalformedFile {
         /// 1-based line number in the file.
@@ -68,9 +68,6 @@ pub enum StylewarpError {
         /// What is wrong there.
         problem: String,
     },
-    /// A BVH header (HIERARCHY section or MOTION header) that the reader does not accept.
-    #[error("the BVH header {0}")]
-    MalformedHeader(String),
     /// A file that cannot be read or written.
     #[error("{path}: {problem}")]
     Io {

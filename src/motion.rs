@@ -238,8 +238,7 @@ impl Motion {
     /// Reads a BVH file.
     ///
     /// # Errors
-    /// [`StylewarpError::Io`] when the file cannot be read; [`StylewarpError::MalformedHeader`] for a
-    /// header the parser does not accept; those of [`Motion::from_bvh_bytes`].
+    /// [`StylewarpError::Io`] when the file cannot be read; those of [`Motion::from_bvh_bytes`].
     pub fn read_bvh(path: impl AsRef<Path>) -> Result<Motion> {
         let path = path.as_ref();
         let data = std::fs::read(path).map_err(|e| io_error(path, &e))?;
@@ -249,18 +248,10 @@ impl Motion {
     /// A take from the bytes of a BVH file.
     ///
     /// # Errors
-    /// [`StylewarpError::MalformedHeader`] for a HIERARCHY section or MOTION header the parser does not
-    /// accept ([`crate::bvh_header::parse_header`]: an ASCII header with ROOT / JOINT / End Site blocks,
-    /// each with one OFFSET of three numbers and joints with one CHANNELS line, then `MOTION`, `Frames:`
-    /// and `Frame Time:`); [`StylewarpError::MalformedFile`] naming the line of a malformed MOTION data line;
-    /// those of [`Motion::new`].
+    /// [`StylewarpError::MalformedFile`] naming the line and the problem of a malformed header
+    /// ([`crate::bvh_header::parse_header`]) or MOTION data line; those of [`Motion::new`].
     pub fn from_bvh_bytes(data: &[u8]) -> Result<Motion> {
-        let header = parse_header(data).ok_or_else(|| StylewarpError::MalformedHeader(
-            "is not one the reader accepts: it must be ASCII, start with HIERARCHY, hold ROOT / JOINT / End Site \
-             blocks in braces, each with one OFFSET of three finite numbers and each joint with one CHANNELS \
-             line of distinct channel names, then MOTION, 'Frames: N' and 'Frame Time: T' (T > 0)"
-                .into(),
-        ))?;
+        let header = parse_header(data)?;
         let offsets = Array2::from_shape_vec(
             (header.offsets.len(), 3),
             header.offsets.iter().flatten().copied().collect(),
@@ -581,7 +572,7 @@ mod tests {
         ));
         assert!(matches!(
             Motion::from_bvh_bytes(b"HIERARCHY\nROOT Hips\n"),
-            Err(StylewarpError::MalformedHeader(_))
+            Err(StylewarpError::MalformedFile { line: 2, .. })
         ));
         let bad_line =
             b"HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Zrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\nx\n";

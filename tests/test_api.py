@@ -3,6 +3,7 @@ the data per call, and interoperation with scipy rotations."""
 
 from __future__ import annotations
 
+import inspect
 import json
 import re
 from pathlib import Path
@@ -114,7 +115,6 @@ EXPECTED_CLASSES = {
     "InvalidQuaternion": stylewarp.InvalidInputError,
     "NotConverged": stylewarp.NotConvergedError,
     "MalformedFile": stylewarp.MalformedFileError,
-    "MalformedHeader": stylewarp.MalformedFileError,
     "Io": OSError,  # a file the Rust reader or writer cannot open: what Python's open() raises
     "Infeasible": stylewarp.InfeasibleAlignmentError,
     "MemoryLimit": stylewarp.InvalidInputError,
@@ -304,10 +304,15 @@ def test_the_velocity_method_recovers_a_known_warp_of_a_real_take():
     assert error.mean() < 0.5 and error.max() <= 1.0 + 1e-9, (error.mean(), error.max())
 
 
-def test_the_parallel_engine_names_what_velocity_needs():
-    x = np.zeros((5, 2))
-    with pytest.raises(stylewarp.InvalidInputError, match="Velocity runs on motions"):
-        stylewarp.align_batch([x], [x], stylewarp.Velocity())
+def test_align_batch_defaults_to_align_s_method():
+    x = np.sin(np.linspace(0, 6, 80))[:, None] * [1.0, 0.5]
+    y = np.sin(np.linspace(0, 6, 95) ** 1.05)[:, None] * [1.0, 0.5]
+    (default,) = stylewarp.align_batch([x], [y])
+    expected = stylewarp.Velocity().align(x, y)
+    np.testing.assert_array_equal(default.time_map, expected.time_map)
+    assert default.cost == expected.cost
+    assert inspect.signature(stylewarp.align_batch).parameters["method"].default == (
+        inspect.signature(stylewarp.align).parameters["method"].default)
 
 
 def test_a_resource_bomb_is_refused_before_allocating(tmp_path):

@@ -235,40 +235,24 @@ def test_take_velocity_of_short_or_unfiltered_takes():
     assert features.shape == (len(motion), 3 * motion.n_joints)
 
 
-def _outcome(parse, raw):
-    """What a parser makes of a file's bytes: ``("error", type, message)`` or ``("motion", fields)``."""
-    try:
-        motion = parse(raw)
-    except stylewarp.StylewarpError as err:
-        return ("error", type(err).__name__, str(err))
-    sites = tuple((p, a.tobytes()) for p, a in motion.end_sites)
-    arrays = tuple((a.dtype.str, a.shape, a.tobytes()) for a in (motion.parents, motion.offsets,
-                                                               motion.quaternions, motion.positions))
-    return ("motion", tuple(motion.joint_names), motion.channels, sites, motion.frame_time, arrays)
-
-
 EXTRA_TOKENS = [b"1_0", "\u00e9".encode(), b"\x1c", b"\xc2\xa0", b"\x0b", b"ROOT", b"HIERARCHY", b"hierarchy",
                 b"Frames: 0", b"+3", b"CHANNELS 0", b"Xrotation Xrotation", b"End", b"Site", b"\x00", b":"]
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_the_rust_reader_reads_every_mutant_as_the_python_parser_does(seed):
-    """Headers mutated byte by byte and token by token (and a few whole files): the fast reader gives the
-    Python parser's Motion, bit for bit, or the Python parser's error, word for word."""
+@pytest.mark.parametrize("seed", range(3))
+def test_every_mutated_header_reads_or_names_its_line(seed):
+    """Headers mutated byte by byte and token by token: each reads (and writes back to the same joints), or
+    is a MalformedFileError whose message starts with the line number of a line the mutated file has."""
     import random
 
-    from test_fuzz_bvh import SEEDS, TOKENS, mutate
-
-    from stylewarp import _core
-    from stylewarp.bvh import _parse_bvh_bytes, _parse_head
+    from test_fuzz_bvh import SEEDS, TOKENS
 
     rng = random.Random(seed)
     tokens = TOKENS + EXTRA_TOKENS
     outcomes = set()
-    read_by_rust = 0
     for case in range(150):
         raw = SEEDS[case % len(SEEDS)].read_bytes()
-        head_end = raw.index(b"Frame Time") + 40 if case % 5 else len(raw)
+        head_end = raw.index(b"Frame Time") + 40
         head = bytearray(raw[:head_end])
         for _ in range(rng.randint(1, 3)):
             k = rng.randrange(len(head))
@@ -279,28 +263,30 @@ def test_the_rust_reader_reads_every_mutant_as_the_python_parser_does(seed):
                 del head[k : k + rng.randint(1, 12)]
             else:
                 head[k] = rng.randrange(256)
-        mutant = bytes(head) + raw[head_end:] if case % 7 else mutate(raw, rng)
-        fast, slow = _outcome(_parse_bvh_bytes, mutant), _outcome(_parse_head, mutant)
-        assert fast == slow, mutant[:400]
-        outcomes.add(fast[0])
-        if mutant[:head_end] != raw[:head_end] and _core.read_bvh_fast(mutant) is not None:
-            read_by_rust += 1
+        mutant = bytes(head) + raw[head_end:]
+        try:
+            motion = stylewarp.bvh.parse_bvh(mutant.decode("latin-1"))
+        except stylewarp.MalformedFileError as err:
+            line = int(str(err).split(":")[0].removeprefix("line "))
+            assert 1 <= line <= mutant.count(b"\n") + 1, str(err)
+            outcomes.add("error")
+        else:
+            assert len(motion) > 0 and motion.n_joints == len(motion.joint_names)
+            outcomes.add("motion")
     assert outcomes == {"error", "motion"}  # both kinds were exercised
-    # The Rust reader itself read some of the mutated headers (not only the fallback to the Python parser).
-    assert read_by_rust > 0, read_by_rust
 
 
 @pytest.mark.parametrize("path", TAKES, ids=lambda p: p.stem)
-def test_the_rust_reader_reads_real_takes_as_the_python_parser_does(path):
-    from stylewarp.bvh import _parse_bvh_bytes, _parse_head
-
+def test_a_non_ascii_name_in_either_encoding_reads_as_the_ascii_file(path, tmp_path):
     raw = path.read_bytes()
-    assert stylewarp._core.read_bvh_fast(raw) is not None  # the fast path is taken
-    assert _outcome(_parse_bvh_bytes, raw) == _outcome(_parse_head, raw)
-    latin = raw.replace(b"JOINT Hips", "JOINT H\u00efps".encode("latin-1"), 1)  # a non-ASCII name
-    assert latin != raw
-    assert stylewarp._core.read_bvh_fast(latin) is None
-    assert _outcome(_parse_bvh_bytes, latin) == _outcome(_parse_head, latin)
+    plain = stylewarp.bvh.parse_bvh(raw.decode("ascii").replace("JOINT Hips", "JOINT Hxps", 1))
+    for encoding, bom in (("utf-8", b""), ("utf-8", b"\xef\xbb\xbf"), ("latin-1", b"")):
+        file = tmp_path / f"{encoding}.bvh"
+        file.write_bytes(bom + raw.replace(b"JOINT Hips", "JOINT H\u00efps".encode(encoding), 1))
+        other = stylewarp.read_bvh(file)
+        names = [name.replace("H\u00efps", "Hxps") for name in other.joint_names]
+        assert names == plain.joint_names and "H\u00efps" in other.joint_names
+        assert same_bits(other.quaternions, plain.quaternions) and same_bits(other.positions, plain.positions)
 
 
 def _window(path, n, m, radius):

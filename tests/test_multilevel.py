@@ -236,6 +236,9 @@ def test_compensation_brings_the_path_closer_to_a_known_warp() -> None:
         (stylewarp.FastDtw(radius=2), lambda x, y: stylewarp.fastdtw(x, y, radius=2)),
         (stylewarp.Dtw(max_run=3), lambda x, y: stylewarp.dtw(x, y, max_run=3)),
         (stylewarp.Dtw(band=8, slope_weight=2.0), lambda x, y: stylewarp.dtw(x, y, band=8, slope_weight=2.0)),
+        ("velocity", lambda x, y: stylewarp.Velocity().align(x, y)),
+        (stylewarp.Velocity(refine_passes=1, rest_share=False), lambda x, y: stylewarp.Velocity(
+            refine_passes=1, rest_share=False).align(x, y)),
     ],
 )
 def test_batch_equals_serial_and_single_calls(method, single) -> None:
@@ -248,6 +251,7 @@ def test_batch_equals_serial_and_single_calls(method, single) -> None:
         for g, e in zip(got, expected):
             np.testing.assert_array_equal(g.path, e.path)
             assert (g.cost, g.distance) == (e.cost, e.distance)
+            np.testing.assert_array_equal(g.time_map, e.time_map)  # Velocity's smoothed map, the path's else
 
 
 def test_batch_names_the_bad_pair() -> None:

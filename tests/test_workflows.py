@@ -177,6 +177,16 @@ def test_tempo_of_a_uniform_stretch_is_the_stretch():
         tempo_curve(np.array([0.0, np.nan]))
 
 
+@pytest.mark.parametrize("sigma", [0.01, 0.1, 0.37, 2.0])
+def test_tempo_is_scipys_smoothed_gradient(sigma):
+    tau = np.cumsum(np.random.default_rng(7).uniform(0.0, 3.0, 240))
+    expected = gaussian_filter1d(np.gradient(tau) * 1.2, sigma * 30, mode="nearest")
+    got = tempo_curve(tau, sigma=sigma, reference_frame_time=1 / 30, other_frame_time=1 / 25)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    with pytest.raises(stylewarp.InvalidInputError, match="widest Gaussian"):
+        tempo_curve(tau, sigma=1e3, reference_frame_time=1 / 30)
+
+
 def test_warp_rejects_times_outside_the_take(wave_normal):
     with pytest.raises(ValueError, match="clip"):
         warp_motion(wave_normal, np.array([0.0, len(wave_normal) - 0.5]))

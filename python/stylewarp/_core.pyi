@@ -197,37 +197,30 @@ def grouped_means(
 def parse_number_table(text: str, first_line: int, n_rows: int, n_cols: int) -> NDArray[np.float64]:
     """Whitespace-separated numbers as an (n_rows, n_cols) array: one row per non-blank line, exact counts."""
 
-def read_bvh_fast(
+def read_bvh_bytes(
     data: bytes,
-) -> (
-    tuple[
-        list[str],
-        NDArray[np.int64],
-        NDArray[np.float64],
-        list[list[str]],
-        list[tuple[int, NDArray[np.float64]]],
-        float,
-        NDArray[np.float64],
-        NDArray[np.float64],
-        float,
-    ]
-    | None
-):
-    """A whole BVH file (names, parents, offsets, channels, End Sites, frame time, quaternions, translations,
-    largest |norm - 1|) when its header is plain ASCII and well formed; None otherwise (the Python parser
-    decides)."""
+) -> tuple[
+    list[str],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    list[list[str]],
+    list[tuple[int, NDArray[np.float64]]],
+    float,
+    NDArray[np.float64],
+    NDArray[np.float64],
+    float,
+    tuple[int, int],
+]:
+    """A whole BVH file: names, parents, offsets, channels, End Sites, frame time, quaternions, translations,
+    largest |norm - 1|, and (byte offset, line) of the first MOTION data line; MalformedFileError names the
+    line and the problem."""
 
-def read_motion_block(
-    data: bytes,
-    start: int,
-    first_line: int,
-    n_frames: int,
-    channels: list[list[str]],
-    offsets: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Local quaternions (n_frames, J, 4), scalar last, and translations (n_frames, J, 3) of the MOTION data
-    lines ``data[start:]`` (no copy), first line ``first_line``, and the quaternions' largest |norm - 1|;
-    MalformedFileError names a bad line."""
+#: The most frames a BVH file may declare.
+BVH_MAX_FRAMES: int
+#: The most joint-frames (frames × joints) a BVH file may hold.
+BVH_MAX_JOINT_FRAMES: int
+#: The range of a BVH file's ``Frame Time:`` in seconds.
+BVH_FRAME_TIME_RANGE: tuple[float, float]
 
 def forward_kinematics_world(
     parents: list[int], order: list[int], local_q: NDArray[np.float64], local_t: NDArray[np.float64]
@@ -321,6 +314,8 @@ def intrinsic_euler_to_quaternions(angles: NDArray[np.float64], order: str) -> N
 
 DEFAULT_ROTATION_TOLERANCE_DEG: float
 DEFAULT_POSITION_TOLERANCE: float
+#: The widest Gaussian (standard deviations in frames) the crate smooths with.
+MAX_SIGMA_FRAMES: float
 
 def quaternions_to_intrinsic_euler(
     quaternions: NDArray[np.float64], order: str
@@ -375,7 +370,7 @@ def jump_dtw(
 def align_batch(
     xs: list[NDArray[np.float64]],
     ys: list[NDArray[np.float64]],
-    method: Dtw | FastDtw | Adaptive | str,
+    method: Velocity | Dtw | FastDtw | Adaptive | str,
     threads: int | None = None,
     memory_limit: int | None = None,
 ) -> list[Alignment]:

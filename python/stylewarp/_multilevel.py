@@ -1,5 +1,5 @@
 """``stylewarp.fastdtw``, ``stylewarp.adaptive_dtw`` and ``stylewarp.align_batch``: sugar over the method
-objects :class:`stylewarp.FastDtw` and :class:`stylewarp.Adaptive`, and the parallel batch."""
+objects :class:`stylewarp.FastDtw` and :class:`stylewarp.Adaptive`, and the parallel batch of series."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from stylewarp._core import Adaptive, Dtw, FastDtw, InvalidInputError, Repetitio
 
 #: A method object, or the name of a method with its default parameters.
 MethodLike = Union[Velocity, Dtw, FastDtw, Adaptive, Repetitions, str]
-#: The methods the parallel Rust engine runs (every one but Velocity, whose pipeline needs the takes).
-BatchMethod = Union[Dtw, FastDtw, Adaptive, str]
+#: The methods the parallel Rust engine runs on series (every one but Repetitions).
+BatchMethod = Union[Velocity, Dtw, FastDtw, Adaptive, str]
 
 
 def fastdtw(x: Any, y: Any, radius: int | None = None) -> Alignment:
@@ -91,7 +91,7 @@ def adaptive_dtw(
 def align_batch(
     xs: Sequence[Any],
     ys: Sequence[Any],
-    method: BatchMethod = "adaptive",
+    method: BatchMethod = "velocity",
     threads: int | None = None,
     memory_limit: int | None = None,
 ) -> list[Alignment]:
@@ -101,9 +101,12 @@ def align_batch(
     ----------
     xs, ys : sequences of array_like
         The pairs, one ``y`` per ``x``; each series as in :func:`stylewarp.dtw`.
-    method : stylewarp.Adaptive, stylewarp.FastDtw, stylewarp.Dtw or their name
-        The aligner and its parameters; a name (``"adaptive"``, ``"fastdtw"``, ``"dtw"``) means that
-        method with its defaults.
+    method : stylewarp.Velocity, stylewarp.Adaptive, stylewarp.FastDtw, stylewarp.Dtw or their name
+        The aligner and its parameters; a name (``"velocity"``, ``"adaptive"``, ``"fastdtw"``, ``"dtw"``)
+        means that method with its defaults. The default is ``"velocity"``, as for :func:`stylewarp.align`:
+        each pair gets exactly what ``Velocity().align(x, y)`` gives (the velocities of the series themselves,
+        free rests, the smoothed time map as the alignment's ``time_map``). ``Repetitions`` is refused: its
+        cycle search runs one pair at a time.
     threads : int, optional
         ``None``: one thread per core; ``1``: serial; ``k``: a pool of ``k`` threads. The results are
         identical for any value.

@@ -131,10 +131,13 @@ def tempo_curve(
         return np.ones(1)
     slope = np.gradient(tau) * (other_frame_time / reference_frame_time)
     sigma_frames = sigma / reference_frame_time
-    if sigma_frames > 0:
-        from scipy.ndimage import gaussian_filter1d
-
-        slope = gaussian_filter1d(slope, sigma_frames, mode="nearest")
+    if sigma_frames > 0:  # the crate's Gaussian: scipy.ndimage.gaussian_filter1d(mode="nearest")
+        if not sigma_frames <= _core.MAX_SIGMA_FRAMES:
+            raise InvalidInputError(
+                f"sigma of {sigma:g} s is {sigma_frames:g} reference frames, above the widest Gaussian of "
+                f"{_core.MAX_SIGMA_FRAMES:g} frames the crate smooths with"
+            )
+        slope = _core.gaussian_filter(slope[:, None], sigma_frames, 0)[:, 0]
     return slope
 
 

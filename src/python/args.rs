@@ -180,3 +180,21 @@ pub(crate) fn to_alignment(py: Python<'_>, alignment: Alignment) -> PyResult<Bou
         .getattr("Alignment")?
         .call1((path, alignment.cost, alignment.distance))
 }
+
+/// A crate [`Alignment`] and the time map its method reports (`stylewarp.Velocity`'s smoothed map) as a
+/// `stylewarp.Alignment`, whose `time_map` is then that map.
+pub(crate) fn to_alignment_with_map(
+    py: Python<'_>,
+    alignment: Alignment,
+    time_map: Vec<f64>,
+) -> PyResult<Bound<'_, PyAny>> {
+    let path = path_array(&alignment.path).into_pyarray(py);
+    py.import("stylewarp._alignment")?
+        .getattr("Alignment")?
+        .call1((
+            path,
+            alignment.cost,
+            alignment.distance,
+            time_map.into_pyarray(py),
+        ))
+}

@@ -1,5 +1,5 @@
-//! Bindings of the BVH reader (the whole file: [`crate::bvh_header`]; its MOTION block:
-//! [`crate::bvh_read::read_motion_block`]) and writer:
+//! Bindings of the BVH reader (the header: [`crate::bvh_header`]; its MOTION block:
+//! [`crate::bvh_read::read_motion_block`]; both in one call) and writer:
 //! [`crate::bvh_motion::format_motion_block`] and [`crate::euler::quaternions_to_intrinsic_euler`].
 
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3};
@@ -24,52 +24,9 @@ fn parse_channels(name: &str, names_of: &[String]) -> crate::Result<Vec<Channel>
         .collect()
 }
 
-/// Quaternions and translations (n, J, 4) and (n, J, 3) and the quaternions' largest |norm − 1|, as
-/// returned to Python.
-type PoseArrays<'py> = (Bound<'py, PyArray3<f64>>, Bound<'py, PyArray3<f64>>, f64);
-
-/// Local rotations (n_frames, J, 4) (unit quaternions, scalar last) and translations (n_frames, J, 3) of the
-/// MOTION data lines in `data[start:]` (the file's bytes, read once: no copy is made), whose first line is line
-/// `first_line` of the file. `channels` lists each joint's BVH channel names in file order (rotation
-/// channels are intrinsic Euler angles in degrees), `offsets` (J, 3) the translations of the axes without a
-/// position channel. Also returns the quaternions' largest |norm − 1| (rounding: they are composed of unit
-/// rotations). The GIL is released; a malformed line is a MalformedFileError naming it.
-#[pyfunction]
-fn read_motion_block<'py>(
-    py: Python<'py>,
-    data: &[u8],
-    start: usize,
-    first_line: usize,
-    n_frames: usize,
-    channels: Vec<Vec<String>>,
-    offsets: PyReadonlyArray2<'py, f64>,
-) -> PyResult<PoseArrays<'py>> {
-    let block = data.get(start..).ok_or_else(|| {
-        to_py(StylewarpError::ShapeMismatch(format!(
-            "start {start} is past the end of the {} bytes",
-            data.len()
-        )))
-    })?;
-    let parsed = channels
-        .iter()
-        .enumerate()
-        .map(|(j, names_of)| parse_channels(&format!("{j}"), names_of))
-        .collect::<crate::Result<Vec<_>>>()
-        .map_err(to_py)?;
-    let offsets = offsets.as_array();
-    let motion = py
-        .detach(|| bvh_read::read_motion_block(block, first_line, n_frames, &parsed, offsets))
-        .map_err(to_py)?;
-    Ok((
-        motion.quaternions.into_pyarray(py),
-        motion.positions.into_pyarray(py),
-        motion.max_norm_deviation,
-    ))
-}
-
-/// A whole BVH file read by the Rust fast path, as returned to Python: joint names, parents (J,), offsets
-/// (J, 3), channel names per joint, End Sites (parent, (3,) offset), frame time, quaternions (n, J, 4),
-/// translations (n, J, 3) and the quaternions' largest |norm − 1|.
+/// A whole BVH file as returned to Python: joint names, parents (J,), offsets (J, 3), channel names per
+/// joint, End Sites (parent, (3,) offset), frame time, quaternions (n, J, 4), translations (n, J, 3), the
+/// quaternions' largest |norm − 1|, and the byte offset and line number of the first MOTION data line.
 type WholeFile<'py> = (
     Vec<String>,
     Bound<'py, PyArray1<i64>>,
@@ -80,31 +37,32 @@ type WholeFile<'py> = (
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray3<f64>>,
     f64,
+    (usize, usize),
 );
 
-/// The header ([`crate::bvh_header::parse_header`]) and the MOTION block of a BVH file's bytes in one call,
-/// or `None` when the Python parser must read the file: a header it declines (non-ASCII, an underscore in a
-/// number, anything malformed) or a malformed MOTION block — the Python parser then gives the result or the
-/// error message. The GIL is released.
+/// `read_bvh_bytes(data)`: the header ([`crate::bvh_header::parse_header`]) and the MOTION block of a BVH
+/// file's bytes in one call, the GIL released. A malformed file raises `MalformedFileError` naming the line
+/// and the problem.
 #[pyfunction]
-fn read_bvh_fast<'py>(py: Python<'py>, data: &[u8]) -> Option<WholeFile<'py>> {
-    let (header, motion) = py.detach(|| {
-        let header = bvh_header::parse_header(data)?;
-        let offsets = Array2::from_shape_vec(
-            (header.offsets.len(), 3),
-            header.offsets.iter().flatten().copied().collect(),
-        )
-        .ok()?;
-        let motion = bvh_read::read_motion_block(
-            &data[header.data_start..],
-            header.first_data_line,
-            header.n_frames,
-            &header.channels,
-            offsets.view(),
-        )
-        .ok()?;
-        Some((header, motion))
-    })?;
+fn read_bvh_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<WholeFile<'py>> {
+    let (header, motion) = py
+        .detach(|| {
+            let header = bvh_header::parse_header(data)?;
+            let offsets = Array2::from_shape_vec(
+                (header.offsets.len(), 3),
+                header.offsets.iter().flatten().copied().collect(),
+            )
+            .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
+            let motion = bvh_read::read_motion_block(
+                &data[header.data_start..],
+                header.first_data_line,
+                header.n_frames,
+                &header.channels,
+                offsets.view(),
+            )?;
+            Ok::<_, StylewarpError>((header, motion))
+        })
+        .map_err(to_py)?;
     let offsets: Vec<Vec<f64>> = header.offsets.iter().map(|o| o.to_vec()).collect();
     let channels = header
         .channels
@@ -116,16 +74,17 @@ fn read_bvh_fast<'py>(py: Python<'py>, data: &[u8]) -> Option<WholeFile<'py>> {
         .iter()
         .map(|&(parent, offset)| (parent, offset.to_vec().into_pyarray(py)))
         .collect();
-    Some((
+    Ok((
         header.names,
         header.parents.into_pyarray(py),
-        PyArray2::from_vec2(py, &offsets).ok()?,
+        PyArray2::from_vec2(py, &offsets)?,
         channels,
         end_sites,
         header.frame_time,
         motion.quaternions.into_pyarray(py),
         motion.positions.into_pyarray(py),
         motion.max_norm_deviation,
+        (header.data_start, header.first_data_line),
     ))
 }
 
@@ -252,8 +211,10 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DEFAULT_POSITION_TOLERANCE",
         bvh_motion::DEFAULT_POSITION_TOLERANCE,
     )?;
-    m.add_function(wrap_pyfunction!(read_motion_block, m)?)?;
-    m.add_function(wrap_pyfunction!(read_bvh_fast, m)?)?;
+    m.add("BVH_MAX_FRAMES", bvh_header::MAX_FRAMES)?;
+    m.add("BVH_MAX_JOINT_FRAMES", bvh_header::MAX_JOINT_FRAMES)?;
+    m.add("BVH_FRAME_TIME_RANGE", bvh_header::FRAME_TIME_RANGE)?;
+    m.add_function(wrap_pyfunction!(read_bvh_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(format_motion_block, m)?)?;
     m.add_function(wrap_pyfunction!(reformat_number_table, m)?)?;
     m.add_function(wrap_pyfunction!(quaternions_to_intrinsic_euler, m)?)

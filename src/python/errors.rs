@@ -56,9 +56,7 @@ impl From<CoreError> for PyErr {
             | CoreError::Unrepresentable { .. } => InvalidInputError::new_err(message),
             CoreError::Interrupted => PyKeyboardInterrupt::new_err(message),
             CoreError::NotConverged { .. } => NotConvergedError::new_err(message),
-            CoreError::MalformedFile { .. } | CoreError::MalformedHeader(_) => {
-                MalformedFileError::new_err(message)
-            }
+            CoreError::MalformedFile { .. } => MalformedFileError::new_err(message),
             CoreError::Io { .. } => PyOSError::new_err(message),
             // `StylewarpError` is non-exhaustive only for downstream crates; inside the crate the match is
             // complete, so a new variant does not compile until it is mapped here.
@@ -117,10 +115,6 @@ fn _sample_errors(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
                 line: 1,
                 problem: "sample".into(),
             },
-        ),
-        (
-            "MalformedHeader",
-            CoreError::MalformedHeader("sample".into()),
         ),
         (
             "Io",

@@ -1245,8 +1245,8 @@ impl PyRepetitions {
     }
 }
 
-/// The core method of a method object or a method name (`"adaptive"`, `"fastdtw"`, `"dtw"`, each with its
-/// defaults).
+/// The core method of a method object or a method name (`"velocity"`, `"adaptive"`, `"fastdtw"`, `"dtw"`,
+/// each with its defaults).
 pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
     if let Ok(m) = value.cast::<PyDtw>() {
         return Ok(Method::Dtw(m.get().0));
@@ -1268,16 +1268,8 @@ pub(crate) fn extract_method(value: &Bound<'_, PyAny>) -> PyResult<Method> {
         }
         .into());
     }
-    if value.cast::<PyVelocity>().is_ok()
-        || value.extract::<String>().ok().as_deref() == Some("velocity")
-    {
-        return Err(StylewarpError::InvalidParameter {
-            name: "method",
-            reason: "Velocity runs on motions (stylewarp.align, stylewarp.compare_styles) or one pair at a time \
-                     (Velocity().align(x, y)), not in the parallel engine"
-                .into(),
-        }
-        .into());
+    if let Ok(m) = value.cast::<PyVelocity>() {
+        return Ok(Method::Velocity(m.get().0));
     }
     if let Ok(name) = value.cast::<PyString>() {
         return Ok(Method::named(&name.to_cow()?)?);

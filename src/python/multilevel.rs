@@ -6,15 +6,17 @@ use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 
-use super::args::{opt_count, to_alignment};
+use super::args::{opt_count, to_alignment, to_alignment_with_map};
 use super::interrupt::interruptible;
 use super::methods::{extract_method, memory_budget};
-use crate::batch::align_batch_with as core_batch;
+use crate::batch::{align_batch_with as core_batch, velocity_batch_with};
 use crate::control::RunControl;
+use crate::method::Method;
 use crate::StylewarpError;
 
 /// Aligns `xs[k]` with `ys[k]` for every k with `method` (a method object or name), in parallel; a list of
-/// `stylewarp.Alignment`. An error names the first bad pair.
+/// `stylewarp.Alignment` (with the smoothed time map for `stylewarp.Velocity`, as `Velocity().align`
+/// gives it). An error names the first bad pair.
 #[pyfunction]
 #[pyo3(signature = (xs, ys, method, threads=None, memory_limit=None))]
 fn align_batch<'py>(
@@ -43,6 +45,20 @@ fn align_batch<'py>(
         .map(|(x, y)| (x.as_array(), y.as_array()))
         .collect();
     // One worker for the whole batch: always interruptible.
+    if let Method::Velocity(params) = method {
+        let results = interruptible(py, usize::MAX, |cancel| {
+            let control = RunControl::default().memory_limit(limit).cancel(cancel);
+            velocity_batch_with(&pairs, &params, threads, &control)
+        })??;
+        return results
+            .into_iter()
+            .enumerate()
+            .map(|(k, result)| match result {
+                Ok((alignment, map)) => to_alignment_with_map(py, alignment, map.time_map),
+                Err(err) => Err(with_pair_index(py, k, err)),
+            })
+            .collect();
+    }
     let results = interruptible(py, usize::MAX, |cancel| {
         let control = RunControl::default().memory_limit(limit).cancel(cancel);
         core_batch(&pairs, &method, threads, &control)

@@ -306,6 +306,7 @@ fn path_of_time_map<'py>(
 
 /// Adds the functions to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("MAX_SIGMA_FRAMES", crate::method::MAX_SIGMA_FRAMES)?;
     m.add_function(wrap_pyfunction!(velocity_prepare, m)?)?;
     m.add_function(wrap_pyfunction!(velocity_map, m)?)?;
     m.add_function(wrap_pyfunction!(velocity_series, m)?)?;
