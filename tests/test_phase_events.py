@@ -238,3 +238,29 @@ def test_active_span_is_the_threshold_on_numpys_percentile():
         speed = np.abs(rng.standard_normal(157)) * np.r_[np.full(20, 0.01), np.ones(117), np.full(20, 0.01)]
         above = np.flatnonzero(speed >= share * np.percentile(speed, 95))
         assert active_span(speed, share) == (above[0], above[-1])
+
+
+# ---------------------------------------------------------------------------------------------- align_batch
+#: The default's mean phase-event error per gesture on the 53 public pairs (docs/evaluation.md), in ms.
+DEFAULT_ERROR_MS = {"wave-right-hand": 36.1, "raise-up-left-hand": 22.2}
+
+
+@pytest.mark.parametrize(
+    ("gesture", "other"), [("wave-right-hand", "exhausted_001"), ("raise-up-left-hand", "normal_002")]
+)
+def test_align_batch_velocity_meets_the_phase_events_of_real_pairs(gesture, other):
+    """align_batch's Velocity on the takes' hip-relative joint positions: the reference's phase events mapped by
+    its time map land on the other take's own events within the default's benchmark error for the gesture."""
+    data = WAVE.parent
+    reference = stylewarp.read_bvh(data / f"dataset-2_{gesture}_normal_001.bvh")
+    take = stylewarp.read_bvh(data / f"dataset-2_{gesture}_{other}.bvh")
+
+    def series(motion):
+        return hip_relative_positions(motion, heading=False).reshape(len(motion), -1)
+
+    (alignment,) = stylewarp.align_batch([series(reference)], [series(take)], threads=2)
+    kind = pe.scalar_kind(reference, gesture)
+    mapped = np.interp(pe.phase_events(pe.gesture_scalar(reference, kind)), np.arange(len(reference)),
+                       alignment.time_map)
+    error_ms = np.mean(np.abs(mapped - pe.phase_events(pe.gesture_scalar(take, kind)))) * take.frame_time * 1e3
+    assert error_ms <= DEFAULT_ERROR_MS[gesture], error_ms

@@ -18,8 +18,6 @@ import weakref
 from collections import defaultdict
 from typing import Any
 
-import numpy as np
-
 from stylewarp._atomic import check_output_path, write_atomically
 from stylewarp._core import (
     BVH_FRAME_TIME_RANGE,

@@ -343,7 +343,7 @@ def compare_styles(
                     _align_pair(method, reference, t, basis, x, y, **precomputed) for t, y in zip(takes, part)
                 )
             else:
-                batch_method = cast(BatchMethod, method)  # a series method (Velocity, Repetitions ran on the takes above)
+                batch_method = cast(BatchMethod, method)  # a series method (the takes ran above)
                 results.extend(align_batch([x] * len(part), part, method=batch_method, threads=threads))
             bar.update(len(results), named[min(len(results), total) - 1][0])
             if report is not None:
