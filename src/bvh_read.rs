@@ -3,17 +3,48 @@
 //! (a unit quaternion, from the rotation channels as intrinsic Euler angles in degrees, in file order) and
 //! translation (the position channels, the joint's OFFSET on the axes without one), frames in parallel.
 //!
-//! The inverse of [`crate::bvh_motion::format_motion_block`]; the hierarchy is parsed by the caller.
+//! The inverse of [`crate::bvh_motion::format_motion_block`]; the hierarchy is parsed by
+//! [`crate::bvh_header::parse_header`], and [`read_bvh_bytes`] runs both on a whole file.
 
-use ndarray::{Array3, ArrayView2};
+use ndarray::{Array2, Array3, ArrayView2};
 use rayon::prelude::*;
 
+use crate::bvh_header::{parse_header, BvhHeader};
 use crate::bvh_motion::Channel;
 use crate::control::try_vec;
 use crate::euler::Axis;
 use crate::euler_frames::{FrameQuaternions, FRAMES as CHUNK_FRAMES};
 use crate::table::{data_lines, parse_line};
 use crate::{Result, StylewarpError};
+
+/// A whole BVH file's bytes: its header ([`parse_header`]), the joints' OFFSETs as a `(J, 3)` array and
+/// the MOTION block ([`read_motion_block`]).
+///
+/// # Errors
+/// Those of [`parse_header`] and [`read_motion_block`].
+///
+/// ```
+/// let text = b"HIERARCHY\nROOT a\n{\n OFFSET 0 1 2\n CHANNELS 1 Zrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.5\n90\n";
+/// let (header, offsets, motion) = stylewarp::bvh_read::read_bvh_bytes(text).unwrap();
+/// assert_eq!((header.names[0].as_str(), offsets[[0, 2]]), ("a", 2.0));
+/// assert!((motion.quaternions[[0, 0, 2]] - 0.5f64.sqrt()).abs() < 1e-15);
+/// ```
+pub fn read_bvh_bytes(data: &[u8]) -> Result<(BvhHeader, Array2<f64>, MotionArrays)> {
+    let header = parse_header(data)?;
+    let offsets = Array2::from_shape_vec(
+        (header.offsets.len(), 3),
+        header.offsets.iter().flatten().copied().collect(),
+    )
+    .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
+    let motion = read_motion_block(
+        &data[header.data_start..],
+        header.first_data_line,
+        header.n_frames,
+        &header.channels,
+        offsets.view(),
+    )?;
+    Ok((header, offsets, motion))
+}
 
 /// Tables of fewer values (a take of a few hundred frames: well under a millisecond of work) are read on the
 /// calling thread: handing them to the thread pool costs more than it saves, and on a busy machine waking a

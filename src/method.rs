@@ -163,9 +163,10 @@ pub enum Method {
 }
 
 impl Default for Method {
-    /// The default method: Adaptive DTW with its default parameters.
+    /// The default method, the same as `stylewarp.align`'s and `stylewarp.align_batch`'s: the velocity
+    /// method with its default parameters.
     fn default() -> Self {
-        Method::Adaptive(AdaptiveParams::default())
+        Method::Velocity(VelocityParams::default())
     }
 }
 

@@ -22,9 +22,8 @@ use std::path::{Path, PathBuf};
 
 use ndarray::{Array1, Array2, Array3, ArrayView1, Axis as NdAxis};
 
-use crate::bvh_header::parse_header;
 use crate::bvh_motion::{format_motion_block, Channel, JointLayout, WriteOptions};
-use crate::bvh_read::read_motion_block;
+use crate::bvh_read::read_bvh_bytes;
 use crate::warp::{bracket_dots, warp_frames};
 use crate::{Result, StylewarpError};
 
@@ -251,19 +250,7 @@ impl Motion {
     /// [`StylewarpError::MalformedFile`] naming the line and the problem of a malformed header
     /// ([`crate::bvh_header::parse_header`]) or MOTION data line; those of [`Motion::new`].
     pub fn from_bvh_bytes(data: &[u8]) -> Result<Motion> {
-        let header = parse_header(data)?;
-        let offsets = Array2::from_shape_vec(
-            (header.offsets.len(), 3),
-            header.offsets.iter().flatten().copied().collect(),
-        )
-        .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
-        let arrays = read_motion_block(
-            &data[header.data_start..],
-            header.first_data_line,
-            header.n_frames,
-            &header.channels,
-            offsets.view(),
-        )?;
+        let (header, offsets, arrays) = read_bvh_bytes(data)?;
         let skeleton = Skeleton {
             names: header.names,
             parents: header.parents,

@@ -9,7 +9,6 @@ use pyo3::types::PyBytes;
 use super::errors::to_py;
 use crate::bvh_motion::{self, Channel, JointLayout, WriteOptions};
 use crate::{bvh_header, bvh_read, euler, StylewarpError};
-use ndarray::Array2;
 
 /// Parses BVH channel names (case-insensitively) into channels; InvalidParameter names an unknown one.
 fn parse_channels(name: &str, names_of: &[String]) -> crate::Result<Vec<Channel>> {
@@ -45,25 +44,9 @@ type WholeFile<'py> = (
 /// and the problem.
 #[pyfunction]
 fn read_bvh_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<WholeFile<'py>> {
-    let (header, motion) = py
-        .detach(|| {
-            let header = bvh_header::parse_header(data)?;
-            let offsets = Array2::from_shape_vec(
-                (header.offsets.len(), 3),
-                header.offsets.iter().flatten().copied().collect(),
-            )
-            .map_err(|e| StylewarpError::ShapeMismatch(e.to_string()))?;
-            let motion = bvh_read::read_motion_block(
-                &data[header.data_start..],
-                header.first_data_line,
-                header.n_frames,
-                &header.channels,
-                offsets.view(),
-            )?;
-            Ok::<_, StylewarpError>((header, motion))
-        })
+    let (header, offsets, motion) = py
+        .detach(|| bvh_read::read_bvh_bytes(data))
         .map_err(to_py)?;
-    let offsets: Vec<Vec<f64>> = header.offsets.iter().map(|o| o.to_vec()).collect();
     let channels = header
         .channels
         .iter()
@@ -77,7 +60,7 @@ fn read_bvh_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<WholeFile<'py>>
     Ok((
         header.names,
         header.parents.into_pyarray(py),
-        PyArray2::from_vec2(py, &offsets)?,
+        offsets.into_pyarray(py),
         channels,
         end_sites,
         header.frame_time,
