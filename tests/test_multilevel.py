@@ -269,7 +269,7 @@ def test_batch_names_the_bad_pair() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"method": "dtw2"}, 'method.*"adaptive", "fastdtw", "dtw" or "velocity"'),
+        ({"method": "dtw2"}, 'method.*"adaptive", "fastdtw", "dtw", "velocity" or "repetitions"'),
         ({"method": 3}, "`method`: must be a method object"),
         ({"method": None}, "`method`: must be a method object"),
         ({"threads": 0}, "threads"),

@@ -45,10 +45,11 @@ from stylewarp import _core
 from stylewarp._core import InvalidInputError
 from stylewarp._multilevel import align_batch
 from stylewarp._quaternion import slerp
+from stylewarp._takes import load_motion
 from stylewarp._velocity import reference_precomputation
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.motion import POSITION_CHANNELS, ROTATION_CHANNELS
-from stylewarp.pipeline import _align_pair, _name_takes, _on_reference_rate, check_same_skeleton, load_motion
+from stylewarp.pipeline import _align_pair, _name_takes, _on_reference_rate, check_same_skeleton
 from stylewarp.plots import _figure, _finish
 from stylewarp.results import MotionAlignment, describe_method, jsonable
 

@@ -34,9 +34,10 @@ import numpy as np
 from stylewarp import _core
 from stylewarp._core import InvalidInputError
 from stylewarp._quaternion import multiply, normalize, rotate
+from stylewarp._takes import load_motion
 from stylewarp.average import average_motion
 from stylewarp.kinematics import motion_forward_kinematics
-from stylewarp.pipeline import _name_takes, align, check_same_skeleton, compare_styles, load_motion
+from stylewarp.pipeline import _name_takes, align, check_same_skeleton, compare_styles
 from stylewarp.results import StyleComparison
 from stylewarp.viewer import comparison_html
 from stylewarp.warp import inverse_time_map, warp_motion

@@ -44,10 +44,10 @@ from stylewarp import (
 from stylewarp._atomic import write_atomically
 from stylewarp._files import file_label, readable_text
 from stylewarp._progress import ProgressBar
+from stylewarp._takes import load_motion
 from stylewarp.annotations import check_eaf_times, read_annotations, write_annotations
 from stylewarp.blend import blend_html
 from stylewarp.corpus import align_corpus, maps_path, style_summary, table_format
-from stylewarp.pipeline import load_motion
 from stylewarp.plots import figure_format, pose_problem
 from stylewarp.results import AlignmentWarning, describe_method
 from stylewarp.search import REST_SHARE, find

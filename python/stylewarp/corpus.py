@@ -41,10 +41,11 @@ from stylewarp._atomic import check_output_path, is_in_place, write_atomically
 from stylewarp._core import InvalidInputError
 from stylewarp._files import file_label, readable_text
 from stylewarp._multilevel import BatchMethod, MethodLike, align_batch
+from stylewarp._takes import load_motion
 from stylewarp._velocity import reference_precomputation
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.motion import Motion
-from stylewarp.pipeline import _align_pair, _check_basis, _on_reference_rate, check_same_skeleton, load_motion
+from stylewarp.pipeline import _align_pair, _check_basis, _on_reference_rate, check_same_skeleton
 from stylewarp.results import MotionAlignment
 from stylewarp.skeleton import SUBSTRUCTURES
 

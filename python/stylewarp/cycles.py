@@ -41,8 +41,8 @@ import numpy as np
 
 from stylewarp import _core
 from stylewarp._core import InvalidInputError, Repetitions
+from stylewarp._takes import load_motion
 from stylewarp.basis import EigenpostureBasis
-from stylewarp.pipeline import load_motion
 
 __all__ = ["Cycles", "cycles", "cycles_of_series", "method_cycles"]
 

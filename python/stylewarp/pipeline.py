@@ -18,7 +18,6 @@ from __future__ import annotations
 import os
 import warnings
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any, Callable, cast
 
 import numpy as np
@@ -30,11 +29,9 @@ from stylewarp._files import file_label
 from stylewarp._multilevel import BatchMethod, MethodLike, align_batch
 from stylewarp._progress import ProgressBar
 from stylewarp._repetitions import repetition_alignment
+from stylewarp._takes import is_pathlike, load_motion
 from stylewarp._velocity import reference_precomputation, velocity_alignment
-from stylewarp.amass import read_amass
 from stylewarp.basis import EigenpostureBasis
-from stylewarp.bvh import read_bvh
-from stylewarp.motion import Motion
 from stylewarp.results import AlignmentWarning, MotionAlignment, StyleComparison
 from stylewarp.skeleton import check_joint_names
 from stylewarp.warp import warp_motion
@@ -42,29 +39,9 @@ from stylewarp.warp import warp_motion
 __all__ = ["align", "compare_styles", "load_motion"]
 
 
-def _is_pathlike(value: Any) -> bool:
-    return isinstance(value, (str, os.PathLike))
-
-
-def load_motion(value: Any, what: str) -> Any:
-    """A :class:`stylewarp.Motion` from a Motion (returned as is) or the path of a file: an AMASS ``.npz``
-    (:func:`stylewarp.read_amass`) or BVH (:func:`stylewarp.read_bvh`, any other extension).
-
-    Raises:
-        FileNotFoundError: the path does not exist.
-        InvalidInputError: a directory, or anything else than a Motion or a path.
-        MalformedFileError: a malformed file (from the reader).
-    """
-    if _is_pathlike(value):
-        return read_amass(value) if Path(value).suffix.lower() == ".npz" else read_bvh(value)
-    if isinstance(value, Motion):
-        return value
-    raise InvalidInputError(f"{what} must be a stylewarp.Motion or the path of a BVH file, not {type(value).__name__}")
-
-
 def _take_name(take: Any, default: str) -> str:
     """What reports call a take: a path's file stem, else ``default``."""
-    return file_label(take) if _is_pathlike(take) else default
+    return file_label(take) if is_pathlike(take) else default
 
 
 def check_same_skeleton(
@@ -73,7 +50,7 @@ def check_same_skeleton(
     """Raises ``InvalidInputError`` naming both takes (``what`` is the other take, ``files`` the inputs
     ``(reference, other)`` as given: a path names its file) and the joints that differ unless ``other`` has
     the reference's joints in its order."""
-    reference_file, other_file = (os.fspath(f) if _is_pathlike(f) else None for f in files)
+    reference_file, other_file = (os.fspath(f) if is_pathlike(f) else None for f in files)
     check_joint_names(other.joint_names, reference.joint_names, what, "the reference", other_file, reference_file)
 
 
@@ -255,7 +232,7 @@ def _name_takes(takes: Any) -> list[tuple[str, Any]]:
     elif isinstance(takes, Sequence) and not isinstance(takes, (str, bytes)):
         named = []
         for k, take in enumerate(takes):
-            if _is_pathlike(take):
+            if is_pathlike(take):
                 named.append((file_label(take), take))
             else:
                 named.append((str(getattr(take, "name", None) or f"take_{k + 1}"), take))
@@ -301,14 +278,14 @@ def compare_styles(
             bad method. FileNotFoundError: a path that does not exist.
     """
     method = _core.as_method(method)
-    reference_path = os.fspath(reference) if _is_pathlike(reference) else None
-    if _is_pathlike(reference):
+    reference_path = os.fspath(reference) if is_pathlike(reference) else None
+    if is_pathlike(reference):
         reference_name = file_label(reference)
     else:
         reference_name = str(getattr(reference, "name", None) or "reference")
     reference = load_motion(reference, "reference")
     given = _name_takes(takes)
-    take_paths = {name: (os.fspath(take) if _is_pathlike(take) else None) for name, take in given}
+    take_paths = {name: (os.fspath(take) if is_pathlike(take) else None) for name, take in given}
     named = [(name, load_motion(take, f"take {name!r}")) for name, take in given]
     for name, take in named:
         check_same_skeleton(reference, take, f"take {name!r}", files=(reference_path, take_paths[name]))

@@ -25,6 +25,7 @@ import numpy as np
 from stylewarp import _core
 from stylewarp._arguments import as_series
 from stylewarp._core import Dtw, InvalidInputError
+from stylewarp._takes import is_pathlike, load_motion
 from stylewarp.basis import EigenpostureBasis
 from stylewarp.features import (
     activity_weighted,
@@ -33,7 +34,7 @@ from stylewarp.features import (
     motion_kinematics,
 )
 from stylewarp.motion import Motion
-from stylewarp.pipeline import _check_basis, _is_pathlike, check_same_skeleton, load_motion
+from stylewarp.pipeline import _check_basis, check_same_skeleton
 
 #: The feature spaces :func:`find` searches takes in.
 FEATURES = ("velocity", "eigenpostures")
@@ -188,7 +189,7 @@ def _series_pair(
     """The two series searched, the query's searched span and the long take's moving frames: for takes the
     features (velocities or eigenpostures), the query trimmed to its active span and the rest mask when
     ``rest`` is set; the arrays themselves otherwise."""
-    take_like = [isinstance(v, Motion) or _is_pathlike(v) for v in (query, long)]
+    take_like = [isinstance(v, Motion) or is_pathlike(v) for v in (query, long)]
     if take_like[0] != take_like[1]:
         raise InvalidInputError(
             "query and long must both be takes (Motions or BVH paths) or both be feature arrays (n_frames, d)"
