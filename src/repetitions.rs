@@ -357,7 +357,7 @@ pub fn motion_features(
 /// cycles of `y` itself (the method's periods in seconds at [`SERIES_FPS`] frames per second).
 ///
 /// # Errors
-/// Those of [`crate::multilevel::validate_pair`], [`RepetitionParams::validate`], [`derivative`],
+/// Those of the pair check (empty, mismatched or non-finite series), [`RepetitionParams::validate`], [`derivative`],
 /// [`active_span`] and [`find_cycles`].
 pub fn series_inputs(
     params: &RepetitionParams,

@@ -748,8 +748,9 @@ impl PyAdaptive {
 }
 
 /// The velocity method (`stylewarp.Velocity`), the default of `stylewarp.align`: DTW on motion velocities,
-/// free rests, style-compensated refinement and a smoothed time map. Its pipeline runs in Python
-/// (`stylewarp._velocity`); its parameters and defaults are [`VelocityParams`].
+/// free rests, style-compensated refinement and a smoothed time map. Its pipeline runs in the Rust crate
+/// (module `velocity_align`; Python adds the basis and the notes, `stylewarp._velocity`); its parameters and
+/// defaults are [`VelocityParams`].
 #[pyclass(frozen, eq, module = "stylewarp", name = "Velocity")]
 #[derive(Clone, PartialEq)]
 pub(crate) struct PyVelocity(pub(crate) VelocityParams);
@@ -1039,8 +1040,8 @@ const REPETITION_PARAMETERS: &[&str] = &[
 ];
 
 /// The repetition-aware method (`stylewarp.Repetitions`): JumpDTW over the other take's detected cycles.
-/// Its pipeline runs in Python (`stylewarp._repetitions`); its parameters and defaults are
-/// [`RepetitionParams`].
+/// Its pipeline runs in the Rust crate (module `repetitions`; Python adds the basis of the cycle search and
+/// the result object, `stylewarp._repetitions`); its parameters and defaults are [`RepetitionParams`].
 #[pyclass(frozen, eq, module = "stylewarp", name = "Repetitions")]
 #[derive(Clone, PartialEq)]
 pub(crate) struct PyRepetitions(pub(crate) RepetitionParams);
