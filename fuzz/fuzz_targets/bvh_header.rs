@@ -1,13 +1,17 @@
-//! `bvh_header::parse_header` on arbitrary bytes: `None` (the Python parser decides) or a header whose parts
-//! fit together — never a panic, an abort or an allocation beyond the file's own size.
+//! `bvh_header::parse_header` on arbitrary bytes: an error with a message, or a header whose parts fit
+//! together — never a panic, an abort or an allocation beyond the file's own size.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 use stylewarp::bvh_header::{parse_header, MAX_JOINT_FRAMES};
 
 fuzz_target!(|data: &[u8]| {
-    let Some(header) = parse_header(data) else {
-        return;
+    let header = match parse_header(data) {
+        Ok(header) => header,
+        Err(err) => {
+            assert!(!err.to_string().is_empty());
+            return;
+        }
     };
     let n_joints = header.names.len();
     assert!(n_joints > 0);

@@ -15,7 +15,7 @@ use stylewarp::bvh_motion::{
 use stylewarp::bvh_read::read_motion_block;
 
 fuzz_target!(|data: &[u8]| {
-    let Some(header) = parse_header(data) else {
+    let Ok(header) = parse_header(data) else {
         return;
     };
     let n_joints = header.names.len();
